@@ -1,0 +1,55 @@
+/* myoshare/codec.h — JSON to problem structs and result structs to JSON.
+ *
+ * Ownership: input text is borrowed for the call. Functions returning char * hand out a
+ * NUL-terminated heap string that the caller releases with free(). No cJSON type crosses this
+ * interface: the tree is parsed, copied into plain structs and deleted before returning.
+ *
+ * Strictness: unknown keys, wrong types, non-finite or out-of-range numbers, empty or duplicate
+ * muscle names and limits exceeded are all errors, reported one per field with the RFC 6901
+ * pointer of the offending member. Non-finite numbers in a result are MYO_E_NUMERIC, never a
+ * silent null.
+ */
+#ifndef MYOSHARE_CODEC_H
+#define MYOSHARE_CODEC_H
+
+#include <stddef.h>
+
+#include "myoshare/problem.h"
+#include "myoshare/result.h"
+#include "myoshare/solve.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Parses a request (len bytes, need not be NUL-terminated) into problem, applying defaults,
+ *  presets and myo_problem_validate(). limits may be NULL for defaults. Returns MYO_OK, or
+ *  MYO_E_PARSE / MYO_E_INVALID / MYO_E_LIMIT with every error found in errors. */
+enum myo_status myo_codec_decode_request(const char *json, size_t len,
+                                         const struct myo_limits *limits,
+                                         struct myo_problem *problem,
+                                         struct myo_error_list *errors);
+
+/** Encodes a problem back to a canonical request (every field explicit). */
+char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_error *err);
+
+/** Encodes a result as the `result` object of SPEC §3 (compact JSON). */
+char *myo_codec_encode_result(const struct myo_result *result, struct myo_error *err);
+
+/** Encodes one progress record: {"iteration":..,"pass":..,"objective":..,"inf_pr":..,
+ *  "inf_du":..,"elapsed_s":..}. */
+char *myo_codec_encode_progress(const struct myo_progress *progress, struct myo_error *err);
+
+/** An RFC 9457 problem document: {"type","title","status","detail","errors":[{pointer,
+ *  message}]}. http_status is the status it describes; errors may be NULL. */
+char *myo_codec_encode_problem(int http_status, const char *title, const char *detail,
+                               const struct myo_error_list *errors);
+
+/** The presets as JSON: {"presets":[{"name","description","source","muscles":[...],
+ *  "load":{...}}]}. */
+char *myo_codec_encode_presets(struct myo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

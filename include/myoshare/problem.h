@@ -1,0 +1,177 @@
+/* myoshare/problem.h — what a job asks: the muscles, the load, the objective, the numerics.
+ *
+ * Ownership: struct myo_problem is plain caller storage with fixed-size arrays: no pointers,
+ * nothing to free. myo_problem_default() fills every field that has a default; the muscles are
+ * the caller's to add (or a preset's, through myo_preset_apply()). The library keeps no pointer
+ * to a problem after a call returns. Strings from *_str() are static.
+ *
+ * Units are SI and named in the field (f0max_n, moment_arm_m, horizon_s). Symbols follow the
+ * paper (kf, kr, ld, lr, ma, mr, mf).
+ */
+#ifndef MYOSHARE_PROBLEM_H
+#define MYOSHARE_PROBLEM_H
+
+#include <stdbool.h>
+
+#include "myoshare/status.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Hard ceiling of the fixed arrays; the configurable limit (struct myo_limits) is lower. */
+#define MYO_MUSCLES_MAX 64
+#define MYO_NAME_MAX 32
+#define MYO_FOURIER_ORDER_MAX 50
+
+/** Three-compartment fatigue model rates (Xia & Frey-Law 2008; paper Table 1), all 1/s. */
+struct myo_fatigue_params {
+    double kf; /**< fatigue rate, default 0.016 */
+    double kr; /**< recovery rate, default 0.0024 */
+    double ld; /**< development (recruitment) rate, default 60 */
+    double lr; /**< relaxation rate, default 60 */
+};
+
+enum myo_recruitment_order {
+    MYO_RECRUIT_NORMAL = 0, /**< size principle, paper eq. (3): a = A Ma^2 + B Ma (convex) */
+    MYO_RECRUIT_REVERSE,    /**< FES, paper Fig. 2b: the mirrored curve (2A + B) Ma - A Ma^2 */
+};
+
+struct myo_recruitment {
+    enum myo_recruitment_order order;
+    double a; /**< A of eq. (3), default 0.5 */
+    double b; /**< B of eq. (3), default 0.5 */
+};
+
+struct myo_muscle {
+    char name[MYO_NAME_MAX];
+    double f0max_n;       /**< peak isometric force at rest, F0max of eq. (8) */
+    double moment_arm_m;  /**< R of eq. (1) at the hold angle; > 0 for a flexor */
+    double fibre_length;  /**< normalised fibre length for Thelen's fl, default 1 (optimal) */
+    double fibre_velocity; /**< normalised fibre velocity (1 = vmax) for fv, default 0 (isometric) */
+    struct myo_fatigue_params fatigue;
+    struct myo_recruitment recruitment;
+};
+
+/** The forearm of paper eq. (1) and Table 1. */
+struct myo_load {
+    double weight_n;        /**< w: forearm + hand + held weight, default 118.78 */
+    double com_distance_m;  /**< d: centre of mass distance from the elbow, default 0.279 */
+    double inertia_kgm2;    /**< I about the elbow axis, default 1.052 */
+    double elbow_angle_deg; /**< theta of eq. (1), default 90 */
+};
+
+enum myo_objective_kind {
+    MYO_OBJECTIVE_ACTIVATION = 0, /**< J = sum_i int a_i^p dt, paper eq. (10) */
+    MYO_OBJECTIVE_FATIGUE,        /**< J = sum_i int Mf_i^p dt, paper eq. (11) */
+    MYO_OBJECTIVE_STATIC,         /**< instant-by-instant min sum a_i^p (eq. 9), simulated forward */
+};
+
+struct myo_objective {
+    enum myo_objective_kind kind;
+    int exponent; /**< p, 2 or 3 (default 3) */
+    /** Weight of a small penalty on the drive, which makes the excitation unique where the
+     *  objective ignores it (default 1e-6; 0 disables). Reported objective excludes it. */
+    double regularization;
+};
+
+enum myo_method {
+    MYO_METHOD_COLLOCATION = 0, /**< exact discretization with the drive held per interval */
+    MYO_METHOD_FOURIER,         /**< paper eq. (12): u as a Fourier series of order n */
+};
+
+struct myo_discretization {
+    enum myo_method method;
+    int intervals;     /**< grid intervals over the horizon, default 300 */
+    int order;         /**< Fourier order n, default 5 */
+    double omega0_rad_s; /**< Fourier base frequency; 0 means the default pi / horizon */
+};
+
+enum myo_initial_kind {
+    MYO_INITIAL_HOLDING = 0, /**< Mf(0) = 0, Ma(0) free: the load is already held at t = 0 */
+    MYO_INITIAL_REST,        /**< Ma(0) = Mf(0) = 0, the demand ramps up linearly over ramp_s */
+};
+
+struct myo_initial_state {
+    enum myo_initial_kind kind;
+    double ramp_s; /**< rest only: duration of the demand ramp, default 1 s */
+};
+
+struct myo_output_settings {
+    /** Spacing of the returned samples; 0 (default) returns one sample per grid node. */
+    double sample_interval_s;
+};
+
+struct myo_solver_settings {
+    double tolerance;   /**< Ipopt tol on the scaled problem, default 1e-8 */
+    int max_iterations; /**< default 3000 */
+    double time_limit_s; /**< wall-clock budget of the whole solve, default 60 */
+    bool derivative_check; /**< run Ipopt's second-order derivative checker (tests) */
+};
+
+struct myo_problem {
+    int n_muscles;
+    struct myo_muscle muscles[MYO_MUSCLES_MAX];
+    struct myo_load load;
+    struct myo_objective objective;
+    double horizon_s;
+    struct myo_discretization discretization;
+    struct myo_initial_state initial_state;
+    struct myo_output_settings output;
+    struct myo_solver_settings solver;
+};
+
+/** Operator-configurable ceilings that a request must respect (MYO_E_LIMIT otherwise). */
+struct myo_limits {
+    int max_muscles;       /**< default 64 (= MYO_MUSCLES_MAX) */
+    int max_intervals;     /**< default 20000 */
+    double max_horizon_s;  /**< default 3600 */
+    double max_time_limit_s; /**< default 600 */
+    int max_output_samples; /**< default 200001 */
+};
+
+/** Fills every default; n_muscles = 0. */
+void myo_problem_default(struct myo_problem *problem);
+
+/** Fills a muscle's defaults (Table 1 rates, normal recruitment A = B = 0.5, optimal length). */
+void myo_muscle_default(struct myo_muscle *muscle);
+
+void myo_limits_default(struct myo_limits *limits);
+
+/** Checks every field against its range and the limits; appends one error per bad field, with
+ *  the JSON pointer of the request field, and returns MYO_OK, MYO_E_INVALID or MYO_E_LIMIT (the
+ *  code of the first error). limits may be NULL for the defaults. */
+enum myo_status myo_problem_validate(const struct myo_problem *problem,
+                                     const struct myo_limits *limits,
+                                     struct myo_error_list *errors);
+
+/** Demanded elbow moment w d sin(theta) of paper eq. (14), N m. */
+double myo_problem_demand_nm(const struct myo_problem *problem);
+
+/** A named muscle set with its limb, e.g. "elbow-flexors". */
+struct myo_preset {
+    const char *name;
+    const char *description;
+    const char *source;
+    int n_muscles;
+    const struct myo_muscle *muscles;
+    struct myo_load load;
+};
+
+int myo_preset_count(void);
+/** i-th preset, or NULL when out of range. Static storage. */
+const struct myo_preset *myo_preset_get(int i);
+/** Preset by name, or NULL. */
+const struct myo_preset *myo_preset_find(const char *name);
+/** Copies the preset's muscles and load into problem (replacing both). */
+void myo_preset_apply(const struct myo_preset *preset, struct myo_problem *problem);
+
+const char *myo_objective_kind_str(enum myo_objective_kind kind);
+const char *myo_method_str(enum myo_method method);
+const char *myo_initial_kind_str(enum myo_initial_kind kind);
+const char *myo_recruitment_order_str(enum myo_recruitment_order order);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

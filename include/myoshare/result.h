@@ -1,0 +1,105 @@
+/* myoshare/result.h — what a solve returns: excitations, fibre trajectories, indices, checks.
+ *
+ * Ownership: a struct myo_result is caller storage. myo_solve() fills it; its arrays are heap
+ * memory owned by the result and released by myo_result_deinit() (safe on a zeroed or already
+ * deinitialised result). Strings from myo_outcome_str() are static.
+ *
+ * How a solve ended (enum myo_outcome) is not an API error: an infeasible horizon is an answer.
+ */
+#ifndef MYOSHARE_RESULT_H
+#define MYOSHARE_RESULT_H
+
+#include <stdbool.h>
+
+#include "myoshare/problem.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MYO_OUTCOME_LIST(X)                                                                        \
+    X(MYO_OUTCOME_OPTIMAL, "optimal")                                                              \
+    X(MYO_OUTCOME_ACCEPTABLE, "acceptable")                                                        \
+    X(MYO_OUTCOME_INFEASIBLE, "infeasible")                                                        \
+    X(MYO_OUTCOME_ITERATION_LIMIT, "iteration_limit")                                              \
+    X(MYO_OUTCOME_TIME_LIMIT, "time_limit")                                                        \
+    X(MYO_OUTCOME_CANCELLED, "cancelled")                                                          \
+    X(MYO_OUTCOME_ERROR, "error")
+
+enum myo_outcome {
+#define MYO_X_ENUM(name, text) name,
+    MYO_OUTCOME_LIST(MYO_X_ENUM)
+#undef MYO_X_ENUM
+};
+
+const char *myo_outcome_str(enum myo_outcome outcome);
+
+/** Table 2 indices: int Mf^p dt and int a^p dt, in seconds. */
+struct myo_indices {
+    double fatigue_s;
+    double activation_s;
+};
+
+struct myo_muscle_series {
+    char name[MYO_NAME_MAX];
+    double *excitation; /**< u(t), [0, 1] */
+    double *active;     /**< Ma */
+    double *resting;    /**< Mr = 1 - Ma - Mf */
+    double *fatigued;   /**< Mf */
+    double *activation; /**< a(Ma), eq. (3) */
+    double *force_n;    /**< F, eq. (2) and (8) */
+    struct myo_indices indices;
+};
+
+struct myo_solver_report {
+    enum myo_outcome status;
+    char message[MYO_ERROR_MESSAGE_MAX]; /**< why, in words (always set) */
+    int iterations;        /**< Ipopt iterations, summed over refinement passes */
+    double objective;      /**< the objective of the request, without regularization */
+    double wall_time_s;
+    double constraint_violation; /**< largest violation of the transcribed constraints */
+    const char *method;    /**< static string: "collocation", "fourier", "static" */
+    int intervals;         /**< final grid, after mesh refinement */
+    int refinements;       /**< mesh refinement passes done */
+    int variables;
+    int constraints;
+};
+
+/** The returned excitations re-simulated with the exact piecewise model (paper eq. 4-7) by an
+ *  adaptive integrator that locates the regime switches of the drive C. */
+struct myo_verification {
+    double max_state_error;        /**< max over muscles and samples of |x_sim - x_returned| */
+    double max_moment_residual_nm; /**< max |sum F R - w d sin(theta)| after settle_s */
+    double max_relative_moment_error; /**< the same divided by the demand */
+    double settle_s;               /**< residuals before this time are not counted (1 s) */
+    double max_partition_error;    /**< max |Ma + Mr + Mf - 1| of the simulation */
+    int steps;                     /**< integrator steps */
+    int regime_switches;           /**< located switches of C */
+    bool passed;                   /**< relative moment error <= 1% and states agree to 1e-3 */
+    char message[MYO_ERROR_MESSAGE_MAX];
+};
+
+struct myo_result {
+    struct myo_solver_report solver;
+    int n_samples;
+    double *time_s;
+    int n_muscles;
+    struct myo_muscle_series muscles[MYO_MUSCLES_MAX];
+    double *moment_residual_nm; /**< sum F R - demand at each sample (returned trajectory) */
+    double demand_nm;
+    int exponent;
+    struct myo_indices indices; /**< sums over muscles */
+    bool endurance_reached;     /**< true when the demand stops being producible in the horizon */
+    double endurance_s;         /**< valid when endurance_reached */
+    struct myo_verification verification;
+};
+
+/** Zeroes a result so that deinit is safe. */
+void myo_result_init(struct myo_result *result);
+/** Frees the arrays and zeroes the result. */
+void myo_result_deinit(struct myo_result *result);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

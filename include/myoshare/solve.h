@@ -1,0 +1,48 @@
+/* myoshare/solve.h — the one call that turns a problem into a verified result.
+ *
+ * Ownership: problem is borrowed for the call; result is filled (see result.h) and is the
+ * caller's to myo_result_deinit(). Callbacks run on the caller's thread, inside the solve.
+ *
+ * The solve is synchronous and single-threaded. Ipopt 3.11.9's sequential MUMPS is not
+ * thread-safe: never run two solves at once in one process (use processes, as myoshared does).
+ */
+#ifndef MYOSHARE_SOLVE_H
+#define MYOSHARE_SOLVE_H
+
+#include "myoshare/problem.h"
+#include "myoshare/result.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** One optimizer iteration, reported through the progress callback. */
+struct myo_progress {
+    int iteration;     /**< counted across refinement passes, from 0 */
+    int pass;          /**< mesh refinement pass, from 0 */
+    double objective;  /**< current objective (scaled as the optimizer sees it) */
+    double inf_pr;     /**< primal infeasibility */
+    double inf_du;     /**< dual infeasibility */
+    double elapsed_s;  /**< since the solve started */
+};
+
+/** Progress callback (SUNDIALS convention): return 0 to go on, non-zero to cancel the solve,
+ *  which then ends with outcome MYO_OUTCOME_CANCELLED. */
+typedef int (*myo_progress_fn)(const struct myo_progress *progress, void *user);
+
+struct myo_solve_hooks {
+    myo_progress_fn progress; /**< may be NULL */
+    void *user;
+};
+
+/** Solves and verifies. Returns MYO_OK whenever a result was produced, whatever its outcome
+ *  (see result->solver.status); MYO_E_INVALID/MYO_E_LIMIT if the problem fails
+ *  myo_problem_validate() (the first error is in err), a negative code on a fatal fault.
+ *  hooks may be NULL. On error the result holds nothing. */
+enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
+                          struct myo_result *result, struct myo_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

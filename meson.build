@@ -1,0 +1,19 @@
+project('myoshare', 'c',
+  version : '0.1.0',
+  license : 'MIT',
+  meson_version : '>= 1.0.0',
+  default_options : ['c_std=c11', 'warning_level=2', 'werror=true', 'buildtype=debugoptimized'])
+
+cc = meson.get_compiler('c')
+add_project_arguments('-D_POSIX_C_SOURCE=200809L', '-D_DEFAULT_SOURCE', language : 'c')
+add_project_arguments(cc.get_supported_arguments(['-Wshadow', '-Wstrict-prototypes',
+  '-Wmissing-prototypes', '-Wno-unused-parameter']), language : 'c')
+
+m_dep = cc.find_library('m')
+ipopt_dep = dependency('ipopt')
+cjson_dep = dependency('libcjson')
+
+inc = include_directories('include', 'src')
+
+subdir('src')
+subdir('tests')

@@ -1,0 +1,5 @@
+/* src/cli/myoshare.c */
+int main(void)
+{
+    return 0;
+}

@@ -1,0 +1,1 @@
+/* src/codec/codec.c — to be written in this change. */

@@ -1,0 +1,1 @@
+/* src/core/collocation.c — to be written in this change. */

@@ -1,0 +1,1 @@
+/* src/core/nlp.c — to be written in this change. */

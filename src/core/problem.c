@@ -1,0 +1,1 @@
+/* src/core/problem.c — to be written in this change. */

@@ -1,0 +1,1 @@
+/* src/core/simulate.c — to be written in this change. */

@@ -1,0 +1,1 @@
+/* src/core/solve.c — to be written in this change. */

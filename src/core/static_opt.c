@@ -1,0 +1,1 @@
+/* src/core/static_opt.c — to be written in this change. */

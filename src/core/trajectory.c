@@ -1,0 +1,1 @@
+/* src/core/trajectory.c — to be written in this change. */

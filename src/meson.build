@@ -1,0 +1,21 @@
+# Layers, each a static library given only the dependencies it may use (STYLE.md):
+#   core  — the model, transcriptions, simulation: libm only, no I/O
+#   nlp   — the only place with Ipopt
+#   codec — the only place with cJSON
+core_lib = static_library('myo_core',
+  'core/status.c', 'core/result.c', 'core/model.c', 'core/problem.c', 'core/simulate.c',
+  'core/trajectory.c', 'core/static_opt.c', 'core/collocation.c',
+  include_directories : inc, dependencies : [m_dep])
+core_dep = declare_dependency(link_with : core_lib, include_directories : inc,
+  dependencies : [m_dep])
+
+nlp_lib = static_library('myo_nlp', 'core/nlp.c', 'core/solve.c',
+  include_directories : inc, dependencies : [core_dep, ipopt_dep])
+nlp_dep = declare_dependency(link_with : nlp_lib, dependencies : [core_dep, ipopt_dep])
+
+codec_lib = static_library('myo_codec', 'codec/codec.c',
+  include_directories : inc, dependencies : [core_dep, cjson_dep])
+codec_dep = declare_dependency(link_with : codec_lib, dependencies : [core_dep])
+
+myoshare_exe = executable('myoshare', 'cli/myoshare.c',
+  dependencies : [codec_dep, nlp_dep], install : true)
