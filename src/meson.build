@@ -4,7 +4,7 @@
 #   codec — the only place with cJSON
 core_lib = static_library('myo_core',
   'core/status.c', 'core/result.c', 'core/model.c', 'core/problem.c', 'core/simulate.c',
-  'core/trajectory.c', 'core/static_opt.c', 'core/collocation.c',
+  'core/trajectory.c', 'core/static_opt.c', 'core/collocation.c', 'core/verify.c',
   include_directories : inc, dependencies : [m_dep])
 core_dep = declare_dependency(link_with : core_lib, include_directories : inc,
   dependencies : [m_dep])

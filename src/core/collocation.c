@@ -1,1 +1,541 @@
-/* src/core/collocation.c — to be written in this change. */
+/* src/core/collocation.c — exact hold discretization (see collocation.h). */
+#include "collocation.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "model.h"
+
+struct myo_colloc {
+    struct myo_nlp nlp;
+    const struct myo_problem *problem;
+    int n, intervals, rows_per_interval;
+    bool use_mid, skip_node0;
+    double mid_band;
+    int p;
+    enum myo_objective_kind kind;
+    double reg;
+    double *h;                 /* intervals */
+    struct myo_hold_map *full; /* intervals * n */
+    struct myo_hold_map *half; /* intervals * n */
+    double gain[MYO_MUSCLES_MAX]; /* moment gain / reference demand */
+    double ld[MYO_MUSCLES_MAX], rho[MYO_MUSCLES_MAX];
+    double *demand_node;       /* intervals + 1, scaled by the reference demand */
+    double *demand_mid;        /* intervals */
+};
+
+/* variable layout: node k holds [Ma_0, Mf_0, ..., Ma_n-1, Mf_n-1, s_0 .. s_n-1] (no s at N) */
+static int ima(const struct myo_colloc *c, int k, int i)
+{
+    return k * 3 * c->n + 2 * i;
+}
+
+static int imf(const struct myo_colloc *c, int k, int i)
+{
+    return k * 3 * c->n + 2 * i + 1;
+}
+
+static int is(const struct myo_colloc *c, int k, int i)
+{
+    return k * 3 * c->n + 2 * c->n + i;
+}
+
+static double ipow(double x, int p)
+{
+    double r = 1.0;
+    for (int j = 0; j < p; j++)
+        r *= x;
+    return r;
+}
+
+/* integrand of the objective at one state, with its derivatives in (Ma, Mf) */
+static double integrand(const struct myo_colloc *c, int i, double ma, double mf, double d[2],
+                        double dd[3])
+{
+    int p = c->p;
+    if (c->kind == MYO_OBJECTIVE_FATIGUE) {
+        /* paper eq. (11): Mf^p */
+        d[0] = 0.0;
+        d[1] = p * ipow(mf, p - 1);
+        dd[0] = dd[1] = 0.0;
+        dd[2] = p * (p - 1) * ipow(mf, p - 2);
+        return ipow(mf, p);
+    }
+    /* paper eq. (10): a(Ma)^p */
+    double a1, a2, a = myo_model_activation(&c->problem->muscles[i].recruitment, ma, &a1, &a2);
+    d[0] = p * ipow(a, p - 1) * a1;
+    d[1] = 0.0;
+    dd[0] = p * (p - 1) * ipow(a, p - 2) * a1 * a1 + p * ipow(a, p - 1) * a2;
+    dd[1] = dd[2] = 0.0;
+    return ipow(a, p);
+}
+
+/* scaled moment of muscle i: gain a(Ma) (1 - Mf), with gradient and Hessian in (Ma, Mf) */
+static double moment(const struct myo_colloc *c, int i, double ma, double mf, double d[2],
+                     double dd[3])
+{
+    double a1, a2, a = myo_model_activation(&c->problem->muscles[i].recruitment, ma, &a1, &a2);
+    double g = c->gain[i];
+    d[0] = g * a1 * (1.0 - mf);
+    d[1] = -g * a;
+    dd[0] = g * a2 * (1.0 - mf);
+    dd[1] = -g * a1;
+    dd[2] = 0.0;
+    return g * a * (1.0 - mf);
+}
+
+static void mid_state(const struct myo_colloc *c, const double *x, int k, int i, double *ma,
+                      double *mf)
+{
+    const struct myo_hold_map *m = &c->half[k * c->n + i];
+    double s = x[is(c, k, i)] * c->ld[i];
+    *ma = m->aa * x[ima(c, k, i)] + m->ac * s;
+    *mf = m->fa * x[ima(c, k, i)] + m->ff * x[imf(c, k, i)] + m->fc * s;
+}
+
+/* Jacobian of the midpoint state (Ma_m, Mf_m) with respect to (Ma_k, Mf_k, s_k) */
+static void mid_jac(const struct myo_colloc *c, int k, int i, double j[2][3])
+{
+    const struct myo_hold_map *m = &c->half[k * c->n + i];
+    j[0][0] = m->aa;
+    j[0][1] = 0.0;
+    j[0][2] = m->ac * c->ld[i];
+    j[1][0] = m->fa;
+    j[1][1] = m->ff;
+    j[1][2] = m->fc * c->ld[i];
+}
+
+static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *g_u)
+{
+    struct myo_colloc *c = self;
+    int n = c->n, N = c->intervals;
+    for (int k = 0; k <= N; k++) {
+        for (int i = 0; i < n; i++) {
+            /* fibre fractions are in [0, 1]; the bounds of s follow from the path rows */
+            x_l[ima(c, k, i)] = 0.0;
+            x_u[ima(c, k, i)] = 1.0;
+            x_l[imf(c, k, i)] = 0.0;
+            x_u[imf(c, k, i)] = 1.0;
+            if (k < N) {
+                x_l[is(c, k, i)] = -2e19;
+                x_u[is(c, k, i)] = 2e19;
+            }
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        x_l[imf(c, 0, i)] = x_u[imf(c, 0, i)] = 0.0; /* Mf(0) = 0 in both initial states */
+        if (c->problem->initial_state.kind == MYO_INITIAL_REST)
+            x_l[ima(c, 0, i)] = x_u[ima(c, 0, i)] = 0.0;
+    }
+    int r = 0;
+    for (int k = 0; k < N; k++) {
+        for (int i = 0; i < n; i++) {
+            g_l[r] = g_u[r] = 0.0, r++; /* Ma dynamics */
+            g_l[r] = g_u[r] = 0.0, r++; /* Mf dynamics */
+        }
+        for (int i = 0; i < n; i++) {
+            g_l[r] = -2e19, g_u[r] = 1.0, r++; /* s + Ma_k+1 + Mf_k+1 <= 1 */
+            g_l[r] = 0.0, g_u[r] = 2e19, r++;  /* s + rho Ma_k+1 >= 0 */
+        }
+        if (!(k == 0 && c->skip_node0)) {
+            g_l[r] = c->demand_node[k];
+            g_u[r] = c->demand_node[k];
+            r++;
+        }
+        if (c->use_mid) {
+            /* the moment between nodes: a band, not an equality (see collocation.h) */
+            g_l[r] = c->demand_mid[k] * (1.0 - c->mid_band);
+            g_u[r] = c->demand_mid[k] * (1.0 + c->mid_band);
+            r++;
+        }
+    }
+    g_l[r] = c->demand_node[N];
+    g_u[r] = c->demand_node[N];
+    return 0;
+}
+
+static int cb_f(void *self, const double *x, double *f)
+{
+    struct myo_colloc *c = self;
+    int n = c->n, N = c->intervals;
+    double d[2], dd[3], sum = 0.0;
+    for (int k = 0; k < N; k++) {
+        double h = c->h[k];
+        for (int i = 0; i < n; i++) {
+            double ma, mf;
+            mid_state(c, x, k, i, &ma, &mf);
+            /* Simpson: h/6 (f_k + 4 f_mid + f_k+1) */
+            sum += h / 6.0 *
+                   (integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd) +
+                    4.0 * integrand(c, i, ma, mf, d, dd) +
+                    integrand(c, i, x[ima(c, k + 1, i)], x[imf(c, k + 1, i)], d, dd));
+            double s = x[is(c, k, i)];
+            sum += c->reg * h * s * s;
+        }
+    }
+    *f = sum;
+    return isfinite(sum) ? 0 : 1;
+}
+
+static int cb_grad_f(void *self, const double *x, double *grad)
+{
+    struct myo_colloc *c = self;
+    int n = c->n, N = c->intervals;
+    memset(grad, 0, sizeof(double) * (size_t)c->nlp.n);
+    double d[2], dd[3], jm[2][3];
+    for (int k = 0; k < N; k++) {
+        double h = c->h[k];
+        for (int i = 0; i < n; i++) {
+            integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
+            grad[ima(c, k, i)] += h / 6.0 * d[0];
+            grad[imf(c, k, i)] += h / 6.0 * d[1];
+            integrand(c, i, x[ima(c, k + 1, i)], x[imf(c, k + 1, i)], d, dd);
+            grad[ima(c, k + 1, i)] += h / 6.0 * d[0];
+            grad[imf(c, k + 1, i)] += h / 6.0 * d[1];
+            double ma, mf;
+            mid_state(c, x, k, i, &ma, &mf);
+            integrand(c, i, ma, mf, d, dd);
+            mid_jac(c, k, i, jm);
+            double w = 4.0 * h / 6.0;
+            grad[ima(c, k, i)] += w * (d[0] * jm[0][0] + d[1] * jm[1][0]);
+            grad[imf(c, k, i)] += w * (d[1] * jm[1][1]);
+            grad[is(c, k, i)] += w * (d[0] * jm[0][2] + d[1] * jm[1][2]);
+            grad[is(c, k, i)] += 2.0 * c->reg * h * x[is(c, k, i)];
+        }
+    }
+    return 0;
+}
+
+static int cb_g(void *self, const double *x, double *g)
+{
+    struct myo_colloc *c = self;
+    int n = c->n, N = c->intervals, r = 0;
+    double d[2], dd[3];
+    for (int k = 0; k < N; k++) {
+        for (int i = 0; i < n; i++) {
+            const struct myo_hold_map *m = &c->full[k * n + i];
+            double s = x[is(c, k, i)], cs = s * c->ld[i];
+            g[r++] = x[ima(c, k + 1, i)] - m->aa * x[ima(c, k, i)] - m->ac * cs;
+            g[r++] = x[imf(c, k + 1, i)] - m->fa * x[ima(c, k, i)] - m->ff * x[imf(c, k, i)] -
+                     m->fc * cs;
+        }
+        for (int i = 0; i < n; i++) {
+            double s = x[is(c, k, i)];
+            g[r++] = s + x[ima(c, k + 1, i)] + x[imf(c, k + 1, i)];
+            g[r++] = s + c->rho[i] * x[ima(c, k + 1, i)];
+        }
+        if (!(k == 0 && c->skip_node0)) {
+            double sum = 0.0;
+            for (int i = 0; i < n; i++)
+                sum += moment(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
+            g[r++] = sum;
+        }
+        if (c->use_mid) {
+            double sum = 0.0;
+            for (int i = 0; i < n; i++) {
+                double ma, mf;
+                mid_state(c, x, k, i, &ma, &mf);
+                sum += moment(c, i, ma, mf, d, dd);
+            }
+            g[r++] = sum;
+        }
+    }
+    double sum = 0.0;
+    for (int i = 0; i < n; i++)
+        sum += moment(c, i, x[ima(c, N, i)], x[imf(c, N, i)], d, dd);
+    g[r] = sum;
+    return 0;
+}
+
+/* The Jacobian is written in one fixed order, by structure and by values alike. */
+static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int *col,
+                     double *val)
+{
+    int n = c->n, N = c->intervals, r = 0, e = 0;
+    double d[2] = {0.0, 0.0}, dd[3], jm[2][3] = {{0.0}};
+#define PUT(cc, vv)                                                                                \
+    do {                                                                                           \
+        if (row != NULL) {                                                                         \
+            row[e] = r;                                                                            \
+            col[e] = (cc);                                                                         \
+        } else {                                                                                   \
+            val[e] = (vv);                                                                         \
+        }                                                                                          \
+        e++;                                                                                       \
+    } while (0)
+    for (int k = 0; k < N; k++) {
+        for (int i = 0; i < n; i++) {
+            const struct myo_hold_map *m = &c->full[k * n + i];
+            PUT(ima(c, k + 1, i), 1.0);
+            PUT(ima(c, k, i), -m->aa);
+            PUT(is(c, k, i), -m->ac * c->ld[i]);
+            r++;
+            PUT(imf(c, k + 1, i), 1.0);
+            PUT(ima(c, k, i), -m->fa);
+            PUT(imf(c, k, i), -m->ff);
+            PUT(is(c, k, i), -m->fc * c->ld[i]);
+            r++;
+        }
+        for (int i = 0; i < n; i++) {
+            PUT(is(c, k, i), 1.0);
+            PUT(ima(c, k + 1, i), 1.0);
+            PUT(imf(c, k + 1, i), 1.0);
+            r++;
+            PUT(is(c, k, i), 1.0);
+            PUT(ima(c, k + 1, i), c->rho[i]);
+            r++;
+        }
+        if (!(k == 0 && c->skip_node0)) {
+            for (int i = 0; i < n; i++) {
+                if (val != NULL)
+                    moment(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
+                PUT(ima(c, k, i), d[0]);
+                PUT(imf(c, k, i), d[1]);
+            }
+            r++;
+        }
+        if (c->use_mid) {
+            for (int i = 0; i < n; i++) {
+                if (val != NULL) {
+                    double ma, mf;
+                    mid_state(c, x, k, i, &ma, &mf);
+                    moment(c, i, ma, mf, d, dd);
+                    mid_jac(c, k, i, jm);
+                }
+                PUT(ima(c, k, i), d[0] * jm[0][0] + d[1] * jm[1][0]);
+                PUT(imf(c, k, i), d[1] * jm[1][1]);
+                PUT(is(c, k, i), d[0] * jm[0][2] + d[1] * jm[1][2]);
+            }
+            r++;
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        if (val != NULL)
+            moment(c, i, x[ima(c, N, i)], x[imf(c, N, i)], d, dd);
+        PUT(ima(c, N, i), d[0]);
+        PUT(imf(c, N, i), d[1]);
+    }
+#undef PUT
+}
+
+static int cb_jac_structure(void *self, int *row, int *col)
+{
+    jac_walk(self, NULL, row, col, NULL);
+    return 0;
+}
+
+static int cb_jac_values(void *self, const double *x, double *values)
+{
+    jac_walk(self, x, NULL, NULL, values);
+    return 0;
+}
+
+/* Hessian: per interval k < N and muscle i, the lower triangle of the block (Ma_k, Mf_k, s_k)
+ * in the order (Ma,Ma) (Mf,Ma) (Mf,Mf) (s,Ma) (s,Mf) (s,s); at node N the (Ma, Mf) block. */
+static int hess_base(const struct myo_colloc *c, int k, int i)
+{
+    if (k == c->intervals)
+        return c->intervals * c->n * 6 + 3 * i;
+    return (k * c->n + i) * 6;
+}
+
+static int cb_hess_structure(void *self, int *row, int *col)
+{
+    struct myo_colloc *c = self;
+    int n = c->n, N = c->intervals;
+    for (int k = 0; k <= N; k++) {
+        for (int i = 0; i < n; i++) {
+            int e = hess_base(c, k, i);
+            int a = ima(c, k, i), f = imf(c, k, i);
+            row[e] = a, col[e] = a;
+            row[e + 1] = f, col[e + 1] = a;
+            row[e + 2] = f, col[e + 2] = f;
+            if (k < N) {
+                int s = is(c, k, i);
+                row[e + 3] = s, col[e + 3] = a;
+                row[e + 4] = s, col[e + 4] = f;
+                row[e + 5] = s, col[e + 5] = s;
+            }
+        }
+    }
+    return 0;
+}
+
+/* adds the 2x2 (Ma, Mf) second derivative dd (aa, fa, ff) at a node block */
+static void add_node(double *v, double w, const double dd[3])
+{
+    v[0] += w * dd[0];
+    v[1] += w * dd[1];
+    v[2] += w * dd[2];
+}
+
+/* adds J^T H J, H the 2x2 (aa, fa, ff), J the midpoint Jacobian, to the 3x3 block */
+static void add_mid(double *v, double w, const double dd[3], double j[2][3])
+{
+    double hm[2][2] = {{dd[0], dd[1]}, {dd[1], dd[2]}};
+    static const int pr[6] = {0, 1, 1, 2, 2, 2}, pc[6] = {0, 0, 1, 0, 1, 2};
+    for (int e = 0; e < 6; e++) {
+        double sum = 0.0;
+        for (int a = 0; a < 2; a++)
+            for (int b = 0; b < 2; b++)
+                sum += j[a][pr[e]] * hm[a][b] * j[b][pc[e]];
+        v[e] += w * sum;
+    }
+}
+
+static int cb_hess_values(void *self, const double *x, double sigma, const double *lambda,
+                          double *v)
+{
+    struct myo_colloc *c = self;
+    int n = c->n, N = c->intervals;
+    memset(v, 0, sizeof(double) * (size_t)c->nlp.nnz_hess);
+    double d[2], dd[3], jm[2][3];
+    int r = 0;
+    for (int k = 0; k < N; k++) {
+        double h = c->h[k];
+        r += 4 * n;
+        for (int i = 0; i < n; i++) {
+            double *vk = v + hess_base(c, k, i), *vk1 = v + hess_base(c, k + 1, i);
+            integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
+            add_node(vk, sigma * h / 6.0, dd);
+            integrand(c, i, x[ima(c, k + 1, i)], x[imf(c, k + 1, i)], d, dd);
+            add_node(vk1, sigma * h / 6.0, dd);
+            double ma, mf;
+            mid_state(c, x, k, i, &ma, &mf);
+            mid_jac(c, k, i, jm);
+            integrand(c, i, ma, mf, d, dd);
+            add_mid(vk, sigma * 4.0 * h / 6.0, dd, jm);
+            vk[5] += sigma * 2.0 * c->reg * h;
+        }
+        if (!(k == 0 && c->skip_node0)) {
+            for (int i = 0; i < n; i++) {
+                moment(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
+                add_node(v + hess_base(c, k, i), lambda[r], dd);
+            }
+            r++;
+        }
+        if (c->use_mid) {
+            for (int i = 0; i < n; i++) {
+                double ma, mf;
+                mid_state(c, x, k, i, &ma, &mf);
+                mid_jac(c, k, i, jm);
+                moment(c, i, ma, mf, d, dd);
+                add_mid(v + hess_base(c, k, i), lambda[r], dd, jm);
+            }
+            r++;
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        moment(c, i, x[ima(c, N, i)], x[imf(c, N, i)], d, dd);
+        add_node(v + hess_base(c, N, i), lambda[r], dd);
+    }
+    return 0;
+}
+
+enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
+                               struct myo_colloc **out, struct myo_error *err)
+{
+    int n = problem->n_muscles, N = grid->intervals;
+    struct myo_colloc *c = calloc(1, sizeof *c);
+    if (c == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for the transcription");
+    c->problem = problem;
+    c->n = n;
+    c->intervals = N;
+    c->p = problem->objective.exponent;
+    c->kind = problem->objective.kind;
+    c->reg = problem->objective.regularization;
+    c->use_mid = n >= 2;
+    c->mid_band = MYO_COLLOC_MID_BAND;
+    c->skip_node0 = problem->initial_state.kind == MYO_INITIAL_REST;
+    c->h = malloc(sizeof(double) * (size_t)N);
+    c->full = malloc(sizeof(struct myo_hold_map) * (size_t)N * (size_t)n);
+    c->half = malloc(sizeof(struct myo_hold_map) * (size_t)N * (size_t)n);
+    c->demand_node = malloc(sizeof(double) * ((size_t)N + 1));
+    c->demand_mid = malloc(sizeof(double) * (size_t)N);
+    if (c->h == NULL || c->full == NULL || c->half == NULL || c->demand_node == NULL ||
+        c->demand_mid == NULL) {
+        myo_colloc_free(c);
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for a %d-interval transcription",
+                             N);
+    }
+    double dref = myo_model_demand_nm(&problem->load);
+    for (int i = 0; i < n; i++) {
+        const struct myo_muscle *m = &problem->muscles[i];
+        c->gain[i] = myo_model_moment_gain(m) / dref;
+        c->ld[i] = m->fatigue.ld;
+        c->rho[i] = m->fatigue.lr / m->fatigue.ld;
+    }
+    for (int k = 0; k <= N; k++)
+        c->demand_node[k] = myo_demand_at(problem, grid->t[k]) / dref;
+    for (int k = 0; k < N; k++) {
+        c->h[k] = grid->t[k + 1] - grid->t[k];
+        c->demand_mid[k] = myo_demand_at(problem, grid->t[k] + 0.5 * c->h[k]) / dref;
+        for (int i = 0; i < n; i++) {
+            myo_hold_map_compute(&problem->muscles[i].fatigue, c->h[k], &c->full[k * n + i]);
+            myo_hold_map_compute(&problem->muscles[i].fatigue, 0.5 * c->h[k],
+                                 &c->half[k * n + i]);
+        }
+    }
+    c->rows_per_interval = 4 * n + (c->use_mid ? 1 : 0) + 1;
+    c->nlp.n = 3 * n * N + 2 * n;
+    c->nlp.m = N * c->rows_per_interval + 1 - (c->skip_node0 ? 1 : 0);
+    c->nlp.nnz_jac = N * (12 * n + 2 * n + (c->use_mid ? 3 * n : 0)) -
+                     (c->skip_node0 ? 2 * n : 0) + 2 * n;
+    c->nlp.nnz_hess = N * n * 6 + 3 * n;
+    c->nlp.self = c;
+    c->nlp.bounds = cb_bounds;
+    c->nlp.eval_f = cb_f;
+    c->nlp.eval_grad_f = cb_grad_f;
+    c->nlp.eval_g = cb_g;
+    c->nlp.jac_structure = cb_jac_structure;
+    c->nlp.jac_values = cb_jac_values;
+    c->nlp.hess_structure = cb_hess_structure;
+    c->nlp.hess_values = cb_hess_values;
+    *out = c;
+    return MYO_OK;
+}
+
+void myo_colloc_free(struct myo_colloc *c)
+{
+    if (c == NULL)
+        return;
+    free(c->h);
+    free(c->full);
+    free(c->half);
+    free(c->demand_node);
+    free(c->demand_mid);
+    free(c);
+}
+
+const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *c)
+{
+    return &c->nlp;
+}
+
+void myo_colloc_pack(const struct myo_colloc *c, const struct myo_traj *traj, double *x)
+{
+    int n = c->n;
+    for (int k = 0; k <= c->intervals; k++) {
+        for (int i = 0; i < n; i++) {
+            x[ima(c, k, i)] = traj->ma[k * n + i];
+            x[imf(c, k, i)] = traj->mf[k * n + i];
+            if (k < c->intervals)
+                x[is(c, k, i)] = traj->drive[k * n + i] / c->ld[i];
+        }
+    }
+}
+
+void myo_colloc_unpack(const struct myo_colloc *c, const double *x, struct myo_traj *traj)
+{
+    int n = c->n;
+    for (int k = 0; k <= c->intervals; k++) {
+        for (int i = 0; i < n; i++) {
+            traj->ma[k * n + i] = x[ima(c, k, i)];
+            traj->mf[k * n + i] = x[imf(c, k, i)];
+            if (k < c->intervals)
+                traj->drive[k * n + i] = x[is(c, k, i)] * c->ld[i];
+        }
+    }
+}

@@ -1,1 +1,248 @@
-/* src/core/nlp.c — to be written in this change. */
+/* src/core/nlp.c — the Ipopt adapter: the only file that includes Ipopt (see nlp.h).
+ *
+ * DESIGN: owns one IpoptProblem for the duration of myo_nlp_solve() and nothing after it. The
+ * options are fixed here so that no ./ipopt.opt or environment can change a solve: no option
+ * file, no banner, no printing. Ipopt 3.11.9 has no wall-clock limit, so the deadline is
+ * checked in the intermediate callback, which also carries progress and cancellation.
+ */
+#include "nlp.h"
+
+#include <IpStdCInterface.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+struct adapter {
+    const struct myo_nlp *nlp;
+    const struct myo_nlp_settings *settings;
+    int last_iteration;
+    bool timed_out;
+    bool cancelled;
+    bool callback_failed;
+};
+
+double myo_nlp_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static Bool cb_f(Index n, Number *x, Bool new_x, Number *f, UserDataPtr user)
+{
+    struct adapter *a = user;
+    int rc = a->nlp->eval_f(a->nlp->self, x, f);
+    if (rc < 0)
+        a->callback_failed = true;
+    return rc == 0;
+}
+
+static Bool cb_grad_f(Index n, Number *x, Bool new_x, Number *grad, UserDataPtr user)
+{
+    struct adapter *a = user;
+    int rc = a->nlp->eval_grad_f(a->nlp->self, x, grad);
+    if (rc < 0)
+        a->callback_failed = true;
+    return rc == 0;
+}
+
+static Bool cb_g(Index n, Number *x, Bool new_x, Index m, Number *g, UserDataPtr user)
+{
+    struct adapter *a = user;
+    int rc = a->nlp->eval_g(a->nlp->self, x, g);
+    if (rc < 0)
+        a->callback_failed = true;
+    return rc == 0;
+}
+
+static Bool cb_jac(Index n, Number *x, Bool new_x, Index m, Index nele, Index *row, Index *col,
+                   Number *values, UserDataPtr user)
+{
+    struct adapter *a = user;
+    int rc = values == NULL ? a->nlp->jac_structure(a->nlp->self, row, col)
+                            : a->nlp->jac_values(a->nlp->self, x, values);
+    if (rc < 0)
+        a->callback_failed = true;
+    return rc == 0;
+}
+
+static Bool cb_hess(Index n, Number *x, Bool new_x, Number obj_factor, Index m, Number *lambda,
+                    Bool new_lambda, Index nele, Index *row, Index *col, Number *values,
+                    UserDataPtr user)
+{
+    struct adapter *a = user;
+    int rc = values == NULL ? a->nlp->hess_structure(a->nlp->self, row, col)
+                            : a->nlp->hess_values(a->nlp->self, x, obj_factor, lambda, values);
+    if (rc < 0)
+        a->callback_failed = true;
+    return rc == 0;
+}
+
+static Bool cb_intermediate(Index alg_mod, Index iter, Number obj, Number inf_pr, Number inf_du,
+                            Number mu, Number d_norm, Number reg, Number alpha_du,
+                            Number alpha_pr, Index ls_trials, UserDataPtr user)
+{
+    struct adapter *a = user;
+    const struct myo_nlp_settings *s = a->settings;
+    a->last_iteration = iter;
+    double now = myo_nlp_now();
+    if (s->hooks != NULL && s->hooks->progress != NULL) {
+        struct myo_progress p = {
+            .iteration = s->iteration_offset + iter,
+            .pass = s->pass,
+            .objective = obj,
+            .inf_pr = inf_pr,
+            .inf_du = inf_du,
+            .elapsed_s = now - s->start_s,
+        };
+        if (s->hooks->progress(&p, s->hooks->user) != 0) {
+            a->cancelled = true;
+            return FALSE;
+        }
+    }
+    if (s->deadline_s > 0 && now > s->deadline_s) {
+        a->timed_out = true;
+        return FALSE;
+    }
+    return TRUE;
+}
+
+static void set_str(IpoptProblem p, const char *key, const char *val)
+{
+    /* the 3.11 C interface takes char *, it does not modify them */
+    AddIpoptStrOption(p, (char *)key, (char *)val);
+}
+
+static enum myo_outcome map_status(enum ApplicationReturnStatus st, const struct adapter *a,
+                                   const char **why)
+{
+    switch (st) {
+    case Solve_Succeeded:
+        *why = "converged to the requested tolerance";
+        return MYO_OUTCOME_OPTIMAL;
+    case Solved_To_Acceptable_Level:
+        *why = "converged to Ipopt's acceptable tolerance";
+        return MYO_OUTCOME_ACCEPTABLE;
+    case Infeasible_Problem_Detected:
+        *why = "Ipopt converged to a point of locally minimal infeasibility";
+        return MYO_OUTCOME_INFEASIBLE;
+    case User_Requested_Stop:
+        if (a->cancelled) {
+            *why = "cancelled by the caller";
+            return MYO_OUTCOME_CANCELLED;
+        }
+        *why = "the time limit was reached";
+        return MYO_OUTCOME_TIME_LIMIT;
+    case Maximum_Iterations_Exceeded:
+        *why = "the iteration limit was reached";
+        return MYO_OUTCOME_ITERATION_LIMIT;
+    case Maximum_CpuTime_Exceeded:
+        *why = "the time limit was reached";
+        return MYO_OUTCOME_TIME_LIMIT;
+    case Restoration_Failed:
+        *why = "Ipopt's restoration phase failed (likely infeasible)";
+        return MYO_OUTCOME_INFEASIBLE;
+    case Search_Direction_Becomes_Too_Small:
+        *why = "the search direction became too small";
+        return MYO_OUTCOME_ACCEPTABLE;
+    case Diverging_Iterates:
+        *why = "the iterates diverged";
+        return MYO_OUTCOME_ERROR;
+    case Insufficient_Memory:
+        *why = "Ipopt ran out of memory";
+        return MYO_OUTCOME_ERROR;
+    default:
+        *why = a->callback_failed ? "a model evaluation failed" : "Ipopt failed internally";
+        return MYO_OUTCOME_ERROR;
+    }
+}
+
+enum myo_status myo_nlp_solve(const struct myo_nlp *nlp, const struct myo_nlp_settings *settings,
+                              double *x, struct myo_nlp_report *report, struct myo_error *err)
+{
+    enum myo_status rc = MYO_OK;
+    IpoptProblem ip = NULL;
+    double *buf = malloc(sizeof(double) * (2 * (size_t)nlp->n + 3 * (size_t)nlp->m + 1));
+    if (buf == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for the optimizer's bounds");
+    double *x_l = buf, *x_u = x_l + nlp->n, *g_l = x_u + nlp->n, *g_u = g_l + nlp->m;
+    double *g = g_u + nlp->m;
+    if (nlp->bounds(nlp->self, x_l, x_u, g_l, g_u) != 0) {
+        rc = myo_error_set(err, MYO_E_INTERNAL, "", "the transcription's bounds failed");
+        goto fail;
+    }
+    ip = CreateIpoptProblem(nlp->n, x_l, x_u, nlp->m, g_l, g_u, nlp->nnz_jac, nlp->nnz_hess, 0,
+                            cb_f, cb_g, cb_grad_f, cb_jac, cb_hess);
+    if (ip == NULL) {
+        rc = myo_error_set(err, MYO_E_SOLVER, "", "Ipopt rejected the problem definition");
+        goto fail;
+    }
+    set_str(ip, "option_file_name", "");
+    set_str(ip, "sb", "yes");
+    AddIpoptIntOption(ip, "print_level", settings->derivative_check ? 5 : 0);
+    AddIpoptNumOption(ip, "tol", settings->tolerance);
+    AddIpoptIntOption(ip, "max_iter", settings->max_iterations);
+    AddIpoptNumOption(ip, "obj_scaling_factor", settings->obj_scaling);
+    /* measured on the paper scenario (docs/performance.md): the monotone barrier needs the
+     * fewest iterations here; SCOTCH ordering and MUMPS without scaling or its 1000 % memory
+     * reserve make each factorization 3-4x cheaper */
+    set_str(ip, "mu_strategy", "monotone");
+    set_str(ip, "linear_solver", "mumps");
+    AddIpoptIntOption(ip, "mumps_mem_percent", 10);
+    AddIpoptIntOption(ip, "mumps_scaling", 0);
+    AddIpoptIntOption(ip, "mumps_permuting_scaling", 0);
+    AddIpoptIntOption(ip, "mumps_pivot_order", 3);
+    set_str(ip, "hessian_approximation", "exact");
+    AddIpoptNumOption(ip, "bound_relax_factor", 0.0);
+    if (settings->warm_start) {
+        /* a refinement pass starts next to the previous optimum: start with a small barrier
+         * and do not push the iterate far from it */
+        AddIpoptNumOption(ip, "mu_init", 1e-5);
+        AddIpoptNumOption(ip, "bound_push", 1e-8);
+        AddIpoptNumOption(ip, "bound_frac", 1e-8);
+    }
+    if (settings->derivative_check) {
+        set_str(ip, "derivative_test", "second-order");
+        AddIpoptNumOption(ip, "derivative_test_tol", 1e-5);
+        set_str(ip, "derivative_test_print_all", "no");
+        /* the checker otherwise evaluates at random points up to 10 away: unphysical states
+         * whose huge objective drowns the finite differences in round-off */
+        AddIpoptNumOption(ip, "point_perturbation_radius", 0.0);
+    }
+    SetIntermediateCallback(ip, cb_intermediate);
+    struct adapter a = {.nlp = nlp, .settings = settings, .last_iteration = 0};
+    double obj = NAN;
+    enum ApplicationReturnStatus st = IpoptSolve(ip, x, g, &obj, NULL, NULL, NULL, &a);
+
+    const char *why = "";
+    memset(report, 0, sizeof *report);
+    report->outcome = map_status(st, &a, &why);
+    report->iterations = a.last_iteration;
+    snprintf(report->message, sizeof report->message, "%s (Ipopt status %d)", why, (int)st);
+    /* the objective and violation of the point we return, recomputed: Ipopt reports scaled */
+    if (nlp->eval_f(nlp->self, x, &obj) != 0 || nlp->eval_g(nlp->self, x, g) != 0) {
+        report->objective = NAN;
+        report->constraint_violation = INFINITY;
+    } else {
+        double viol = 0.0;
+        for (int j = 0; j < nlp->m; j++) {
+            double v = fmax(g_l[j] - g[j], g[j] - g_u[j]);
+            if (v > viol)
+                viol = v;
+        }
+        for (int j = 0; j < nlp->n; j++) {
+            double v = fmax(x_l[j] - x[j], x[j] - x_u[j]);
+            if (v > viol)
+                viol = v;
+        }
+        report->objective = obj;
+        report->constraint_violation = viol;
+    }
+fail:
+    if (ip != NULL)
+        FreeIpoptProblem(ip);
+    free(buf);
+    return rc;
+}

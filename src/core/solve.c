@@ -1,1 +1,244 @@
-/* src/core/solve.c — to be written in this change. */
+/* src/core/solve.c — myo_solve(): validate, transcribe, optimize, verify, refine.
+ *
+ * DESIGN: the orchestration of one solve and the owner of its temporaries (trajectories,
+ * transcription, NLP vectors), all freed before returning. The order is always: validate; the
+ * static strategy on the grid (the `static_activation` answer, and the initial guess and a
+ * feasibility bound for the dynamic objectives); the NLP; sampling into the result; the exact
+ * re-simulation; where it finds the moment off by more than the refinement threshold, the
+ * offending intervals are split and the NLP solved again from the previous solution.
+ */
+#include "myoshare/solve.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "collocation.h"
+#include "model.h"
+#include "nlp.h"
+#include "static_opt.h"
+#include "trajectory.h"
+#include "verify.h"
+
+#define REFINE_THRESHOLD 0.002 /* relative moment error that makes an interval split */
+#define REFINE_PASSES_MAX 3
+#define VERIFY_CHECKS 3
+
+static void report_set(struct myo_solver_report *r, enum myo_outcome st, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static void report_set(struct myo_solver_report *r, enum myo_outcome st, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    r->status = st;
+    vsnprintf(r->message, sizeof r->message, fmt, ap);
+    va_end(ap);
+}
+
+/* Splits every interval whose error exceeds the threshold into two, carrying the solution:
+ * the new node's state is the exact state at the midpoint under the same held drive. */
+static enum myo_status refine(const struct myo_problem *problem, const struct myo_traj *old,
+                              const double *interval_error, struct myo_traj *out, int *split,
+                              struct myo_error *err)
+{
+    int n = old->n, N = old->intervals, extra = 0;
+    for (int k = 0; k < N; k++)
+        if (interval_error[k] > REFINE_THRESHOLD)
+            extra++;
+    *split = extra;
+    enum myo_status rc = myo_traj_init(out, n, N + extra, err);
+    if (rc != MYO_OK)
+        return rc;
+    int j = 0;
+    for (int k = 0; k <= N; k++) {
+        out->t[j] = old->t[k];
+        for (int i = 0; i < n; i++) {
+            out->ma[j * n + i] = old->ma[k * n + i];
+            out->mf[j * n + i] = old->mf[k * n + i];
+            if (k < N)
+                out->drive[j * n + i] = old->drive[k * n + i];
+        }
+        j++;
+        if (k < N && interval_error[k] > REFINE_THRESHOLD) {
+            double tm = 0.5 * (old->t[k] + old->t[k + 1]);
+            out->t[j] = tm;
+            for (int i = 0; i < n; i++) {
+                myo_traj_state(old, problem->muscles, k, tm, i, &out->ma[j * n + i],
+                               &out->mf[j * n + i]);
+                out->drive[j * n + i] = old->drive[k * n + i];
+            }
+            j++;
+        }
+    }
+    return MYO_OK;
+}
+
+static int demand_unreachable(const struct myo_problem *problem, double *capacity)
+{
+    double cap = 0.0;
+    for (int i = 0; i < problem->n_muscles; i++) {
+        const struct myo_muscle *m = &problem->muscles[i];
+        cap += myo_model_moment_gain(m) * myo_model_activation(&m->recruitment, 1.0, NULL, NULL);
+    }
+    *capacity = cap;
+    return cap < myo_model_demand_nm(&problem->load);
+}
+
+/* One NLP solve of the collocation transcription on traj's grid, from traj, into traj. */
+static enum myo_status solve_colloc(const struct myo_problem *problem, struct myo_traj *traj,
+                                    struct myo_nlp_settings *settings,
+                                    struct myo_nlp_report *report, struct myo_solver_report *sr,
+                                    struct myo_error *err)
+{
+    struct myo_colloc *colloc = NULL;
+    double *x = NULL;
+    enum myo_status rc = myo_colloc_new(problem, traj, &colloc, err);
+    if (rc != MYO_OK)
+        return rc;
+    const struct myo_nlp *nlp = myo_colloc_nlp(colloc);
+    x = malloc(sizeof(double) * (size_t)nlp->n);
+    if (x == NULL) {
+        rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for %d variables", nlp->n);
+        goto done;
+    }
+    myo_colloc_pack(colloc, traj, x);
+    double f0 = 0.0;
+    nlp->eval_f(nlp->self, x, &f0);
+    /* the objective's natural size differs by orders of magnitude between objectives and
+     * horizons (int Mf^3 is ~1e-1 and its gradients ~1e-4): scale it to about one */
+    settings->obj_scaling = f0 > 1e-12 ? 1.0 / f0 : 1.0;
+    rc = myo_nlp_solve(nlp, settings, x, report, err);
+    if (rc != MYO_OK)
+        goto done;
+    myo_colloc_unpack(colloc, x, traj);
+    sr->variables = nlp->n;
+    sr->constraints = nlp->m;
+done:
+    free(x);
+    myo_colloc_free(colloc);
+    return rc;
+}
+
+enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
+                          struct myo_result *result, struct myo_error *err)
+{
+    struct myo_error_list errors;
+    memset(&errors, 0, sizeof errors);
+    myo_result_init(result);
+    enum myo_status rc = myo_problem_validate(problem, NULL, &errors);
+    if (rc != MYO_OK) {
+        if (err != NULL)
+            *err = errors.items[0];
+        return rc;
+    }
+    double start = myo_nlp_now();
+    struct myo_traj traj, next;
+    memset(&next, 0, sizeof next);
+    double *interval_error = NULL;
+    rc = myo_traj_init(&traj, problem->n_muscles, problem->discretization.intervals, err);
+    if (rc != MYO_OK)
+        return rc;
+    myo_traj_uniform_grid(&traj, problem->horizon_s);
+
+    struct myo_solver_report *sr = &result->solver;
+    double endurance = -1.0, capacity = 0.0;
+    myo_static_strategy(problem, &traj, &endurance);
+    sr->method = "collocation";
+
+    if (demand_unreachable(problem, &capacity)) {
+        sr->method = "static";
+        report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                   "the muscles can produce at most %.4g N m when fresh; the load needs %.4g N m",
+                   capacity, myo_model_demand_nm(&problem->load));
+    } else if (problem->objective.kind == MYO_OBJECTIVE_STATIC) {
+        sr->method = "static";
+        if (endurance >= 0.0)
+            report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                       "the instant-by-instant strategy cannot produce the moment after %.4g s",
+                       endurance);
+        else
+            report_set(sr, MYO_OUTCOME_OPTIMAL,
+                       "the static problem (eq. 9) was solved at every node");
+    } else {
+        struct myo_nlp_settings settings = {
+            .tolerance = problem->solver.tolerance,
+            .max_iterations = problem->solver.max_iterations,
+            .deadline_s = start + problem->solver.time_limit_s,
+            .derivative_check = problem->solver.derivative_check,
+            .hooks = hooks,
+            .start_s = start,
+        };
+        struct myo_nlp_report nr;
+        for (int pass = 0;; pass++) {
+            settings.pass = pass;
+            settings.iteration_offset = sr->iterations;
+            settings.warm_start = pass > 0;
+            settings.max_iterations = problem->solver.max_iterations - sr->iterations;
+            rc = solve_colloc(problem, &traj, &settings, &nr, sr, err);
+            if (rc != MYO_OK)
+                goto fail;
+            sr->iterations += nr.iterations;
+            sr->objective = nr.objective;
+            sr->constraint_violation = nr.constraint_violation;
+            report_set(sr, nr.outcome, "%s", nr.message);
+            if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
+                break;
+            if (pass >= REFINE_PASSES_MAX || settings.max_iterations <= 0)
+                break;
+            free(interval_error);
+            interval_error = malloc(sizeof(double) * (size_t)traj.intervals);
+            if (interval_error == NULL) {
+                rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for the verification");
+                goto fail;
+            }
+            rc = myo_verify(problem, &traj, VERIFY_CHECKS, &result->verification,
+                            interval_error, err);
+            if (rc != MYO_OK)
+                goto fail;
+            int split = 0;
+            rc = refine(problem, &traj, interval_error, &next, &split, err);
+            if (rc != MYO_OK)
+                goto fail;
+            if (split == 0) {
+                myo_traj_deinit(&next);
+                break;
+            }
+            myo_traj_deinit(&traj);
+            traj = next;
+            memset(&next, 0, sizeof next);
+            sr->refinements++;
+        }
+        /* the objective without the regularization, as the request defines it */
+    }
+    sr->intervals = traj.intervals;
+    rc = myo_traj_fill_result(&traj, problem, result, err);
+    if (rc != MYO_OK)
+        goto fail;
+    if (problem->objective.kind != MYO_OBJECTIVE_STATIC && sr->method[0] != 's') {
+        sr->objective = problem->objective.kind == MYO_OBJECTIVE_FATIGUE
+                            ? result->indices.fatigue_s
+                            : result->indices.activation_s;
+    } else {
+        sr->objective = result->indices.activation_s;
+    }
+    if (endurance >= 0.0 && sr->method[0] == 's') {
+        result->endurance_reached = true;
+        result->endurance_s = endurance;
+    }
+    rc = myo_verify(problem, &traj, VERIFY_CHECKS, &result->verification, NULL, err);
+    if (rc != MYO_OK)
+        goto fail;
+    sr->wall_time_s = myo_nlp_now() - start;
+    free(interval_error);
+    myo_traj_deinit(&traj);
+    return MYO_OK;
+fail:
+    free(interval_error);
+    myo_traj_deinit(&traj);
+    myo_traj_deinit(&next);
+    myo_result_deinit(result);
+    return rc;
+}

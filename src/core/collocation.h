@@ -1,0 +1,43 @@
+/* src/core/collocation.h — the default transcription: exact hold discretization.
+ *
+ * DESIGN: the unknowns are the fibre states (Ma, Mf) of every muscle at every node and the
+ * drive C of eq. (7) of every muscle over every interval, scaled as s = C / Ld. With C held,
+ * eqs. (4)-(6) integrate in closed form, so the dynamics rows are linear and exact: no
+ * discretization error between nodes. The non-smooth eq. (7) disappears: every value of C in
+ * [-Lr Ma, Ld Mr] is produced by exactly one excitation u in [0, 1 - Mf], namely
+ * u = Ma + C / L, so the branches of eq. (7) become the linear path constraints
+ * -Lr/Ld Ma <= s <= 1 - Ma - Mf, enforced at the end of every interval (where they bind: Mr
+ * falls while C > 0 and Ma falls while C < 0). The moment balance eq. (14) is an equality at
+ * every node; with two or more muscles the moment at every interval midpoint (whose state is
+ * again linear in the unknowns) must stay within MYO_COLLOC_MID_BAND of the demand. Between
+ * nodes the moment is close to a parabola in t, so that band bounds the continuous-time error
+ * where the muscles switch; an equality there would be nearly dependent on the node rows
+ * (it would force sum_i gain_i a''(Ma_i) C_i^2 = 0) and make the KKT system degenerate.
+ * Objectives use Simpson's rule on node and midpoint states. Built once per grid; evaluation
+ * callbacks do not allocate.
+ */
+#ifndef MYO_CORE_COLLOCATION_H
+#define MYO_CORE_COLLOCATION_H
+
+/* relative half-width of the band on the midpoint moment */
+#define MYO_COLLOC_MID_BAND 0.002
+
+#include "myoshare/problem.h"
+#include "nlp.h"
+#include "trajectory.h"
+
+struct myo_colloc;
+
+/** Builds the transcription on traj's grid (traj->t; traj is only read). problem is borrowed
+ *  and must outlive the transcription. */
+enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
+                               struct myo_colloc **out, struct myo_error *err);
+void myo_colloc_free(struct myo_colloc *colloc);
+
+const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *colloc);
+
+/** Trajectory (on the same grid) to NLP variables, and back. */
+void myo_colloc_pack(const struct myo_colloc *colloc, const struct myo_traj *traj, double *x);
+void myo_colloc_unpack(const struct myo_colloc *colloc, const double *x, struct myo_traj *traj);
+
+#endif

@@ -1,0 +1,64 @@
+/* src/core/nlp.h — a transcription as a plain NLP, and the one adapter that hands it to Ipopt.
+ *
+ * DESIGN: a transcription (collocation.c, fourier.c) fills a struct myo_nlp with its dimensions
+ * and callbacks; it knows nothing of Ipopt. nlp.c is the only file that includes Ipopt's
+ * header: it maps the callbacks, runs IpoptSolve, enforces the deadline and the progress/cancel
+ * hook in Ipopt's intermediate callback, and reports how the solve ended. Callbacks follow the
+ * SUNDIALS convention (0 ok, > 0 recoverable, < 0 fatal) and must not allocate: everything they
+ * need is sized when the transcription is built. One solve per process at a time (MUMPS).
+ */
+#ifndef MYO_CORE_NLP_H
+#define MYO_CORE_NLP_H
+
+#include <stdbool.h>
+
+#include "myoshare/result.h"
+#include "myoshare/solve.h"
+
+struct myo_nlp {
+    int n;        /* variables */
+    int m;        /* constraints */
+    int nnz_jac;  /* constraint Jacobian nonzeros */
+    int nnz_hess; /* lower-triangle Hessian-of-the-Lagrangian nonzeros */
+    void *self;
+    int (*bounds)(void *self, double *x_l, double *x_u, double *g_l, double *g_u);
+    int (*eval_f)(void *self, const double *x, double *f);
+    int (*eval_grad_f)(void *self, const double *x, double *grad);
+    int (*eval_g)(void *self, const double *x, double *g);
+    int (*jac_structure)(void *self, int *row, int *col);
+    int (*jac_values)(void *self, const double *x, double *values);
+    int (*hess_structure)(void *self, int *row, int *col);
+    int (*hess_values)(void *self, const double *x, double obj_factor, const double *lambda,
+                       double *values);
+};
+
+struct myo_nlp_settings {
+    double tolerance;
+    int max_iterations;
+    double deadline_s;     /* absolute, on the clock of myo_nlp_now() */
+    double obj_scaling;    /* Ipopt obj_scaling_factor */
+    bool derivative_check; /* Ipopt's second-order derivative checker */
+    const struct myo_solve_hooks *hooks;
+    int pass;              /* reported in progress records */
+    int iteration_offset;  /* added to reported iteration numbers */
+    double start_s;        /* solve start, for elapsed_s */
+    bool warm_start;       /* x0 holds a good point: use Ipopt's warm-start options */
+};
+
+struct myo_nlp_report {
+    enum myo_outcome outcome;
+    int iterations;
+    double objective;
+    double constraint_violation; /* max over rows of the bound violation at x */
+    char message[MYO_ERROR_MESSAGE_MAX];
+};
+
+/** Monotonic clock in seconds. */
+double myo_nlp_now(void);
+
+/** Solves from x (n values, overwritten with the final point). Returns MYO_OK when Ipopt ran
+ *  (whatever the outcome, in report), a negative code when it could not be set up. */
+enum myo_status myo_nlp_solve(const struct myo_nlp *nlp, const struct myo_nlp_settings *settings,
+                              double *x, struct myo_nlp_report *report, struct myo_error *err);
+
+#endif

@@ -1,0 +1,64 @@
+/* src/core/trajectory.h — the solution as a continuous-time signal, and its exact dynamics.
+ *
+ * DESIGN: every strategy (optimized or static) is represented the same way: a grid t_0..t_N,
+ * the fibre states (Ma, Mf) of each muscle at the nodes, and the drive C of eq. (7) held
+ * constant over each interval. With C held, eqs. (4)-(6) are linear with constant input and
+ * are integrated in closed form (myo_hold_map), so the states between nodes are known exactly
+ * and the excitation that produces them is u(t) = Ma(t) + C/L, with L = Ld when C >= 0 and Lr
+ * when C < 0 (eq. 7 solved for u). This module samples that signal onto the output grid and
+ * computes the Table 2 indices; it owns the arrays of a struct myo_traj and nothing else.
+ */
+#ifndef MYO_CORE_TRAJECTORY_H
+#define MYO_CORE_TRAJECTORY_H
+
+#include "myoshare/problem.h"
+#include "myoshare/result.h"
+
+/** Exact one-step map of eqs. (4)-(6) with the drive c (1/s) held over a step of length h:
+ *  Ma(h) = aa Ma + ac c;  Mf(h) = fa Ma + ff Mf + fc c. */
+struct myo_hold_map {
+    double aa, ac, fa, ff, fc;
+};
+
+void myo_hold_map_compute(const struct myo_fatigue_params *p, double h, struct myo_hold_map *map);
+
+struct myo_traj {
+    int n;         /* muscles */
+    int intervals; /* N */
+    double *t;     /* N + 1 nodes */
+    double *ma;    /* (N + 1) * n, node-major: ma[k * n + i] */
+    double *mf;    /* (N + 1) * n */
+    double *drive; /* N * n: C in 1/s held over interval k */
+};
+
+enum myo_status myo_traj_init(struct myo_traj *traj, int n, int intervals, struct myo_error *err);
+void myo_traj_deinit(struct myo_traj *traj);
+
+/** Uniform grid over [0, horizon]. */
+void myo_traj_uniform_grid(struct myo_traj *traj, double horizon_s);
+
+/** Interval k with t in [t_k, t_k+1) (the last interval for t >= t_N). */
+int myo_traj_segment(const struct myo_traj *traj, double t);
+
+/** Exact state of muscle i at time t within interval k. */
+void myo_traj_state(const struct myo_traj *traj, const struct myo_muscle *muscles, int k,
+                    double t, int i, double *ma, double *mf);
+
+/** The excitation u_i(t) within interval k, clamped to [0, 1]. */
+double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle *muscles, int k,
+                           double t, int i);
+
+/** The demanded moment at time t (the ramp of an initial rest, then w d sin theta), N m. */
+double myo_demand_at(const struct myo_problem *problem, double t);
+
+/** Samples the trajectory onto the output grid and fills time_s, the muscle series, the moment
+ *  residual, the indices and demand_nm of result (allocating its arrays). */
+enum myo_status myo_traj_fill_result(const struct myo_traj *traj,
+                                     const struct myo_problem *problem, struct myo_result *result,
+                                     struct myo_error *err);
+
+/** Output sample times for a problem: count, and (when times != NULL) the values. */
+int myo_output_times(const struct myo_problem *problem, const struct myo_traj *traj,
+                     double *times);
+
+#endif

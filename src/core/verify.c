@@ -1,0 +1,102 @@
+/* src/core/verify.c — the exact re-simulation check (see verify.h).
+ *
+ * DESIGN: independent of the transcription on purpose. The only things taken from the solution
+ * are the excitation signals u_i(t) (as a clinician would apply them) and the initial state;
+ * the states are integrated again by simulate.c, with the three branches of eq. (7) and Mr
+ * integrated as its own state.
+ */
+#include "verify.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "model.h"
+#include "simulate.h"
+
+struct excitation_ctx {
+    const struct myo_traj *traj;
+    const struct myo_muscle *muscles;
+};
+
+static int excitation(int segment, double t, double *u, void *user)
+{
+    const struct excitation_ctx *ctx = user;
+    for (int i = 0; i < ctx->traj->n; i++)
+        u[i] = myo_traj_excitation(ctx->traj, ctx->muscles, segment, t, i);
+    return 0;
+}
+
+enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_traj *traj,
+                           int checks_per_interval, struct myo_verification *out,
+                           double *interval_error, struct myo_error *err)
+{
+    int n = traj->n, N = traj->intervals, per = checks_per_interval + 1;
+    int n_out = N * per + 1;
+    enum myo_status rc = MYO_OK;
+    double *out_t = malloc(sizeof(double) * (size_t)n_out);
+    double *out_x = malloc(sizeof(double) * (size_t)n_out * 3 * (size_t)n);
+    double *x0 = malloc(sizeof(double) * 3 * (size_t)n);
+    if (out_t == NULL || out_x == NULL || x0 == NULL) {
+        rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for the verification");
+        goto done;
+    }
+    for (int k = 0; k < N; k++)
+        for (int q = 0; q < per; q++)
+            out_t[k * per + q] = traj->t[k] + (traj->t[k + 1] - traj->t[k]) * q / per;
+    out_t[n_out - 1] = traj->t[N];
+    for (int i = 0; i < n; i++) {
+        x0[3 * i] = traj->ma[i];
+        x0[3 * i + 1] = 1.0 - traj->ma[i] - traj->mf[i];
+        x0[3 * i + 2] = traj->mf[i];
+    }
+    struct excitation_ctx ctx = {traj, problem->muscles};
+    struct myo_sim_stats stats;
+    memset(&stats, 0, sizeof stats);
+    rc = myo_simulate(problem->muscles, n, traj->t, N, excitation, &ctx, x0, out_t, n_out, out_x,
+                      NULL, &stats, err);
+    if (rc != MYO_OK)
+        goto done;
+
+    memset(out, 0, sizeof *out);
+    out->settle_s = problem->initial_state.kind == MYO_INITIAL_REST ? 1.0 : 0.0;
+    out->steps = (int)stats.steps;
+    out->regime_switches = (int)stats.regime_switches;
+    out->max_partition_error = stats.max_partition_error;
+    double dfull = myo_model_demand_nm(&problem->load);
+    if (interval_error != NULL)
+        memset(interval_error, 0, sizeof(double) * (size_t)N);
+    for (int j = 0; j < n_out; j++) {
+        double t = out_t[j];
+        int k = j == n_out - 1 ? N - 1 : j / per;
+        double moment = 0.0;
+        for (int i = 0; i < n; i++) {
+            const double *xs = out_x + (size_t)j * 3 * n + 3 * i;
+            double ma, mf;
+            myo_traj_state(traj, problem->muscles, k, t, i, &ma, &mf);
+            double e = fmax(fabs(xs[0] - ma), fabs(xs[2] - mf));
+            e = fmax(e, fabs(xs[1] - (1.0 - ma - mf)));
+            if (e > out->max_state_error)
+                out->max_state_error = e;
+            moment += myo_model_force(&problem->muscles[i], xs[0], xs[2]) *
+                      problem->muscles[i].moment_arm_m;
+        }
+        double res = fabs(moment - myo_demand_at(problem, t));
+        if (interval_error != NULL && res / dfull > interval_error[k])
+            interval_error[k] = res / dfull;
+        if (t >= out->settle_s && res > out->max_moment_residual_nm)
+            out->max_moment_residual_nm = res;
+    }
+    out->max_relative_moment_error = out->max_moment_residual_nm / dfull;
+    out->passed = out->max_relative_moment_error <= 0.01 && out->max_state_error <= 1e-3;
+    snprintf(out->message, sizeof out->message,
+             "%s: re-simulated moment within %.3g%% of the demand after %g s, states within %.2g",
+             out->passed ? "passed" : "FAILED", 100.0 * out->max_relative_moment_error,
+             out->settle_s, out->max_state_error);
+done:
+    free(out_t);
+    free(out_x);
+    free(x0);
+    return rc;
+}

@@ -1,0 +1,17 @@
+/* src/core/verify.h — re-simulation of a returned strategy with the exact model. */
+#ifndef MYO_CORE_VERIFY_H
+#define MYO_CORE_VERIFY_H
+
+#include "myoshare/result.h"
+#include "trajectory.h"
+
+/** Re-simulates the excitations of traj with the exact piecewise model of eqs. (4)-(7)
+ *  (simulate.c: adaptive, regime switches located) from traj's initial state, and compares
+ *  states and moment with traj at the nodes and `checks_per_interval` interior points of every
+ *  interval. Fills result->verification. When interval_error is not NULL it receives, per
+ *  interval, the largest relative moment error of the re-simulation there (for refinement). */
+enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_traj *traj,
+                           int checks_per_interval, struct myo_verification *out,
+                           double *interval_error, struct myo_error *err);
+
+#endif

@@ -1,0 +1,192 @@
+/* tests/unit/test_collocation.c — the exact hold transcription: its first and second
+ * derivatives against central finite differences, and its dynamics rows against the closed-form
+ * solution of eqs. (4)-(6) integrated independently (fine RK4). */
+#include <string.h>
+
+#include "check.h"
+#include "core/collocation.h"
+#include "core/model.h"
+#include "core/static_opt.h"
+#include "core/trajectory.h"
+
+static double rnd(unsigned *s)
+{
+    *s = *s * 1103515245u + 12345u;
+    return (double)((*s >> 8) & 0xffff) / 65536.0;
+}
+
+static void setup(struct myo_problem *p, enum myo_objective_kind kind, enum myo_initial_kind init,
+                  int intervals, double lr)
+{
+    myo_problem_default(p);
+    myo_preset_apply(myo_preset_find("elbow-flexors"), p);
+    p->objective.kind = kind;
+    p->objective.regularization = 1e-3;
+    p->horizon_s = 5.0;
+    p->discretization.intervals = intervals;
+    p->initial_state.kind = init;
+    for (int i = 0; i < p->n_muscles; i++)
+        p->muscles[i].fatigue.lr = lr;
+    p->muscles[2].recruitment.order = MYO_RECRUIT_REVERSE;
+}
+
+/* Compares gradient, Jacobian and Hessian of the Lagrangian with central differences at a
+ * random interior point. */
+static void check_derivatives(const struct myo_problem *p)
+{
+    struct myo_traj grid;
+    CHECK(myo_traj_init(&grid, p->n_muscles, p->discretization.intervals, NULL) == MYO_OK);
+    myo_traj_uniform_grid(&grid, p->horizon_s);
+    struct myo_colloc *c = NULL;
+    CHECK(myo_colloc_new(p, &grid, &c, NULL) == MYO_OK);
+    const struct myo_nlp *nlp = myo_colloc_nlp(c);
+    int n = nlp->n, m = nlp->m;
+    double *x = malloc(sizeof(double) * n), *xp = malloc(sizeof(double) * n);
+    double *grad = malloc(sizeof(double) * n), *lam = malloc(sizeof(double) * m);
+    double *g1 = malloc(sizeof(double) * m), *g2 = malloc(sizeof(double) * m);
+    int *jr = malloc(sizeof(int) * nlp->nnz_jac), *jc = malloc(sizeof(int) * nlp->nnz_jac);
+    double *jv = malloc(sizeof(double) * nlp->nnz_jac);
+    int *hr = malloc(sizeof(int) * nlp->nnz_hess), *hc = malloc(sizeof(int) * nlp->nnz_hess);
+    double *hv = malloc(sizeof(double) * nlp->nnz_hess);
+    double *dense_j = calloc((size_t)n * m, sizeof(double));
+    double *dense_h = calloc((size_t)n * n, sizeof(double));
+    unsigned seed = 7;
+    /* states in (0.1, 0.4), drives small enough that the midpoint states stay physical */
+    for (int j = 0; j < n; j++)
+        x[j] = 0.1 + 0.3 * rnd(&seed);
+    for (int k = 0; k < p->discretization.intervals; k++)
+        for (int i = 0; i < p->n_muscles; i++)
+            x[k * 3 * p->n_muscles + 2 * p->n_muscles + i] = 0.02 * (rnd(&seed) - 0.5);
+    for (int j = 0; j < m; j++)
+        lam[j] = rnd(&seed) - 0.5;
+    const double h = 1e-6, sigma = 0.7;
+
+    nlp->eval_grad_f(nlp->self, x, grad);
+    for (int j = 0; j < n; j++) {
+        double fp, fm;
+        memcpy(xp, x, sizeof(double) * n);
+        xp[j] = x[j] + h;
+        nlp->eval_f(nlp->self, xp, &fp);
+        xp[j] = x[j] - h;
+        nlp->eval_f(nlp->self, xp, &fm);
+        CHECK_CLOSE(grad[j], (fp - fm) / (2 * h), 1e-7, 1e-6);
+    }
+
+    nlp->jac_structure(nlp->self, jr, jc);
+    nlp->jac_values(nlp->self, x, jv);
+    for (int e = 0; e < nlp->nnz_jac; e++) {
+        CHECK(jr[e] >= 0 && jr[e] < m && jc[e] >= 0 && jc[e] < n);
+        dense_j[(size_t)jr[e] * n + jc[e]] += jv[e];
+    }
+    for (int j = 0; j < n; j++) {
+        memcpy(xp, x, sizeof(double) * n);
+        xp[j] = x[j] + h;
+        nlp->eval_g(nlp->self, xp, g1);
+        xp[j] = x[j] - h;
+        nlp->eval_g(nlp->self, xp, g2);
+        for (int r = 0; r < m; r++)
+            CHECK_CLOSE(dense_j[(size_t)r * n + j], (g1[r] - g2[r]) / (2 * h), 1e-7, 1e-6);
+    }
+
+    /* Hessian of L = sigma f + lambda^T g, by differences of the analytic gradient of L */
+    nlp->hess_structure(nlp->self, hr, hc);
+    nlp->hess_values(nlp->self, x, sigma, lam, hv);
+    for (int e = 0; e < nlp->nnz_hess; e++) {
+        CHECK(hr[e] >= hc[e]); /* lower triangle */
+        dense_h[(size_t)hr[e] * n + hc[e]] += hv[e];
+        if (hr[e] != hc[e])
+            dense_h[(size_t)hc[e] * n + hr[e]] += hv[e];
+    }
+    double *gl_p = malloc(sizeof(double) * n), *gl_m = malloc(sizeof(double) * n);
+    for (int j = 0; j < n; j++) {
+        for (int side = 0; side < 2; side++) {
+            double *gl = side == 0 ? gl_p : gl_m;
+            memcpy(xp, x, sizeof(double) * n);
+            xp[j] = x[j] + (side == 0 ? h : -h);
+            nlp->eval_grad_f(nlp->self, xp, gl);
+            for (int q = 0; q < n; q++)
+                gl[q] *= sigma;
+            nlp->jac_values(nlp->self, xp, jv);
+            for (int e = 0; e < nlp->nnz_jac; e++)
+                gl[jc[e]] += lam[jr[e]] * jv[e];
+        }
+        for (int q = 0; q < n; q++)
+            CHECK_CLOSE(dense_h[(size_t)q * n + j], (gl_p[q] - gl_m[q]) / (2 * h), 1e-6, 1e-5);
+    }
+    free(gl_p);
+    free(gl_m);
+    free(x), free(xp), free(grad), free(lam), free(g1), free(g2);
+    free(jr), free(jc), free(jv), free(hr), free(hc), free(hv), free(dense_j), free(dense_h);
+    myo_colloc_free(c);
+    myo_traj_deinit(&grid);
+}
+
+/* The hold map against RK4 with a tiny step on Ma' = C - kf Ma, Mf' = kf Ma - kr Mf. */
+static void check_hold_map(void)
+{
+    struct myo_fatigue_params ps[3] = {
+        {0.016, 0.0024, 60, 60}, {0.5, 0.5, 60, 60}, {0.2, 0.0, 60, 60}};
+    for (int q = 0; q < 3; q++) {
+        double ma = 0.3, mf = 0.2, c = 7.5, hstep = 0.7;
+        struct myo_hold_map map;
+        myo_hold_map_compute(&ps[q], hstep, &map);
+        double ea = map.aa * ma + map.ac * c, ef = map.fa * ma + map.ff * mf + map.fc * c;
+        int steps = 20000;
+        double dt = hstep / steps, kf = ps[q].kf, kr = ps[q].kr;
+        for (int s = 0; s < steps; s++) {
+            double k1a = c - kf * ma, k1f = kf * ma - kr * mf;
+            double a2 = ma + 0.5 * dt * k1a, f2 = mf + 0.5 * dt * k1f;
+            double k2a = c - kf * a2, k2f = kf * a2 - kr * f2;
+            double a3 = ma + 0.5 * dt * k2a, f3 = mf + 0.5 * dt * k2f;
+            double k3a = c - kf * a3, k3f = kf * a3 - kr * f3;
+            double a4 = ma + dt * k3a, f4 = mf + dt * k3f;
+            double k4a = c - kf * a4, k4f = kf * a4 - kr * f4;
+            ma += dt / 6 * (k1a + 2 * k2a + 2 * k3a + k4a);
+            mf += dt / 6 * (k1f + 2 * k2f + 2 * k3f + k4f);
+        }
+        CHECK_CLOSE(ea, ma, 1e-12, 1e-12);
+        CHECK_CLOSE(ef, mf, 1e-12, 1e-12);
+    }
+}
+
+/* The static strategy meets the demand at every node while it can. */
+static void check_static(void)
+{
+    struct myo_problem p;
+    setup(&p, MYO_OBJECTIVE_STATIC, MYO_INITIAL_HOLDING, 100, 60);
+    p.muscles[2].recruitment.order = MYO_RECRUIT_NORMAL;
+    p.horizon_s = 10;
+    struct myo_traj t;
+    CHECK(myo_traj_init(&t, 3, 100, NULL) == MYO_OK);
+    myo_traj_uniform_grid(&t, p.horizon_s);
+    double endurance;
+    myo_static_strategy(&p, &t, &endurance);
+    CHECK(endurance < 0);
+    double d = myo_model_demand_nm(&p.load);
+    for (int k = 0; k <= 100; k++) {
+        double mom = 0;
+        for (int i = 0; i < 3; i++)
+            mom += myo_model_force(&p.muscles[i], t.ma[k * 3 + i], t.mf[k * 3 + i]) *
+                   p.muscles[i].moment_arm_m;
+        CHECK_CLOSE(mom, d, 1e-6 * d, 0);
+    }
+    myo_traj_deinit(&t);
+}
+
+int main(void)
+{
+    struct myo_problem p;
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 6, 60);
+    check_derivatives(&p);
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 6, 60);
+    check_derivatives(&p);
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_REST, 5, 20);
+    p.objective.exponent = 2;
+    check_derivatives(&p);
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 4, 20);
+    p.n_muscles = 1;
+    check_derivatives(&p);
+    check_hold_map();
+    check_static();
+    CHECK_DONE();
+}
