@@ -11,12 +11,16 @@ struct myo_colloc {
     struct myo_nlp nlp;
     const struct myo_problem *problem;
     int n, intervals, rows_per_interval;
-    bool use_mid, skip_node0;
+    bool use_mid, skip_node0, shortfall;
+    int n_base; /* variables before the shortfall block */
+    double horizon_s;
+    double discount_s;
     double mid_band;
     int p;
     enum myo_objective_kind kind;
     double reg;
     double *h;                 /* intervals */
+    const double *t;           /* the grid's nodes (borrowed from the grid trajectory) */
     struct myo_hold_map *full; /* intervals * n */
     struct myo_hold_map *half; /* intervals * n */
     double gain[MYO_MUSCLES_MAX]; /* moment gain / reference demand */
@@ -39,6 +43,27 @@ static int imf(const struct myo_colloc *c, int k, int i)
 static int is(const struct myo_colloc *c, int k, int i)
 {
     return k * 3 * c->n + 2 * c->n + i;
+}
+
+static int isig(const struct myo_colloc *c, int k)
+{
+    return c->n_base + k;
+}
+
+/* Weight of the shortfall at node k: the trapezoid weight, normalised by the horizon, times a
+ * discount exp(-t / discount_s) that makes an early shortfall cost more than a later one, so
+ * that the optimum holds the load as long as it can instead of giving up early to save fatigue
+ * for later. The discount time is the problem's own time scale: how long the static strategy
+ * holds (measured: a discount relative to the horizon either gives up early on long horizons
+ * or declares horizons just below the limit infeasible). */
+static double node_weight(const struct myo_colloc *c, int k)
+{
+    double w = 0.0;
+    if (k > 0)
+        w += 0.5 * c->h[k - 1];
+    if (k < c->intervals)
+        w += 0.5 * c->h[k];
+    return w / c->horizon_s * exp(-c->t[k] / c->discount_s);
 }
 
 static double ipow(double x, int p)
@@ -128,6 +153,9 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
         if (c->problem->initial_state.kind == MYO_INITIAL_REST)
             x_l[ima(c, 0, i)] = x_u[ima(c, 0, i)] = 0.0;
     }
+    if (c->shortfall)
+        for (int k = 0; k <= N; k++)
+            x_l[isig(c, k)] = 0.0, x_u[isig(c, k)] = 1.0;
     int r = 0;
     for (int k = 0; k < N; k++) {
         for (int i = 0; i < n; i++) {
@@ -160,18 +188,23 @@ static int cb_f(void *self, const double *x, double *f)
     struct myo_colloc *c = self;
     int n = c->n, N = c->intervals;
     double d[2], dd[3], sum = 0.0;
+    if (c->shortfall)
+        for (int k = 0; k <= N; k++)
+            sum += node_weight(c, k) * x[isig(c, k)];
     for (int k = 0; k < N; k++) {
         double h = c->h[k];
         for (int i = 0; i < n; i++) {
             double ma, mf;
             mid_state(c, x, k, i, &ma, &mf);
+            double s = x[is(c, k, i)];
+            sum += c->reg * h * s * s;
+            if (c->shortfall)
+                continue;
             /* Simpson: h/6 (f_k + 4 f_mid + f_k+1) */
             sum += h / 6.0 *
                    (integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd) +
                     4.0 * integrand(c, i, ma, mf, d, dd) +
                     integrand(c, i, x[ima(c, k + 1, i)], x[imf(c, k + 1, i)], d, dd));
-            double s = x[is(c, k, i)];
-            sum += c->reg * h * s * s;
         }
     }
     *f = sum;
@@ -184,9 +217,15 @@ static int cb_grad_f(void *self, const double *x, double *grad)
     int n = c->n, N = c->intervals;
     memset(grad, 0, sizeof(double) * (size_t)c->nlp.n);
     double d[2], dd[3], jm[2][3];
+    if (c->shortfall)
+        for (int k = 0; k <= N; k++)
+            grad[isig(c, k)] = node_weight(c, k);
     for (int k = 0; k < N; k++) {
         double h = c->h[k];
         for (int i = 0; i < n; i++) {
+            grad[is(c, k, i)] += 2.0 * c->reg * h * x[is(c, k, i)];
+            if (c->shortfall)
+                continue;
             integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
             grad[ima(c, k, i)] += h / 6.0 * d[0];
             grad[imf(c, k, i)] += h / 6.0 * d[1];
@@ -201,7 +240,6 @@ static int cb_grad_f(void *self, const double *x, double *grad)
             grad[ima(c, k, i)] += w * (d[0] * jm[0][0] + d[1] * jm[1][0]);
             grad[imf(c, k, i)] += w * (d[1] * jm[1][1]);
             grad[is(c, k, i)] += w * (d[0] * jm[0][2] + d[1] * jm[1][2]);
-            grad[is(c, k, i)] += 2.0 * c->reg * h * x[is(c, k, i)];
         }
     }
     return 0;
@@ -226,7 +264,7 @@ static int cb_g(void *self, const double *x, double *g)
             g[r++] = s + c->rho[i] * x[ima(c, k + 1, i)];
         }
         if (!(k == 0 && c->skip_node0)) {
-            double sum = 0.0;
+            double sum = c->shortfall ? x[isig(c, k)] : 0.0;
             for (int i = 0; i < n; i++)
                 sum += moment(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
             g[r++] = sum;
@@ -241,7 +279,7 @@ static int cb_g(void *self, const double *x, double *g)
             g[r++] = sum;
         }
     }
-    double sum = 0.0;
+    double sum = c->shortfall ? x[isig(c, N)] : 0.0;
     for (int i = 0; i < n; i++)
         sum += moment(c, i, x[ima(c, N, i)], x[imf(c, N, i)], d, dd);
     g[r] = sum;
@@ -293,6 +331,8 @@ static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int 
                 PUT(ima(c, k, i), d[0]);
                 PUT(imf(c, k, i), d[1]);
             }
+            if (c->shortfall)
+                PUT(isig(c, k), 1.0);
             r++;
         }
         if (c->use_mid) {
@@ -316,6 +356,8 @@ static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int 
         PUT(ima(c, N, i), d[0]);
         PUT(imf(c, N, i), d[1]);
     }
+    if (c->shortfall)
+        PUT(isig(c, N), 1.0);
 #undef PUT
 }
 
@@ -397,6 +439,9 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
         r += 4 * n;
         for (int i = 0; i < n; i++) {
             double *vk = v + hess_base(c, k, i), *vk1 = v + hess_base(c, k + 1, i);
+            vk[5] += sigma * 2.0 * c->reg * h;
+            if (c->shortfall)
+                continue;
             integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
             add_node(vk, sigma * h / 6.0, dd);
             integrand(c, i, x[ima(c, k + 1, i)], x[imf(c, k + 1, i)], d, dd);
@@ -406,7 +451,6 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
             mid_jac(c, k, i, jm);
             integrand(c, i, ma, mf, d, dd);
             add_mid(vk, sigma * 4.0 * h / 6.0, dd, jm);
-            vk[5] += sigma * 2.0 * c->reg * h;
         }
         if (!(k == 0 && c->skip_node0)) {
             for (int i = 0; i < n; i++) {
@@ -434,8 +478,10 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
 }
 
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
-                               struct myo_colloc **out, struct myo_error *err)
+                               double shortfall_discount_s, struct myo_colloc **out,
+                               struct myo_error *err)
 {
+    bool shortfall = shortfall_discount_s > 0.0;
     int n = problem->n_muscles, N = grid->intervals;
     struct myo_colloc *c = calloc(1, sizeof *c);
     if (c == NULL)
@@ -446,7 +492,11 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     c->p = problem->objective.exponent;
     c->kind = problem->objective.kind;
     c->reg = problem->objective.regularization;
-    c->use_mid = n >= 2;
+    c->shortfall = shortfall;
+    c->discount_s = shortfall_discount_s;
+    c->t = grid->t;
+    c->horizon_s = problem->horizon_s;
+    c->use_mid = n >= 2 && !shortfall;
     c->mid_band = MYO_COLLOC_MID_BAND;
     c->skip_node0 = problem->initial_state.kind == MYO_INITIAL_REST;
     c->h = malloc(sizeof(double) * (size_t)N);
@@ -479,10 +529,12 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
         }
     }
     c->rows_per_interval = 4 * n + (c->use_mid ? 1 : 0) + 1;
-    c->nlp.n = 3 * n * N + 2 * n;
+    c->n_base = 3 * n * N + 2 * n;
+    c->nlp.n = c->n_base + (shortfall ? N + 1 : 0);
     c->nlp.m = N * c->rows_per_interval + 1 - (c->skip_node0 ? 1 : 0);
     c->nlp.nnz_jac = N * (12 * n + 2 * n + (c->use_mid ? 3 * n : 0)) -
-                     (c->skip_node0 ? 2 * n : 0) + 2 * n;
+                     (c->skip_node0 ? 2 * n : 0) + 2 * n +
+                     (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0);
     c->nlp.nnz_hess = N * n * 6 + 3 * n;
     c->nlp.self = c;
     c->nlp.bounds = cb_bounds;
@@ -517,6 +569,8 @@ const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *c)
 void myo_colloc_pack(const struct myo_colloc *c, const struct myo_traj *traj, double *x)
 {
     int n = c->n;
+    if (c->shortfall)
+        myo_colloc_fill_shortfall(c, x, traj);
     for (int k = 0; k <= c->intervals; k++) {
         for (int i = 0; i < n; i++) {
             x[ima(c, k, i)] = traj->ma[k * n + i];
@@ -538,4 +592,22 @@ void myo_colloc_unpack(const struct myo_colloc *c, const double *x, struct myo_t
                 traj->drive[k * n + i] = x[is(c, k, i)] * c->ld[i];
         }
     }
+}
+
+void myo_colloc_fill_shortfall(const struct myo_colloc *c, double *x, const struct myo_traj *traj)
+{
+    int n = c->n;
+    double d[2], dd[3];
+    for (int k = 0; k <= c->intervals; k++) {
+        double sum = 0.0;
+        for (int i = 0; i < n; i++)
+            sum += moment(c, i, traj->ma[k * n + i], traj->mf[k * n + i], d, dd);
+        double gap = c->demand_node[k] - sum;
+        x[isig(c, k)] = gap > 0.0 ? gap : 0.0;
+    }
+}
+
+double myo_colloc_shortfall(const struct myo_colloc *c, const double *x, int k)
+{
+    return c->shortfall ? x[isig(c, k)] : 0.0;
 }

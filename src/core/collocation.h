@@ -28,10 +28,16 @@
 
 struct myo_colloc;
 
-/** Builds the transcription on traj's grid (traj->t; traj is only read). problem is borrowed
- *  and must outlive the transcription. */
+/** Builds the transcription on traj's grid (traj->t; traj is only read). problem and grid
+ *  are borrowed and must outlive the transcription.
+ *  With shortfall_discount_s > 0 the objective is replaced by the discounted moment shortfall:
+ *  a slack sigma_k >= 0 (relative to the demand) is added to every node's moment row and
+ *  sum_k w_k exp(-t_k / shortfall_discount_s) sigma_k / horizon is minimised. That problem is always feasible; its optimum says
+ *  how long the load can be held (sigma stays 0 until then) and, when it is 0 throughout, is a
+ *  feasible starting point for the real objective. */
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
-                               struct myo_colloc **out, struct myo_error *err);
+                               double shortfall_discount_s, struct myo_colloc **out,
+                               struct myo_error *err);
 void myo_colloc_free(struct myo_colloc *colloc);
 
 const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *colloc);
@@ -39,5 +45,12 @@ const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *colloc);
 /** Trajectory (on the same grid) to NLP variables, and back. */
 void myo_colloc_pack(const struct myo_colloc *colloc, const struct myo_traj *traj, double *x);
 void myo_colloc_unpack(const struct myo_colloc *colloc, const double *x, struct myo_traj *traj);
+
+/** Shortfall mode: sets the slacks of x to the moment gap of traj (used by pack). */
+void myo_colloc_fill_shortfall(const struct myo_colloc *colloc, double *x,
+                               const struct myo_traj *traj);
+
+/** Shortfall mode: the slack at node k (relative to the demand), 0 otherwise. */
+double myo_colloc_shortfall(const struct myo_colloc *colloc, const double *x, int k);
 
 #endif

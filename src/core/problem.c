@@ -1,1 +1,483 @@
-/* src/core/problem.c — to be written in this change. */
+/* src/core/problem.c — problem defaults, validation and the muscle presets (see
+ * myoshare/problem.h).
+ *
+ * DESIGN: stateless. The presets are const tables; everything else works on caller storage.
+ * myo_problem_validate() is the single authority on what a problem may contain: the codec
+ * decodes JSON and then calls it, myo_solve() calls it again, so a problem built in C gets the
+ * same checks as one that arrived over HTTP. Every error names the RFC 6901 pointer of the
+ * request field (the JSON names, e.g. /muscles/0/fibre_length_norm), never the C name.
+ * No I/O: messages are formatted into the caller's error list.
+ */
+#include "myoshare/problem.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/model.h"
+
+/* Table 1 of the paper (Xia & Frey-Law 2008 rates; 95 kg male holding 10 kg at 90 deg). */
+#define TABLE1_KF 0.016
+#define TABLE1_KR 0.0024
+#define TABLE1_LD 60.0
+#define TABLE1_LR 60.0
+#define TABLE1_WEIGHT_N 118.78
+#define TABLE1_COM_DISTANCE_M 0.279
+#define TABLE1_INERTIA_KGM2 1.052
+#define TABLE1_ELBOW_ANGLE_DEG 90.0
+
+void myo_muscle_default(struct myo_muscle *muscle)
+{
+    memset(muscle, 0, sizeof *muscle);
+    muscle->fibre_length = 1.0;
+    muscle->fibre_velocity = 0.0;
+    muscle->fatigue.kf = TABLE1_KF;
+    muscle->fatigue.kr = TABLE1_KR;
+    muscle->fatigue.ld = TABLE1_LD;
+    muscle->fatigue.lr = TABLE1_LR;
+    /* paper eq. (3), normal (size-principle) order */
+    muscle->recruitment.order = MYO_RECRUIT_NORMAL;
+    muscle->recruitment.a = 0.5;
+    muscle->recruitment.b = 0.5;
+}
+
+void myo_problem_default(struct myo_problem *problem)
+{
+    /* memset first: padding and unused muscle slots are zero, so two problems with the same
+     * fields compare equal with memcmp (the codec's round-trip tests rely on it) */
+    memset(problem, 0, sizeof *problem);
+    problem->n_muscles = 0;
+    problem->load.weight_n = TABLE1_WEIGHT_N;
+    problem->load.com_distance_m = TABLE1_COM_DISTANCE_M;
+    problem->load.inertia_kgm2 = TABLE1_INERTIA_KGM2;
+    problem->load.elbow_angle_deg = TABLE1_ELBOW_ANGLE_DEG;
+    problem->objective.kind = MYO_OBJECTIVE_ACTIVATION;
+    problem->objective.exponent = 3;
+    problem->objective.regularization = 1e-6;
+    problem->horizon_s = 0.0; /* required: 0 means "not given" */
+    problem->discretization.method = MYO_METHOD_COLLOCATION;
+    problem->discretization.intervals = 300;
+    problem->discretization.order = 5;
+    problem->discretization.omega0_rad_s = 0.0; /* 0 means pi / horizon_s */
+    problem->initial_state.kind = MYO_INITIAL_HOLDING;
+    problem->initial_state.ramp_s = 1.0;
+    problem->output.sample_interval_s = 0.0; /* one sample per grid node */
+    problem->solver.tolerance = 1e-8;
+    problem->solver.max_iterations = 3000;
+    problem->solver.time_limit_s = 60.0;
+    problem->solver.derivative_check = false;
+}
+
+void myo_limits_default(struct myo_limits *limits)
+{
+    limits->max_muscles = MYO_MUSCLES_MAX;
+    limits->max_intervals = 20000;
+    limits->max_horizon_s = 3600.0;
+    limits->max_time_limit_s = 600.0;
+    limits->max_output_samples = 200001;
+}
+
+double myo_problem_demand_nm(const struct myo_problem *problem)
+{
+    return myo_model_demand_nm(&problem->load);
+}
+
+/* ---- presets ---------------------------------------------------------------------------- */
+
+#define MUSCLE(nm, f0, r)                                                                          \
+    {                                                                                              \
+        .name = nm, .f0max_n = f0, .moment_arm_m = r, .fibre_length = 1.0, .fibre_velocity = 0.0,  \
+        .fatigue = {TABLE1_KF, TABLE1_KR, TABLE1_LD, TABLE1_LR},                                   \
+        .recruitment = {MYO_RECRUIT_NORMAL, 0.5, 0.5},                                             \
+    }
+
+/* Garner & Pandy 2003 peak isometric forces; moment arms at 90 deg of flexion, Pigeon et al.
+ * 1996. The paper's own "modified" values are not published (SPEC §1). */
+static const struct myo_muscle elbow_flexors[] = {
+    MUSCLE("BIC", 849.29, 0.0483), /* biceps brachii */
+    MUSCLE("BRA", 583.76, 0.0303), /* brachialis */
+    MUSCLE("BRD", 101.56, 0.0687), /* brachioradialis */
+};
+
+static const struct myo_preset presets[] = {
+    {
+        .name = "elbow-flexors",
+        .description = "The paper's elbow flexors: biceps brachii (BIC), brachialis (BRA) and "
+                       "brachioradialis (BRD) holding the forearm and a 10 kg load at 90 deg",
+        .source = "peak forces Garner & Pandy 2003; moment arms at 90 deg Pigeon et al. 1996; "
+                  "limb and rates: paper Table 1 (95 kg male + 10 kg load)",
+        .n_muscles = (int)(sizeof elbow_flexors / sizeof elbow_flexors[0]),
+        .muscles = elbow_flexors,
+        .load = {TABLE1_WEIGHT_N, TABLE1_COM_DISTANCE_M, TABLE1_INERTIA_KGM2,
+                 TABLE1_ELBOW_ANGLE_DEG},
+    },
+};
+
+int myo_preset_count(void)
+{
+    return (int)(sizeof presets / sizeof presets[0]);
+}
+
+const struct myo_preset *myo_preset_get(int i)
+{
+    if (i < 0 || i >= myo_preset_count())
+        return NULL;
+    return &presets[i];
+}
+
+const struct myo_preset *myo_preset_find(const char *name)
+{
+    if (name == NULL)
+        return NULL;
+    for (int i = 0; i < myo_preset_count(); i++)
+        if (strcmp(presets[i].name, name) == 0)
+            return &presets[i];
+    return NULL;
+}
+
+void myo_preset_apply(const struct myo_preset *preset, struct myo_problem *problem)
+{
+    int n = preset->n_muscles < MYO_MUSCLES_MAX ? preset->n_muscles : MYO_MUSCLES_MAX;
+    memset(problem->muscles, 0, sizeof problem->muscles);
+    for (int i = 0; i < n; i++)
+        problem->muscles[i] = preset->muscles[i];
+    problem->n_muscles = n;
+    problem->load = preset->load;
+}
+
+/* ---- names -------------------------------------------------------------------------------- */
+
+const char *myo_objective_kind_str(enum myo_objective_kind kind)
+{
+    switch (kind) {
+    case MYO_OBJECTIVE_ACTIVATION:
+        return "activation";
+    case MYO_OBJECTIVE_FATIGUE:
+        return "fatigue";
+    case MYO_OBJECTIVE_STATIC:
+        return "static_activation";
+    }
+    return "unknown";
+}
+
+const char *myo_method_str(enum myo_method method)
+{
+    switch (method) {
+    case MYO_METHOD_COLLOCATION:
+        return "collocation";
+    case MYO_METHOD_FOURIER:
+        return "fourier";
+    }
+    return "unknown";
+}
+
+const char *myo_initial_kind_str(enum myo_initial_kind kind)
+{
+    switch (kind) {
+    case MYO_INITIAL_HOLDING:
+        return "holding";
+    case MYO_INITIAL_REST:
+        return "rest";
+    }
+    return "unknown";
+}
+
+const char *myo_recruitment_order_str(enum myo_recruitment_order order)
+{
+    switch (order) {
+    case MYO_RECRUIT_NORMAL:
+        return "normal";
+    case MYO_RECRUIT_REVERSE:
+        return "reverse";
+    }
+    return "unknown";
+}
+
+/* ---- validation --------------------------------------------------------------------------- */
+
+struct vctx {
+    struct myo_error_list *list; /* may be NULL */
+    enum myo_status first;       /* code of the first error of this call */
+};
+
+static void fail(struct vctx *v, enum myo_status code, const char *pointer, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+static void fail(struct vctx *v, enum myo_status code, const char *pointer, const char *fmt, ...)
+{
+    char msg[MYO_ERROR_MESSAGE_MAX];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (v->first == MYO_OK)
+        v->first = code;
+    myo_error_list_add(v->list, code, pointer, "%s", msg);
+}
+
+/* Shortest decimal text that reads back as x (as the codec prints it), for messages. */
+static const char *num(char buf[32], double x)
+{
+    for (int prec = 15; prec <= 17; prec++) {
+        snprintf(buf, 32, "%.*g", prec, x);
+        if (!isfinite(x) || strtod(buf, NULL) == x)
+            break;
+    }
+    return buf;
+}
+
+enum { CLOSED = 0, OPEN_LO = 1, OPEN_HI = 2, OPEN = 3 };
+
+/* Checks lo <(=) x <(=) hi. A value above hi gets code_above (MYO_E_LIMIT for operator limits),
+ * any other failure MYO_E_INVALID. Returns whether x passed. */
+static bool check_range(struct vctx *v, const char *pointer, double x, double lo, double hi,
+                        int open, enum myo_status code_above)
+{
+    char bx[32], blo[32], bhi[32];
+    if (!isfinite(x)) {
+        fail(v, MYO_E_INVALID, pointer, "must be a finite number, got %s", num(bx, x));
+        return false;
+    }
+    bool lo_ok = (open & OPEN_LO) ? x > lo : x >= lo;
+    bool hi_ok = (open & OPEN_HI) ? x < hi : x <= hi;
+    if (lo_ok && hi_ok)
+        return true;
+    if (!hi_ok && code_above == MYO_E_LIMIT)
+        fail(v, MYO_E_LIMIT, pointer, "must be at most %s (a configured limit), got %s",
+             num(bhi, hi), num(bx, x));
+    else
+        fail(v, MYO_E_INVALID, pointer, "must be in %c%s, %s%c, got %s",
+             (open & OPEN_LO) ? '(' : '[', num(blo, lo), num(bhi, hi), (open & OPEN_HI) ? ')' : ']',
+             num(bx, x));
+    return false;
+}
+
+static bool check_int(struct vctx *v, const char *pointer, int x, int lo, int hi,
+                      enum myo_status code_above)
+{
+    if (x >= lo && x <= hi)
+        return true;
+    if (x > hi && code_above == MYO_E_LIMIT)
+        fail(v, MYO_E_LIMIT, pointer, "must be at most %d (a configured limit), got %d", hi, x);
+    else
+        fail(v, MYO_E_INVALID, pointer, "must be an integer in [%d, %d], got %d", lo, hi, x);
+    return false;
+}
+
+static bool name_char_ok(char c)
+{
+    return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '.' || c == '-';
+}
+
+static void validate_name(struct vctx *v, const struct myo_problem *p, int i)
+{
+    char ptr[MYO_ERROR_POINTER_MAX];
+    const char *name = p->muscles[i].name;
+    snprintf(ptr, sizeof ptr, "/muscles/%d/name", i);
+    if (memchr(name, '\0', MYO_NAME_MAX) == NULL) {
+        fail(v, MYO_E_INVALID, ptr, "must be shorter than %d characters", MYO_NAME_MAX);
+        return;
+    }
+    if (name[0] == '\0') {
+        fail(v, MYO_E_INVALID, ptr, "must not be empty");
+        return;
+    }
+    for (const char *c = name; *c != '\0'; c++) {
+        if (!name_char_ok(*c)) {
+            fail(v, MYO_E_INVALID, ptr,
+                 "may contain only letters, digits, '_', '.' and '-' (character %d is not one)",
+                 (int)(c - name) + 1);
+            return;
+        }
+    }
+    for (int j = 0; j < i; j++) {
+        if (strncmp(p->muscles[j].name, name, MYO_NAME_MAX) == 0) {
+            fail(v, MYO_E_INVALID, ptr, "duplicates the name of /muscles/%d (\"%s\")", j, name);
+            return;
+        }
+    }
+}
+
+static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
+{
+    const struct myo_muscle *m = &p->muscles[i];
+    char ptr[MYO_ERROR_POINTER_MAX];
+#define PTR(field) (snprintf(ptr, sizeof ptr, "/muscles/%d/" field, i), ptr)
+    validate_name(v, p, i);
+    check_range(v, PTR("f0max_n"), m->f0max_n, 0.0, 1e5, OPEN_LO, MYO_E_INVALID);
+    /* flexors only: the hold of eq. (14) is against gravity and every muscle pulls the same
+     * way; an extensor (R < 0) would only ever oppose it */
+    check_range(v, PTR("moment_arm_m"), m->moment_arm_m, 0.0, 1.0, OPEN_LO, MYO_E_INVALID);
+    check_range(v, PTR("fibre_length_norm"), m->fibre_length, 0.4, 1.6, CLOSED, MYO_E_INVALID);
+    /* v = -1 is Vmax shortening, where Thelen's fv is 0: no force at all */
+    check_range(v, PTR("fibre_velocity_norm"), m->fibre_velocity, -1.0, 1.0, OPEN_LO,
+                MYO_E_INVALID);
+    check_range(v, PTR("fatigue/kf"), m->fatigue.kf, 0.0, 10.0, OPEN_LO, MYO_E_INVALID);
+    check_range(v, PTR("fatigue/kr"), m->fatigue.kr, 0.0, 10.0, CLOSED, MYO_E_INVALID);
+    check_range(v, PTR("fatigue/ld"), m->fatigue.ld, 0.0, 1000.0, OPEN_LO, MYO_E_INVALID);
+    check_range(v, PTR("fatigue/lr"), m->fatigue.lr, 0.0, 1000.0, OPEN_LO, MYO_E_INVALID);
+    const struct myo_recruitment *r = &m->recruitment;
+    if (r->order != MYO_RECRUIT_NORMAL && r->order != MYO_RECRUIT_REVERSE)
+        fail(v, MYO_E_INVALID, PTR("recruitment/order"),
+             "must be \"normal\" or \"reverse\", got enum value %d", (int)r->order);
+    bool a_ok = check_range(v, PTR("recruitment/a"), r->a, -10.0, 10.0, CLOSED, MYO_E_INVALID);
+    bool b_ok = check_range(v, PTR("recruitment/b"), r->b, 0.0, 10.0, CLOSED, MYO_E_INVALID);
+    if (a_ok && b_ok && !(2.0 * r->a + r->b > 0.0)) {
+        /* a'(Ma) runs linearly from B to 2A + B (normal) or back (reverse): both ends >= 0 and
+         * one > 0 make the activation strictly increasing on [0, 1], so it can be inverted */
+        char ba[32], bb[32];
+        fail(v, MYO_E_INVALID, PTR("recruitment/a"),
+             "2a + b must be > 0 for an activation increasing on [0, 1], got a = %s, b = %s",
+             num(ba, r->a), num(bb, r->b));
+    }
+#undef PTR
+}
+
+/* Samples the result will carry (see struct myo_output_settings). */
+static double sample_count(const struct myo_problem *p)
+{
+    double si = p->output.sample_interval_s;
+    if (si == 0.0)
+        return (double)p->discretization.intervals + 1.0;
+    /* the 1e-9 forgives horizons that are a multiple of the interval up to rounding */
+    return floor(p->horizon_s / si + 1e-9) + 1.0;
+}
+
+enum myo_status myo_problem_validate(const struct myo_problem *problem,
+                                     const struct myo_limits *limits, struct myo_error_list *errors)
+{
+    struct vctx v = {errors, MYO_OK};
+    struct myo_limits lim;
+    char bx[32], bh[32];
+    const struct myo_problem *p = problem;
+    if (limits != NULL)
+        lim = *limits;
+    else
+        myo_limits_default(&lim);
+    int max_muscles = lim.max_muscles < MYO_MUSCLES_MAX ? lim.max_muscles : MYO_MUSCLES_MAX;
+
+    /* muscles */
+    if (p->n_muscles < 1)
+        fail(&v, MYO_E_INVALID, "/muscles", "must list at least one muscle, got %d", p->n_muscles);
+    else if (p->n_muscles > max_muscles)
+        fail(&v, MYO_E_LIMIT, "/muscles",
+             "must list at most %d muscles (a configured limit), got %d", max_muscles,
+             p->n_muscles);
+    int n = p->n_muscles < 0 ? 0 : p->n_muscles > MYO_MUSCLES_MAX ? MYO_MUSCLES_MAX : p->n_muscles;
+    for (int i = 0; i < n; i++)
+        validate_muscle(&v, p, i);
+
+    /* load, paper eq. (1) and Table 1 */
+    check_range(&v, "/load/weight_n", p->load.weight_n, 0.0, 1e5, OPEN_LO, MYO_E_INVALID);
+    check_range(&v, "/load/com_distance_m", p->load.com_distance_m, 0.0, 2.0, OPEN_LO,
+                MYO_E_INVALID);
+    check_range(&v, "/load/inertia_kgm2", p->load.inertia_kgm2, 0.0, 100.0, OPEN_LO, MYO_E_INVALID);
+    /* sin(theta) > 0: the load pulls the forearm down and the flexors hold it */
+    check_range(&v, "/load/elbow_angle_deg", p->load.elbow_angle_deg, 0.0, 180.0, OPEN,
+                MYO_E_INVALID);
+
+    /* objective */
+    const struct myo_objective *o = &p->objective;
+    if (o->kind != MYO_OBJECTIVE_ACTIVATION && o->kind != MYO_OBJECTIVE_FATIGUE &&
+        o->kind != MYO_OBJECTIVE_STATIC)
+        fail(&v, MYO_E_INVALID, "/objective/kind",
+             "must be \"activation\", \"fatigue\" or \"static_activation\", got enum value %d",
+             (int)o->kind);
+    if (o->exponent != 2 && o->exponent != 3)
+        fail(&v, MYO_E_INVALID, "/objective/exponent", "must be 2 or 3, got %d", o->exponent);
+    check_range(&v, "/objective/regularization", o->regularization, 0.0, 1.0, CLOSED,
+                MYO_E_INVALID);
+
+    /* horizon */
+    bool horizon_ok = false;
+    if (p->horizon_s == 0.0)
+        fail(&v, MYO_E_INVALID, "/horizon_s",
+             "is required: the duration of the hold in s, in (0, %s]; got 0",
+             num(bh, lim.max_horizon_s));
+    else
+        horizon_ok = check_range(&v, "/horizon_s", p->horizon_s, 0.0, lim.max_horizon_s, OPEN_LO,
+                                 MYO_E_LIMIT);
+
+    /* discretization */
+    const struct myo_discretization *d = &p->discretization;
+    bool intervals_ok =
+        check_int(&v, "/discretization/intervals", d->intervals, 2, lim.max_intervals, MYO_E_LIMIT);
+    if (d->method == MYO_METHOD_FOURIER) {
+        if (check_int(&v, "/discretization/order", d->order, 1, MYO_FOURIER_ORDER_MAX,
+                      MYO_E_INVALID) &&
+            intervals_ok && 2 * d->order + 1 > d->intervals)
+            fail(&v, MYO_E_INVALID, "/discretization/order",
+                 "2 order + 1 coefficients need at least as many intervals: order %d needs "
+                 "intervals >= %d, got %d",
+                 d->order, 2 * d->order + 1, d->intervals);
+        if (!isfinite(d->omega0_rad_s) || d->omega0_rad_s < 0.0)
+            fail(&v, MYO_E_INVALID, "/discretization/omega0_rad_s",
+                 "must be a finite number >= 0 (0 means pi / horizon_s), got %s",
+                 num(bx, d->omega0_rad_s));
+    } else if (d->method != MYO_METHOD_COLLOCATION) {
+        fail(&v, MYO_E_INVALID, "/discretization/method",
+             "must be \"collocation\" or \"fourier\", got enum value %d", (int)d->method);
+    }
+
+    /* initial state */
+    const struct myo_initial_state *s = &p->initial_state;
+    if (s->kind == MYO_INITIAL_REST) {
+        if (horizon_ok)
+            check_range(&v, "/initial_state/ramp_s", s->ramp_s, 0.0, p->horizon_s, OPEN,
+                        MYO_E_INVALID);
+        else if (!isfinite(s->ramp_s) || s->ramp_s <= 0.0)
+            fail(&v, MYO_E_INVALID, "/initial_state/ramp_s", "must be a number > 0, got %s",
+                 num(bx, s->ramp_s));
+    } else if (s->kind != MYO_INITIAL_HOLDING) {
+        fail(&v, MYO_E_INVALID, "/initial_state/kind",
+             "must be \"holding\" or \"rest\", got enum value %d", (int)s->kind);
+    }
+
+    /* output */
+    double si = p->output.sample_interval_s;
+    if (!isfinite(si) || si < 0.0) {
+        fail(&v, MYO_E_INVALID, "/output/sample_interval_s",
+             "must be a finite number >= 0 (0 means one sample per grid node), got %s",
+             num(bx, si));
+    } else if (horizon_ok && intervals_ok) {
+        double count = sample_count(p);
+        if (count > (double)lim.max_output_samples) {
+            if (si == 0.0)
+                fail(&v, MYO_E_LIMIT, "/output/sample_interval_s",
+                     "0 returns one sample per grid node: %d samples exceed the limit of %d",
+                     d->intervals + 1, lim.max_output_samples);
+            else
+                fail(&v, MYO_E_LIMIT, "/output/sample_interval_s",
+                     "gives %s samples over the horizon, more than the limit of %d", num(bx, count),
+                     lim.max_output_samples);
+        }
+    }
+
+    /* solver */
+    check_range(&v, "/solver/tolerance", p->solver.tolerance, 1e-12, 1e-2, CLOSED, MYO_E_INVALID);
+    check_int(&v, "/solver/max_iterations", p->solver.max_iterations, 1, 100000, MYO_E_INVALID);
+    check_range(&v, "/solver/time_limit_s", p->solver.time_limit_s, 0.0, lim.max_time_limit_s,
+                OPEN_LO, MYO_E_LIMIT);
+
+    /* combinations */
+    if (o->kind == MYO_OBJECTIVE_STATIC && d->method != MYO_METHOD_COLLOCATION)
+        fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
+             "objective \"static_activation\" is solved instant by instant on the collocation "
+             "grid: use method \"collocation\"");
+    if (d->method == MYO_METHOD_FOURIER) {
+        for (int i = 0; i < n; i++) {
+            const struct myo_fatigue_params *f = &p->muscles[i].fatigue;
+            if (f->ld != f->lr) {
+                char ptr[MYO_ERROR_POINTER_MAX];
+                snprintf(ptr, sizeof ptr, "/muscles/%d/fatigue/lr", i);
+                fail(&v, MYO_E_UNSUPPORTED, ptr,
+                     "method \"fourier\" uses the smooth drive C = L (min(u, 1 - Mf) - Ma), "
+                     "which needs ld = lr; use \"collocation\"");
+            }
+        }
+    }
+    return v.first;
+}

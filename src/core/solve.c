@@ -25,6 +25,7 @@
 #define REFINE_THRESHOLD 0.002 /* relative moment error that makes an interval split */
 #define REFINE_PASSES_MAX 3
 #define VERIFY_CHECKS 3
+#define SHORTFALL_TOL 1e-4 /* relative moment shortfall that counts as not held */
 
 static void report_set(struct myo_solver_report *r, enum myo_outcome st, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -87,15 +88,19 @@ static int demand_unreachable(const struct myo_problem *problem, double *capacit
     return cap < myo_model_demand_nm(&problem->load);
 }
 
-/* One NLP solve of the collocation transcription on traj's grid, from traj, into traj. */
+/* One NLP solve of the collocation transcription on traj's grid, from traj, into traj. In
+ * shortfall mode, *endurance receives the first time at which the optimal shortfall exceeds
+ * SHORTFALL_TOL of the demand (negative when it never does). */
 static enum myo_status solve_colloc(const struct myo_problem *problem, struct myo_traj *traj,
+                                    double shortfall_discount_s,
                                     struct myo_nlp_settings *settings,
                                     struct myo_nlp_report *report, struct myo_solver_report *sr,
-                                    struct myo_error *err)
+                                    double *endurance, struct myo_error *err)
 {
     struct myo_colloc *colloc = NULL;
     double *x = NULL;
-    enum myo_status rc = myo_colloc_new(problem, traj, &colloc, err);
+    bool shortfall = shortfall_discount_s > 0.0;
+    enum myo_status rc = myo_colloc_new(problem, traj, shortfall_discount_s, &colloc, err);
     if (rc != MYO_OK)
         return rc;
     const struct myo_nlp *nlp = myo_colloc_nlp(colloc);
@@ -110,12 +115,23 @@ static enum myo_status solve_colloc(const struct myo_problem *problem, struct my
     /* the objective's natural size differs by orders of magnitude between objectives and
      * horizons (int Mf^3 is ~1e-1 and its gradients ~1e-4): scale it to about one */
     settings->obj_scaling = f0 > 1e-12 ? 1.0 / f0 : 1.0;
+    if (shortfall)
+        settings->obj_scaling = 1.0;
     rc = myo_nlp_solve(nlp, settings, x, report, err);
     if (rc != MYO_OK)
         goto done;
     myo_colloc_unpack(colloc, x, traj);
     sr->variables = nlp->n;
     sr->constraints = nlp->m;
+    if (endurance != NULL) {
+        *endurance = -1.0;
+        for (int k = 0; k <= traj->intervals; k++) {
+            if (myo_colloc_shortfall(colloc, x, k) > SHORTFALL_TOL) {
+                *endurance = k > 0 ? traj->t[k - 1] : 0.0;
+                break;
+            }
+        }
+    }
 done:
     free(x);
     myo_colloc_free(colloc);
@@ -172,12 +188,37 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             .start_s = start,
         };
         struct myo_nlp_report nr;
+        if (endurance >= 0.0) {
+            /* the static strategy fails inside the horizon: before optimizing, find out whether
+             * the load can be held at all, with the always-feasible shortfall problem */
+            double held = -1.0;
+            rc = solve_colloc(problem, &traj, fmax(endurance, 1.0), &settings, &nr, sr, &held, err);
+            if (rc != MYO_OK)
+                goto fail;
+            sr->iterations += nr.iterations;
+            if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE) {
+                report_set(sr, nr.outcome, "while testing feasibility: %s", nr.message);
+                goto finished;
+            }
+            if (held >= 0.0) {
+                /* the static strategy is a proven lower bound on how long it can be held */
+                held = fmax(held, endurance);
+                report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                           "the load can be held for about %.4g s, not %.4g s (the static "
+                           "strategy: %.4g s)",
+                           held, problem->horizon_s, endurance);
+                result->endurance_reached = true;
+                result->endurance_s = held;
+                goto finished;
+            }
+        }
+        endurance = -1.0;
         for (int pass = 0;; pass++) {
             settings.pass = pass;
             settings.iteration_offset = sr->iterations;
             settings.warm_start = pass > 0;
             settings.max_iterations = problem->solver.max_iterations - sr->iterations;
-            rc = solve_colloc(problem, &traj, &settings, &nr, sr, err);
+            rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL, err);
             if (rc != MYO_OK)
                 goto fail;
             sr->iterations += nr.iterations;
@@ -211,8 +252,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             memset(&next, 0, sizeof next);
             sr->refinements++;
         }
-        /* the objective without the regularization, as the request defines it */
     }
+finished:
     sr->intervals = traj.intervals;
     rc = myo_traj_fill_result(&traj, problem, result, err);
     if (rc != MYO_OK)

@@ -1,6 +1,7 @@
 /* tests/unit/test_collocation.c — the exact hold transcription: its first and second
  * derivatives against central finite differences, and its dynamics rows against the closed-form
  * solution of eqs. (4)-(6) integrated independently (fine RK4). */
+#include <stdbool.h>
 #include <string.h>
 
 #include "check.h"
@@ -32,13 +33,13 @@ static void setup(struct myo_problem *p, enum myo_objective_kind kind, enum myo_
 
 /* Compares gradient, Jacobian and Hessian of the Lagrangian with central differences at a
  * random interior point. */
-static void check_derivatives(const struct myo_problem *p)
+static void check_derivatives(const struct myo_problem *p, bool shortfall)
 {
     struct myo_traj grid;
     CHECK(myo_traj_init(&grid, p->n_muscles, p->discretization.intervals, NULL) == MYO_OK);
     myo_traj_uniform_grid(&grid, p->horizon_s);
     struct myo_colloc *c = NULL;
-    CHECK(myo_colloc_new(p, &grid, &c, NULL) == MYO_OK);
+    CHECK(myo_colloc_new(p, &grid, shortfall ? 3.0 : 0.0, &c, NULL) == MYO_OK);
     const struct myo_nlp *nlp = myo_colloc_nlp(c);
     int n = nlp->n, m = nlp->m;
     double *x = malloc(sizeof(double) * n), *xp = malloc(sizeof(double) * n);
@@ -177,15 +178,19 @@ int main(void)
 {
     struct myo_problem p;
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 6, 60);
-    check_derivatives(&p);
+    check_derivatives(&p, false);
     setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 6, 60);
-    check_derivatives(&p);
+    check_derivatives(&p, false);
     setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_REST, 5, 20);
     p.objective.exponent = 2;
-    check_derivatives(&p);
+    check_derivatives(&p, false);
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 4, 20);
     p.n_muscles = 1;
-    check_derivatives(&p);
+    check_derivatives(&p, false);
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 5, 60);
+    check_derivatives(&p, true);
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 5, 20);
+    check_derivatives(&p, true);
     check_hold_map();
     check_static();
     CHECK_DONE();
