@@ -172,9 +172,10 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
             r++;
         }
         if (c->use_mid) {
-            /* the moment between nodes: a band, not an equality (see collocation.h) */
-            g_l[r] = c->demand_mid[k] * (1.0 - c->mid_band);
-            g_u[r] = c->demand_mid[k] * (1.0 + c->mid_band);
+            /* the moment between nodes: a band, not an equality (see collocation.h), as a
+             * fraction of the full demand (the rows are scaled by it), also during a ramp */
+            g_l[r] = c->demand_mid[k] - c->mid_band;
+            g_u[r] = c->demand_mid[k] + c->mid_band;
             r++;
         }
     }

@@ -16,6 +16,7 @@
 #include <string.h>
 
 #include "collocation.h"
+#include "fourier.h"
 #include "model.h"
 #include "nlp.h"
 #include "static_opt.h"
@@ -150,6 +151,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             *err = errors.items[0];
         return rc;
     }
+    if (problem->discretization.method == MYO_METHOD_FOURIER)
+        return myo_fourier_run(problem, hooks, result, err);
     double start = myo_nlp_now();
     struct myo_traj traj, next;
     memset(&next, 0, sizeof next);

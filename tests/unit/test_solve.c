@@ -1,0 +1,239 @@
+/* tests/unit/test_solve.c — myo_solve() end to end on the paper's scenario (preset
+ * elbow-flexors, Table 1 load, 20 s, 300 intervals): the paper's direction (Table 2 and its
+ * Results section), the invariants of every returned trajectory, the exact re-simulation,
+ * infeasibility, cancellation, the time limit and Ipopt's own derivative checker. */
+#include <fcntl.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "myoshare/solve.h"
+
+static void paper(struct myo_problem *p, enum myo_objective_kind kind, double horizon)
+{
+    myo_problem_default(p);
+    myo_preset_apply(myo_preset_find("elbow-flexors"), p);
+    p->objective.kind = kind;
+    p->horizon_s = horizon;
+}
+
+static double mean(const double *v, int n)
+{
+    double s = 0.0;
+    for (int j = 0; j < n; j++)
+        s += v[j];
+    return s / n;
+}
+
+/* Invariants every returned trajectory satisfies (issue: "to round-off"). */
+static void check_invariants(const struct myo_result *r, double node_tol_rel)
+{
+    for (int i = 0; i < r->n_muscles; i++) {
+        const struct myo_muscle_series *s = &r->muscles[i];
+        for (int j = 0; j < r->n_samples; j++) {
+            CHECK_CLOSE(s->active[j] + s->resting[j] + s->fatigued[j], 1.0, 1e-12, 0);
+            CHECK(s->excitation[j] >= 0.0 && s->excitation[j] <= 1.0);
+            CHECK(s->active[j] >= -1e-9 && s->fatigued[j] >= -1e-9 && s->resting[j] >= -1e-7);
+        }
+    }
+    if (node_tol_rel > 0)
+        for (int j = 0; j < r->n_samples; j++)
+            CHECK(fabs(r->moment_residual_nm[j]) <= node_tol_rel * r->demand_nm);
+}
+
+static void test_paper_direction(void)
+{
+    struct myo_problem p;
+    struct myo_result ra, rf;
+    struct myo_error e;
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
+    CHECK(myo_solve(&p, NULL, &ra, &e) == MYO_OK);
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
+    CHECK(myo_solve(&p, NULL, &rf, &e) == MYO_OK);
+    CHECK(ra.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(rf.solver.status == MYO_OUTCOME_OPTIMAL);
+    printf("activation: %d it, %.3f s, int Mf^3 %.4f s, int a^3 %.3f s\n", ra.solver.iterations,
+           ra.solver.wall_time_s, ra.indices.fatigue_s, ra.indices.activation_s);
+    printf("fatigue:    %d it, %.3f s, int Mf^3 %.4f s, int a^3 %.3f s\n", rf.solver.iterations,
+           rf.solver.wall_time_s, rf.indices.fatigue_s, rf.indices.activation_s);
+    /* Table 2's direction: the fatigue objective has less fatigue and more activation */
+    CHECK(rf.indices.fatigue_s < ra.indices.fatigue_s);
+    CHECK(rf.indices.activation_s > ra.indices.activation_s);
+    /* the activation optimum co-activates all three muscles the whole time */
+    for (int i = 0; i < 3; i++) {
+        double lo = 1.0;
+        for (int j = 0; j < ra.n_samples; j++)
+            lo = fmin(lo, ra.muscles[i].activation[j]);
+        CHECK(lo > 0.05);
+    }
+    /* the fatigue optimum loads the strongest muscle (BIC) most */
+    double fbic = mean(rf.muscles[0].force_n, rf.n_samples) * 0.0483;
+    double fbra = mean(rf.muscles[1].force_n, rf.n_samples) * 0.0303;
+    double fbrd = mean(rf.muscles[2].force_n, rf.n_samples) * 0.0687;
+    CHECK(strcmp(rf.muscles[0].name, "BIC") == 0);
+    CHECK(fbic > fbra && fbic > fbrd);
+    /* invariants; collocation holds eq. (14) at the nodes to 1e-6 of the demand */
+    check_invariants(&ra, 1e-6);
+    check_invariants(&rf, 1e-6);
+    /* and in continuous time: the excitations re-simulated with the exact model */
+    CHECK(ra.verification.passed && rf.verification.passed);
+    CHECK(ra.verification.max_relative_moment_error <= 0.01);
+    CHECK(rf.verification.max_relative_moment_error <= 0.01);
+    CHECK(ra.verification.max_partition_error < 1e-9);
+    /* the reported objective is the matching index */
+    CHECK_CLOSE(ra.solver.objective, ra.indices.activation_s, 1e-12, 0);
+    CHECK_CLOSE(rf.solver.objective, rf.indices.fatigue_s, 1e-12, 0);
+    /* per-muscle indices add up */
+    double sf = 0, sa = 0;
+    for (int i = 0; i < 3; i++)
+        sf += rf.muscles[i].indices.fatigue_s, sa += rf.muscles[i].indices.activation_s;
+    CHECK_CLOSE(sf, rf.indices.fatigue_s, 1e-12, 1e-12);
+    CHECK_CLOSE(sa, rf.indices.activation_s, 1e-12, 1e-12);
+    CHECK(!ra.endurance_reached && !rf.endurance_reached);
+    myo_result_deinit(&ra);
+    myo_result_deinit(&rf);
+}
+
+static void test_static_and_endurance(void)
+{
+    struct myo_problem p;
+    struct myo_result r;
+    paper(&p, MYO_OBJECTIVE_STATIC, 30.0);
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    /* the instant-by-instant strategy fails at 23.0 s with this preset (issue #2) */
+    CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE);
+    CHECK(r.endurance_reached);
+    CHECK_CLOSE(r.endurance_s, 23.0, 0.1, 0);
+    check_invariants(&r, 0);
+    myo_result_deinit(&r);
+
+    /* past the limit the dynamic objective answers infeasible, fast, with the limit */
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 40.0);
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE);
+    CHECK(r.endurance_reached && r.endurance_s > 23.0 && r.endurance_s < 26.0);
+    CHECK(r.solver.iterations < 300);
+    printf("40 s: %s after %d it, %.2f s: %s\n", myo_outcome_str(r.solver.status),
+           r.solver.iterations, r.solver.wall_time_s, r.solver.message);
+    myo_result_deinit(&r);
+
+    /* a load the muscles cannot lift at all: infeasible at once, no optimizer */
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.load.weight_n = 1000.0;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE);
+    CHECK(r.solver.iterations == 0);
+    CHECK(strstr(r.solver.message, "at most") != NULL);
+    myo_result_deinit(&r);
+}
+
+static int cancel_at(const struct myo_progress *pr, void *user)
+{
+    int *seen = user;
+    (*seen)++;
+    return pr->iteration >= 3;
+}
+
+static void test_cancel_and_limits(void)
+{
+    struct myo_problem p;
+    struct myo_result r;
+    int seen = 0;
+    struct myo_solve_hooks hooks = {cancel_at, &seen};
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
+    CHECK(myo_solve(&p, &hooks, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_CANCELLED);
+    CHECK(seen == 4);
+    CHECK(r.n_samples == 301); /* the best point so far is still returned */
+    myo_result_deinit(&r);
+
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
+    p.solver.time_limit_s = 0.05;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_TIME_LIMIT);
+    CHECK(r.solver.wall_time_s < 1.0);
+    myo_result_deinit(&r);
+
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
+    p.solver.max_iterations = 5;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_ITERATION_LIMIT);
+    myo_result_deinit(&r);
+
+    /* an invalid problem is an error with a pointer, and the result holds nothing */
+    struct myo_error e;
+    paper(&p, MYO_OBJECTIVE_FATIGUE, -1.0);
+    CHECK(myo_solve(&p, NULL, &r, &e) == MYO_E_INVALID);
+    CHECK(strcmp(e.pointer, "/horizon_s") == 0);
+    CHECK(r.time_s == NULL && r.n_samples == 0);
+    myo_result_deinit(&r);
+}
+
+static void test_rest_and_output_grid(void)
+{
+    struct myo_problem p;
+    struct myo_result r;
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.initial_state.kind = MYO_INITIAL_REST;
+    p.output.sample_interval_s = 0.25;
+    p.discretization.intervals = 200;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(r.n_samples == 41);
+    CHECK_CLOSE(r.time_s[40], 10.0, 1e-12, 0);
+    for (int i = 0; i < 3; i++)
+        CHECK(r.muscles[i].active[0] == 0.0 && r.muscles[i].fatigued[0] == 0.0);
+    CHECK(r.verification.passed);
+    check_invariants(&r, 0);
+    myo_result_deinit(&r);
+}
+
+/* Ipopt's second-order derivative checker on a small problem; it reports on stdout */
+static void test_ipopt_derivative_checker(void)
+{
+    struct myo_problem p;
+    struct myo_result r;
+    char path[] = "/tmp/myoshare-dcheck-XXXXXX";
+    int fd = mkstemp(path);
+    CHECK(fd >= 0);
+    fflush(stdout);
+    int saved = dup(STDOUT_FILENO);
+    dup2(fd, STDOUT_FILENO);
+    for (int kind = 0; kind < 2; kind++) {
+        paper(&p, kind == 0 ? MYO_OBJECTIVE_ACTIVATION : MYO_OBJECTIVE_FATIGUE, 4.0);
+        p.discretization.intervals = 8;
+        p.solver.derivative_check = true;
+        p.solver.max_iterations = 1;
+        p.objective.exponent = kind == 0 ? 3 : 2;
+        myo_solve(&p, NULL, &r, NULL);
+        myo_result_deinit(&r);
+    }
+    fflush(stdout);
+    dup2(saved, STDOUT_FILENO);
+    close(saved);
+    FILE *f = fopen(path, "r");
+    char line[512];
+    int clean = 0, errors = 0;
+    while (f != NULL && fgets(line, sizeof line, f) != NULL) {
+        if (strstr(line, "No errors detected by derivative checker") != NULL)
+            clean++;
+        if (strstr(line, "Derivative checker detected") != NULL)
+            errors++;
+    }
+    if (f != NULL)
+        fclose(f);
+    close(fd);
+    unlink(path);
+    CHECK(clean == 2 && errors == 0);
+}
+
+int main(void)
+{
+    test_paper_direction();
+    test_static_and_endurance();
+    test_cancel_and_limits();
+    test_rest_and_output_grid();
+    test_ipopt_derivative_checker();
+    CHECK_DONE();
+}
