@@ -18,4 +18,5 @@ codec_lib = static_library('myo_codec', 'codec/codec.c',
 codec_dep = declare_dependency(link_with : codec_lib, dependencies : [core_dep])
 
 myoshare_exe = executable('myoshare', 'cli/myoshare.c',
+  c_args : ['-DMYO_VERSION="@0@"'.format(meson.project_version())],
   dependencies : [codec_dep, nlp_dep], install : true)

@@ -1,0 +1,123 @@
+#!/bin/bash
+# tests/integration/test_cli.sh — the myoshare CLI without solving: validate every example and
+# every invalid example, presets, usage and exit codes (suite 'integration').
+#
+# usage: test_cli.sh MYOSHARE SOURCE_ROOT
+set -u
+myoshare=$1
+root=$2
+py=/usr/bin/python3
+validate_py=$root/tests/schema/validate.py
+have_schema=0
+if [ -x "$py" ] && "$py" -c 'import jsonschema' 2>/dev/null; then have_schema=1; fi
+
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0
+fail=0
+ok() { pass=$((pass + 1)); }
+bad() { fail=$((fail + 1)); echo "FAIL: $*"; }
+
+# run NAME EXPECTED_RC CMD... : stdout in $tmp/out, stderr in $tmp/err
+run() {
+    local name=$1 want=$2
+    shift 2
+    "$@" >"$tmp/out" 2>"$tmp/err"
+    local rc=$?
+    if [ "$rc" -ne "$want" ]; then
+        bad "$name: exit $rc, expected $want"
+        sed 's/^/    stderr: /' "$tmp/err" | head -5
+        return 1
+    fi
+    ok
+    return 0
+}
+
+# Valid examples: exit 0, canonical request on stdout, one line, and it validates again
+# (and against the schema).
+for f in "$root"/api/examples/*.json; do
+    n=$(basename "$f")
+    run "validate $n" 0 "$myoshare" validate "$f" || continue
+    [ "$(wc -l <"$tmp/out")" -eq 1 ] && ok || bad "validate $n: output is not one line"
+    cp "$tmp/out" "$tmp/canon.json"
+    run "validate canonical $n" 0 "$myoshare" validate "$tmp/canon.json" &&
+        { cmp -s "$tmp/out" "$tmp/canon.json" && ok || bad "validate $n: canonical form is not a fixed point"; }
+    run "validate $n from stdin" 0 "$myoshare" validate - <"$f"
+    if [ $have_schema -eq 1 ]; then
+        "$py" "$validate_py" --instance "$root/api/schemas/request.schema.json" "$tmp/canon.json" &&
+            ok || bad "canonical $n fails request.schema.json"
+    fi
+done
+
+# The defaults the schema documents are the defaults the C code fills in.
+if [ $have_schema -eq 1 ]; then
+    for extra in '' ',"discretization":{"method":"fourier"}' ',"initial_state":{"kind":"rest"}'; do
+        echo "{\"preset\":\"elbow-flexors\",\"objective\":{\"kind\":\"fatigue\"},\"horizon_s\":20$extra}" >"$tmp/min.json"
+        run "validate minimal$extra" 0 "$myoshare" validate "$tmp/min.json" || continue
+        "$py" "$validate_py" --defaults "$root" "$tmp/out" "$tmp/min.json" >"$tmp/defaults" &&
+            ok || { bad "schema defaults differ from the C defaults ($extra)"; cat "$tmp/defaults"; }
+    done
+fi
+
+# Invalid examples: exit 2, a problem document on stderr naming the expected pointer.
+cases=$root/api/examples/invalid/cases.json
+for f in "$root"/api/examples/invalid/*.json; do
+    n=$(basename "$f")
+    [ "$n" = cases.json ] && continue
+    pointer=$("$py" -c 'import json,sys; print(json.load(open(sys.argv[1]))[sys.argv[2]]["pointer"])' "$cases" "$n" 2>/dev/null) ||
+        { bad "$n has no entry in cases.json"; continue; }
+    run "validate invalid/$n" 2 "$myoshare" validate "$f" || continue
+    [ -s "$tmp/out" ] && bad "invalid/$n: something on stdout"
+    grep -qF "\"pointer\":\"$pointer\"" "$tmp/err" && ok ||
+        { bad "invalid/$n: pointer $pointer not in the problem document"; sed 's/^/    /' "$tmp/err"; }
+    grep -qF '"status":422' "$tmp/err" && ok || bad "invalid/$n: status is not 422"
+    if [ $have_schema -eq 1 ]; then
+        "$py" "$validate_py" --instance "$root/api/schemas/problem.schema.json" "$tmp/err" &&
+            ok || bad "invalid/$n: the problem document fails problem.schema.json"
+    fi
+    # solve refuses it the same way
+    run "solve invalid/$n" 2 "$myoshare" solve "$f" &&
+        { grep -qF "\"pointer\":\"$pointer\"" "$tmp/err" && ok || bad "solve invalid/$n: pointer $pointer missing"; }
+done
+
+# Malformed JSON: 400 with a byte offset; a missing file: exit 1.
+printf '{"preset": "elbow-flexors",' >"$tmp/trunc.json"
+run "validate truncated" 2 "$myoshare" validate "$tmp/trunc.json" &&
+    { grep -qF '"status":400' "$tmp/err" && grep -qF 'byte offset' "$tmp/err" && ok || bad "truncated: not a 400 with an offset"; }
+run "solve truncated" 2 "$myoshare" solve "$tmp/trunc.json"
+printf '' >"$tmp/empty.json"
+run "validate empty" 2 "$myoshare" validate "$tmp/empty.json"
+run "solve bad stdin" 2 "$myoshare" solve - < <(printf '[1,2')
+run "validate missing file" 1 "$myoshare" validate "$tmp/does-not-exist.json"
+run "solve missing file" 1 "$myoshare" solve "$tmp/does-not-exist.json"
+run "validate a directory" 1 "$myoshare" validate "$tmp"
+
+# The size cap: 64 MiB + 1 byte is refused with a clear error, without solving.
+head -c $((64 * 1024 * 1024 + 1)) /dev/zero | tr '\0' ' ' >"$tmp/huge.json"
+run "validate 64 MiB + 1" 2 "$myoshare" validate "$tmp/huge.json" &&
+    { grep -qF '"status":413' "$tmp/err" && grep -qF '64 MiB' "$tmp/err" && ok || bad "huge: no 413 document"; }
+rm -f "$tmp/huge.json"
+
+# presets
+run "presets" 0 "$myoshare" presets &&
+    { "$py" -c 'import json,sys; d=json.load(open(sys.argv[1])); p=[x for x in d["presets"] if x["name"]=="elbow-flexors"][0]; assert len(p["muscles"])==3' "$tmp/out" &&
+        ok || bad "presets output is not JSON with elbow-flexors"; }
+run "presets extra argument" 2 "$myoshare" presets extra
+
+# help, version, usage errors
+run "--help" 0 "$myoshare" --help && { grep -q 'usage: myoshare' "$tmp/out" && ok || bad "--help prints no usage"; }
+run "-h" 0 "$myoshare" -h
+run "solve --help" 0 "$myoshare" solve --help && { grep -q 'usage: myoshare solve' "$tmp/out" && ok || bad "solve --help"; }
+run "validate -h" 0 "$myoshare" validate -h
+run "presets --help" 0 "$myoshare" presets --help
+run "--version" 0 "$myoshare" --version && { grep -q '^myoshare [0-9]' "$tmp/out" && ok || bad "--version"; }
+run "no arguments" 2 "$myoshare"
+run "unknown command" 2 "$myoshare" frobnicate && { grep -q 'usage:' "$tmp/err" && ok || bad "no usage on stderr"; }
+run "unknown option" 2 "$myoshare" --frobnicate
+run "solve unknown option" 2 "$myoshare" solve --fast "$root/api/examples/paper-activation.json"
+run "solve no file" 2 "$myoshare" solve
+run "solve two files" 2 "$myoshare" solve a.json b.json
+run "validate no file" 2 "$myoshare" validate
+
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]

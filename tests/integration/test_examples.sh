@@ -1,0 +1,66 @@
+#!/bin/bash
+# tests/integration/test_examples.sh — `myoshare solve` on every api/examples/*.json: exit 0,
+# one JSON line on stdout that passes result.schema.json and is self-consistent (suite
+# 'integration'; the solves take a while).
+#
+# usage: test_examples.sh MYOSHARE SOURCE_ROOT
+set -u
+myoshare=$1
+root=$2
+py=/usr/bin/python3
+if ! [ -x "$py" ] || ! "$py" -c 'import jsonschema' 2>/dev/null; then
+    echo "python3-jsonschema is missing: skipping"
+    exit 77
+fi
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0
+fail=0
+for f in "$root"/api/examples/*.json; do
+    n=$(basename "$f")
+    start=$(date +%s%N)
+    "$myoshare" solve "$f" --progress >"$tmp/out" 2>"$tmp/err"
+    rc=$?
+    ms=$((($(date +%s%N) - start) / 1000000))
+    if [ $rc -ne 0 ]; then
+        echo "FAIL $n: exit $rc"; sed 's/^/    /' "$tmp/err" | tail -5; fail=$((fail + 1)); continue
+    fi
+    if [ "$(wc -l <"$tmp/out")" -ne 1 ]; then
+        echo "FAIL $n: the result is not one line"; fail=$((fail + 1)); continue
+    fi
+    if ! "$py" "$root/tests/schema/validate.py" --instance "$root/api/schemas/result.schema.json" "$tmp/out"; then
+        echo "FAIL $n: the result fails result.schema.json"; fail=$((fail + 1)); continue
+    fi
+    # progress lines are JSON; array lengths agree; names follow the request
+    if ! "$py" - "$f" "$tmp/out" "$tmp/err" <<'PY'
+import json, sys
+req = json.load(open(sys.argv[1]))
+res = json.load(open(sys.argv[2]))
+for line in open(sys.argv[3]):
+    line = line.strip()
+    if line.startswith("{"):
+        p = json.loads(line)
+        assert {"iteration", "pass", "objective", "inf_pr", "inf_du", "elapsed_s"} <= set(p), p
+n = len(res["time_s"])
+assert n >= 2, "fewer than 2 samples"
+assert len(res["moment_residual_nm"]) == n
+names = [m["name"] for m in req["muscles"]] if "muscles" in req else None
+if names is not None:
+    assert [m["name"] for m in res["muscles"]] == names, "muscle names differ from the request"
+for m in res["muscles"]:
+    for k in ("excitation", "active", "resting", "fatigued", "activation", "force_n"):
+        assert len(m[k]) == n, f"{m['name']}.{k} has {len(m[k])} samples, time_s {n}"
+assert abs(res["time_s"][-1] - req["horizon_s"]) < 1e-6 * req["horizon_s"] + 1e-9, "time_s does not end at the horizon"
+assert len(res["indices"]["per_muscle"]) == len(res["muscles"])
+print(f'  {res["solver"]["status"]}, {res["solver"]["iterations"]} iterations, '
+      f'objective {res["solver"]["objective"]:.6g}, fatigue_s {res["indices"]["fatigue_s"]:.4g}, '
+      f'activation_s {res["indices"]["activation_s"]:.4g}, verification passed: {res["verification"]["passed"]}')
+PY
+    then
+        echo "FAIL $n: inconsistent result"; fail=$((fail + 1)); continue
+    fi
+    echo "ok   $n (${ms} ms)"
+    pass=$((pass + 1))
+done
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
