@@ -17,3 +17,11 @@ inc = include_directories('include', 'src')
 
 subdir('src')
 subdir('tests')
+
+valgrind = find_program('valgrind', required : false)
+if valgrind.found()
+  add_test_setup('valgrind',
+    exe_wrapper : [valgrind, '--error-exitcode=1', '--leak-check=full', '--errors-for-leak-kinds=definite',
+      '--track-origins=yes', '--suppressions=' + meson.project_source_root() / 'tests/valgrind.supp'],
+    timeout_multiplier : 40)
+endif

@@ -1,8 +1,55 @@
 unit_tests = {
+  'problem' : [core_dep],
+  'codec' : [codec_dep, cjson_dep],
   'model' : [core_dep],
+  'simulate' : [core_dep],
+  'collocation' : [core_dep],
+  'fourier' : [core_dep],
+  'fourier_solve' : [nlp_dep],
+  'solve' : [nlp_dep],
 }
 foreach name, deps : unit_tests
   t = executable('test_' + name, 'unit/test_' + name + '.c', dependencies : deps,
     include_directories : inc)
   test(name, t, suite : 'unit', timeout : 120)
 endforeach
+
+# codec: schema, fuzz replay, CLI (tests/schema, tests/fuzz, tests/integration)
+python3_sys = find_program('/usr/bin/python3', required : false)
+if python3_sys.found()
+  test('schema', python3_sys, args : [files('schema/validate.py'), meson.project_source_root()],
+    suite : 'schema')
+endif
+
+fuzz_request_replay = executable('fuzz_request_replay', 'fuzz/fuzz_request.c', 'fuzz/replay.c',
+  dependencies : [codec_dep], include_directories : inc)
+test('fuzz_request', fuzz_request_replay,
+  args : [meson.current_source_dir() / 'fuzz' / 'corpus' / 'request'], suite : 'fuzz',
+  timeout : 120)
+if get_option('fuzz').enabled()
+  if not cc.has_argument('-fsanitize=fuzzer-no-link')
+    error('-Dfuzz=enabled needs a compiler with libFuzzer: CC=clang meson setup ...')
+  endif
+  # the library sources compiled again, instrumented for coverage
+  executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
+    '../src/core/problem.c', '../src/core/model.c', '../src/core/status.c',
+    '../src/core/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
+    c_args : ['-fsanitize=fuzzer,address,undefined'],
+    link_args : ['-fsanitize=fuzzer,address,undefined'])
+endif
+
+bash_prog = find_program('bash')
+test('cli', bash_prog, args : [files('integration/test_cli.sh'), myoshare_exe,
+  meson.project_source_root()], suite : 'integration', timeout : 120)
+test('examples', bash_prog, args : [files('integration/test_examples.sh'), myoshare_exe,
+  meson.project_source_root()], suite : 'integration', timeout : 1800, is_parallel : false)
+
+# benchmarks: `meson test -C build --benchmark` (never part of the normal suites)
+bench_solve = executable('bench_solve', 'bench/bench_solve.c', dependencies : [codec_dep, nlp_dep],
+  include_directories : inc)
+benchmark('solve', bench_solve, args : ['--json', meson.current_build_dir() / 'bench_solve.json'],
+  timeout : 3600)
+if python3_sys.found()
+  test('api_doc', python3_sys, args : [files('schema/api_doc.py'), meson.project_source_root(),
+    '--check'], suite : 'schema')
+endif

@@ -20,7 +20,7 @@ extern "C" {
 struct myo_progress {
     int iteration;     /**< counted across refinement passes, from 0 */
     int pass;          /**< mesh refinement pass, from 0 */
-    double objective;  /**< current objective (scaled as the optimizer sees it) */
+    double objective;  /**< current objective, unscaled, with the regularization term */
     double inf_pr;     /**< primal infeasibility */
     double inf_du;     /**< dual infeasibility */
     double elapsed_s;  /**< since the solve started */

@@ -1,0 +1,36 @@
+#!/bin/sh
+# deploy/install-deps.sh — installs what myoshare needs to build, run and test, from Debian 12's
+# packages only. Idempotent; run as root. Nothing else is downloaded.
+#
+#   deploy/install-deps.sh          build + run + test dependencies
+#   deploy/install-deps.sh --run    only what the built programs need at run time
+set -eu
+
+run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libopenblas0-serial"
+build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev"
+# tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
+# valgrind, curl for the service tests
+test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format"
+
+case "${1:-}" in
+--run) pkgs="$run_pkgs" ;;
+"") pkgs="$run_pkgs $build_pkgs $test_pkgs" ;;
+*) echo "usage: $0 [--run]" >&2; exit 2 ;;
+esac
+
+missing=""
+for p in $pkgs; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+    if [ "$(id -u)" -ne 0 ]; then
+        echo "missing packages:$missing — run this script as root" >&2
+        exit 1
+    fi
+    echo "installing:$missing" >&2
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $missing >&2
+fi
+# OpenBLAS (serial: workers are processes, one solve each) makes MUMPS's dense kernels 3x
+# faster than the reference BLAS; Debian selects it through the libblas.so.3 alternative.
+echo "dependencies present" >&2
