@@ -53,3 +53,9 @@ if python3_sys.found()
   test('api_doc', python3_sys, args : [files('schema/api_doc.py'), meson.project_source_root(),
     '--check'], suite : 'schema')
 endif
+
+# issue #2 robustness: generated muscle sets, horizons up to and past the endurance limit
+# (plain build only: ~30 s)
+test_robust = executable('test_robust', 'unit/test_robust.c', dependencies : [nlp_dep],
+  include_directories : inc)
+test('robust', test_robust, suite : 'robustness', timeout : 600, is_parallel : false)
