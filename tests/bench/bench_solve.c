@@ -6,6 +6,7 @@
  * peak RSS. Prints a table; with --json FILE also writes the rows as JSON lines.
  *
  *   bench_solve [--json FILE] [--quick]
+ *   bench_solve --table2     the Table 2 comparison of docs/reproduction.md, as markdown
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -29,6 +30,7 @@ struct bench_case {
 struct row {
     int status, iterations, intervals;
     double wall_s, cpu_s, objective, fatigue_s, activation_s, rel_err, endurance;
+    double mean_a[3]; /* time-averaged activation of the first three muscles */
 };
 
 static void run_case(const struct bench_case *c, struct row *out)
@@ -59,7 +61,69 @@ static void run_case(const struct bench_case *c, struct row *out)
     out->activation_s = r.indices.activation_s;
     out->rel_err = r.verification.max_relative_moment_error;
     out->endurance = r.endurance_reached ? r.endurance_s : -1.0;
+    for (int i = 0; i < 3 && i < r.n_muscles; i++) {
+        double sum = 0.0;
+        for (int j = 0; j < r.n_samples; j++)
+            sum += r.muscles[i].activation[j];
+        out->mean_a[i] = sum / r.n_samples;
+    }
     myo_result_deinit(&r);
+}
+
+/* runs one case in a child process; returns 0 and fills row and peak RSS (MiB) */
+static int run_isolated(const struct bench_case *c, struct row *r, double *rss_mib)
+{
+    int fds[2];
+    if (pipe(fds) != 0)
+        return -1;
+    fflush(stdout); /* or the child inherits and repeats what is buffered */
+    pid_t pid = fork();
+    if (pid == 0) {
+        struct row cr;
+        run_case(c, &cr);
+        ssize_t w = write(fds[1], &cr, sizeof cr);
+        _exit(w == (ssize_t)sizeof cr ? 0 : 1);
+    }
+    close(fds[1]);
+    memset(r, 0, sizeof *r);
+    ssize_t got = read(fds[0], r, sizeof *r);
+    close(fds[0]);
+    struct rusage ru;
+    int st = 0;
+    wait4(pid, &st, 0, &ru);
+    *rss_mib = (double)ru.ru_maxrss / 1024.0;
+    return got == (ssize_t)sizeof *r && r->status >= 0 ? 0 : -1;
+}
+
+static int table2(void)
+{
+    static const double horizons[] = {5.0, 10.0, 20.0, 24.0};
+    static const enum myo_method methods[] = {MYO_METHOD_COLLOCATION, MYO_METHOD_FOURIER};
+    printf("| method | horizon [s] | objective | status | iterations | sum int Mf^3 dt [s] | "
+           "sum int a^3 dt [s] | mean a BIC / BRA / BRD | cont. moment error |\n");
+    printf("|---|---|---|---|---|---|---|---|---|\n");
+    for (int m = 0; m < 2; m++) {
+        for (int h = 0; h < 4; h++) {
+            for (int o = 0; o < 2; o++) {
+                struct bench_case c = {o == 0 ? "activation" : "fatigue",
+                                       o == 0 ? MYO_OBJECTIVE_ACTIVATION : MYO_OBJECTIVE_FATIGUE,
+                                       methods[m], horizons[h], 300};
+                struct row r;
+                double rss;
+                if (run_isolated(&c, &r, &rss) != 0) {
+                    printf("| %s | %g | %s | failed | | | | | |\n", myo_method_str(methods[m]),
+                           horizons[h], c.objective);
+                    continue;
+                }
+                printf("| %s | %g | %s | %s | %d | %.4f | %.3f | %.2f / %.2f / %.2f | %.2g |\n",
+                       myo_method_str(methods[m]), horizons[h], c.objective,
+                       myo_outcome_str((enum myo_outcome)r.status), r.iterations, r.fatigue_s,
+                       r.activation_s, r.mean_a[0], r.mean_a[1], r.mean_a[2], r.rel_err);
+                fflush(stdout);
+            }
+        }
+    }
+    return 0;
 }
 
 int main(int argc, char **argv)
@@ -71,6 +135,8 @@ int main(int argc, char **argv)
             json_path = argv[++a];
         else if (strcmp(argv[a], "--quick") == 0)
             quick = 1;
+        else if (strcmp(argv[a], "--table2") == 0)
+            return table2();
     }
     static const int grids[] = {100, 300, 1000, 3000};
     struct bench_case cases[64];
@@ -102,29 +168,12 @@ int main(int argc, char **argv)
            "int_a3", "cont_err", "endur_s", "rss_MiB");
     for (int k = 0; k < nc; k++) {
         const struct bench_case *c = &cases[k];
-        int fds[2];
-        if (pipe(fds) != 0)
-            return 1;
-        pid_t pid = fork();
-        if (pid == 0) {
-            struct row r;
-            run_case(c, &r);
-            ssize_t w = write(fds[1], &r, sizeof r);
-            _exit(w == (ssize_t)sizeof r ? 0 : 1);
-        }
-        close(fds[1]);
         struct row r;
-        memset(&r, 0, sizeof r);
-        ssize_t got = read(fds[0], &r, sizeof r);
-        close(fds[0]);
-        struct rusage ru;
-        int st = 0;
-        wait4(pid, &st, 0, &ru);
-        if (got != (ssize_t)sizeof r || r.status < 0) {
+        double rss;
+        if (run_isolated(c, &r, &rss) != 0) {
             printf("%-18s case %d failed\n", c->objective, k);
             continue;
         }
-        double rss = (double)ru.ru_maxrss / 1024.0;
         const char *status = myo_outcome_str((enum myo_outcome)r.status);
         printf("%-18s %-11s %7.1f %6d %-15s %6d %8.3f %8.3f %9.2f %9.5f %9.4f %8.2e %8.2f %8.1f\n",
                c->objective, myo_method_str(c->method), c->horizon_s, c->intervals, status,
