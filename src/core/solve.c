@@ -23,7 +23,7 @@
 #include "trajectory.h"
 #include "verify.h"
 
-#define REFINE_THRESHOLD 0.002 /* relative moment error that makes an interval split */
+#define REFINE_THRESHOLD 0.005 /* relative moment error that makes an interval split */
 #define REFINE_PASSES_MAX 3
 #define VERIFY_CHECKS 3
 #define SHORTFALL_TOL 1e-4 /* relative moment shortfall that counts as not held */
