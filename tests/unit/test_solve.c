@@ -16,6 +16,8 @@ static void paper(struct myo_problem *p, enum myo_objective_kind kind, double ho
     myo_preset_apply(myo_preset_find("elbow-flexors"), p);
     p->objective.kind = kind;
     p->horizon_s = horizon;
+    /* generous: the suite also runs under valgrind, 30-50x slower */
+    p->solver.time_limit_s = 600.0;
 }
 
 static double mean(const double *v, int n)
@@ -152,7 +154,7 @@ static void test_cancel_and_limits(void)
     p.solver.time_limit_s = 0.05;
     CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
     CHECK(r.solver.status == MYO_OUTCOME_TIME_LIMIT);
-    CHECK(r.solver.wall_time_s < 1.0);
+    CHECK(r.solver.iterations < 100);
     myo_result_deinit(&r);
 
     paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
