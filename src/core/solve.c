@@ -11,6 +11,7 @@
 
 #include <math.h>
 #include <stdarg.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -166,6 +167,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
     double endurance = -1.0, capacity = 0.0;
     myo_static_strategy(problem, &traj, &endurance);
     sr->method = "collocation";
+    bool static_answer = true; /* the static strategy is the answer, not an NLP solution */
 
     if (demand_unreachable(problem, &capacity)) {
         sr->method = "static";
@@ -182,6 +184,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             report_set(sr, MYO_OUTCOME_OPTIMAL,
                        "the static problem (eq. 9) was solved at every node");
     } else {
+        static_answer = false;
         struct myo_nlp_settings settings = {
             .tolerance = problem->solver.tolerance,
             .max_iterations = problem->solver.max_iterations,
@@ -261,14 +264,11 @@ finished:
     rc = myo_traj_fill_result(&traj, problem, result, err);
     if (rc != MYO_OK)
         goto fail;
-    if (problem->objective.kind != MYO_OBJECTIVE_STATIC && sr->method[0] != 's') {
-        sr->objective = problem->objective.kind == MYO_OBJECTIVE_FATIGUE
-                            ? result->indices.fatigue_s
-                            : result->indices.activation_s;
-    } else {
-        sr->objective = result->indices.activation_s;
-    }
-    if (endurance >= 0.0 && sr->method[0] == 's') {
+    /* the request's objective, without the regularization: the matching Table 2 index */
+    sr->objective = problem->objective.kind == MYO_OBJECTIVE_FATIGUE
+                        ? result->indices.fatigue_s
+                        : result->indices.activation_s;
+    if (endurance >= 0.0 && static_answer) {
         result->endurance_reached = true;
         result->endurance_s = endurance;
     }
