@@ -5,6 +5,12 @@
  *
  * The solve is synchronous and single-threaded. Ipopt 3.11.9's sequential MUMPS is not
  * thread-safe: never run two solves at once in one process (use processes, as myoshared does).
+ *
+ * Reproducibility: MUMPS orders its matrices with SCOTCH, which runs threads whose scheduling
+ * changes the ordering and so, on hard problems, the iterates (measured: 376-424 iterations and
+ * objectives differing in the 4th digit for one request). For bit-identical results set the
+ * environment variable SCOTCH_PTHREAD_NUMBER=1 before the first solve; the myoshare programs
+ * do. The library itself never touches the environment.
  */
 #ifndef MYOSHARE_SOLVE_H
 #define MYOSHARE_SOLVE_H

@@ -335,6 +335,10 @@ static int cmd_presets(int argc, char **argv)
 
 int main(int argc, char **argv)
 {
+    /* MUMPS orders the KKT matrix with SCOTCH, whose threads make the ordering, and so the
+     * iterates, differ from run to run (measured: 376-424 iterations for the same request).
+     * One SCOTCH thread makes every solve reproducible; a value set by the user wins. */
+    setenv("SCOTCH_PTHREAD_NUMBER", "1", 0);
     if (argc < 2) {
         fputs(usage_main, stderr);
         return EXIT_USAGE;

@@ -130,6 +130,7 @@ int main(int argc, char **argv)
 {
     const char *json_path = NULL;
     int quick = 0;
+    setenv("SCOTCH_PTHREAD_NUMBER", "1", 0); /* reproducible orderings (solve.h) */
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--json") == 0 && a + 1 < argc)
             json_path = argv[++a];
