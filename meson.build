@@ -18,9 +18,12 @@ inc = include_directories('include', 'src')
 subdir('src')
 subdir('tests')
 
+# one SCOTCH thread: reproducible MUMPS orderings (include/myoshare/solve.h)
+test_env = ['SCOTCH_PTHREAD_NUMBER=1']
+add_test_setup('plain', env : test_env, is_default : true)
 valgrind = find_program('valgrind', required : false)
 if valgrind.found()
-  add_test_setup('valgrind',
+  add_test_setup('valgrind', env : test_env,
     exe_wrapper : [valgrind, '--error-exitcode=1', '--leak-check=full', '--errors-for-leak-kinds=definite',
       '--track-origins=yes', '--suppressions=' + meson.project_source_root() / 'tests/valgrind.supp'],
     timeout_multiplier : 40)
