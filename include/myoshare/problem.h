@@ -45,10 +45,11 @@ struct myo_recruitment {
 
 struct myo_muscle {
     char name[MYO_NAME_MAX];
-    double f0max_n;       /**< peak isometric force at rest, F0max of eq. (8) */
-    double moment_arm_m;  /**< R of eq. (1) at the hold angle; > 0 for a flexor */
-    double fibre_length;  /**< normalised fibre length for Thelen's fl, default 1 (optimal) */
-    double fibre_velocity; /**< normalised fibre velocity (1 = vmax) for fv, default 0 (isometric) */
+    double f0max_n;      /**< peak isometric force at rest, F0max of eq. (8) */
+    double moment_arm_m; /**< R of eq. (1) at the hold angle; > 0 for a flexor */
+    double fibre_length; /**< normalised fibre length for Thelen's fl, default 1 (optimal) */
+    double
+        fibre_velocity; /**< normalised fibre velocity (1 = vmax) for fv, default 0 (isometric) */
     struct myo_fatigue_params fatigue;
     struct myo_recruitment recruitment;
 };
@@ -64,7 +65,7 @@ struct myo_load {
 enum myo_objective_kind {
     MYO_OBJECTIVE_ACTIVATION = 0, /**< J = sum_i int a_i^p dt, paper eq. (10) */
     MYO_OBJECTIVE_FATIGUE,        /**< J = sum_i int Mf_i^p dt, paper eq. (11) */
-    MYO_OBJECTIVE_STATIC,         /**< instant-by-instant min sum a_i^p (eq. 9), simulated forward */
+    MYO_OBJECTIVE_STATIC, /**< instant-by-instant min sum a_i^p (eq. 9), simulated forward */
 };
 
 struct myo_objective {
@@ -82,8 +83,8 @@ enum myo_method {
 
 struct myo_discretization {
     enum myo_method method;
-    int intervals;     /**< grid intervals over the horizon, default 300 */
-    int order;         /**< Fourier order n, default 5 */
+    int intervals;       /**< grid intervals over the horizon, default 300 */
+    int order;           /**< Fourier order n, default 5 */
     double omega0_rad_s; /**< Fourier base frequency; 0 means the default pi / horizon */
 };
 
@@ -103,9 +104,9 @@ struct myo_output_settings {
 };
 
 struct myo_solver_settings {
-    double tolerance;   /**< Ipopt tol on the scaled problem, default 1e-8 */
-    int max_iterations; /**< default 3000 */
-    double time_limit_s; /**< wall-clock budget of the whole solve, default 60 */
+    double tolerance;      /**< Ipopt tol on the scaled problem, default 1e-8 */
+    int max_iterations;    /**< default 3000 */
+    double time_limit_s;   /**< wall-clock budget of the whole solve, default 60 */
     bool derivative_check; /**< run Ipopt's second-order derivative checker (tests) */
 };
 
@@ -123,11 +124,11 @@ struct myo_problem {
 
 /** Operator-configurable ceilings that a request must respect (MYO_E_LIMIT otherwise). */
 struct myo_limits {
-    int max_muscles;       /**< default 64 (= MYO_MUSCLES_MAX) */
-    int max_intervals;     /**< default 20000 */
-    double max_horizon_s;  /**< default 3600 */
+    int max_muscles;         /**< default 64 (= MYO_MUSCLES_MAX) */
+    int max_intervals;       /**< default 20000 */
+    double max_horizon_s;    /**< default 3600 */
     double max_time_limit_s; /**< default 600 */
-    int max_output_samples; /**< default 200001 */
+    int max_output_samples;  /**< default 200001 */
 };
 
 /** Fills every default; n_muscles = 0. */

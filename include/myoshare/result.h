@@ -54,13 +54,13 @@ struct myo_muscle_series {
 struct myo_solver_report {
     enum myo_outcome status;
     char message[MYO_ERROR_MESSAGE_MAX]; /**< why, in words (always set) */
-    int iterations;        /**< Ipopt iterations, summed over refinement passes */
-    double objective;      /**< the objective of the request, without regularization */
+    int iterations;                      /**< Ipopt iterations, summed over refinement passes */
+    double objective; /**< the objective of the request, without regularization */
     double wall_time_s;
     double constraint_violation; /**< largest violation of the transcribed constraints */
-    const char *method;    /**< static string: "collocation", "fourier", "static" */
-    int intervals;         /**< final grid, after mesh refinement */
-    int refinements;       /**< mesh refinement passes done */
+    const char *method;          /**< static string: "collocation", "fourier", "static" */
+    int intervals;               /**< final grid, after mesh refinement */
+    int refinements;             /**< mesh refinement passes done */
     int variables;
     int constraints;
 };
@@ -68,14 +68,14 @@ struct myo_solver_report {
 /** The returned excitations re-simulated with the exact piecewise model (paper eq. 4-7) by an
  *  adaptive integrator that locates the regime switches of the drive C. */
 struct myo_verification {
-    double max_state_error;        /**< max over muscles and samples of |x_sim - x_returned| */
-    double max_moment_residual_nm; /**< max |sum F R - w d sin(theta)| after settle_s */
+    double max_state_error;           /**< max over muscles and samples of |x_sim - x_returned| */
+    double max_moment_residual_nm;    /**< max |sum F R - w d sin(theta)| after settle_s */
     double max_relative_moment_error; /**< the same divided by the demand */
-    double settle_s;               /**< residuals before this time are not counted (1 s) */
-    double max_partition_error;    /**< max |Ma + Mr + Mf - 1| of the simulation */
-    int steps;                     /**< integrator steps */
-    int regime_switches;           /**< located switches of C */
-    bool passed;                   /**< relative moment error <= 1% and states agree to 1e-3 */
+    double settle_s;                  /**< residuals before this time are not counted (1 s) */
+    double max_partition_error;       /**< max |Ma + Mr + Mf - 1| of the simulation */
+    int steps;                        /**< integrator steps */
+    int regime_switches;              /**< located switches of C */
+    bool passed;                      /**< relative moment error <= 1% and states agree to 1e-3 */
     char message[MYO_ERROR_MESSAGE_MAX];
 };
 

@@ -24,12 +24,12 @@ extern "C" {
 
 /** One optimizer iteration, reported through the progress callback. */
 struct myo_progress {
-    int iteration;     /**< counted across refinement passes, from 0 */
-    int pass;          /**< mesh refinement pass, from 0 */
-    double objective;  /**< current objective, unscaled, with the regularization term */
-    double inf_pr;     /**< primal infeasibility */
-    double inf_du;     /**< dual infeasibility */
-    double elapsed_s;  /**< since the solve started */
+    int iteration;    /**< counted across refinement passes, from 0 */
+    int pass;         /**< mesh refinement pass, from 0 */
+    double objective; /**< current objective, unscaled, with the regularization term */
+    double inf_pr;    /**< primal infeasibility */
+    double inf_du;    /**< dual infeasibility */
+    double elapsed_s; /**< since the solve started */
 };
 
 /** Progress callback (SUNDIALS convention): return 0 to go on, non-zero to cancel the solve,

@@ -19,7 +19,7 @@ extern "C" {
     X(MYO_E_INVALID, 1, "a request field failed validation")                                       \
     X(MYO_E_PARSE, 2, "the request is not well-formed JSON")                                       \
     X(MYO_E_LIMIT, 3, "the request exceeds a configured limit")                                    \
-    X(MYO_E_UNSUPPORTED, 4, "the combination of options is not supported")                        \
+    X(MYO_E_UNSUPPORTED, 4, "the combination of options is not supported")                         \
     X(MYO_E_NOMEM, -1, "out of memory")                                                            \
     X(MYO_E_SOLVER, -2, "the optimizer failed internally")                                         \
     X(MYO_E_NUMERIC, -3, "a non-finite number was produced")                                       \

@@ -19,14 +19,14 @@ struct myo_colloc {
     int p;
     enum myo_objective_kind kind;
     double reg;
-    double *h;                 /* intervals */
-    const double *t;           /* the grid's nodes (borrowed from the grid trajectory) */
-    struct myo_hold_map *full; /* intervals * n */
-    struct myo_hold_map *half; /* intervals * n */
+    double *h;                    /* intervals */
+    const double *t;              /* the grid's nodes (borrowed from the grid trajectory) */
+    struct myo_hold_map *full;    /* intervals * n */
+    struct myo_hold_map *half;    /* intervals * n */
     double gain[MYO_MUSCLES_MAX]; /* moment gain / reference demand */
     double ld[MYO_MUSCLES_MAX], rho[MYO_MUSCLES_MAX];
-    double *demand_node;       /* intervals + 1, scaled by the reference demand */
-    double *demand_mid;        /* intervals */
+    double *demand_node; /* intervals + 1, scaled by the reference demand */
+    double *demand_mid;  /* intervals */
 };
 
 /* variable layout: node k holds [Ma_0, Mf_0, ..., Ma_n-1, Mf_n-1, s_0 .. s_n-1] (no s at N) */
@@ -288,8 +288,7 @@ static int cb_g(void *self, const double *x, double *g)
 }
 
 /* The Jacobian is written in one fixed order, by structure and by values alike. */
-static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int *col,
-                     double *val)
+static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int *col, double *val)
 {
     int n = c->n, N = c->intervals, r = 0, e = 0;
     double d[2] = {0.0, 0.0}, dd[3], jm[2][3] = {{0.0}};
@@ -508,8 +507,7 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     if (c->h == NULL || c->full == NULL || c->half == NULL || c->demand_node == NULL ||
         c->demand_mid == NULL) {
         myo_colloc_free(c);
-        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for a %d-interval transcription",
-                             N);
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for a %d-interval transcription", N);
     }
     double dref = myo_model_demand_nm(&problem->load);
     for (int i = 0; i < n; i++) {
@@ -525,17 +523,15 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
         c->demand_mid[k] = myo_demand_at(problem, grid->t[k] + 0.5 * c->h[k]) / dref;
         for (int i = 0; i < n; i++) {
             myo_hold_map_compute(&problem->muscles[i].fatigue, c->h[k], &c->full[k * n + i]);
-            myo_hold_map_compute(&problem->muscles[i].fatigue, 0.5 * c->h[k],
-                                 &c->half[k * n + i]);
+            myo_hold_map_compute(&problem->muscles[i].fatigue, 0.5 * c->h[k], &c->half[k * n + i]);
         }
     }
     c->rows_per_interval = 4 * n + (c->use_mid ? 1 : 0) + 1;
     c->n_base = 3 * n * N + 2 * n;
     c->nlp.n = c->n_base + (shortfall ? N + 1 : 0);
     c->nlp.m = N * c->rows_per_interval + 1 - (c->skip_node0 ? 1 : 0);
-    c->nlp.nnz_jac = N * (12 * n + 2 * n + (c->use_mid ? 3 * n : 0)) -
-                     (c->skip_node0 ? 2 * n : 0) + 2 * n +
-                     (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0);
+    c->nlp.nnz_jac = N * (12 * n + 2 * n + (c->use_mid ? 3 * n : 0)) - (c->skip_node0 ? 2 * n : 0) +
+                     2 * n + (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0);
     c->nlp.nnz_hess = N * n * 6 + 3 * n;
     c->nlp.self = c;
     c->nlp.bounds = cb_bounds;

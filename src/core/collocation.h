@@ -32,9 +32,9 @@ struct myo_colloc;
  *  are borrowed and must outlive the transcription.
  *  With shortfall_discount_s > 0 the objective is replaced by the discounted moment shortfall:
  *  a slack sigma_k >= 0 (relative to the demand) is added to every node's moment row and
- *  sum_k w_k exp(-t_k / shortfall_discount_s) sigma_k / horizon is minimised. That problem is always feasible; its optimum says
- *  how long the load can be held (sigma stays 0 until then) and, when it is 0 throughout, is a
- *  feasible starting point for the real objective. */
+ *  sum_k w_k exp(-t_k / shortfall_discount_s) sigma_k / horizon is minimised. That problem is
+ * always feasible; its optimum says how long the load can be held (sigma stays 0 until then) and,
+ * when it is 0 throughout, is a feasible starting point for the real objective. */
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
                                double shortfall_discount_s, struct myo_colloc **out,
                                struct myo_error *err);

@@ -75,9 +75,9 @@ void myo_model_fatigue_rhs(const struct myo_fatigue_params *p, double u, double 
                            double mf, double d[3])
 {
     double c = myo_model_drive(p, u, ma, mr);
-    d[0] = c - p->kf * ma;           /* paper eq. (4) */
-    d[1] = -c + p->kr * mf;          /* paper eq. (5) */
-    d[2] = p->kf * ma - p->kr * mf;  /* paper eq. (6) */
+    d[0] = c - p->kf * ma;          /* paper eq. (4) */
+    d[1] = -c + p->kr * mf;         /* paper eq. (5) */
+    d[2] = p->kf * ma - p->kr * mf; /* paper eq. (6) */
 }
 
 double myo_model_force_length(double fibre_length)

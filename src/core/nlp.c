@@ -81,8 +81,8 @@ static Bool cb_hess(Index n, Number *x, Bool new_x, Number obj_factor, Index m, 
 }
 
 static Bool cb_intermediate(Index alg_mod, Index iter, Number obj, Number inf_pr, Number inf_du,
-                            Number mu, Number d_norm, Number reg, Number alpha_du,
-                            Number alpha_pr, Index ls_trials, UserDataPtr user)
+                            Number mu, Number d_norm, Number reg, Number alpha_du, Number alpha_pr,
+                            Index ls_trials, UserDataPtr user)
 {
     struct adapter *a = user;
     const struct myo_nlp_settings *s = a->settings;

@@ -39,10 +39,10 @@ struct myo_nlp_settings {
     double obj_scaling;    /* Ipopt obj_scaling_factor */
     bool derivative_check; /* Ipopt's second-order derivative checker */
     const struct myo_solve_hooks *hooks;
-    int pass;              /* reported in progress records */
-    int iteration_offset;  /* added to reported iteration numbers */
-    double start_s;        /* solve start, for elapsed_s */
-    bool warm_start;       /* x0 holds a good point: use Ipopt's warm-start options */
+    int pass;             /* reported in progress records */
+    int iteration_offset; /* added to reported iteration numbers */
+    double start_s;       /* solve start, for elapsed_s */
+    bool warm_start;      /* x0 holds a good point: use Ipopt's warm-start options */
 };
 
 struct myo_nlp_report {

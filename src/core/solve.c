@@ -94,8 +94,7 @@ static int demand_unreachable(const struct myo_problem *problem, double *capacit
  * shortfall mode, *endurance receives the first time at which the optimal shortfall exceeds
  * SHORTFALL_TOL of the demand (negative when it never does). */
 static enum myo_status solve_colloc(const struct myo_problem *problem, struct myo_traj *traj,
-                                    double shortfall_discount_s,
-                                    struct myo_nlp_settings *settings,
+                                    double shortfall_discount_s, struct myo_nlp_settings *settings,
                                     struct myo_nlp_report *report, struct myo_solver_report *sr,
                                     double *endurance, struct myo_error *err)
 {
@@ -241,8 +240,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                 rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for the verification");
                 goto fail;
             }
-            rc = myo_verify(problem, &traj, VERIFY_CHECKS, &result->verification,
-                            interval_error, err);
+            rc = myo_verify(problem, &traj, VERIFY_CHECKS, &result->verification, interval_error,
+                            err);
             if (rc != MYO_OK)
                 goto fail;
             int split = 0;
@@ -265,9 +264,8 @@ finished:
     if (rc != MYO_OK)
         goto fail;
     /* the request's objective, without the regularization: the matching Table 2 index */
-    sr->objective = problem->objective.kind == MYO_OBJECTIVE_FATIGUE
-                        ? result->indices.fatigue_s
-                        : result->indices.activation_s;
+    sr->objective = problem->objective.kind == MYO_OBJECTIVE_FATIGUE ? result->indices.fatigue_s
+                                                                     : result->indices.activation_s;
     if (endurance >= 0.0 && static_answer) {
         result->endurance_reached = true;
         result->endurance_s = endurance;

@@ -38,8 +38,8 @@ double myo_static_allocate(const struct myo_problem *problem, const double *mf, 
     double mu = exp(0.5 * (lo + hi));
     for (int i = 0; i < n; i++) {
         double a = fmin(amax[i], pow(mu * g[i], inv));
-        ma[i] = fmin(myo_model_activation_inverse(&problem->muscles[i].recruitment, a),
-                     1.0 - mf[i]);
+        ma[i] =
+            fmin(myo_model_activation_inverse(&problem->muscles[i].recruitment, a), 1.0 - mf[i]);
     }
     return margin;
 }
@@ -59,8 +59,7 @@ void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *tra
             traj->ma[i] = 0.0;
         prev_margin = 1.0;
     } else {
-        prev_margin = myo_static_allocate(problem, traj->mf, myo_demand_at(problem, 0.0),
-                                          traj->ma);
+        prev_margin = myo_static_allocate(problem, traj->mf, myo_demand_at(problem, 0.0), traj->ma);
         if (prev_margin < 0.0)
             *endurance_s = 0.0;
     }

@@ -81,8 +81,8 @@ int myo_traj_segment(const struct myo_traj *traj, double t)
     return lo;
 }
 
-void myo_traj_state(const struct myo_traj *traj, const struct myo_muscle *muscles, int k,
-                    double t, int i, double *ma, double *mf)
+void myo_traj_state(const struct myo_traj *traj, const struct myo_muscle *muscles, int k, double t,
+                    int i, double *ma, double *mf)
 {
     int n = traj->n;
     struct myo_hold_map map;
@@ -112,8 +112,7 @@ double myo_demand_at(const struct myo_problem *problem, double t)
     return d;
 }
 
-int myo_output_times(const struct myo_problem *problem, const struct myo_traj *traj,
-                     double *times)
+int myo_output_times(const struct myo_problem *problem, const struct myo_traj *traj, double *times)
 {
     double dt = problem->output.sample_interval_s, horizon = problem->horizon_s;
     if (dt <= 0.0) {
@@ -140,9 +139,8 @@ static double ipow(double x, int p)
     return r;
 }
 
-enum myo_status myo_traj_fill_result(const struct myo_traj *traj,
-                                     const struct myo_problem *problem, struct myo_result *result,
-                                     struct myo_error *err)
+enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct myo_problem *problem,
+                                     struct myo_result *result, struct myo_error *err)
 {
     int n = traj->n, p = problem->objective.exponent;
     int count = myo_output_times(problem, traj, NULL);
@@ -216,4 +214,3 @@ enum myo_status myo_traj_fill_result(const struct myo_traj *traj,
 nomem:
     return myo_error_set(err, MYO_E_NOMEM, "", "no memory for %d output samples", count);
 }
-

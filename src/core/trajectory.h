@@ -41,8 +41,8 @@ void myo_traj_uniform_grid(struct myo_traj *traj, double horizon_s);
 int myo_traj_segment(const struct myo_traj *traj, double t);
 
 /** Exact state of muscle i at time t within interval k. */
-void myo_traj_state(const struct myo_traj *traj, const struct myo_muscle *muscles, int k,
-                    double t, int i, double *ma, double *mf);
+void myo_traj_state(const struct myo_traj *traj, const struct myo_muscle *muscles, int k, double t,
+                    int i, double *ma, double *mf);
 
 /** The excitation u_i(t) within interval k, clamped to [0, 1]. */
 double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle *muscles, int k,
@@ -53,12 +53,10 @@ double myo_demand_at(const struct myo_problem *problem, double t);
 
 /** Samples the trajectory onto the output grid and fills time_s, the muscle series, the moment
  *  residual, the indices and demand_nm of result (allocating its arrays). */
-enum myo_status myo_traj_fill_result(const struct myo_traj *traj,
-                                     const struct myo_problem *problem, struct myo_result *result,
-                                     struct myo_error *err);
+enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct myo_problem *problem,
+                                     struct myo_result *result, struct myo_error *err);
 
 /** Output sample times for a problem: count, and (when times != NULL) the values. */
-int myo_output_times(const struct myo_problem *problem, const struct myo_traj *traj,
-                     double *times);
+int myo_output_times(const struct myo_problem *problem, const struct myo_traj *traj, double *times);
 
 #endif

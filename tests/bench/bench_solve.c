@@ -145,28 +145,28 @@ int main(int argc, char **argv)
     for (int g = 0; g < (quick ? 2 : 4); g++) {
         cases[nc++] = (struct bench_case){"activation", MYO_OBJECTIVE_ACTIVATION,
                                           MYO_METHOD_COLLOCATION, 20.0, grids[g]};
-        cases[nc++] = (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE,
-                                          MYO_METHOD_COLLOCATION, 20.0, grids[g]};
+        cases[nc++] = (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_COLLOCATION,
+                                          20.0, grids[g]};
     }
     cases[nc++] = (struct bench_case){"activation", MYO_OBJECTIVE_ACTIVATION,
                                       MYO_METHOD_COLLOCATION, 10.0, 300};
-    cases[nc++] = (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_COLLOCATION,
-                                      10.0, 300};
-    cases[nc++] = (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_COLLOCATION,
-                                      24.0, 300};
-    cases[nc++] = (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_COLLOCATION,
-                                      30.0, 300};
+    cases[nc++] =
+        (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_COLLOCATION, 10.0, 300};
+    cases[nc++] =
+        (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_COLLOCATION, 24.0, 300};
+    cases[nc++] =
+        (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_COLLOCATION, 30.0, 300};
     cases[nc++] = (struct bench_case){"static_activation", MYO_OBJECTIVE_STATIC,
                                       MYO_METHOD_COLLOCATION, 20.0, 300};
-    cases[nc++] = (struct bench_case){"activation", MYO_OBJECTIVE_ACTIVATION, MYO_METHOD_FOURIER,
-                                      20.0, 300};
-    cases[nc++] = (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_FOURIER, 20.0,
-                                      300};
+    cases[nc++] =
+        (struct bench_case){"activation", MYO_OBJECTIVE_ACTIVATION, MYO_METHOD_FOURIER, 20.0, 300};
+    cases[nc++] =
+        (struct bench_case){"fatigue", MYO_OBJECTIVE_FATIGUE, MYO_METHOD_FOURIER, 20.0, 300};
 
     FILE *json = json_path != NULL ? fopen(json_path, "w") : NULL;
-    printf("%-18s %-11s %7s %6s %-15s %6s %8s %8s %9s %9s %9s %8s %8s %8s\n", "objective",
-           "method", "horizon", "N", "status", "iter", "wall_s", "cpu_s", "ms/iter", "int_Mf3",
-           "int_a3", "cont_err", "endur_s", "rss_MiB");
+    printf("%-18s %-11s %7s %6s %-15s %6s %8s %8s %9s %9s %9s %8s %8s %8s\n", "objective", "method",
+           "horizon", "N", "status", "iter", "wall_s", "cpu_s", "ms/iter", "int_Mf3", "int_a3",
+           "cont_err", "endur_s", "rss_MiB");
     for (int k = 0; k < nc; k++) {
         const struct bench_case *c = &cases[k];
         struct row r;
@@ -179,8 +179,8 @@ int main(int argc, char **argv)
         printf("%-18s %-11s %7.1f %6d %-15s %6d %8.3f %8.3f %9.2f %9.5f %9.4f %8.2e %8.2f %8.1f\n",
                c->objective, myo_method_str(c->method), c->horizon_s, c->intervals, status,
                r.iterations, r.wall_s, r.cpu_s,
-               r.iterations > 0 ? 1e3 * r.wall_s / r.iterations : 0.0, r.fatigue_s,
-               r.activation_s, r.rel_err, r.endurance, rss);
+               r.iterations > 0 ? 1e3 * r.wall_s / r.iterations : 0.0, r.fatigue_s, r.activation_s,
+               r.rel_err, r.endurance, rss);
         fflush(stdout);
         if (json != NULL)
             fprintf(json,
@@ -190,8 +190,8 @@ int main(int argc, char **argv)
                     "\"activation_s\":%.10g,\"continuous_rel_error\":%.3e,\"endurance_s\":%g,"
                     "\"peak_rss_mib\":%.1f}\n",
                     c->objective, myo_method_str(c->method), c->horizon_s, c->intervals,
-                    r.intervals, status, r.iterations, r.wall_s, r.cpu_s, r.objective,
-                    r.fatigue_s, r.activation_s, r.rel_err, r.endurance, rss);
+                    r.intervals, status, r.iterations, r.wall_s, r.cpu_s, r.objective, r.fatigue_s,
+                    r.activation_s, r.rel_err, r.endurance, rss);
     }
     if (json != NULL)
         fclose(json);

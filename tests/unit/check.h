@@ -11,7 +11,7 @@ static int check_failures;
 #define CHECK(cond)                                                                                \
     do {                                                                                           \
         if (!(cond)) {                                                                             \
-            fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);             \
+            fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #cond);               \
             check_failures++;                                                                      \
         }                                                                                          \
     } while (0)
@@ -21,7 +21,7 @@ static int check_failures;
     do {                                                                                           \
         double check_a_ = (a), check_b_ = (b);                                                     \
         if (!(fabs(check_a_ - check_b_) <= (tol_abs) + (tol_rel)*fabs(check_b_))) {                \
-            fprintf(stderr, "%s:%d: CHECK_CLOSE failed: %s = %.17g, %s = %.17g (diff %.3g)\n",    \
+            fprintf(stderr, "%s:%d: CHECK_CLOSE failed: %s = %.17g, %s = %.17g (diff %.3g)\n",     \
                     __FILE__, __LINE__, #a, check_a_, #b, check_b_, check_a_ - check_b_);          \
             check_failures++;                                                                      \
         }                                                                                          \

@@ -74,7 +74,9 @@ static void test_hill_and_limb(void)
     for (double v = -1.0; v < 2.0; v += 0.01)
         CHECK(myo_model_force_velocity(v + 0.01) > myo_model_force_velocity(v));
 
-    struct myo_muscle m = {.f0max_n = 849.29, .moment_arm_m = 0.0483, .fibre_length = 1.0,
+    struct myo_muscle m = {.f0max_n = 849.29,
+                           .moment_arm_m = 0.0483,
+                           .fibre_length = 1.0,
                            .fibre_velocity = 0.0,
                            .recruitment = {MYO_RECRUIT_NORMAL, 0.5, 0.5}};
     /* eq. (2), (8): F = a fl fv F0max (1 - Mf) */
@@ -86,8 +88,7 @@ static void test_hill_and_limb(void)
     CHECK_CLOSE(myo_model_demand_nm(&load), 118.78 * 0.279, 1e-12, 0);
     load.elbow_angle_deg = 30.0;
     CHECK_CLOSE(myo_model_demand_nm(&load), 118.78 * 0.279 * 0.5, 1e-12, 0);
-    CHECK_CLOSE(myo_model_angular_acceleration(&load, 118.78 * 0.279 * 0.5 + 1.052), 1.0, 1e-12,
-                0);
+    CHECK_CLOSE(myo_model_angular_acceleration(&load, 118.78 * 0.279 * 0.5 + 1.052), 1.0, 1e-12, 0);
 }
 
 int main(void)
