@@ -9,8 +9,10 @@ set -eu
 run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libopenblas0-serial"
 build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
-# valgrind, curl for the service tests
-test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format"
+# valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh).
+# The OpenAPI lint (tests/api/lint.sh) needs Node.js >= 20.19 with npm, newer than Debian 12's:
+# without it that one test is skipped.
+test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk"
 
 case "${1:-}" in
 --run) pkgs="$run_pkgs" ;;

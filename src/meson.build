@@ -5,11 +5,12 @@
 core_lib = static_library('myo_core',
   'core/status.c', 'core/result.c', 'core/model.c', 'core/problem.c', 'core/simulate.c',
   'core/trajectory.c', 'core/static_opt.c', 'core/collocation.c', 'core/verify.c',
+  'core/fourier.c',
   include_directories : inc, dependencies : [m_dep])
 core_dep = declare_dependency(link_with : core_lib, include_directories : inc,
   dependencies : [m_dep])
 
-nlp_lib = static_library('myo_nlp', 'core/nlp.c', 'core/solve.c',
+nlp_lib = static_library('myo_nlp', 'core/nlp.c', 'core/solve.c', 'core/fourier_run.c',
   include_directories : inc, dependencies : [core_dep, ipopt_dep])
 nlp_dep = declare_dependency(link_with : nlp_lib, dependencies : [core_dep, ipopt_dep])
 
@@ -20,3 +21,6 @@ codec_dep = declare_dependency(link_with : codec_lib, dependencies : [core_dep])
 myoshare_exe = executable('myoshare', 'cli/myoshare.c',
   c_args : ['-DMYO_VERSION="@0@"'.format(meson.project_version())],
   dependencies : [codec_dep, nlp_dep], install : true)
+
+# the daemon (src/service/meson.build): only when libmicrohttpd is there (-Dservice)
+subdir('service')

@@ -59,3 +59,29 @@ endif
 test_robust = executable('test_robust', 'unit/test_robust.c', dependencies : [nlp_dep],
   include_directories : inc)
 test('robust', test_robust, suite : 'robustness', timeout : 600, is_parallel : false)
+
+# the daemon (src/service): its modules without processes or HTTP (unit), then the HTTP suite:
+# each group starts its own daemons on 127.0.0.1 port 0; not in parallel (they time solves)
+if microhttpd_dep.found()
+  test_service = executable('test_service', 'unit/test_service.c', dependencies : [service_dep],
+    include_directories : inc)
+  test('service', test_service, suite : 'unit', timeout : 120)
+  if python3_sys.found()
+    service_env = ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'
+      + ':print_suppressions=0',
+      'MYO_TEST_SLOW=' + (get_option('b_sanitize') == 'none' ? '1' : '4')]
+    foreach group : ['api', 'stream', 'errors', 'equivalence', 'concurrency', 'faults', 'drain']
+      test('service_' + group, python3_sys, args : [files('integration/test_service.py'), group,
+        myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+        suite : 'integration', is_parallel : false, timeout : 900)
+    endforeach
+  endif
+  test('systemd_unit', bash_prog, args : [files('deploy/test_systemd.sh'), myoshared_exe,
+    meson.project_source_root()], suite : 'integration')
+  # `meson test -C build --benchmark service`: wrk load on 127.0.0.1, ~1 minute
+  benchmark('service', bash_prog, args : [files('bench/service.sh'), myoshared_exe,
+    myoshare_exe, meson.project_source_root()], timeout : 900)
+endif
+# api/openapi.yaml linted by @redocly/cli (installed from npm into the build dir; 77 without npm)
+test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_root(),
+  meson.current_build_dir() / 'npm-cache'], suite : 'schema', timeout : 900)

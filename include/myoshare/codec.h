@@ -45,6 +45,12 @@ char *myo_codec_encode_progress(const struct myo_progress *progress, struct myo_
 char *myo_codec_encode_problem(int http_status, const char *title, const char *detail,
                                const struct myo_error_list *errors);
 
+/** A JSON string literal (with the quotes) of the first max bytes of s (NUL ends it earlier):
+ *  escapes what RFC 8259 requires and replaces invalid UTF-8 by U+FFFD, so any C string becomes
+ *  valid JSON. For the small documents the service builds around the encoders above (job
+ *  status, events, logs). Returns NULL only when out of memory. */
+char *myo_codec_encode_string(const char *s, size_t max);
+
 /** The presets as JSON: {"presets":[{"name","description","source","muscles":[...],
  *  "load":{...}}]}. */
 char *myo_codec_encode_presets(struct myo_error *err);

@@ -1349,6 +1349,14 @@ char *myo_codec_encode_problem(int http_status, const char *title, const char *d
     return jw_finish(&w, NULL);
 }
 
+char *myo_codec_encode_string(const char *s, size_t max)
+{
+    struct jw w;
+    jw_init(&w, 64);
+    jw_quoted(&w, s != NULL ? s : "", max);
+    return jw_finish(&w, NULL);
+}
+
 char *myo_codec_encode_presets(struct myo_error *err)
 {
     struct jw w;

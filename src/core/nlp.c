@@ -5,9 +5,11 @@
  * file, no banner, no printing. Ipopt 3.11.9 has no wall-clock limit, so the deadline is
  * checked in the intermediate callback, which also carries progress and cancellation.
  */
+#define _GNU_SOURCE /* RTLD_DEFAULT */
 #include "nlp.h"
 
 #include <IpStdCInterface.h>
+#include <dlfcn.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -107,6 +109,18 @@ static Bool cb_intermediate(Index alg_mod, Index iter, Number obj, Number inf_pr
         return FALSE;
     }
     return TRUE;
+}
+
+/* MUMPS orders its matrices with SCOTCH, whose pseudo-random generator is process state: left
+ * alone, a second solve of the same problem in one process starts from another seed and can end
+ * differently (measured in myoshared's workers). Put it back to its initial seed before every
+ * solve. SCOTCH is MUMPS's dependency, not ours: looked up at run time, skipped if absent. */
+static void reset_ordering_seed(void)
+{
+    void (*reset)(void) = NULL;
+    *(void **)&reset = dlsym(RTLD_DEFAULT, "SCOTCH_randomReset");
+    if (reset != NULL)
+        reset();
 }
 
 static void set_str(IpoptProblem p, const char *key, const char *val)
@@ -214,6 +228,7 @@ enum myo_status myo_nlp_solve(const struct myo_nlp *nlp, const struct myo_nlp_se
     SetIntermediateCallback(ip, cb_intermediate);
     struct adapter a = {.nlp = nlp, .settings = settings, .last_iteration = 0};
     double obj = NAN;
+    reset_ordering_seed();
     enum ApplicationReturnStatus st = IpoptSolve(ip, x, g, &obj, NULL, NULL, NULL, &a);
 
     const char *why = "";

@@ -50,7 +50,7 @@ def check_all(root):
     failures = 0
     schemas = {}
     sdir = os.path.join(root, "api", "schemas")
-    for name in ("request", "result", "problem"):
+    for name in ("request", "result", "problem", "service"):
         path = os.path.join(sdir, name + ".schema.json")
         schema = load(path)
         if schema.get("$schema") != "https://json-schema.org/draft/2020-12/schema":

@@ -1,0 +1,1013 @@
+/* src/service/http.c — the HTTP API of myoshared on libmicrohttpd (see http.h).
+ *
+ * DESIGN: the only file that includes microhttpd.h. libmicrohttpd runs one thread per
+ * connection (MHD_USE_THREAD_PER_CONNECTION) plus its listening thread, with every limit set
+ * explicitly, since it has none by default: a connection timeout (a half-sent request or a
+ * client that stops reading is dropped after connection_timeout_s), a total connection limit
+ * and a per-address limit. A thread per connection lets an event stream simply block in its
+ * content-reader callback on the job's condition variable (jobs.c) with the heartbeat interval
+ * as timeout: the client that leaves is noticed at the next write (event or heartbeat), which
+ * fails and ends the callback, so a departed client costs one idle thread for at most one
+ * heartbeat. (Suspended connections would not notice a client leaving at all.)
+ * Each request gets a small context (route, timing, status, body) created on its first
+ * callback and freed in the completion callback, which writes the access log line and counts
+ * the status for /metrics. Request bodies (POST /v1/jobs, /v1/solve) need a Content-Length
+ * within max_body_bytes, checked before any byte is read; they are decoded and validated by
+ * the codec in the connection's thread, capped to job_time_limit_s, re-encoded canonically
+ * and handed to the job table; numerics happen only in the workers. Every 4xx and 5xx body is
+ * an RFC 9457 problem document from myo_codec_encode_problem(). The counters are atomics.
+ */
+#include "http.h"
+
+#include <arpa/inet.h>
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <microhttpd.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+
+#include "log.h"
+#include "myoshare/codec.h"
+#include "render.h"
+
+#define STREAM_BLOCK ((size_t)64 << 10)
+#define THREAD_STACK ((size_t)1 << 20)
+
+#define CT_JSON "application/json"
+#define CT_PROBLEM "application/problem+json"
+#define CT_NDJSON "application/x-ndjson"
+#define CT_SSE "text/event-stream"
+#define CT_METRICS "text/plain; version=0.0.4; charset=utf-8"
+
+struct myo_http {
+    struct MHD_Daemon *daemon;
+    struct myo_http_config cfg;
+    char listen[256];
+    char version[32];
+    struct myo_jobs *jobs;
+    struct myo_pool *pool;
+    char *presets;
+    size_t presets_len;
+    int port;
+    double started;
+    atomic_bool draining;
+    atomic_long by_code[MYO_HTTP_CODES];
+    atomic_long connections_open, connections_total, streams_open;
+};
+
+enum route {
+    ROUTE_NONE = 0,
+    ROUTE_LIVEZ,
+    ROUTE_READYZ,
+    ROUTE_METRICS,
+    ROUTE_PRESETS,
+    ROUTE_JOBS,
+    ROUTE_JOB,
+    ROUTE_EVENTS,
+    ROUTE_SOLVE,
+};
+
+struct req {
+    enum route route;
+    char id[MYO_JOB_ID_LEN + 1]; /* the job of the path, or the one created */
+    char method[12];
+    char path[160];
+    char remote[64];
+    double start;
+    int status;
+    bool responded;
+    char *body;
+    size_t body_len, body_cap;
+};
+
+struct stream {
+    struct myo_http *h;
+    struct myo_job *job;
+    bool sse;
+    bool solve; /* POST /v1/solve: a client leaving before the end cancels the job */
+    bool final_sent, done;
+    uint64_t cursor;
+    double heartbeat_s;
+    char head[96];
+    size_t head_len, head_off;
+    struct myo_blob *body;
+    size_t body_off;
+    const char *tail;
+    size_t tail_len, tail_off;
+};
+
+/* ---- small helpers ---- */
+
+static bool streq_ci(const char *a, const char *b)
+{
+    for (; *a != '\0' && *b != '\0'; a++, b++)
+        if (tolower((unsigned char)*a) != tolower((unsigned char)*b))
+            return false;
+    return *a == *b;
+}
+
+/* Parses a decimal unsigned integer, all of s; false on anything else or overflow. */
+static bool parse_u64(const char *s, uint64_t *out)
+{
+    if (s == NULL || *s == '\0')
+        return false;
+    uint64_t v = 0;
+    for (const char *p = s; *p != '\0'; p++) {
+        if (*p < '0' || *p > '9')
+            return false;
+        unsigned d = (unsigned)(*p - '0');
+        if (v > (UINT64_MAX - d) / 10)
+            return false;
+        v = v * 10 + d;
+    }
+    *out = v;
+    return true;
+}
+
+/* Whether an Accept header asks for text/event-stream (and not with q=0). */
+static bool wants_sse(const char *accept)
+{
+    if (accept == NULL)
+        return false;
+    const char *p = accept;
+    while (*p != '\0') {
+        while (*p == ' ' || *p == ',')
+            p++;
+        const char *end = strchr(p, ',');
+        size_t n = end != NULL ? (size_t)(end - p) : strlen(p);
+        char item[128];
+        snprintf(item, sizeof item, "%.*s", (int)(n < sizeof item ? n : sizeof item - 1), p);
+        char *semi = strchr(item, ';');
+        char *params = semi != NULL ? semi + 1 : NULL;
+        if (semi != NULL)
+            *semi = '\0';
+        size_t k = strlen(item);
+        while (k > 0 && item[k - 1] == ' ')
+            item[--k] = '\0';
+        if (streq_ci(item, CT_SSE)) {
+            bool zero = false;
+            for (char *q = params; q != NULL && *q != '\0'; q++) {
+                if ((q[0] == 'q' || q[0] == 'Q') && q[1] == '=') {
+                    zero = strtod(q + 2, NULL) <= 0.0;
+                    break;
+                }
+            }
+            return !zero;
+        }
+        p += n;
+    }
+    return false;
+}
+
+static enum route parse_route(const char *url, char id[MYO_JOB_ID_LEN + 1])
+{
+    id[0] = '\0';
+    if (strcmp(url, "/livez") == 0)
+        return ROUTE_LIVEZ;
+    if (strcmp(url, "/readyz") == 0)
+        return ROUTE_READYZ;
+    if (strcmp(url, "/metrics") == 0)
+        return ROUTE_METRICS;
+    if (strcmp(url, "/v1/presets") == 0)
+        return ROUTE_PRESETS;
+    if (strcmp(url, "/v1/jobs") == 0)
+        return ROUTE_JOBS;
+    if (strcmp(url, "/v1/solve") == 0)
+        return ROUTE_SOLVE;
+    const char *prefix = "/v1/jobs/";
+    size_t pl = strlen(prefix);
+    if (strncmp(url, prefix, pl) != 0)
+        return ROUTE_NONE;
+    const char *rest = url + pl;
+    const char *slash = strchr(rest, '/');
+    size_t n = slash != NULL ? (size_t)(slash - rest) : strlen(rest);
+    if (n != MYO_JOB_ID_LEN)
+        return ROUTE_NONE;
+    memcpy(id, rest, n);
+    id[n] = '\0';
+    if (!myo_job_id_valid(id)) {
+        id[0] = '\0';
+        return ROUTE_NONE;
+    }
+    if (slash == NULL)
+        return ROUTE_JOB;
+    if (strcmp(slash, "/events") == 0)
+        return ROUTE_EVENTS;
+    id[0] = '\0';
+    return ROUTE_NONE;
+}
+
+static const char *allowed_methods(enum route r)
+{
+    switch (r) {
+    case ROUTE_JOBS:
+    case ROUTE_SOLVE:
+        return "POST";
+    case ROUTE_JOB:
+        return "GET, HEAD, DELETE";
+    default:
+        return "GET, HEAD";
+    }
+}
+
+static bool method_allowed(enum route r, const char *m)
+{
+    bool get = strcmp(m, "GET") == 0 || strcmp(m, "HEAD") == 0;
+    switch (r) {
+    case ROUTE_JOBS:
+    case ROUTE_SOLVE:
+        return strcmp(m, "POST") == 0;
+    case ROUTE_JOB:
+        return get || strcmp(m, "DELETE") == 0;
+    default:
+        return get;
+    }
+}
+
+/* ---- responses ---- */
+
+static enum MHD_Result queue(struct MHD_Connection *c, struct req *r, int status,
+                             struct MHD_Response *resp)
+{
+    if (resp == NULL)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Cache-Control", "no-store");
+    enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, resp);
+    MHD_destroy_response(resp);
+    r->status = status;
+    r->responded = true;
+    return rc;
+}
+
+/* A heap body (taken: freed by libmicrohttpd). */
+static struct MHD_Response *heap_response(char *body, size_t len, const char *type)
+{
+    if (body == NULL)
+        return NULL;
+    struct MHD_Response *resp = MHD_create_response_from_buffer(len, body, MHD_RESPMEM_MUST_FREE);
+    if (resp == NULL) {
+        free(body);
+        return NULL;
+    }
+    MHD_add_response_header(resp, "Content-Type", type);
+    return resp;
+}
+
+static const char *reason_phrase(int status)
+{
+    switch (status) {
+    case 400:
+        return "Bad Request";
+    case 404:
+        return "Not Found";
+    case 405:
+        return "Method Not Allowed";
+    case 409:
+        return "Conflict";
+    case 411:
+        return "Length Required";
+    case 413:
+        return "Content Too Large";
+    case 422:
+        return "Unprocessable Content";
+    case 503:
+        return "Service Unavailable";
+    default:
+        return "Internal Server Error";
+    }
+}
+
+/* A problem document; retry_after > 0 adds Retry-After, allow adds Allow. */
+static enum MHD_Result problem(struct MHD_Connection *c, struct req *r, int status,
+                               const char *detail, const struct myo_error_list *errors,
+                               int retry_after, const char *allow)
+{
+    char *doc = myo_codec_encode_problem(status, reason_phrase(status), detail, errors);
+    struct MHD_Response *resp = heap_response(doc, doc != NULL ? strlen(doc) : 0, CT_PROBLEM);
+    if (resp == NULL)
+        return MHD_NO;
+    if (retry_after > 0) {
+        char v[16];
+        snprintf(v, sizeof v, "%d", retry_after);
+        MHD_add_response_header(resp, "Retry-After", v);
+    }
+    if (allow != NULL)
+        MHD_add_response_header(resp, "Allow", allow);
+    return queue(c, r, status, resp);
+}
+
+/* One error with a pointer, as a list. */
+static enum MHD_Result problem1(struct MHD_Connection *c, struct req *r, int status,
+                                enum myo_status code, const char *pointer, const char *detail,
+                                const char *message)
+{
+    struct myo_error_list errors;
+    memset(&errors, 0, sizeof errors);
+    myo_error_list_add(&errors, code, pointer, "%s", message);
+    return problem(c, r, status, detail, &errors, 0, NULL);
+}
+
+static enum MHD_Result json(struct MHD_Connection *c, struct req *r, int status, char *body,
+                            size_t len)
+{
+    struct MHD_Response *resp = heap_response(body, len, CT_JSON);
+    if (resp == NULL)
+        return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    return queue(c, r, status, resp);
+}
+
+static enum MHD_Result static_json(struct MHD_Connection *c, struct req *r, int status,
+                                   const char *body)
+{
+    struct MHD_Response *resp =
+        MHD_create_response_from_buffer(strlen(body), (void *)body, MHD_RESPMEM_PERSISTENT);
+    if (resp == NULL)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Content-Type", CT_JSON);
+    return queue(c, r, status, resp);
+}
+
+/* ---- event streams ---- */
+
+/* Copies pending bytes of the current event (head, body, tail) into buf. */
+static size_t stream_drain(struct stream *s, char *buf, size_t max)
+{
+    size_t n = 0;
+    if (s->head_off < s->head_len && n < max) {
+        size_t k = s->head_len - s->head_off;
+        if (k > max - n)
+            k = max - n;
+        memcpy(buf + n, s->head + s->head_off, k);
+        s->head_off += k;
+        n += k;
+    }
+    if (s->body != NULL && s->head_off == s->head_len && n < max) {
+        size_t k = s->body->len - s->body_off;
+        if (k > max - n)
+            k = max - n;
+        memcpy(buf + n, s->body->text + s->body_off, k);
+        s->body_off += k;
+        n += k;
+        if (s->body_off == s->body->len) {
+            myo_blob_unref(s->body);
+            s->body = NULL;
+        }
+    }
+    if (s->body == NULL && s->head_off == s->head_len && s->tail_off < s->tail_len && n < max) {
+        size_t k = s->tail_len - s->tail_off;
+        if (k > max - n)
+            k = max - n;
+        memcpy(buf + n, s->tail + s->tail_off, k);
+        s->tail_off += k;
+        n += k;
+    }
+    return n;
+}
+
+static bool stream_pending(const struct stream *s)
+{
+    return s->head_off < s->head_len || s->body != NULL || s->tail_off < s->tail_len;
+}
+
+static ssize_t stream_read(void *cls, uint64_t pos, char *buf, size_t max)
+{
+    struct stream *s = cls;
+    size_t n = 0;
+    for (;;) {
+        n += stream_drain(s, buf + n, max - n);
+        if (stream_pending(s))
+            return (ssize_t)n; /* buf is full */
+        if (s->done)
+            return n > 0 ? (ssize_t)n : MHD_CONTENT_READER_END_OF_STREAM;
+        struct myo_event ev;
+        /* with bytes in hand, only take what is already there */
+        int rc =
+            myo_jobs_next_event(s->h->jobs, s->job, s->cursor, n > 0 ? 0 : s->heartbeat_s, &ev);
+        if (rc == 1) {
+            s->cursor = ev.seq;
+            s->head_len = myo_render_event_head(s->head, sizeof s->head, s->sse, ev.seq, ev.type);
+            s->head_off = 0;
+            s->body = ev.json;
+            s->body_off = 0;
+            s->tail = myo_render_event_tail(s->sse);
+            s->tail_len = strlen(s->tail);
+            s->tail_off = 0;
+            if (ev.final) {
+                s->final_sent = true;
+                s->done = true;
+            }
+        } else if (rc == 0) {
+            if (n > 0)
+                return (ssize_t)n;
+            s->head_len = s->head_off = 0;
+            s->tail = myo_render_heartbeat(s->sse);
+            s->tail_len = strlen(s->tail);
+            s->tail_off = 0;
+        } else {
+            s->done = true;
+        }
+    }
+}
+
+static void stream_free(void *cls)
+{
+    struct stream *s = cls;
+    if (s->solve && !s->final_sent) {
+        enum myo_cancel c = myo_jobs_cancel(s->h->jobs, s->job);
+        if (c == MYO_CANCEL_DONE || c == MYO_CANCEL_REQUESTED) {
+            struct myo_log_line l;
+            myo_log_begin(&l, MYO_LOG_INFO, "client left a solve stream: job cancelled");
+            myo_log_str(&l, "job", myo_job_id(s->job));
+            myo_log_end(&l);
+        }
+    }
+    myo_blob_unref(s->body);
+    myo_jobs_unref(s->h->jobs, s->job);
+    atomic_fetch_sub(&s->h->streams_open, 1);
+    free(s);
+}
+
+/* Starts streaming job's events after `after` (takes the job reference). */
+static enum MHD_Result start_stream(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                                    struct myo_job *job, bool sse, bool solve, uint64_t after,
+                                    int status, const char *location)
+{
+    struct stream *s = calloc(1, sizeof *s);
+    if (s == NULL) {
+        myo_jobs_unref(h->jobs, job);
+        return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    }
+    s->h = h;
+    s->job = job;
+    s->sse = sse;
+    s->solve = solve;
+    s->cursor = after;
+    s->heartbeat_s = h->cfg.heartbeat_s;
+    atomic_fetch_add(&h->streams_open, 1);
+    struct MHD_Response *resp = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, STREAM_BLOCK,
+                                                                  stream_read, s, stream_free);
+    if (resp == NULL) {
+        stream_free(s);
+        return MHD_NO;
+    }
+    MHD_add_response_header(resp, "Content-Type", sse ? CT_SSE : CT_NDJSON);
+    MHD_add_response_header(resp, "X-Accel-Buffering", "no"); /* nginx: do not buffer */
+    if (location != NULL)
+        MHD_add_response_header(resp, "Location", location);
+    return queue(c, r, status, resp);
+}
+
+/* ---- handlers ---- */
+
+static enum MHD_Result on_readyz(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    if (atomic_load(&h->draining))
+        return problem(c, r, 503, "draining: the daemon is shutting down", NULL, 0, NULL);
+    struct myo_pool_stats ps;
+    myo_pool_stats(h->pool, &ps);
+    if (ps.ready == 0)
+        return problem(c, r, 503, "starting: no worker is ready yet", NULL, 1, NULL);
+    struct myo_buf b = {0};
+    myo_buf_printf(&b, "{\"status\":\"ready\",\"workers_ready\":%d,\"workers\":%d}", ps.ready,
+                   ps.configured);
+    size_t len = 0;
+    char *body = myo_buf_take(&b, &len);
+    return json(c, r, 200, body, len);
+}
+
+static enum MHD_Result on_metrics(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    struct myo_jobs_stats js;
+    struct myo_pool_stats ps;
+    struct myo_http_stats *hs = calloc(1, sizeof *hs); /* 5 kB: off the thread's stack */
+    if (hs == NULL)
+        return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    myo_jobs_stats(h->jobs, &js);
+    myo_pool_stats(h->pool, &ps);
+    for (int i = 0; i < MYO_HTTP_CODES; i++)
+        hs->requests_by_code[i] = atomic_load(&h->by_code[i]);
+    hs->connections_open = atomic_load(&h->connections_open);
+    hs->connections_total = atomic_load(&h->connections_total);
+    hs->streams_open = atomic_load(&h->streams_open);
+    struct myo_metrics m = {&js,
+                            &ps,
+                            hs,
+                            !atomic_load(&h->draining) && ps.ready > 0,
+                            atomic_load(&h->draining),
+                            myo_log_mono_s() - h->started,
+                            h->version};
+    size_t len = 0;
+    char *text = myo_render_metrics(&m, &len);
+    free(hs);
+    struct MHD_Response *resp = heap_response(text, len, CT_METRICS);
+    if (resp == NULL)
+        return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    return queue(c, r, 200, resp);
+}
+
+static enum MHD_Result on_presets(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    struct MHD_Response *resp =
+        MHD_create_response_from_buffer(h->presets_len, h->presets, MHD_RESPMEM_PERSISTENT);
+    if (resp == NULL)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Content-Type", CT_JSON);
+    return queue(c, r, 200, resp);
+}
+
+static enum MHD_Result not_found_job(struct MHD_Connection *c, struct req *r)
+{
+    return problem(c, r, 404, "no job with this id (it never existed or was forgotten)", NULL, 0,
+                   NULL);
+}
+
+static enum MHD_Result on_job(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                              const char *method)
+{
+    struct myo_job *job = myo_jobs_find(h->jobs, r->id);
+    if (job == NULL)
+        return not_found_job(c, r);
+    int status = 200;
+    if (strcmp(method, "DELETE") == 0) {
+        enum myo_cancel cr = myo_jobs_cancel(h->jobs, job);
+        if (cr == MYO_CANCEL_FINISHED) {
+            struct myo_job_view v;
+            myo_jobs_view(h->jobs, job, &v);
+            char detail[96];
+            snprintf(detail, sizeof detail, "the job has already %s", myo_job_status_str(v.status));
+            myo_job_view_deinit(&v);
+            myo_jobs_unref(h->jobs, job);
+            return problem(c, r, 409, detail, NULL, 0, NULL);
+        }
+        status = cr == MYO_CANCEL_REQUESTED ? 202 : 200;
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "cancel requested");
+        myo_log_str(&l, "job", r->id);
+        myo_log_end(&l);
+    }
+    struct myo_job_view v;
+    myo_jobs_view(h->jobs, job, &v);
+    myo_jobs_unref(h->jobs, job);
+    size_t len = 0;
+    char *body = myo_render_job(&v, &len);
+    myo_job_view_deinit(&v);
+    return json(c, r, status, body, len);
+}
+
+static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                                 const char *method)
+{
+    uint64_t after = 0;
+    const char *qa = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "after");
+    const char *le = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Last-Event-ID");
+    if (qa != NULL && !parse_u64(qa, &after))
+        return problem1(c, r, 400, MYO_E_INVALID, "", "the query parameter 'after' is invalid",
+                        "after must be a non-negative integer (a sequence number)");
+    if (qa == NULL && le != NULL && !parse_u64(le, &after))
+        return problem1(c, r, 400, MYO_E_INVALID, "", "the Last-Event-ID header is invalid",
+                        "Last-Event-ID must be a non-negative integer (a sequence number)");
+    struct myo_job *job = myo_jobs_find(h->jobs, r->id);
+    if (job == NULL)
+        return not_found_job(c, r);
+    bool sse = wants_sse(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Accept"));
+    struct myo_job_view v;
+    myo_jobs_view(h->jobs, job, &v);
+    bool final = v.status >= MYO_JOB_SUCCEEDED;
+    uint64_t last = v.last_seq;
+    myo_job_view_deinit(&v);
+    if (strcmp(method, "HEAD") == 0 || (sse && final && after >= last)) {
+        /* HEAD: headers only. SSE past the end of a finished job: 204 tells an EventSource
+         * to stop reconnecting. */
+        myo_jobs_unref(h->jobs, job);
+        struct MHD_Response *resp =
+            MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+        if (resp == NULL)
+            return MHD_NO;
+        int status = strcmp(method, "HEAD") == 0 ? 200 : 204;
+        if (status == 200)
+            MHD_add_response_header(resp, "Content-Type", sse ? CT_SSE : CT_NDJSON);
+        return queue(c, r, status, resp);
+    }
+    return start_stream(c, r, h, job, sse, false, after, 200, NULL);
+}
+
+/* The checks made on a POST's headers, before reading its body. MHD_YES with r->responded
+ * false means: go on and read the body. */
+static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    const char *te = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Transfer-Encoding");
+    if (te != NULL) {
+        if (streq_ci(te, "chunked"))
+            return problem(c, r, 411,
+                           "send the request with a Content-Length: chunked bodies are not "
+                           "accepted",
+                           NULL, 0, NULL);
+        return problem(c, r, 400, "unsupported Transfer-Encoding", NULL, 0, NULL);
+    }
+    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
+    uint64_t n = 0;
+    if (cl == NULL)
+        return problem(c, r, 411, "a Content-Length header is required", NULL, 0, NULL);
+    if (!parse_u64(cl, &n))
+        return problem(c, r, 400, "the Content-Length header is invalid", NULL, 0, NULL);
+    if (n > h->cfg.max_body_bytes) {
+        struct myo_error_list errors;
+        memset(&errors, 0, sizeof errors);
+        myo_error_list_add(&errors, MYO_E_LIMIT, "",
+                           "the request has %llu bytes; this server accepts at most %zu",
+                           (unsigned long long)n, h->cfg.max_body_bytes);
+        return problem(c, r, 413, "the request body exceeds the size limit", &errors, 0, NULL);
+    }
+    if (atomic_load(&h->draining))
+        return problem(c, r, 503, "draining: the daemon is shutting down and takes no new jobs",
+                       NULL, 0, NULL);
+    r->body_cap = (size_t)n;
+    r->body = malloc(r->body_cap + 1);
+    if (r->body == NULL)
+        return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    return MHD_YES;
+}
+
+/* Seconds a client should wait before submitting again when the queue is full. */
+static int retry_after_s(struct myo_http *h, const struct myo_jobs_stats *js)
+{
+    struct myo_pool_stats ps;
+    myo_pool_stats(h->pool, &ps);
+    int workers = ps.configured > 0 ? ps.configured : 1;
+    double est = js->mean_solve_s * ((double)js->queue_depth / workers + 1.0);
+    int s = (int)ceil(est);
+    return s < 1 ? 1 : s > 60 ? 60 : s;
+}
+
+static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    struct myo_problem *pb = malloc(sizeof *pb);
+    struct myo_error_list *errors = malloc(sizeof *errors);
+    enum MHD_Result rc;
+    if (pb == NULL || errors == NULL) {
+        rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
+        goto done;
+    }
+    enum myo_status st = myo_codec_decode_request(r->body, r->body_len, NULL, pb, errors);
+    free(r->body);
+    r->body = NULL;
+    if (st == MYO_E_PARSE) {
+        rc = problem(c, r, 400, "the request is not well-formed JSON", errors, 0, NULL);
+        goto done;
+    }
+    if (st > 0) {
+        rc = problem(c, r, 422, "the request failed validation", errors, 0, NULL);
+        goto done;
+    }
+    if (st < 0) {
+        rc = problem(c, r, 500, myo_status_str(st), NULL, 0, NULL);
+        goto done;
+    }
+    if (pb->solver.time_limit_s > h->cfg.job_time_limit_s)
+        pb->solver.time_limit_s = h->cfg.job_time_limit_s;
+    struct myo_error err;
+    char *canon = myo_codec_encode_request(pb, &err);
+    if (canon == NULL) {
+        rc = problem(c, r, 500, err.message, NULL, 0, NULL);
+        goto done;
+    }
+    struct myo_job *job = NULL;
+    enum myo_submit sr =
+        myo_jobs_submit(h->jobs, canon, strlen(canon), pb->solver.time_limit_s, &job);
+    free(canon);
+    if (sr == MYO_SUBMIT_FULL) {
+        struct myo_jobs_stats js;
+        myo_jobs_stats(h->jobs, &js);
+        char detail[128];
+        snprintf(detail, sizeof detail, "the job queue is full (%d jobs): retry later",
+                 js.queue_capacity);
+        rc = problem(c, r, 503, detail, NULL, retry_after_s(h, &js), NULL);
+        goto done;
+    }
+    if (sr == MYO_SUBMIT_DRAINING) {
+        rc = problem(c, r, 503, "draining: the daemon is shutting down and takes no new jobs", NULL,
+                     0, NULL);
+        goto done;
+    }
+    if (sr != MYO_SUBMIT_OK) {
+        rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
+        goto done;
+    }
+    snprintf(r->id, sizeof r->id, "%s", myo_job_id(job));
+    char location[64];
+    snprintf(location, sizeof location, "/v1/jobs/%s", r->id);
+    {
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "job queued");
+        myo_log_str(&l, "job", r->id);
+        myo_log_num(&l, "time_limit_s", pb->solver.time_limit_s);
+        myo_log_end(&l);
+    }
+    if (r->route == ROUTE_SOLVE) {
+        bool sse = wants_sse(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Accept"));
+        rc = start_stream(c, r, h, job, sse, true, 0, 200, location);
+        goto done;
+    }
+    myo_jobs_unref(h->jobs, job);
+    size_t len = 0;
+    char *body = myo_render_submitted(r->id, &len);
+    struct MHD_Response *resp = heap_response(body, len, CT_JSON);
+    if (resp == NULL) {
+        rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
+        goto done;
+    }
+    MHD_add_response_header(resp, "Location", location);
+    rc = queue(c, r, 202, resp);
+done:
+    free(pb);
+    free(errors);
+    return rc;
+}
+
+/* Answers a request without a body (everything but the two POSTs). */
+static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                                const char *method)
+{
+    if (r->route == ROUTE_NONE)
+        return problem(c, r, 404, "no such resource", NULL, 0, NULL);
+    if (!method_allowed(r->route, method))
+        return problem(c, r, 405, "this method is not allowed here", NULL, 0,
+                       allowed_methods(r->route));
+    switch (r->route) {
+    case ROUTE_LIVEZ:
+        return static_json(c, r, 200, "{\"status\":\"ok\"}");
+    case ROUTE_READYZ:
+        return on_readyz(c, r, h);
+    case ROUTE_METRICS:
+        return on_metrics(c, r, h);
+    case ROUTE_PRESETS:
+        return on_presets(c, r, h);
+    case ROUTE_JOB:
+        return on_job(c, r, h, method);
+    case ROUTE_EVENTS:
+        return on_events(c, r, h, method);
+    case ROUTE_JOBS:
+    case ROUTE_SOLVE:
+    case ROUTE_NONE:
+        break;
+    }
+    return MHD_NO;
+}
+
+static bool is_upload(const struct req *r)
+{
+    return (r->route == ROUTE_JOBS || r->route == ROUTE_SOLVE) && strcmp(r->method, "POST") == 0;
+}
+
+/* The first call, with the headers. An upload is checked now, before its body is read. Any
+ * other request is answered on the next call, once libmicrohttpd has the whole request
+ * (answering earlier makes it close the connection) -- unless it announces a body, which is
+ * then not worth reading: answered now, and the connection closes. */
+static enum MHD_Result begin(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                             const char *url, const char *method)
+{
+    r->route = parse_route(url, r->id);
+    if (is_upload(r))
+        return begin_post(c, r, h);
+    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
+    const char *te = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Transfer-Encoding");
+    if (te != NULL || (cl != NULL && strcmp(cl, "0") != 0))
+        return dispatch(c, r, h, method);
+    return MHD_YES;
+}
+
+static enum MHD_Result on_access(void *cls, struct MHD_Connection *c, const char *url,
+                                 const char *method, const char *version, const char *upload,
+                                 size_t *upload_size, void **con_cls)
+{
+    struct myo_http *h = cls;
+    struct req *r = *con_cls;
+    if (r == NULL) {
+        r = calloc(1, sizeof *r);
+        if (r == NULL)
+            return MHD_NO;
+        *con_cls = r;
+        r->start = myo_log_mono_s();
+        snprintf(r->method, sizeof r->method, "%s", method);
+        snprintf(r->path, sizeof r->path, "%s", url);
+        const union MHD_ConnectionInfo *ci =
+            MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+        if (ci != NULL && ci->client_addr != NULL) {
+            const struct sockaddr *sa = ci->client_addr;
+            if (sa->sa_family == AF_INET)
+                inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)sa)->sin_addr,
+                          r->remote, sizeof r->remote);
+            else if (sa->sa_family == AF_INET6)
+                inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr,
+                          r->remote, sizeof r->remote);
+        }
+        return begin(c, r, h, url, method);
+    }
+    if (r->responded) {
+        *upload_size = 0; /* a response is queued already: the rest of the body is dropped */
+        return MHD_YES;
+    }
+    if (*upload_size > 0 && r->body == NULL) {
+        *upload_size = 0; /* never: a request with a body is answered at its first call */
+        return MHD_YES;
+    }
+    if (*upload_size > 0) {
+        size_t n = *upload_size;
+        if (n > r->body_cap - r->body_len)
+            n = r->body_cap - r->body_len; /* never: Content-Length bounds the body */
+        memcpy(r->body + r->body_len, upload, n);
+        r->body_len += n;
+        *upload_size = 0;
+        return MHD_YES;
+    }
+    if (is_upload(r))
+        return finish_post(c, r, h);
+    return dispatch(c, r, h, method);
+}
+
+static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
+                         enum MHD_RequestTerminationCode toe)
+{
+    struct myo_http *h = cls;
+    struct req *r = *con_cls;
+    if (r == NULL)
+        return;
+    *con_cls = NULL;
+    if (r->status > 0 && r->status < MYO_HTTP_CODES)
+        atomic_fetch_add(&h->by_code[r->status], 1);
+    bool server_error = r->status >= 500;
+    struct myo_log_line l;
+    myo_log_begin(&l, server_error ? MYO_LOG_WARN : MYO_LOG_INFO, "request");
+    myo_log_str(&l, "method", r->method);
+    myo_log_str(&l, "path", r->path);
+    if (r->status > 0)
+        myo_log_int(&l, "status", r->status);
+    else
+        myo_log_str(&l, "status", NULL);
+    if (r->id[0] != '\0')
+        myo_log_str(&l, "job", r->id);
+    myo_log_num(&l, "duration_ms", (myo_log_mono_s() - r->start) * 1e3);
+    if (r->remote[0] != '\0')
+        myo_log_str(&l, "remote", r->remote);
+    if (toe != MHD_REQUEST_TERMINATED_COMPLETED_OK) {
+        const char *why = toe == MHD_REQUEST_TERMINATED_TIMEOUT_REACHED   ? "timeout"
+                          : toe == MHD_REQUEST_TERMINATED_CLIENT_ABORT    ? "client_abort"
+                          : toe == MHD_REQUEST_TERMINATED_DAEMON_SHUTDOWN ? "shutdown"
+                          : toe == MHD_REQUEST_TERMINATED_READ_ERROR      ? "read_error"
+                          : toe == MHD_REQUEST_TERMINATED_WITH_ERROR      ? "error"
+                                                                          : "other";
+        myo_log_str(&l, "terminated", why);
+    }
+    myo_log_end(&l);
+    free(r->body);
+    free(r);
+}
+
+static void on_connection(void *cls, struct MHD_Connection *c, void **socket_context,
+                          enum MHD_ConnectionNotificationCode toe)
+{
+    struct myo_http *h = cls;
+    if (toe == MHD_CONNECTION_NOTIFY_STARTED) {
+        atomic_fetch_add(&h->connections_open, 1);
+        atomic_fetch_add(&h->connections_total, 1);
+    } else {
+        atomic_fetch_sub(&h->connections_open, 1);
+    }
+}
+
+static void on_mhd_log(void *cls, const char *fmt, va_list ap)
+{
+    char msg[512];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    size_t n = strlen(msg);
+    while (n > 0 && (msg[n - 1] == '\n' || msg[n - 1] == ' '))
+        msg[--n] = '\0';
+    struct myo_log_line l;
+    myo_log_begin(&l, MYO_LOG_WARN, "libmicrohttpd");
+    myo_log_str(&l, "error", msg);
+    myo_log_end(&l);
+}
+
+/* HOST:PORT or [V6]:PORT into a socket address. */
+static enum myo_status resolve(const char *listen, struct sockaddr_storage *ss, socklen_t *sl,
+                               struct myo_error *err)
+{
+    char host[256];
+    const char *port;
+    if (listen[0] == '[') {
+        const char *close = strchr(listen, ']');
+        if (close == NULL || close[1] != ':')
+            return myo_error_set(err, MYO_E_INVALID, "", "--listen %s: expected [ADDRESS]:PORT",
+                                 listen);
+        snprintf(host, sizeof host, "%.*s", (int)(close - listen - 1), listen + 1);
+        port = close + 2;
+    } else {
+        const char *colon = strrchr(listen, ':');
+        if (colon == NULL)
+            return myo_error_set(err, MYO_E_INVALID, "", "--listen %s: expected HOST:PORT", listen);
+        snprintf(host, sizeof host, "%.*s", (int)(colon - listen), listen);
+        port = colon + 1;
+    }
+    uint64_t pn;
+    if (!parse_u64(port, &pn) || pn > 65535)
+        return myo_error_set(err, MYO_E_INVALID, "", "--listen %s: bad port", listen);
+    struct addrinfo hints, *res = NULL;
+    memset(&hints, 0, sizeof hints);
+    hints.ai_family = AF_UNSPEC;
+    hints.ai_socktype = SOCK_STREAM;
+    hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
+    int rc = getaddrinfo(host[0] != '\0' ? host : NULL, port, &hints, &res);
+    if (rc != 0 || res == NULL)
+        return myo_error_set(err, MYO_E_INVALID, "", "--listen %s: %s", listen, gai_strerror(rc));
+    memcpy(ss, res->ai_addr, res->ai_addrlen);
+    *sl = res->ai_addrlen;
+    freeaddrinfo(res);
+    return MYO_OK;
+}
+
+enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_jobs *jobs,
+                               struct myo_pool *pool, struct myo_http **out, struct myo_error *err)
+{
+    struct myo_http *h = calloc(1, sizeof *h);
+    if (h == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    h->cfg = *cfg;
+    snprintf(h->listen, sizeof h->listen, "%s", cfg->listen);
+    snprintf(h->version, sizeof h->version, "%s", cfg->version != NULL ? cfg->version : "");
+    h->cfg.listen = h->listen;
+    h->cfg.version = h->version;
+    /* a heartbeat must come well before libmicrohttpd's idle timeout */
+    if (cfg->connection_timeout_s > 0 && h->cfg.heartbeat_s > cfg->connection_timeout_s / 2.0)
+        h->cfg.heartbeat_s = cfg->connection_timeout_s / 2.0;
+    h->jobs = jobs;
+    h->pool = pool;
+    h->started = myo_log_mono_s();
+    atomic_init(&h->draining, false);
+    h->presets = myo_codec_encode_presets(err);
+    if (h->presets == NULL) {
+        free(h);
+        return err != NULL ? err->code : MYO_E_INTERNAL;
+    }
+    h->presets_len = strlen(h->presets);
+
+    struct sockaddr_storage ss;
+    socklen_t sl = 0;
+    enum myo_status st = resolve(cfg->listen, &ss, &sl, err);
+    if (st != MYO_OK) {
+        free(h->presets);
+        free(h);
+        return st;
+    }
+    unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
+                     MHD_USE_POLL | MHD_USE_ERROR_LOG;
+    if (ss.ss_family == AF_INET6)
+        flags |= MHD_USE_IPv6;
+    h->daemon = MHD_start_daemon(
+        flags, 0, NULL, NULL, on_access, h, MHD_OPTION_EXTERNAL_LOGGER, on_mhd_log, h,
+        MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss, MHD_OPTION_CONNECTION_TIMEOUT,
+        cfg->connection_timeout_s, MHD_OPTION_CONNECTION_LIMIT, cfg->max_connections,
+        MHD_OPTION_PER_IP_CONNECTION_LIMIT, cfg->max_per_ip, MHD_OPTION_NOTIFY_COMPLETED,
+        on_completed, h, MHD_OPTION_NOTIFY_CONNECTION, on_connection, h,
+        MHD_OPTION_THREAD_STACK_SIZE, THREAD_STACK, MHD_OPTION_LISTEN_BACKLOG_SIZE, 256u,
+        MHD_OPTION_END);
+    if (h->daemon == NULL) {
+        free(h->presets);
+        free(h);
+        return myo_error_set(err, MYO_E_INTERNAL, "",
+                             "cannot listen on %s (in use, or not a local address?)", cfg->listen);
+    }
+    const union MHD_DaemonInfo *di = MHD_get_daemon_info(h->daemon, MHD_DAEMON_INFO_BIND_PORT);
+    h->port = di != NULL ? di->port : 0;
+    *out = h;
+    return MYO_OK;
+}
+
+int myo_http_port(const struct myo_http *h)
+{
+    return h->port;
+}
+
+void myo_http_set_draining(struct myo_http *h)
+{
+    atomic_store(&h->draining, true);
+}
+
+long myo_http_streams(struct myo_http *h)
+{
+    return atomic_load(&h->streams_open);
+}
+
+void myo_http_stop(struct myo_http *h)
+{
+    if (h == NULL)
+        return;
+    MHD_stop_daemon(h->daemon);
+    free(h->presets);
+    free(h);
+}

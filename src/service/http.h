@@ -1,0 +1,43 @@
+/* src/service/http.h — the HTTP API of myoshared (the only place with libmicrohttpd).
+ *
+ * Ownership: the server borrows the job table and the pool (both must outlive it) and owns
+ * its listening socket, connection threads and the cached presets document. The configuration
+ * is copied.
+ */
+#ifndef MYO_SERVICE_HTTP_H
+#define MYO_SERVICE_HTTP_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "jobs.h"
+#include "myoshare/status.h"
+#include "pool.h"
+
+struct myo_http_config {
+    const char *listen;            /* "HOST:PORT", "[V6]:PORT"; port 0 picks a free one */
+    unsigned connection_timeout_s; /* an idle or stalled connection is closed after this */
+    unsigned max_connections;      /* at once; beyond, new connections are closed at once */
+    unsigned max_per_ip;           /* at once from one client address; 0 = no limit */
+    size_t max_body_bytes;         /* request bodies above are 413 */
+    double job_time_limit_s;       /* a request's solver.time_limit_s is capped to this */
+    double heartbeat_s;            /* an idle stream gets a heartbeat this often */
+    const char *version;
+};
+
+struct myo_http;
+
+/** Binds and starts serving. */
+enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_jobs *jobs,
+                               struct myo_pool *pool, struct myo_http **out, struct myo_error *err);
+/** The bound port (the real one when 0 was asked for). */
+int myo_http_port(const struct myo_http *http);
+/** From now on /readyz is 503 and submissions are refused with 503. */
+void myo_http_set_draining(struct myo_http *http);
+/** Event streams open now. */
+long myo_http_streams(struct myo_http *http);
+/** Stops listening, closes every connection (a waiting stream must be woken first with
+ *  myo_jobs_stop()), joins the threads and frees. NULL is fine. */
+void myo_http_stop(struct myo_http *http);
+
+#endif

@@ -1,0 +1,180 @@
+/* src/service/jobs.h — the job table: every job's state, its event log and the queue.
+ *
+ * Ownership: struct myo_jobs owns every job. A struct myo_job pointer handed out by
+ * myo_jobs_submit(), myo_jobs_find() or myo_jobs_take() carries a reference that the caller
+ * returns with myo_jobs_unref(); the job stays valid (though it may leave the table) until
+ * then. A struct myo_blob is immutable, reference-counted text: whoever receives one (an
+ * event, a view) releases it with myo_blob_unref(). Strings from *_str() are static.
+ * Every function is thread-safe.
+ */
+#ifndef MYO_SERVICE_JOBS_H
+#define MYO_SERVICE_JOBS_H
+
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "myoshare/status.h"
+
+#define MYO_JOB_ID_LEN 32 /* lowercase hex of 128 random bits */
+
+enum myo_job_status {
+    MYO_JOB_QUEUED = 0,
+    MYO_JOB_RUNNING,
+    MYO_JOB_SUCCEEDED,
+    MYO_JOB_FAILED,
+    MYO_JOB_CANCELLED,
+};
+#define MYO_JOB_STATUS_COUNT 5
+const char *myo_job_status_str(enum myo_job_status status);
+
+/** Why a job failed. */
+enum myo_job_reason {
+    MYO_REASON_NONE = 0,
+    MYO_REASON_TIME_LIMIT,     /* the solve ran out of its time limit (or was killed past it) */
+    MYO_REASON_SOLVER_ERROR,   /* the optimizer failed (solver.status "error") or no result */
+    MYO_REASON_WORKER_CRASHED, /* the worker process died during the job */
+    MYO_REASON_SHUTDOWN,       /* the daemon stopped before the job could finish */
+    MYO_REASON_INTERNAL,       /* a fault of the daemon (out of memory, a broken pipe) */
+};
+const char *myo_job_reason_str(enum myo_job_reason reason);
+
+enum myo_event_type {
+    MYO_EVENT_QUEUED = 0,
+    MYO_EVENT_STARTED,
+    MYO_EVENT_ITERATION,
+    MYO_EVENT_RESULT,
+    MYO_EVENT_FAILED,
+    MYO_EVENT_CANCELLED,
+};
+const char *myo_event_type_str(enum myo_event_type type);
+
+struct myo_blob {
+    atomic_int refs;
+    size_t len;
+    char text[]; /* NUL-terminated */
+};
+/** A blob holding a copy of len bytes of text; NULL when out of memory. */
+struct myo_blob *myo_blob_new(const char *text, size_t len);
+struct myo_blob *myo_blob_ref(struct myo_blob *blob);
+void myo_blob_unref(struct myo_blob *blob); /* NULL is fine */
+
+struct myo_jobs_config {
+    int queue_size;   /* queued jobs at most; a submit beyond is refused */
+    int max_finished; /* finished jobs kept for GET; the oldest is forgotten beyond */
+    int max_events;   /* iteration events kept per job; beyond, the log is thinned */
+};
+
+/* Solve-time histogram bounds in seconds (the last bucket is +Inf). */
+#define MYO_SOLVE_BUCKETS 14
+extern const double myo_solve_bucket_le[MYO_SOLVE_BUCKETS];
+
+struct myo_jobs_stats {
+    long by_status[MYO_JOB_STATUS_COUNT]; /* jobs in the table now */
+    long submitted_total;
+    long finished_total[MYO_JOB_STATUS_COUNT]; /* succeeded, failed, cancelled only */
+    long failed_by_reason[MYO_REASON_INTERNAL + 1];
+    long rejected_full_total, rejected_draining_total;
+    long evicted_total;
+    int queue_depth, queue_capacity;
+    /* time from started to finished of every job that ran */
+    long solve_count;
+    double solve_sum_s;
+    long solve_buckets[MYO_SOLVE_BUCKETS + 1]; /* cumulative counts, Prometheus style */
+    double mean_solve_s;                       /* over the last 64 finished jobs, 0 if none */
+};
+
+struct myo_jobs;
+struct myo_job;
+
+enum myo_status myo_jobs_new(const struct myo_jobs_config *cfg, struct myo_jobs **out);
+/** Frees the table; every reference must have been returned. */
+void myo_jobs_free(struct myo_jobs *jobs);
+
+/** fn(user) is called, without the table lock, whenever the pool has something to do: a job
+ *  was queued or a cancel requested. */
+void myo_jobs_set_notify(struct myo_jobs *jobs, void (*fn)(void *user), void *user);
+
+enum myo_submit { MYO_SUBMIT_OK = 0, MYO_SUBMIT_FULL, MYO_SUBMIT_DRAINING, MYO_SUBMIT_NOMEM };
+
+/** Queues a job for request (copied: the canonical request JSON a worker will decode) with
+ *  the time limit it will run under. On MYO_SUBMIT_OK *out is a new reference. */
+enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size_t len,
+                                double time_limit_s, struct myo_job **out);
+
+/** The job with this id, as a new reference, or NULL. */
+struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id);
+void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job);
+/** The job's id: immutable, valid while the reference is held. */
+const char *myo_job_id(const struct myo_job *job);
+
+enum myo_cancel {
+    MYO_CANCEL_DONE = 0,  /* it was queued: cancelled now */
+    MYO_CANCEL_REQUESTED, /* it is running: the worker stops at its next iteration */
+    MYO_CANCEL_ALREADY,   /* cancelled, or a cancel is already under way */
+    MYO_CANCEL_FINISHED,  /* it succeeded or failed: nothing to cancel */
+};
+enum myo_cancel myo_jobs_cancel(struct myo_jobs *jobs, struct myo_job *job);
+
+/** A consistent copy of a job's state. */
+struct myo_job_view {
+    char id[MYO_JOB_ID_LEN + 1];
+    enum myo_job_status status;
+    enum myo_job_reason reason;
+    char message[256];  /* why it failed, in words ("" otherwise) */
+    double created_at;  /* seconds since the epoch */
+    double started_at;  /* 0 when not started */
+    double finished_at; /* 0 when not finished */
+    double time_limit_s;
+    bool cancel_requested;
+    uint64_t last_seq;         /* sequence number of its latest event */
+    int iterations;            /* progress records received */
+    struct myo_blob *progress; /* the latest progress object, or NULL */
+    struct myo_blob *result;   /* the result JSON when one was produced, or NULL */
+};
+void myo_jobs_view(struct myo_jobs *jobs, struct myo_job *job, struct myo_job_view *view);
+void myo_job_view_deinit(struct myo_job_view *view);
+
+/** One entry of a job's event log: the JSON object of the event (without a newline). */
+struct myo_event {
+    uint64_t seq;
+    enum myo_event_type type;
+    bool final; /* result, failed or cancelled: nothing follows */
+    struct myo_blob *json;
+};
+
+/** The first event after sequence number `after`, waiting up to timeout_s for it. Returns 1
+ *  with *event filled (its json is a new reference), 0 when the wait timed out, -1 when the
+ *  job is finished and nothing follows `after` (the end of the stream), -2 when the table is
+ *  stopping. */
+int myo_jobs_next_event(struct myo_jobs *jobs, struct myo_job *job, uint64_t after,
+                        double timeout_s, struct myo_event *event);
+
+/* ---- the pool's side ---- */
+
+/** The oldest queued job, now running, as a new reference; NULL when none is queued.
+ *  *request is the request text (a reference), *serial a number unique to this run. */
+struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
+                              double *time_limit_s, uint64_t *serial);
+/** One progress record (a JSON object) of a running job. */
+void myo_jobs_progress(struct myo_jobs *jobs, struct myo_job *job, const char *json, size_t len);
+/** Ends a running job: status is SUCCEEDED, FAILED (with reason and message) or CANCELLED;
+ *  result (may be NULL) is the result JSON, copied. Appends the final event. */
+void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status status,
+                     enum myo_job_reason reason, const char *message, const char *result,
+                     size_t result_len);
+bool myo_jobs_cancel_requested(struct myo_jobs *jobs, struct myo_job *job);
+
+/** Refuses new submissions from now on and fails every queued job (reason shutdown). */
+void myo_jobs_drain(struct myo_jobs *jobs);
+/** Wakes every stream waiting for events: they end (-2) once their log is read. */
+void myo_jobs_stop(struct myo_jobs *jobs);
+bool myo_jobs_draining(struct myo_jobs *jobs);
+
+void myo_jobs_stats(struct myo_jobs *jobs, struct myo_jobs_stats *stats);
+
+/** Whether text is a well-formed job id (MYO_JOB_ID_LEN lowercase hex digits). */
+bool myo_job_id_valid(const char *text);
+
+#endif

@@ -1,0 +1,407 @@
+/* src/service/main.c — myoshared, the HTTP daemon: flags, start-up, signals, drain.
+ *
+ * DESIGN: main() parses the flags, blocks SIGTERM/SIGINT/SIGHUP before any thread exists (so
+ * every thread inherits the mask and the signals stay pending for main alone), ignores
+ * SIGPIPE, and starts the three parts: the job table, the worker pool (which re-executes this
+ * binary with the hidden --worker flag for each worker process) and the HTTP server. Then it
+ * waits in sigwait(). SIGTERM or SIGINT drains: /readyz turns 503, submissions are refused with
+ * 503, queued jobs fail (reason shutdown), running jobs get --grace-s to finish (then their
+ * workers are killed and the jobs fail), open streams get their final event and end, and the
+ * process exits 0. SIGHUP is logged and ignored. Only main() decides the exit status.
+ */
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include "http.h"
+#include "jobs.h"
+#include "log.h"
+#include "pool.h"
+#include "worker.h"
+
+#ifndef MYO_VERSION
+#define MYO_VERSION "0.1.0"
+#endif
+
+#define STREAM_FLUSH_WAIT_S 5.0
+
+enum { EXIT_OK = 0, EXIT_FAIL = 1, EXIT_USAGE = 2 };
+
+struct options {
+    const char *listen;
+    const char *port_file;
+    long workers;
+    long queue_size;
+    long max_body_bytes;
+    double job_time_limit_s;
+    double kill_grace_s;
+    long connection_timeout_s;
+    long max_connections;
+    long max_per_ip;
+    double heartbeat_s;
+    double grace_s;
+    long max_jobs;
+    long max_events;
+    long worker_nice;
+    enum myo_log_level log_level;
+    const char *log_level_name;
+};
+
+static const char usage[] =
+    "usage: myoshared [OPTIONS]\n"
+    "\n"
+    "Serves the myoshare solver over HTTP: JSON jobs are queued, solved by a pool of worker\n"
+    "processes and their progress and results streamed back (API: api/openapi.yaml;\n"
+    "operations: docs/operations.md). Logs are JSON lines on stderr.\n"
+    "\n"
+    "  --listen HOST:PORT          address to listen on (default 127.0.0.1:8080);\n"
+    "                              port 0 picks a free port, [ADDR]:PORT for IPv6\n"
+    "  --port-file PATH            write the bound port to PATH once listening\n"
+    "  --workers N                 worker processes, one solve each (default: online CPUs)\n"
+    "  --queue-size N              jobs waiting for a worker, at most (default 64); a submit\n"
+    "                              beyond is answered 503 with Retry-After\n"
+    "  --max-body-bytes N          largest request body (default 1048576); beyond, 413\n"
+    "  --job-time-limit-s S        cap on a job's solver.time_limit_s (default 600)\n"
+    "  --kill-grace-s S            SIGKILL a worker S past its job's time limit, or S after a\n"
+    "                              cancel it ignored (default 5)\n"
+    "  --connection-timeout-s N    close a connection idle or stalled for N s (default 30)\n"
+    "  --max-connections N         open connections at most (default 512)\n"
+    "  --max-connections-per-ip N  open connections from one address (default 256; 0: none)\n"
+    "  --heartbeat-s S             heartbeat on an idle event stream every S (default 15;\n"
+    "                              at most half the connection timeout)\n"
+    "  --grace-s S                 on SIGTERM, time running jobs get to finish (default 30)\n"
+    "  --max-jobs N                finished jobs kept for GET /v1/jobs/{id} (default 1000)\n"
+    "  --max-events N              iteration events kept per job; beyond, thinned (default "
+    "1000)\n"
+    "  --worker-nice N             nice value of the worker processes, 0-19 (default 0)\n"
+    "  --log-level LEVEL           debug, info, warn or error (default info)\n"
+    "  -h, --help                  this help\n"
+    "  --version                   print the version\n"
+    "\n"
+    "signals: SIGTERM or SIGINT drains and exits 0; SIGHUP is ignored.\n"
+    "exit status: 0 after a drain, 1 when the daemon cannot start, 2 for a usage error.\n";
+
+static int usage_error(const char *what, const char *arg)
+{
+    fprintf(stderr, "myoshared: %s%s%s\n\n%s", what, arg != NULL ? " " : "", arg != NULL ? arg : "",
+            usage);
+    return EXIT_USAGE;
+}
+
+static bool parse_long(const char *s, long lo, long hi, long *out)
+{
+    if (s == NULL || *s == '\0')
+        return false;
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (errno != 0 || *end != '\0' || v < lo || v > hi)
+        return false;
+    *out = v;
+    return true;
+}
+
+static bool parse_double(const char *s, double lo, double hi, double *out)
+{
+    if (s == NULL || *s == '\0')
+        return false;
+    char *end;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (errno != 0 || *end != '\0' || !isfinite(v) || v < lo || v > hi)
+        return false;
+    *out = v;
+    return true;
+}
+
+/* Parses argv into o; returns -1 to go on, or an exit status. */
+static int parse_options(int argc, char **argv, struct options *o)
+{
+    for (int i = 1; i < argc; i++) {
+        char name[64];
+        const char *arg = argv[i];
+        const char *value = NULL;
+        const char *eq = strchr(arg, '=');
+        if (strncmp(arg, "--", 2) == 0 && eq != NULL) {
+            snprintf(name, sizeof name, "%.*s", (int)(eq - arg), arg);
+            value = eq + 1;
+        } else {
+            snprintf(name, sizeof name, "%s", arg);
+        }
+        if (strcmp(name, "-h") == 0 || strcmp(name, "--help") == 0) {
+            fputs(usage, stdout);
+            return EXIT_OK;
+        }
+        if (strcmp(name, "--version") == 0) {
+            printf("myoshared %s\n", MYO_VERSION);
+            return EXIT_OK;
+        }
+        static const char *const takes_value[] = {"--listen",
+                                                  "--port-file",
+                                                  "--workers",
+                                                  "--queue-size",
+                                                  "--max-body-bytes",
+                                                  "--job-time-limit-s",
+                                                  "--kill-grace-s",
+                                                  "--connection-timeout-s",
+                                                  "--max-connections",
+                                                  "--max-connections-per-ip",
+                                                  "--heartbeat-s",
+                                                  "--grace-s",
+                                                  "--max-jobs",
+                                                  "--max-events",
+                                                  "--worker-nice",
+                                                  "--log-level",
+                                                  NULL};
+        bool known = false;
+        for (int k = 0; takes_value[k] != NULL; k++)
+            known = known || strcmp(name, takes_value[k]) == 0;
+        if (!known)
+            return usage_error("unknown option", arg);
+        if (value == NULL) {
+            if (i + 1 >= argc)
+                return usage_error("missing value for", name);
+            value = argv[++i];
+        }
+        bool ok = true;
+        if (strcmp(name, "--listen") == 0)
+            o->listen = value;
+        else if (strcmp(name, "--port-file") == 0)
+            o->port_file = value;
+        else if (strcmp(name, "--workers") == 0)
+            ok = parse_long(value, 1, MYO_POOL_WORKERS_MAX, &o->workers);
+        else if (strcmp(name, "--queue-size") == 0)
+            ok = parse_long(value, 1, 1000000, &o->queue_size);
+        else if (strcmp(name, "--max-body-bytes") == 0)
+            ok = parse_long(value, 1, (long)1 << 30, &o->max_body_bytes);
+        else if (strcmp(name, "--job-time-limit-s") == 0)
+            ok = parse_double(value, 0.001, 86400, &o->job_time_limit_s);
+        else if (strcmp(name, "--kill-grace-s") == 0)
+            ok = parse_double(value, 0, 3600, &o->kill_grace_s);
+        else if (strcmp(name, "--connection-timeout-s") == 0)
+            ok = parse_long(value, 1, 86400, &o->connection_timeout_s);
+        else if (strcmp(name, "--max-connections") == 0)
+            ok = parse_long(value, 1, 100000, &o->max_connections);
+        else if (strcmp(name, "--max-connections-per-ip") == 0)
+            ok = parse_long(value, 0, 100000, &o->max_per_ip);
+        else if (strcmp(name, "--heartbeat-s") == 0)
+            ok = parse_double(value, 0.05, 3600, &o->heartbeat_s);
+        else if (strcmp(name, "--grace-s") == 0)
+            ok = parse_double(value, 0, 86400, &o->grace_s);
+        else if (strcmp(name, "--max-jobs") == 0)
+            ok = parse_long(value, 1, 10000000, &o->max_jobs);
+        else if (strcmp(name, "--max-events") == 0)
+            ok = parse_long(value, 16, 10000000, &o->max_events);
+        else if (strcmp(name, "--worker-nice") == 0)
+            ok = parse_long(value, 0, 19, &o->worker_nice);
+        else if (strcmp(name, "--log-level") == 0) {
+            ok = myo_log_parse_level(value, &o->log_level);
+            o->log_level_name = value;
+        }
+        if (!ok) {
+            char what[96];
+            snprintf(what, sizeof what, "invalid value for %s:", name);
+            return usage_error(what, value);
+        }
+    }
+    return -1;
+}
+
+/* The hidden worker mode: myoshared --worker [--nice N] [--log-level L]. */
+static int worker_mode(int argc, char **argv)
+{
+    for (int i = 2; i + 1 < argc; i += 2) {
+        long nice_value;
+        enum myo_log_level level;
+        if (strcmp(argv[i], "--nice") == 0 && parse_long(argv[i + 1], 0, 19, &nice_value) &&
+            nice_value > 0)
+            setpriority(PRIO_PROCESS, 0, (int)nice_value);
+        else if (strcmp(argv[i], "--log-level") == 0 && myo_log_parse_level(argv[i + 1], &level))
+            myo_log_set_level(level);
+    }
+    return myo_worker_main(0, 3) == 0 ? EXIT_OK : EXIT_FAIL;
+}
+
+static bool write_port_file(const char *path, int port)
+{
+    char tmp[PATH_MAX];
+    if (snprintf(tmp, sizeof tmp, "%s.%ld.tmp", path, (long)getpid()) >= (int)sizeof tmp)
+        return false;
+    FILE *f = fopen(tmp, "w");
+    if (f == NULL)
+        return false;
+    bool ok = fprintf(f, "%d\n", port) > 0;
+    ok = fclose(f) == 0 && ok;
+    if (ok && rename(tmp, path) == 0)
+        return true;
+    unlink(tmp);
+    return false;
+}
+
+static void log_error(const char *msg, const struct myo_error *err)
+{
+    struct myo_log_line l;
+    myo_log_begin(&l, MYO_LOG_ERROR, msg);
+    if (err != NULL)
+        myo_log_str(&l, "error", err->message);
+    myo_log_end(&l);
+}
+
+int main(int argc, char **argv)
+{
+    /* MUMPS orders the KKT matrix with SCOTCH, whose threads make the ordering, and so the
+     * iterates, differ from run to run (myoshare/solve.h). One SCOTCH thread makes every solve
+     * reproducible, and the same as `myoshare solve`; a value set by the user wins. Set while
+     * the process has one thread; the workers inherit it through exec. */
+    setenv("SCOTCH_PTHREAD_NUMBER", "1", 0);
+    if (argc >= 2 && strcmp(argv[1], "--worker") == 0)
+        return worker_mode(argc, argv);
+
+    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    struct options o = {
+        .listen = "127.0.0.1:8080",
+        .workers = cpus >= 1 ? (cpus > MYO_POOL_WORKERS_MAX ? MYO_POOL_WORKERS_MAX : cpus) : 1,
+        .queue_size = 64,
+        .max_body_bytes = 1 << 20,
+        .job_time_limit_s = 600,
+        .kill_grace_s = 5,
+        .connection_timeout_s = 30,
+        .max_connections = 512,
+        .max_per_ip = 256,
+        .heartbeat_s = 15,
+        .grace_s = 30,
+        .max_jobs = 1000,
+        .max_events = 1000,
+        .worker_nice = 0,
+        .log_level = MYO_LOG_INFO,
+        .log_level_name = "info",
+    };
+    int rc = parse_options(argc, argv, &o);
+    if (rc >= 0)
+        return rc;
+    myo_log_set_level(o.log_level);
+
+    /* before any thread: the mask is inherited by every thread (workers reset theirs) */
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGHUP);
+    pthread_sigmask(SIG_BLOCK, &set, NULL);
+    signal(SIGPIPE, SIG_IGN);
+
+    static char exe[PATH_MAX];
+    ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (n <= 0) {
+        myo_log(MYO_LOG_ERROR, "cannot find the daemon's own binary (/proc/self/exe)");
+        return EXIT_FAIL;
+    }
+    exe[n] = '\0';
+    char nice_text[8];
+    snprintf(nice_text, sizeof nice_text, "%ld", o.worker_nice);
+    const char *worker_argv[] = {exe,           "--worker",       "--nice", nice_text,
+                                 "--log-level", o.log_level_name, NULL};
+
+    struct myo_jobs_config jc = {(int)o.queue_size, (int)o.max_jobs, (int)o.max_events};
+    struct myo_jobs *jobs = NULL;
+    struct myo_pool *pool = NULL;
+    struct myo_http *http = NULL;
+    struct myo_error err;
+    myo_error_clear(&err);
+    rc = EXIT_FAIL;
+    if (myo_jobs_new(&jc, &jobs) != MYO_OK) {
+        myo_log(MYO_LOG_ERROR, "out of memory");
+        goto out;
+    }
+    struct myo_pool_config pc = {(int)o.workers, o.kill_grace_s, exe, worker_argv};
+    if (myo_pool_start(&pc, jobs, &pool, &err) != MYO_OK) {
+        log_error("cannot start the worker pool", &err);
+        goto out;
+    }
+    myo_jobs_set_notify(jobs, myo_pool_wake, pool);
+    struct myo_http_config hc = {o.listen,
+                                 (unsigned)o.connection_timeout_s,
+                                 (unsigned)o.max_connections,
+                                 (unsigned)o.max_per_ip,
+                                 (size_t)o.max_body_bytes,
+                                 o.job_time_limit_s,
+                                 o.heartbeat_s,
+                                 MYO_VERSION};
+    if (myo_http_start(&hc, jobs, pool, &http, &err) != MYO_OK) {
+        log_error("cannot start the HTTP server", &err);
+        goto out;
+    }
+    int port = myo_http_port(http);
+    if (o.port_file != NULL && !write_port_file(o.port_file, port)) {
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_ERROR, "cannot write the port file");
+        myo_log_str(&l, "path", o.port_file);
+        myo_log_str(&l, "error", strerror(errno));
+        myo_log_end(&l);
+        goto out;
+    }
+    {
+        /* where to reach it: the host of --listen with the port actually bound */
+        char url[300];
+        const char *colon = strrchr(o.listen, ':');
+        int hl = colon != NULL ? (int)(colon - o.listen) : (int)strlen(o.listen);
+        snprintf(url, sizeof url, "http://%.*s:%d/", hl, o.listen, port);
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "listening");
+        myo_log_str(&l, "url", url);
+        myo_log_str(&l, "listen", o.listen);
+        myo_log_int(&l, "port", port);
+        myo_log_int(&l, "workers", o.workers);
+        myo_log_int(&l, "queue_size", o.queue_size);
+        myo_log_str(&l, "version", MYO_VERSION);
+        myo_log_end(&l);
+    }
+
+    int sig = 0;
+    for (;;) {
+        if (sigwait(&set, &sig) != 0)
+            continue;
+        if (sig != SIGHUP)
+            break;
+        myo_log(MYO_LOG_INFO, "SIGHUP ignored (there is no configuration to reload)");
+    }
+    {
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "draining");
+        myo_log_str(&l, "signal", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+        myo_log_num(&l, "grace_s", o.grace_s);
+        myo_log_end(&l);
+    }
+    double t0 = myo_log_mono_s();
+    myo_http_set_draining(http);
+    myo_jobs_drain(jobs);
+    myo_pool_drain(pool, o.grace_s);
+    /* every job is final now: let the open streams deliver their final events */
+    double until = myo_log_mono_s() + STREAM_FLUSH_WAIT_S;
+    while (myo_http_streams(http) > 0 && myo_log_mono_s() < until)
+        usleep(10000);
+    rc = EXIT_OK;
+    {
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "drained");
+        myo_log_num(&l, "duration_ms", (myo_log_mono_s() - t0) * 1e3);
+        myo_log_int(&l, "streams_open", myo_http_streams(http));
+        myo_log_end(&l);
+    }
+out:
+    if (jobs != NULL)
+        myo_jobs_stop(jobs);
+    myo_http_stop(http);
+    myo_pool_stop(pool);
+    myo_jobs_free(jobs);
+    if (rc == EXIT_OK)
+        myo_log(MYO_LOG_INFO, "stopped");
+    return rc;
+}

@@ -1,0 +1,25 @@
+# myoshared, the HTTP daemon (src/service): built when libmicrohttpd is found (-Dservice=auto)
+# or required (-Dservice=enabled). Two static libraries, so that libmicrohttpd is given to
+# http.c alone (STYLE.md): myo_service (job table, worker pool, worker process, logs,
+# documents; codec + solver, no JSON library) and myo_http (libmicrohttpd).
+microhttpd_dep = dependency('libmicrohttpd', version : '>= 0.9.71',
+  required : get_option('service'))
+threads_dep = dependency('threads')
+
+if microhttpd_dep.found()
+  service_lib = static_library('myo_service', 'jobs.c', 'pool.c', 'worker.c', 'log.c',
+    'render.c', include_directories : inc, dependencies : [codec_dep, nlp_dep, threads_dep])
+  service_dep = declare_dependency(link_with : service_lib,
+    dependencies : [codec_dep, nlp_dep, threads_dep, m_dep])
+
+  http_lib = static_library('myo_http', 'http.c', include_directories : inc,
+    dependencies : [service_dep, microhttpd_dep])
+  http_dep = declare_dependency(link_with : http_lib,
+    dependencies : [service_dep, microhttpd_dep])
+
+  myoshared_exe = executable('myoshared', 'main.c',
+    c_args : ['-DMYO_VERSION="@0@"'.format(meson.project_version())],
+    include_directories : inc, dependencies : [http_dep], install : true)
+else
+  myoshared_exe = disabler()
+endif

@@ -1,0 +1,682 @@
+#!/usr/bin/python3
+"""tests/integration/test_service.py — myoshared over real HTTP on 127.0.0.1 (suite 'integration').
+
+usage: test_service.py GROUP MYOSHARED MYOSHARE SOURCE_ROOT
+
+Each group starts its own daemons on port 0 (--port-file), so groups are independent; they are
+registered as separate meson tests and not run in parallel (they time solves on a 2-core box).
+  api          submit, poll, status/result documents, presets, health, metrics, HEAD, 404/405/409
+  stream       NDJSON and SSE streams, resume with ?after= and Last-Event-ID, heartbeats, late
+               subscribers, POST /v1/solve (NDJSON and SSE), thinning of iteration events
+  errors       400, 411, 413, 422, 503 (+ Retry-After) and the problem documents
+  equivalence  results identical to `myoshare solve` on the same request (minus wall_time_s)
+  concurrency  20 jobs at once on 2 workers; two long jobs overlap in time, same results
+  faults       SIGKILL of a worker mid-solve, time limits (library and SIGKILL backstop),
+               cancel (running and queued), a client leaving mid-stream
+  drain        SIGTERM with jobs running, queued, streaming: 503s, final events, exit 0
+"""
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from service_lib import (LONG, SLOW, SMALL, Daemon, cli_result, close, main,  # noqa: E402
+                         mkdtemp, parallel, strip_wall_time)
+
+FINAL = ("result", "failed", "cancelled")
+
+
+def check_problem(c, schemas, r, status, what):
+    c.eq(r.status, status, f"{what}: status")
+    c.eq(r.header("Content-Type"), "application/problem+json", f"{what}: content type")
+    try:
+        doc = r.json()
+    except ValueError:
+        c.ok(False, f"{what}: body is not JSON: {r.body[:200]!r}")
+        return None
+    c.eq(doc.get("status"), status, f"{what}: problem status member")
+    errs = schemas.errors(doc, "problem.schema.json")
+    c.ok(not errs, f"{what}: problem document fails problem.schema.json: {errs}")
+    return doc
+
+
+def check_events(c, schemas, events, what, final="result"):
+    """The invariants of a complete event log."""
+    if not c.ok(len(events) >= 2, f"{what}: at least queued and a final event ({len(events)})"):
+        return
+    c.eq(events[0]["type"], "queued", f"{what}: first event")
+    c.eq(events[-1]["type"], final, f"{what}: last event")
+    seqs = [e["seq"] for e in events]
+    c.ok(all(a < b for a, b in zip(seqs, seqs[1:])), f"{what}: seq strictly increasing {seqs[:8]}")
+    c.ok(all(e["type"] not in FINAL for e in events[:-1]), f"{what}: final event only at the end")
+    bad = [(e["seq"], err) for e in events for err in schemas.errors(e, "service.schema.json", "event")]
+    c.ok(not bad, f"{what}: events fail service.schema.json#/$defs/event: {bad[:3]}")
+
+
+# ------------------------------------------------------------------ api
+def group_api(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "2"])
+    try:
+        c.ok(d.wait_ready(), "readyz turns 200")
+        r = d.get("/livez")
+        c.eq(r.status, 200, "livez")
+        c.ok(not s.errors(r.json(), "service.schema.json", "livez"), "livez schema")
+        r = d.get("/readyz")
+        c.ok(not s.errors(r.json(), "service.schema.json", "readyz"), "readyz schema")
+        c.eq(r.json()["workers"], 2, "readyz workers")
+        r = d.get("/v1/presets")
+        c.eq(r.status, 200, "presets")
+        errs = s.errors(r.json(), "service.schema.json", "presets")
+        c.ok(not errs, f"presets schema: {errs}")
+        c.ok(any(p["name"] == "elbow-flexors" for p in r.json()["presets"]), "elbow-flexors preset")
+
+        r = d.post("/v1/jobs", SMALL, {"Content-Type": "application/json"})
+        c.eq(r.status, 202, "submit")
+        sub = r.json()
+        c.ok(not s.errors(sub, "service.schema.json", "submitted"), "submitted schema")
+        c.eq(r.header("Location"), f"/v1/jobs/{sub['id']}", "Location header")
+        c.eq(sub["status"], "queued", "submitted status")
+        doc = d.wait_final(sub["id"])
+        c.eq(doc["status"], "succeeded", "job succeeded")
+        errs = s.errors(doc, "service.schema.json", "job")
+        c.ok(not errs, f"job document schema: {errs}")
+        c.ok(doc["started_at"] is not None and doc["finished_at"] is not None, "timestamps")
+        c.ok(doc["created_at"] <= doc["started_at"] <= doc["finished_at"], "timestamps ordered")
+        c.eq(doc["result"]["solver"]["status"], "optimal", "result solver status")
+        c.ok(doc["iterations"] > 0 and doc["progress"] is not None, "progress recorded")
+        c.ok(doc["last_event"] >= 3, "last_event")
+        c.eq(doc["time_limit_s"], 60, "default time limit")
+
+        # a job polled while queued/running: submit a long job behind nothing and look at once
+        jid = d.submit(LONG)
+        first = d.job(jid)
+        c.ok(first["status"] in ("queued", "running"), f"fresh job status {first['status']}")
+        c.ok(first["finished_at"] is None and "result" not in first, "no result yet")
+        running = d.wait_status(jid, ("running",), 20)
+        c.eq(running and running["status"], "running", "long job runs")
+        c.ok(not s.errors(running, "service.schema.json", "job"), "running job schema")
+
+        # HEAD, 404, 405, 409
+        r = d.request("HEAD", f"/v1/jobs/{sub['id']}")
+        c.eq(r.status, 200, "HEAD job")
+        c.eq(r.body, b"", "HEAD has no body")
+        r = d.request("HEAD", "/livez")
+        c.eq(r.status, 200, "HEAD livez")
+        check_problem(c, s, d.get("/v1/jobs/" + "0" * 32), 404, "unknown job")
+        check_problem(c, s, d.get("/v1/jobs/" + "0" * 32 + "/events"), 404, "unknown job events")
+        check_problem(c, s, d.get("/v1/jobs/not-an-id"), 404, "malformed id")
+        check_problem(c, s, d.get("/nope"), 404, "unknown path")
+        check_problem(c, s, d.request("DELETE", "/v1/jobs/" + "0" * 32), 404, "DELETE unknown")
+        r = d.request("PUT", "/v1/jobs", body="{}")
+        check_problem(c, s, r, 405, "PUT /v1/jobs")
+        c.eq(r.header("Allow"), "POST", "Allow of /v1/jobs")
+        r = d.get("/v1/jobs")
+        check_problem(c, s, r, 405, "GET /v1/jobs")
+        r = d.post("/livez", "")
+        check_problem(c, s, r, 405, "POST /livez")
+        c.eq(r.header("Allow"), "GET, HEAD", "Allow of /livez")
+        r = d.request("DELETE", f"/v1/jobs/{sub['id']}")
+        check_problem(c, s, r, 409, "DELETE of a succeeded job")
+
+        # keep-alive: several requests on one connection
+        conn = d.conn()
+        for i in range(3):
+            conn.request("GET", "/livez")
+            resp = conn.getresponse()
+            resp.read()
+            c.eq(resp.status, 200, f"keep-alive request {i}")
+            c.ok((resp.getheader("Connection") or "").lower() != "close", "connection kept")
+        conn.close()
+
+        d.wait_final(jid)
+        m = d.metrics()
+        c.eq(m.get('myoshare_jobs{status="succeeded"}'), 2.0, "metrics: succeeded jobs")
+        c.eq(m.get("myoshare_workers"), 2.0, "metrics: workers")
+        c.eq(m.get("myoshare_workers_alive"), 2.0, "metrics: workers alive")
+        c.eq(m.get("myoshare_queue_depth"), 0.0, "metrics: queue depth")
+        c.eq(m.get("myoshare_workers_busy"), 0.0, "metrics: busy")
+        c.eq(m.get("myoshare_solve_duration_seconds_count"), 2.0, "metrics: solve histogram")
+        c.ok(m.get('myoshare_http_requests_total{code="202"}', 0) >= 2, "metrics: 202 counted")
+        c.ok(m.get('myoshare_http_requests_total{code="404"}', 0) >= 4, "metrics: 404 counted")
+        for name in ("myoshare_jobs_submitted_total", "myoshare_http_connections",
+                     "myoshare_http_streams", 'myoshare_solve_duration_seconds_bucket{le="+Inf"}',
+                     "myoshare_ready", "myoshare_queue_capacity"):
+            c.ok(name in m, f"metric {name}")
+        r = d.get("/metrics")
+        c.ok(r.header("Content-Type").startswith("text/plain; version=0.0.4"), "metrics type")
+    finally:
+        c.eq(d.stop(), 0, "exit status after SIGTERM")
+        d.check_logs(c)
+    lines = d.log_lines()
+    req = [l for l in lines if l.get("msg") == "request"]
+    c.ok(req and all({"method", "path", "status", "duration_ms"} <= set(l) for l in req),
+         "request log lines carry method, path, status, duration_ms")
+    c.ok(any(l.get("job") for l in req if l.get("status") == 202), "submit log names the job")
+
+
+# ------------------------------------------------------------------ stream
+def group_stream(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "1", "--heartbeat-s", "0.2"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        # live NDJSON: subscribe before the job starts (it waits behind a long job)
+        blocker = d.submit(LONG)
+        jid = d.submit(SMALL)
+        st, headers, live = d.ndjson(f"/v1/jobs/{jid}/events", heartbeats=True)
+        c.eq(st, 200, "events status")
+        c.eq(dict((k.lower(), v) for k, v in headers).get("content-type"),
+             "application/x-ndjson", "NDJSON content type")
+        beats = [e for e in live if e.get("type") == "heartbeat"]
+        events = [e for e in live if e.get("type") != "heartbeat"]
+        c.ok(len(beats) >= 1, f"heartbeats while queued behind a long job ({len(beats)})")
+        c.ok(all(not s.errors(b, "service.schema.json", "heartbeat") for b in beats),
+             "heartbeat schema")
+        check_events(c, s, events, "live NDJSON")
+        types = [e["type"] for e in events]
+        c.ok("started" in types and "iteration" in types, f"started and iterations: {types[:5]}")
+        c.eq(events[-1]["status"], "succeeded", "result event status")
+        c.ok(all(e["job"] == jid for e in events), "events name the job")
+        doc = d.job(jid)
+        c.eq(events[-1]["result"], doc["result"], "result event equals the job's result")
+        c.eq(events[-1]["seq"], doc["last_event"], "last_event is the final seq")
+
+        # late subscriber: the whole log again
+        st, _, late = d.ndjson(f"/v1/jobs/{jid}/events")
+        c.eq(late, events, "late subscriber gets the same whole log")
+
+        # resume: ?after=N and Last-Event-ID
+        n = events[2]["seq"]
+        _, _, after = d.ndjson(f"/v1/jobs/{jid}/events?after={n}")
+        c.eq(after, [e for e in events if e["seq"] > n], "?after=N resumes after N")
+        _, _, after = d.ndjson(f"/v1/jobs/{jid}/events", {"Last-Event-ID": str(n)})
+        c.eq(after, [e for e in events if e["seq"] > n], "Last-Event-ID resumes")
+        _, _, none = d.ndjson(f"/v1/jobs/{jid}/events?after={events[-1]['seq']}")
+        c.eq(none, [], "after the final event: empty NDJSON stream")
+        check_problem(c, s, d.get(f"/v1/jobs/{jid}/events?after=x"), 400, "bad after")
+        check_problem(c, s, d.get(f"/v1/jobs/{jid}/events?after=-1"), 400, "negative after")
+        check_problem(c, s, d.get(f"/v1/jobs/{jid}/events", {"Last-Event-ID": "y"}), 400,
+                      "bad Last-Event-ID")
+
+        # SSE: same events, id: = seq, event: = type
+        st, ctype, sse, comments = d.sse(f"/v1/jobs/{jid}/events")
+        c.eq(st, 200, "SSE status")
+        c.eq(ctype, "text/event-stream", "SSE content type")
+        c.eq([e[2] for e in sse], events, "SSE data equals the NDJSON events")
+        c.ok(all(e[0] == str(e[2]["seq"]) and e[1] == e[2]["type"] for e in sse),
+             "SSE id and event lines")
+        st, _, sse2, _ = d.sse(f"/v1/jobs/{jid}/events", {"Last-Event-ID": str(n)})
+        c.eq([e[2] for e in sse2], [e for e in events if e["seq"] > n], "SSE Last-Event-ID resume")
+        st, _, sse3, _ = d.sse(f"/v1/jobs/{jid}/events?after={n}")
+        c.eq([e[2] for e in sse3], [e for e in events if e["seq"] > n], "SSE ?after resume")
+        st, _, sse4, _ = d.sse(f"/v1/jobs/{jid}/events", {"Last-Event-ID": str(events[-1]["seq"])})
+        c.eq((st, sse4), (204, []), "SSE past the end of a finished job: 204 (EventSource stops)")
+        st, _, _, _ = d.sse(f"/v1/jobs/{jid}/events", {"Accept": "text/event-stream;q=0, */*"})
+        c.eq(st, 200, "q=0 for SSE falls back to NDJSON")
+
+        # live SSE with heartbeats (comments) and a resume in the middle of a running job
+        d.wait_final(blocker)
+        blocker2 = d.submit(LONG)
+        jid2 = d.submit(SMALL)
+        st, _, sse5, comments = d.sse(f"/v1/jobs/{jid2}/events")
+        c.ok(comments >= 1, f"SSE heartbeats are comments ({comments})")
+        check_events(c, s, [e[2] for e in sse5], "live SSE")
+
+        # a stream opened mid-solve of the long job, and a resume from its middle
+        d.wait_final(blocker2)
+        long_id = d.submit(LONG)
+        d.wait_status(long_id, ("running",))
+        conn, resp = d.stream(f"/v1/jobs/{long_id}/events")
+        got = []
+        while len(got) < 6:
+            line = resp.readline()
+            if not line:
+                break
+            obj = json.loads(line)
+            if obj["type"] != "heartbeat":
+                got.append(obj)
+        conn.close()
+        cut = got[-1]["seq"]
+        _, _, rest = d.ndjson(f"/v1/jobs/{long_id}/events?after={cut}")
+        whole = got + rest
+        check_events(c, s, whole, "stream resumed mid-solve")
+        _, _, full = d.ndjson(f"/v1/jobs/{long_id}/events")
+        c.eq(whole, full, "first part + resumed part = the whole log")
+
+        # POST /v1/solve: NDJSON, Location, then the same as the job's log
+        st, headers, items = d.ndjson("/v1/solve", method="POST", body=SMALL)
+        c.eq(st, 200, "solve status")
+        hd = dict((k.lower(), v) for k, v in headers)
+        c.eq(hd.get("content-type"), "application/x-ndjson", "solve content type")
+        items = [e for e in items if e.get("type") != "heartbeat"]
+        check_events(c, s, items, "solve NDJSON")
+        sid = items[0]["job"]
+        c.eq(hd.get("location"), f"/v1/jobs/{sid}", "solve Location")
+        c.eq(d.job(sid)["status"], "succeeded", "solve job succeeded")
+        st, ctype, sitems, _ = d.sse("/v1/solve", method="POST", body=SMALL)
+        c.eq((st, ctype), (200, "text/event-stream"), "solve as SSE")
+        check_events(c, s, [e[2] for e in sitems], "solve SSE")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+    # thinning: a long job with --max-events 16 keeps at most ~16 iteration events, spread
+    # over the whole solve, never loses the final event, and a live reader still sees them all
+    d = Daemon(exe, ["--workers", "1", "--max-events", "16"])
+    try:
+        c.ok(d.wait_ready(), "ready (thinning)")
+        jid = d.submit(LONG)
+        _, _, live = d.ndjson(f"/v1/jobs/{jid}/events")
+        live_it = [e for e in live if e["type"] == "iteration"]
+        _, _, late = d.ndjson(f"/v1/jobs/{jid}/events")
+        check_events(c, s, late, "thinned log")
+        it = [e for e in late if e["type"] == "iteration"]
+        doc = d.job(jid)
+        c.ok(doc["iterations"] > 40, f"the long job iterates ({doc['iterations']})")
+        c.ok(0 < len(it) <= 17, f"thinned to at most max-events ({len(it)})")
+        c.ok(it and it[0]["iteration"] == 0, "thinning keeps the first iteration")
+        c.ok(it and it[-1]["iteration"] >= doc["iterations"] // 2,
+             "thinned events span the solve")
+        c.ok(len(live_it) >= len(it), "a live reader saw at least as many")
+        c.eq(late[-1]["type"], "result", "final event kept")
+    finally:
+        c.eq(d.stop(), 0, "exit status (thinning)")
+        d.check_logs(c)
+
+
+# ------------------------------------------------------------------ errors
+def group_errors(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "1", "--queue-size", "1", "--max-body-bytes", "4096"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        # 400: not JSON, with the parse pointer
+        doc = check_problem(c, s, d.post("/v1/jobs", '{"preset": "elbow-flexors",'), 400,
+                            "truncated JSON")
+        c.ok(doc and "byte offset" in doc["errors"][0]["message"], "parse error names the offset")
+        check_problem(c, s, d.post("/v1/jobs", ""), 400, "empty body")
+        check_problem(c, s, d.post("/v1/solve", "[1,"), 400, "solve: malformed")
+        # 422: every invalid example, with the pointer cases.json expects
+        inv = os.path.join(root, "api", "examples", "invalid")
+        with open(os.path.join(inv, "cases.json")) as f:
+            cases = json.load(f)
+        for name, case in sorted(cases.items()):
+            with open(os.path.join(inv, name), "rb") as f:
+                body = f.read()
+            if len(body) > 4096:
+                continue
+            doc = check_problem(c, s, d.post("/v1/jobs", body), 422, f"invalid/{name}")
+            c.ok(doc and any(e["pointer"] == case["pointer"] for e in doc.get("errors", [])),
+                 f"invalid/{name}: pointer {case['pointer']}")
+        check_problem(c, s, d.post("/v1/solve", {"preset": "nope"}), 422, "solve: invalid")
+        # 413: over --max-body-bytes, refused before the body is read
+        big = json.dumps(dict(SMALL, pad="x" * 5000))
+        doc = check_problem(c, s, d.post("/v1/jobs", big), 413, "body over the limit")
+        c.ok(doc and doc.get("errors") and "4096" in doc["errors"][0]["message"],
+             "413 names the limit")
+        check_problem(c, s, d.post("/v1/solve", big), 413, "solve: body over the limit")
+        # 411 and 400 for the framing, on raw sockets
+        st, body = d.raw(b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        c.eq(st, 411, "no Content-Length")
+        c.ok(b'"status":411' in body, "411 problem body")
+        chunk = json.dumps(SMALL).encode()
+        st, body = d.raw(b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n"
+                         b"Connection: close\r\n\r\n" + b"%x\r\n" % len(chunk) + chunk +
+                         b"\r\n0\r\n\r\n")
+        c.eq(st, 411, "chunked upload")
+        st, body = d.raw(b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: gzip, chunked\r\n"
+                         b"Connection: close\r\n\r\n0\r\n\r\n")
+        c.eq(st, 400, "unsupported transfer encoding")
+        # 503: queue full (1 worker busy, 1 queued), with Retry-After
+        running = d.submit(LONG)
+        d.wait_status(running, ("running",))
+        queued = d.submit(SMALL)
+        r = d.post("/v1/jobs", SMALL)
+        doc = check_problem(c, s, r, 503, "queue full")
+        ra = r.header("Retry-After")
+        c.ok(ra is not None and ra.isdigit() and 1 <= int(ra) <= 60, f"Retry-After {ra}")
+        check_problem(c, s, d.post("/v1/solve", SMALL), 503, "solve: queue full")
+        m = d.metrics()
+        c.eq(m.get('myoshare_jobs_rejected_total{reason="queue_full"}'), 2.0, "rejections counted")
+        c.eq(m.get("myoshare_queue_depth"), 1.0, "queue depth 1")
+        c.eq(d.wait_final(queued)["status"], "succeeded", "the queued job runs after")
+        c.eq(d.job(running)["status"], "succeeded", "the long job succeeded")
+        # a request asking for more time than --job-time-limit-s is capped, not refused
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+    d = Daemon(exe, ["--workers", "1", "--job-time-limit-s", "7"])
+    try:
+        c.ok(d.wait_ready(), "ready (cap)")
+        jid = d.submit(dict(SMALL, solver={"time_limit_s": 100}))
+        c.eq(d.wait_final(jid)["time_limit_s"], 7, "time limit capped to --job-time-limit-s")
+        # a limit of the library (not the daemon) is a 422 with the pointer
+        doc = check_problem(c, s, d.post("/v1/jobs", dict(SMALL, solver={"time_limit_s": 1e6})),
+                            422, "time limit above the library's maximum")
+        # a request to an unknown path with a body is answered at once (connection closes)
+        check_problem(c, s, d.post("/v1/nope", "{}"), 404, "POST to an unknown path")
+        # a stalled request (half a header) is closed by the connection timeout
+    finally:
+        c.eq(d.stop(), 0, "exit status (cap)")
+        d.check_logs(c)
+    d = Daemon(exe, ["--workers", "1", "--connection-timeout-s", "1",
+                     "--max-connections-per-ip", "3"])
+    try:
+        c.ok(d.wait_ready(), "ready (timeouts)")
+        # the command line: a port in use (this daemon's) exits 1 with a log line; --help 0;
+        # a bad flag or value 2 with the usage on stderr
+        r = subprocess.run([exe, "--listen", f"127.0.0.1:{d.port}", "--workers", "1"],
+                           capture_output=True, timeout=30 * SLOW)
+        c.eq(r.returncode, 1, "address in use: exit 1")
+        c.ok(b"cannot start the HTTP server" in r.stderr, f"address in use logged: {r.stderr[-300:]!r}")
+        r = subprocess.run([exe, "--help"], capture_output=True, timeout=10)
+        c.ok(r.returncode == 0 and b"--max-connections-per-ip" in r.stdout, "--help")
+        r = subprocess.run([exe, "--version"], capture_output=True, timeout=10)
+        c.ok(r.returncode == 0 and r.stdout.startswith(b"myoshared "), "--version")
+        for bad in (["--workers", "0"], ["--frobnicate"], ["--queue-size"], ["--listen", "nope"],
+                    ["--grace-s", "x"], ["--log-level", "loud"]):
+            r = subprocess.run([exe] + bad, capture_output=True, timeout=10)
+            want = 1 if bad[0] == "--listen" else 2
+            c.eq(r.returncode, want, f"{' '.join(bad)}: exit status")
+        sk = socket.create_connection(("127.0.0.1", d.port), timeout=10 * SLOW)
+        sk.sendall(b"GET /livez HTTP/1.1\r\nHost: x\r\n")  # never finished
+        t0 = time.monotonic()
+        try:
+            data = sk.recv(100)
+        except OSError:
+            data = b""
+        dt = time.monotonic() - t0
+        c.ok(data == b"" and dt < 5 * SLOW, f"half a header is dropped by the timeout ({dt:.1f} s)")
+        sk.close()
+        # per-address limit: the 4th simultaneous connection is closed at once
+        socks = [socket.create_connection(("127.0.0.1", d.port), timeout=5) for _ in range(3)]
+        time.sleep(0.2)
+        extra = socket.create_connection(("127.0.0.1", d.port), timeout=5)
+        try:
+            extra.sendall(b"GET /livez HTTP/1.1\r\nHost: x\r\n\r\n")
+            data = extra.recv(100)
+        except OSError:
+            data = b""
+        c.eq(data, b"", "connection beyond --max-connections-per-ip is closed")
+        extra.close()
+        for k in socks:
+            k.close()
+        time.sleep(0.3)
+        c.eq(d.get("/livez").status, 200, "serving again once they are gone")
+    finally:
+        c.eq(d.stop(), 0, "exit status (timeouts)")
+        d.check_logs(c)
+
+
+# ------------------------------------------------------------------ equivalence
+def group_equivalence(c, exe, cli, root, s):
+    tmp = mkdtemp("myoshared-eq-")
+    requests = {"small": SMALL, "static": dict(SMALL, objective={"kind": "static_activation"})}
+    for name in ("paper-activation.json", "paper-fatigue.json", "fes-reverse.json",
+                 "preset-rest.json", "paper-activation-fourier.json"):
+        with open(os.path.join(root, "api", "examples", name)) as f:
+            requests[name] = json.load(f)
+    d = Daemon(exe, ["--workers", "2"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        ids = {name: d.submit(req) for name, req in requests.items()}
+        for name, req in requests.items():
+            want = cli_result(cli, req, tmp)
+            doc = d.wait_final(ids[name], 300)
+            c.eq(doc["status"], "succeeded", f"{name}: job status")
+            errs = s.errors(doc["result"], "result.schema.json")
+            c.ok(not errs, f"{name}: result schema {errs[:2]}")
+            diff = close(strip_wall_time(doc["result"]), strip_wall_time(want))
+            c.ok(diff is None, f"{name}: daemon result identical to myoshare solve's (minus "
+                               f"wall_time_s); first difference at {diff}")
+            _, _, events = d.ndjson(f"/v1/jobs/{ids[name]}/events")
+            c.eq(events[-1]["result"], doc["result"], f"{name}: streamed result == job result")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+
+# ------------------------------------------------------------------ concurrency
+def group_concurrency(c, exe, cli, root, s):
+    tmp = mkdtemp("myoshared-cc-")
+    d = Daemon(exe, ["--workers", "2", "--queue-size", "64"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        t0 = time.monotonic()
+        ids = parallel(d.submit, [SMALL] * 20)
+        c.eq(len(set(ids)), 20, "20 distinct ids")
+        docs = [d.wait_final(i) for i in ids]
+        c.ok(all(doc["status"] == "succeeded" for doc in docs),
+             f"20 jobs at once all succeed: {[doc['status'] for doc in docs if doc['status'] != 'succeeded']}")
+        first = strip_wall_time(docs[0]["result"])
+        diffs = [close(strip_wall_time(doc["result"]), first) for doc in docs]
+        c.ok(all(x is None for x in diffs), f"the 20 results are identical: {diffs}")
+        print(f"20 small jobs on 2 workers: {time.monotonic() - t0:.2f} s", flush=True)
+        m = d.metrics()
+        c.eq(m.get('myoshare_jobs_finished_total{status="succeeded"}'), 20.0, "finished counted")
+        c.eq(m.get("myoshare_workers_spawned_total"), 2.0, "no worker was replaced")
+
+        # two long jobs at once: their running intervals overlap; results as when run alone
+        alone = strip_wall_time(cli_result(cli, LONG, tmp))
+        other = dict(LONG, objective={"kind": "fatigue", "exponent": 2})
+        alone2 = strip_wall_time(cli_result(cli, other, tmp))
+        a, b = parallel(d.submit, [LONG, other])
+        da, db = d.wait_final(a, 300), d.wait_final(b, 300)
+        c.eq((da["status"], db["status"]), ("succeeded", "succeeded"), "both long jobs succeed")
+        overlap = max(da["started_at"], db["started_at"]) < min(da["finished_at"], db["finished_at"])
+        c.ok(overlap, f"running intervals overlap: {da['started_at']}..{da['finished_at']} and "
+                      f"{db['started_at']}..{db['finished_at']}")
+        diff = close(strip_wall_time(da["result"]), alone)
+        c.ok(diff is None, f"long job 1: same result as alone ({diff})")
+        diff = close(strip_wall_time(db["result"]), alone2)
+        c.ok(diff is None, f"long job 2: same result as alone ({diff})")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+
+# ------------------------------------------------------------------ faults
+def group_faults(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "2", "--kill-grace-s", "1", "--heartbeat-s", "0.3"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        c.eq(d.wait_metric("myoshare_workers_ready", 2.0), 2.0, "both workers ready")
+        # SIGKILL the worker of a running job
+        jid = d.submit(LONG)
+        pid = d.worker_pid(jid)
+        c.ok(pid is not None, "worker pid in the log")
+        d.wait_status(jid, ("running",))
+        time.sleep(0.3)
+        os.kill(pid, signal.SIGKILL)
+        doc = d.wait_final(jid, 30)
+        c.eq(doc["status"], "failed", "killed worker: job failed")
+        c.eq(doc["error"]["reason"], "worker_crashed", "reason worker_crashed")
+        c.ok("signal 9" in doc["error"]["message"], f"message names the signal: {doc['error']}")
+        c.ok(not s.errors(doc, "service.schema.json", "job"), "failed job schema")
+        _, _, ev = d.ndjson(f"/v1/jobs/{jid}/events")
+        check_events(c, s, ev, "killed worker's job", final="failed")
+        c.eq(d.wait_metric("myoshare_workers_ready", 2.0), 2.0, "pool back to 2 workers")
+        c.eq(d.metrics().get('myoshare_worker_restarts_total{reason="crash"}'), 1.0,
+             "restart counted as crash")
+        nxt = d.submit(SMALL)
+        c.eq(d.wait_final(nxt)["status"], "succeeded", "the next job succeeds")
+
+        # cancel a running job: it stops at its next iteration, the worker lives on
+        spawned = d.metrics()["myoshare_workers_spawned_total"]
+        jid = d.submit(LONG)
+        d.wait_status(jid, ("running",))
+        deadline = time.monotonic() + 20 * SLOW
+        while time.monotonic() < deadline and d.job(jid)["iterations"] < 3:
+            time.sleep(0.02)
+        t0 = time.monotonic()
+        r = d.request("DELETE", f"/v1/jobs/{jid}")
+        c.eq(r.status, 202, "DELETE running job: 202")
+        c.ok(r.json()["cancel_requested"], "cancel_requested in the answer")
+        doc = d.wait_final(jid, 30)
+        dt = time.monotonic() - t0
+        c.eq(doc["status"], "cancelled", "cancelled")
+        c.ok(dt < 1.0 * SLOW, f"stopped at the next iteration ({dt:.2f} s)")
+        c.eq(doc.get("result", {}).get("solver", {}).get("status"), "cancelled",
+             "result says cancelled")
+        _, _, ev = d.ndjson(f"/v1/jobs/{jid}/events")
+        check_events(c, s, ev, "cancelled job", final="cancelled")
+        c.eq(d.request("DELETE", f"/v1/jobs/{jid}").status, 200, "DELETE again: 200")
+        c.eq(d.metrics()["myoshare_workers_spawned_total"], spawned, "cancel kept the worker")
+
+        # cancel a queued job: at once
+        b1, b2 = d.submit(LONG), d.submit(LONG)
+        q = d.submit(SMALL)
+        r = d.request("DELETE", f"/v1/jobs/{q}")
+        c.eq(r.status, 200, "DELETE queued job: 200")
+        c.eq(r.json()["status"], "cancelled", "queued job cancelled at once")
+        c.eq(r.json()["started_at"], None, "never started")
+        for x in (b1, b2):
+            d.request("DELETE", f"/v1/jobs/{x}")
+            d.wait_final(x, 30)
+
+        # a client leaving an events stream mid-solve costs nothing
+        jid = d.submit(LONG)
+        conn, resp = d.stream(f"/v1/jobs/{jid}/events")
+        for _ in range(4):
+            resp.readline()
+        conn.sock.shutdown(socket.SHUT_RDWR)
+        conn.close()
+        c.eq(d.wait_metric("myoshare_http_streams", 0.0, 10), 0.0, "the stream is gone")
+        c.eq(d.wait_final(jid)["status"], "succeeded", "the job went on and succeeded")
+        c.eq(d.get("/livez").status, 200, "daemon alive")
+        # ... but leaving POST /v1/solve cancels its job (nobody waits for it)
+        conn, resp = d.stream("/v1/solve", method="POST", body=LONG)
+        first = json.loads(resp.readline())
+        sid = first["job"]
+        d.wait_status(sid, ("running",))
+        conn.sock.shutdown(socket.SHUT_RDWR)
+        conn.close()
+        doc = d.wait_final(sid, 30)
+        c.eq(doc["status"], "cancelled", "leaving /v1/solve cancels the job")
+        c.eq(d.wait_metric("myoshare_http_streams", 0.0, 10), 0.0, "solve stream gone")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+    # time limits: the library's own deadline (result kept), then the SIGKILL backstop
+    d = Daemon(exe, ["--workers", "1", "--kill-grace-s", "0.5"])
+    try:
+        c.ok(d.wait_ready(), "ready (time limits)")
+        jid = d.submit(dict(LONG, solver={"time_limit_s": 0.5}))
+        doc = d.wait_final(jid, 30)
+        c.eq(doc["status"], "failed", "time limit: failed")
+        c.eq(doc["error"]["reason"], "time_limit", "reason time_limit (library)")
+        c.eq(doc.get("result", {}).get("solver", {}).get("status"), "time_limit",
+             "result says time_limit")
+        c.eq(d.metrics()["myoshare_workers_spawned_total"], 1.0, "library deadline: worker kept")
+        # a worker that overruns (stopped: it cannot reach its own deadline) is killed
+        jid = d.submit(dict(LONG, solver={"time_limit_s": 1}))
+        pid = d.worker_pid(jid)
+        d.wait_status(jid, ("running",))
+        os.kill(pid, signal.SIGSTOP)
+        t0 = time.monotonic()
+        doc = d.wait_final(jid, 30)
+        dt = time.monotonic() - t0
+        c.eq(doc["status"], "failed", "overrun: failed")
+        c.eq(doc["error"]["reason"], "time_limit", "overrun: reason time_limit")
+        c.ok("killed" in doc["error"]["message"], f"overrun message: {doc['error']['message']}")
+        c.ok(dt < 5 * SLOW, f"killed about time limit + grace after the start ({dt:.2f} s)")
+        c.eq(d.wait_metric("myoshare_workers_ready", 1.0), 1.0, "worker replaced")
+        m = d.metrics()
+        c.eq(m.get('myoshare_worker_restarts_total{reason="time_limit"}'), 1.0,
+             "restart counted as time_limit")
+        c.eq(m.get('myoshare_jobs_failed_total{reason="time_limit"}'), 2.0, "failures counted")
+        nxt = d.submit(SMALL)
+        c.eq(d.wait_final(nxt)["status"], "succeeded", "next job after the kill succeeds")
+        # a worker that ignores a cancel (stopped) is killed kill-grace later: cancelled
+        jid = d.submit(LONG)
+        pid = d.worker_pid(jid)
+        d.wait_status(jid, ("running",))
+        os.kill(pid, signal.SIGSTOP)
+        c.eq(d.request("DELETE", f"/v1/jobs/{jid}").status, 202, "DELETE stuck job")
+        doc = d.wait_final(jid, 30)
+        c.eq(doc["status"], "cancelled", "stuck worker: job cancelled anyway")
+        c.eq(d.wait_metric("myoshare_workers_ready", 1.0), 1.0, "stuck worker replaced")
+        c.eq(d.metrics().get('myoshare_worker_restarts_total{reason="cancel"}'), 1.0,
+             "restart counted as cancel")
+    finally:
+        c.eq(d.stop(), 0, "exit status (time limits)")
+        d.check_logs(c)
+
+
+# ------------------------------------------------------------------ drain
+def group_drain(c, exe, cli, root, s):
+    # running jobs finish within the grace; streams get their final event; exit 0
+    d = Daemon(exe, ["--workers", "1", "--grace-s", "60"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        run = d.submit(LONG)
+        d.wait_status(run, ("running",))
+        queued = d.submit(SMALL)
+        box = {}
+
+        def read_stream():
+            box["events"] = d.ndjson(f"/v1/jobs/{run}/events")[2]
+
+        def read_solve():
+            box["solve"] = d.ndjson("/v1/solve", method="POST", body=SMALL)
+
+        t = threading.Thread(target=read_stream)
+        t.start()
+        time.sleep(0.2)
+        d.signal(signal.SIGTERM)
+        time.sleep(0.3)
+        r = d.get("/readyz")
+        check_problem(c, s, r, 503, "readyz while draining")
+        check_problem(c, s, d.post("/v1/jobs", SMALL), 503, "submit while draining")
+        check_problem(c, s, d.post("/v1/solve", SMALL), 503, "solve while draining")
+        c.eq(d.get("/livez").status, 200, "livez while draining")
+        doc = d.job(queued)
+        c.eq(doc and doc["status"], "failed", "queued job failed at the drain")
+        c.eq(doc and doc["error"]["reason"], "shutdown", "reason shutdown")
+        t.join(60 * SLOW)
+        ev = box.get("events", [])
+        ev = [e for e in ev if e.get("type") != "heartbeat"]
+        check_events(c, s, ev, "stream across the drain")
+        c.eq(d.wait_exit(60), 0, "exit 0 after the drain")
+    finally:
+        d.stop()
+        d.check_logs(c)
+    msgs = [l.get("msg") for l in d.log_lines()]
+    c.ok("draining" in msgs and "drained" in msgs and "stopped" in msgs, f"drain logged: {msgs[-6:]}")
+
+    # the grace ends before the job: it fails (shutdown), its stream gets that final event
+    d = Daemon(exe, ["--workers", "1", "--grace-s", "0.5"])
+    try:
+        c.ok(d.wait_ready(), "ready (short grace)")
+        run = d.submit(LONG)
+        d.wait_status(run, ("running",))
+        box = {}
+        t = threading.Thread(target=lambda: box.update(ev=d.ndjson(f"/v1/jobs/{run}/events")[2]))
+        t.start()
+        time.sleep(0.2)
+        t0 = time.monotonic()
+        d.signal(signal.SIGTERM)
+        t.join(30 * SLOW)
+        rc = d.wait_exit(30)
+        dt = time.monotonic() - t0
+        c.eq(rc, 0, "exit 0 after a short grace")
+        c.ok(dt < 6 * SLOW, f"exits soon after the grace ({dt:.2f} s)")
+        ev = [e for e in box.get("ev", []) if e.get("type") != "heartbeat"]
+        check_events(c, s, ev, "stream cut by the grace", final="failed")
+        c.eq(ev and ev[-1]["error"]["reason"], "shutdown", "final event: shutdown")
+    finally:
+        d.stop()
+        d.check_logs(c)
+
+
+GROUPS = {"api": group_api, "stream": group_stream, "errors": group_errors,
+          "equivalence": group_equivalence, "concurrency": group_concurrency,
+          "faults": group_faults, "drain": group_drain}
+
+if __name__ == "__main__":
+    sys.exit(main(GROUPS, sys.argv))
