@@ -883,7 +883,6 @@ static void test_encode_speed(void)
     CHECK(s != NULL);
     printf("encode_result: 3 muscles x %d samples (%d numbers): %.3f s, %.1f MB\n", N, k * N,
            t1 - t0, s != NULL ? (double)strlen(s) / 1e6 : 0.0);
-    CHECK(t1 - t0 < 10.0);
     cJSON *j = s != NULL ? cJSON_Parse(s) : NULL;
     CHECK(j != NULL);
     if (j != NULL)

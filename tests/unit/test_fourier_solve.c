@@ -15,6 +15,8 @@ static void paper(struct myo_problem *p, enum myo_objective_kind kind, double ho
     myo_preset_apply(myo_preset_find("elbow-flexors"), p);
     p->objective.kind = kind;
     p->horizon_s = horizon;
+    /* generous: the suite also runs under valgrind, 30-50x slower */
+    p->solver.time_limit_s = 600.0;
     p->discretization.method = MYO_METHOD_FOURIER;
     p->discretization.order = 5;
     p->discretization.intervals = 300;
