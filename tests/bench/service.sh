@@ -32,8 +32,10 @@ trap cleanup EXIT
 errors=0
 
 SMALL='{"preset":"elbow-flexors","objective":{"kind":"activation"},"horizon_s":5,"discretization":{"intervals":50}}'
-# long enough to keep both workers busy through phase 2 (~4 x 10 s)
-LONG='{"preset":"elbow-flexors","objective":{"kind":"fatigue"},"horizon_s":60,"discretization":{"intervals":600}}'
+# feasible (the preset holds ~24.5 s; a longer horizon is answered infeasible in ~1 s) and
+# long enough to keep both workers busy through phase 2: ~250 s at 3000 intervals (it stops
+# at its 60 s time limit)
+LONG='{"preset":"elbow-flexors","objective":{"kind":"fatigue"},"horizon_s":20,"discretization":{"intervals":3000}}'
 
 # start_daemon NAME ARGS... : sets $port
 start_daemon() {
