@@ -66,48 +66,17 @@ static double node_weight(const struct myo_colloc *c, int k)
     return w / c->horizon_s * exp(-c->t[k] / c->discount_s);
 }
 
-static double ipow(double x, int p)
-{
-    double r = 1.0;
-    for (int j = 0; j < p; j++)
-        r *= x;
-    return r;
-}
-
-/* integrand of the objective at one state, with its derivatives in (Ma, Mf) */
+/* the objective's integrand and a muscle's scaled moment term (model.c) */
 static double integrand(const struct myo_colloc *c, int i, double ma, double mf, double d[2],
                         double dd[3])
 {
-    int p = c->p;
-    if (c->kind == MYO_OBJECTIVE_FATIGUE) {
-        /* paper eq. (11): Mf^p */
-        d[0] = 0.0;
-        d[1] = p * ipow(mf, p - 1);
-        dd[0] = dd[1] = 0.0;
-        dd[2] = p * (p - 1) * ipow(mf, p - 2);
-        return ipow(mf, p);
-    }
-    /* paper eq. (10): a(Ma)^p */
-    double a1, a2, a = myo_model_activation(&c->problem->muscles[i].recruitment, ma, &a1, &a2);
-    d[0] = p * ipow(a, p - 1) * a1;
-    d[1] = 0.0;
-    dd[0] = p * (p - 1) * ipow(a, p - 2) * a1 * a1 + p * ipow(a, p - 1) * a2;
-    dd[1] = dd[2] = 0.0;
-    return ipow(a, p);
+    return myo_model_integrand(c->kind, c->p, &c->problem->muscles[i].recruitment, ma, mf, d, dd);
 }
 
-/* scaled moment of muscle i: gain a(Ma) (1 - Mf), with gradient and Hessian in (Ma, Mf) */
 static double moment(const struct myo_colloc *c, int i, double ma, double mf, double d[2],
                      double dd[3])
 {
-    double a1, a2, a = myo_model_activation(&c->problem->muscles[i].recruitment, ma, &a1, &a2);
-    double g = c->gain[i];
-    d[0] = g * a1 * (1.0 - mf);
-    d[1] = -g * a;
-    dd[0] = g * a2 * (1.0 - mf);
-    dd[1] = -g * a1;
-    dd[2] = 0.0;
-    return g * a * (1.0 - mf);
+    return myo_model_moment_term(&c->problem->muscles[i].recruitment, c->gain[i], ma, mf, d, dd);
 }
 
 static void mid_state(const struct myo_colloc *c, const double *x, int k, int i, double *ma,

@@ -170,49 +170,17 @@ static double node_u(const struct myo_fourier *f, const double *x, int k, int i)
     return u;
 }
 
-static double ipow(double x, int p)
-{
-    double r = 1.0;
-    for (int j = 0; j < p; j++)
-        r *= x;
-    return r;
-}
-
-/* integrand of the objective at one node state, with its derivatives in (Ma, Mf):
- * d = (d/dMa, d/dMf), dd = (Ma Ma, Mf Ma, Mf Mf) */
+/* the objective's integrand and a muscle's scaled moment term (model.c) */
 static double integrand(const struct myo_fourier *f, int i, double ma, double mf, double d[2],
                         double dd[3])
 {
-    int p = f->p;
-    if (f->kind == MYO_OBJECTIVE_FATIGUE) {
-        /* paper eq. (11): Mf^p */
-        d[0] = 0.0;
-        d[1] = p * ipow(mf, p - 1);
-        dd[0] = dd[1] = 0.0;
-        dd[2] = p * (p - 1) * ipow(mf, p - 2);
-        return ipow(mf, p);
-    }
-    /* paper eq. (10): a(Ma)^p */
-    double a1, a2, a = myo_model_activation(&f->problem->muscles[i].recruitment, ma, &a1, &a2);
-    d[0] = p * ipow(a, p - 1) * a1;
-    d[1] = 0.0;
-    dd[0] = p * (p - 1) * ipow(a, p - 2) * a1 * a1 + p * ipow(a, p - 1) * a2;
-    dd[1] = dd[2] = 0.0;
-    return ipow(a, p);
+    return myo_model_integrand(f->kind, f->p, &f->problem->muscles[i].recruitment, ma, mf, d, dd);
 }
 
-/* scaled moment of muscle i, eqs. (2), (8), (14): gain a(Ma) (1 - Mf), with its derivatives */
 static double moment(const struct myo_fourier *f, int i, double ma, double mf, double d[2],
                      double dd[3])
 {
-    double a1, a2, a = myo_model_activation(&f->problem->muscles[i].recruitment, ma, &a1, &a2);
-    double g = f->gain[i];
-    d[0] = g * a1 * (1.0 - mf);
-    d[1] = -g * a;
-    dd[0] = g * a2 * (1.0 - mf);
-    dd[1] = -g * a1;
-    dd[2] = 0.0;
-    return g * a * (1.0 - mf);
+    return myo_model_moment_term(&f->problem->muscles[i].recruitment, f->gain[i], ma, mf, d, dd);
 }
 
 static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *g_u)

@@ -63,14 +63,6 @@ static double settle_time(const struct myo_problem *problem)
     return fmax(1.0, problem->initial_state.ramp_s);
 }
 
-static double ipow(double x, int p)
-{
-    double r = 1.0;
-    for (int j = 0; j < p; j++)
-        r *= x;
-    return r;
-}
-
 static enum myo_status alloc_result(const struct myo_problem *problem, int count,
                                     struct myo_result *result, struct myo_error *err)
 {
@@ -208,8 +200,9 @@ static enum myo_status simulate_series(const struct myo_problem *problem, struct
             for (int i = 0; i < n; i++) {
                 const struct myo_muscle *m = &problem->muscles[i];
                 double ma = xe[3 * i], mf = xe[3 * i + 2];
-                sum->jf[i] += w * ipow(mf, p);
-                sum->ja[i] += w * ipow(myo_model_activation(&m->recruitment, ma, NULL, NULL), p);
+                sum->jf[i] += w * myo_model_ipow(mf, p);
+                sum->ja[i] +=
+                    w * myo_model_ipow(myo_model_activation(&m->recruitment, ma, NULL, NULL), p);
             }
             if (J % SUB == 0) {
                 int k = J / SUB;

@@ -127,3 +127,43 @@ double myo_model_angular_acceleration(const struct myo_load *load, double muscle
     /* paper eq. (1) */
     return (muscle_moment_nm - myo_model_demand_nm(load)) / load->inertia_kgm2;
 }
+
+double myo_model_ipow(double x, int p)
+{
+    double r = 1.0;
+    for (int j = 0; j < p; j++)
+        r *= x;
+    return r;
+}
+
+double myo_model_integrand(enum myo_objective_kind kind, int p, const struct myo_recruitment *r,
+                           double ma, double mf, double d[2], double dd[3])
+{
+    if (kind == MYO_OBJECTIVE_FATIGUE) {
+        /* paper eq. (11): Mf^p */
+        d[0] = 0.0;
+        d[1] = p * myo_model_ipow(mf, p - 1);
+        dd[0] = dd[1] = 0.0;
+        dd[2] = p * (p - 1) * myo_model_ipow(mf, p - 2);
+        return myo_model_ipow(mf, p);
+    }
+    /* paper eq. (10): a(Ma)^p */
+    double a1, a2, a = myo_model_activation(r, ma, &a1, &a2);
+    d[0] = p * myo_model_ipow(a, p - 1) * a1;
+    d[1] = 0.0;
+    dd[0] = p * (p - 1) * myo_model_ipow(a, p - 2) * a1 * a1 + p * myo_model_ipow(a, p - 1) * a2;
+    dd[1] = dd[2] = 0.0;
+    return myo_model_ipow(a, p);
+}
+
+double myo_model_moment_term(const struct myo_recruitment *r, double gain, double ma, double mf,
+                             double d[2], double dd[3])
+{
+    double a1, a2, a = myo_model_activation(r, ma, &a1, &a2);
+    d[0] = gain * a1 * (1.0 - mf);
+    d[1] = -gain * a;
+    dd[0] = gain * a2 * (1.0 - mf);
+    dd[1] = -gain * a1;
+    dd[2] = 0.0;
+    return gain * a * (1.0 - mf);
+}

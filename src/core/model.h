@@ -43,6 +43,20 @@ double myo_model_force(const struct myo_muscle *m, double ma, double mf);
 /** Demanded moment of paper eq. (14): w d sin(theta), N m. */
 double myo_model_demand_nm(const struct myo_load *load);
 
+/** x^p for a small integer p >= 0 (the objective exponents), exact in the multiplications. */
+double myo_model_ipow(double x, int p);
+
+/** Integrand of the dynamic objectives at one state, with its derivatives in (Ma, Mf):
+ *  fatigue Mf^p (paper eq. 11), otherwise a(Ma)^p (eq. 10). d = (d/dMa, d/dMf),
+ *  dd = (d2/dMa2, d2/dMf dMa, d2/dMf2). */
+double myo_model_integrand(enum myo_objective_kind kind, int p, const struct myo_recruitment *r,
+                           double ma, double mf, double d[2], double dd[3]);
+
+/** A muscle's moment term gain a(Ma) (1 - Mf) of eqs. (2), (8), (14), with its derivatives in
+ *  (Ma, Mf) laid out as for myo_model_integrand(). */
+double myo_model_moment_term(const struct myo_recruitment *r, double gain, double ma, double mf,
+                             double d[2], double dd[3]);
+
 /** Angular acceleration of paper eq. (1) for a net muscle moment, rad/s^2. */
 double myo_model_angular_acceleration(const struct myo_load *load, double muscle_moment_nm);
 

@@ -131,14 +131,6 @@ int myo_output_times(const struct myo_problem *problem, const struct myo_traj *t
     return count + (extra ? 1 : 0);
 }
 
-static double ipow(double x, int p)
-{
-    double r = 1.0;
-    for (int j = 0; j < p; j++)
-        r *= x;
-    return r;
-}
-
 enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct myo_problem *problem,
                                      struct myo_result *result, struct myo_error *err)
 {
@@ -200,8 +192,8 @@ enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct m
                 double ma, mf;
                 myo_traj_state(traj, problem->muscles, k, traj->t[k] + q * h, i, &ma, &mf);
                 double a = myo_model_activation(&m->recruitment, ma, NULL, NULL);
-                jf += w * h / 3.0 * ipow(mf, p);
-                ja += w * h / 3.0 * ipow(a, p);
+                jf += w * h / 3.0 * myo_model_ipow(mf, p);
+                ja += w * h / 3.0 * myo_model_ipow(a, p);
             }
         }
         result->muscles[i].indices.fatigue_s = jf;
