@@ -63,34 +63,6 @@ static double settle_time(const struct myo_problem *problem)
     return fmax(1.0, problem->initial_state.ramp_s);
 }
 
-static enum myo_status alloc_result(const struct myo_problem *problem, int count,
-                                    struct myo_result *result, struct myo_error *err)
-{
-    size_t bytes = sizeof(double) * (size_t)count;
-    result->n_samples = count;
-    result->n_muscles = problem->n_muscles;
-    result->time_s = malloc(bytes);
-    result->moment_residual_nm = malloc(bytes);
-    if (result->time_s == NULL || result->moment_residual_nm == NULL)
-        goto nomem;
-    for (int i = 0; i < problem->n_muscles; i++) {
-        struct myo_muscle_series *s = &result->muscles[i];
-        snprintf(s->name, sizeof s->name, "%s", problem->muscles[i].name);
-        s->excitation = malloc(bytes);
-        s->active = malloc(bytes);
-        s->resting = malloc(bytes);
-        s->fatigued = malloc(bytes);
-        s->activation = malloc(bytes);
-        s->force_n = malloc(bytes);
-        if (s->excitation == NULL || s->active == NULL || s->resting == NULL ||
-            s->fatigued == NULL || s->activation == NULL || s->force_n == NULL)
-            goto nomem;
-    }
-    return MYO_OK;
-nomem:
-    return myo_error_set(err, MYO_E_NOMEM, "", "no memory for %d output samples", count);
-}
-
 /* What the pass over the simulation accumulates. */
 struct sim_summary {
     double jf[MYO_MUSCLES_MAX], ja[MYO_MUSCLES_MAX]; /* Table 2 integrals per muscle */
@@ -290,7 +262,7 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
     sr->variables = nlp->n;
     sr->constraints = nlp->m;
 
-    rc = alloc_result(problem, myo_output_times(problem, &grid, NULL), result, err);
+    rc = myo_result_alloc_samples(problem, myo_output_times(problem, &grid, NULL), result, err);
     if (rc != MYO_OK)
         goto fail;
     myo_output_times(problem, &grid, result->time_s);

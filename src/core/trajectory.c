@@ -136,26 +136,9 @@ enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct m
 {
     int n = traj->n, p = problem->objective.exponent;
     int count = myo_output_times(problem, traj, NULL);
-    size_t bytes = sizeof(double) * (size_t)count;
-    result->n_samples = count;
-    result->n_muscles = n;
-    result->time_s = malloc(bytes);
-    result->moment_residual_nm = malloc(bytes);
-    if (result->time_s == NULL || result->moment_residual_nm == NULL)
-        goto nomem;
-    for (int i = 0; i < n; i++) {
-        struct myo_muscle_series *s = &result->muscles[i];
-        snprintf(s->name, sizeof s->name, "%s", problem->muscles[i].name);
-        s->excitation = malloc(bytes);
-        s->active = malloc(bytes);
-        s->resting = malloc(bytes);
-        s->fatigued = malloc(bytes);
-        s->activation = malloc(bytes);
-        s->force_n = malloc(bytes);
-        if (s->excitation == NULL || s->active == NULL || s->resting == NULL ||
-            s->fatigued == NULL || s->activation == NULL || s->force_n == NULL)
-            goto nomem;
-    }
+    enum myo_status rc = myo_result_alloc_samples(problem, count, result, err);
+    if (rc != MYO_OK)
+        return rc;
     myo_output_times(problem, traj, result->time_s);
     for (int j = 0; j < count; j++) {
         double t = result->time_s[j];
@@ -202,6 +185,32 @@ enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct m
         result->indices.activation_s += ja;
     }
     result->demand_nm = myo_model_demand_nm(&problem->load);
+    return MYO_OK;
+}
+
+enum myo_status myo_result_alloc_samples(const struct myo_problem *problem, int count,
+                                         struct myo_result *result, struct myo_error *err)
+{
+    size_t bytes = sizeof(double) * (size_t)count;
+    result->n_samples = count;
+    result->n_muscles = problem->n_muscles;
+    result->time_s = malloc(bytes);
+    result->moment_residual_nm = malloc(bytes);
+    if (result->time_s == NULL || result->moment_residual_nm == NULL)
+        goto nomem;
+    for (int i = 0; i < problem->n_muscles; i++) {
+        struct myo_muscle_series *s = &result->muscles[i];
+        snprintf(s->name, sizeof s->name, "%s", problem->muscles[i].name);
+        s->excitation = malloc(bytes);
+        s->active = malloc(bytes);
+        s->resting = malloc(bytes);
+        s->fatigued = malloc(bytes);
+        s->activation = malloc(bytes);
+        s->force_n = malloc(bytes);
+        if (s->excitation == NULL || s->active == NULL || s->resting == NULL ||
+            s->fatigued == NULL || s->activation == NULL || s->force_n == NULL)
+            goto nomem;
+    }
     return MYO_OK;
 nomem:
     return myo_error_set(err, MYO_E_NOMEM, "", "no memory for %d output samples", count);

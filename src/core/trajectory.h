@@ -56,6 +56,11 @@ double myo_demand_at(const struct myo_problem *problem, double t);
 enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct myo_problem *problem,
                                      struct myo_result *result, struct myo_error *err);
 
+/** Allocates the sample arrays of result for count samples and names its muscles (the arrays
+ *  are then owned by the result: myo_result_deinit() frees them, also after a failure). */
+enum myo_status myo_result_alloc_samples(const struct myo_problem *problem, int count,
+                                         struct myo_result *result, struct myo_error *err);
+
 /** Output sample times for a problem: count, and (when times != NULL) the values. */
 int myo_output_times(const struct myo_problem *problem, const struct myo_traj *traj, double *times);
 
