@@ -1,6 +1,6 @@
 #!/bin/sh
 # deploy/install-deps.sh — installs what myoshare needs to build, run and test, from Debian 12's
-# packages only. Idempotent; run as root. Nothing else is downloaded.
+# packages, and the OpenAPI linter from the npm registry. Idempotent; run as root.
 #
 #   deploy/install-deps.sh          build + run + test dependencies
 #   deploy/install-deps.sh --run    only what the built programs need at run time
@@ -10,8 +10,9 @@ run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libopenblas0-serial"
 build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
 # valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh).
-# The OpenAPI lint (tests/api/lint.sh) needs Node.js >= 20.19 with npm, newer than Debian 12's:
-# without it that one test is skipped.
+# The OpenAPI lint (tests/api/lint.sh) uses @redocly/cli, installed below from the npm registry
+# into tools/ of the source tree (ignored by git) when Node.js >= 20.19 with npm is present;
+# without it that one test is skipped. Tests themselves never download anything.
 test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk"
 
 case "${1:-}" in
@@ -35,4 +36,15 @@ if [ -n "$missing" ]; then
 fi
 # OpenBLAS (serial: workers are processes, one solve each) makes MUMPS's dense kernels 3x
 # faster than the reference BLAS; Debian selects it through the libblas.so.3 alternative.
+if [ -z "${1:-}" ] && command -v npm >/dev/null 2>&1 && command -v node >/dev/null 2>&1 &&
+    node -e 'const [a, b] = process.versions.node.split(".").map(Number);
+             process.exit(a > 20 || (a === 20 && b >= 19) ? 0 : 1)'; then
+    tools=$(cd "$(dirname "$0")/.." && pwd)/tools
+    if ! "$tools/node_modules/.bin/redocly" --version 2>/dev/null | grep -qx 2.77.0; then
+        echo "installing @redocly/cli 2.77.0 into $tools" >&2
+        mkdir -p "$tools"
+        npm install --prefix "$tools" --no-audit --no-fund --no-save --loglevel=error \
+            @redocly/cli@2.77.0 >&2 || echo "warning: @redocly/cli not installed; the OpenAPI lint will be skipped" >&2
+    fi
+fi
 echo "dependencies present" >&2

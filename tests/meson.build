@@ -82,6 +82,6 @@ if microhttpd_dep.found()
   benchmark('service', bash_prog, args : [files('bench/service.sh'), myoshared_exe,
     myoshare_exe, meson.project_source_root()], timeout : 900)
 endif
-# api/openapi.yaml linted by @redocly/cli (installed from npm into the build dir; 77 without npm)
-test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_root(),
-  meson.current_build_dir() / 'npm-cache'], suite : 'schema', timeout : 900)
+# api/openapi.yaml linted by @redocly/cli (deploy/install-deps.sh puts it in tools/; 77 without)
+test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_root()],
+  suite : 'schema', timeout : 300)
