@@ -10,6 +10,8 @@
 #ifndef MYOSHARE_STATUS_H
 #define MYOSHARE_STATUS_H
 
+#include <stdarg.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -65,6 +67,10 @@ enum myo_status myo_error_set(struct myo_error *err, enum myo_status code, const
 /** Appends one error to the list (dropping it and setting `truncated` when full). */
 void myo_error_list_add(struct myo_error_list *list, enum myo_status code, const char *pointer,
                         const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+
+/** The same with a va_list, for callers that wrap it in their own printf-like helper. */
+void myo_error_list_vadd(struct myo_error_list *list, enum myo_status code, const char *pointer,
+                         const char *fmt, va_list ap) __attribute__((format(printf, 4, 0)));
 
 #ifdef __cplusplus
 }

@@ -307,12 +307,10 @@ static void derr(struct dec *d, enum myo_status code, const char *pointer, const
 
 static void derr(struct dec *d, enum myo_status code, const char *pointer, const char *fmt, ...)
 {
-    char msg[MYO_ERROR_MESSAGE_MAX];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
+    myo_error_list_vadd(&d->errors, code, pointer, fmt, ap);
     va_end(ap);
-    myo_error_list_add(&d->errors, code, pointer, "%s", msg);
 }
 
 /* parent + "/" + key, with RFC 6901 escaping (~ -> ~0, / -> ~1); truncated to fit. */

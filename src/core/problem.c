@@ -207,14 +207,12 @@ static void fail(struct vctx *v, enum myo_status code, const char *pointer, cons
 
 static void fail(struct vctx *v, enum myo_status code, const char *pointer, const char *fmt, ...)
 {
-    char msg[MYO_ERROR_MESSAGE_MAX];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
     if (v->first == MYO_OK)
         v->first = code;
-    myo_error_list_add(v->list, code, pointer, "%s", msg);
+    va_list ap;
+    va_start(ap, fmt);
+    myo_error_list_vadd(v->list, code, pointer, fmt, ap);
+    va_end(ap);
 }
 
 /* Shortest decimal text that reads back as x (as the codec prints it), for messages. */

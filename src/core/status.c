@@ -46,8 +46,8 @@ enum myo_status myo_error_set(struct myo_error *err, enum myo_status code, const
     return code;
 }
 
-void myo_error_list_add(struct myo_error_list *list, enum myo_status code, const char *pointer,
-                        const char *fmt, ...)
+void myo_error_list_vadd(struct myo_error_list *list, enum myo_status code, const char *pointer,
+                         const char *fmt, va_list ap)
 {
     if (list == NULL)
         return;
@@ -55,8 +55,14 @@ void myo_error_list_add(struct myo_error_list *list, enum myo_status code, const
         list->truncated = 1;
         return;
     }
+    fill(&list->items[list->count++], code, pointer, fmt, ap);
+}
+
+void myo_error_list_add(struct myo_error_list *list, enum myo_status code, const char *pointer,
+                        const char *fmt, ...)
+{
     va_list ap;
     va_start(ap, fmt);
-    fill(&list->items[list->count++], code, pointer, fmt, ap);
+    myo_error_list_vadd(list, code, pointer, fmt, ap);
     va_end(ap);
 }
