@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "check.h"
+#include "nlp_check.h"
 #include "core/fourier.h"
 #include "core/model.h"
 #include "core/static_opt.h"
@@ -123,16 +124,7 @@ static void check_derivatives(const struct myo_problem *p, bool impulse)
     CHECK(myo_fourier_new(p, 0.01, impulse, &f, NULL) == MYO_OK);
     const struct myo_nlp *nlp = myo_fourier_nlp(f);
     int n = nlp->n, m = nlp->m;
-    double *x = calloc(n, sizeof(double)), *xp = malloc(sizeof(double) * n);
-    double *grad = malloc(sizeof(double) * n), *lam = malloc(sizeof(double) * m);
-    double *g1 = malloc(sizeof(double) * m), *g2 = malloc(sizeof(double) * m);
-    int *jr = malloc(sizeof(int) * nlp->nnz_jac), *jc = malloc(sizeof(int) * nlp->nnz_jac);
-    double *jv = malloc(sizeof(double) * nlp->nnz_jac);
-    int *hr = malloc(sizeof(int) * nlp->nnz_hess), *hc = malloc(sizeof(int) * nlp->nnz_hess);
-    double *hv = malloc(sizeof(double) * nlp->nnz_hess);
-    double *dense_j = calloc((size_t)n * m, sizeof(double));
-    double *dense_h = calloc((size_t)n * n, sizeof(double));
-    double *gl_p = malloc(sizeof(double) * n), *gl_m = malloc(sizeof(double) * n);
+    double *x = calloc(n, sizeof(double)), *lam = malloc(sizeof(double) * m);
     int nodes = (p->discretization.intervals + 1) * p->n_muscles;
     double *ma = malloc(sizeof(double) * nodes), *mf = malloc(sizeof(double) * nodes);
     unsigned seed = 11;
@@ -144,71 +136,11 @@ static void check_derivatives(const struct myo_problem *p, bool impulse)
     }
     for (int j = 0; j < m; j++)
         lam[j] = rnd(&seed) - 0.5;
-    const double h = 1e-6, sigma = 0.7;
-
     double f0;
     CHECK(nlp->eval_f(nlp->self, x, &f0) == 0);
     CHECK(f0 > 0.0);
-    nlp->eval_grad_f(nlp->self, x, grad);
-    for (int j = 0; j < n; j++) {
-        double fp, fm;
-        memcpy(xp, x, sizeof(double) * n);
-        xp[j] = x[j] + h;
-        nlp->eval_f(nlp->self, xp, &fp);
-        xp[j] = x[j] - h;
-        nlp->eval_f(nlp->self, xp, &fm);
-        CHECK_CLOSE(grad[j], (fp - fm) / (2 * h), 1e-8, 1e-6);
-    }
-
-    nlp->jac_structure(nlp->self, jr, jc);
-    nlp->jac_values(nlp->self, x, jv);
-    for (int e = 0; e < nlp->nnz_jac; e++) {
-        CHECK(jr[e] >= 0 && jr[e] < m && jc[e] >= 0 && jc[e] < n);
-        dense_j[(size_t)jr[e] * n + jc[e]] += jv[e];
-    }
-    for (int j = 0; j < n; j++) {
-        memcpy(xp, x, sizeof(double) * n);
-        xp[j] = x[j] + h;
-        nlp->eval_g(nlp->self, xp, g1);
-        xp[j] = x[j] - h;
-        nlp->eval_g(nlp->self, xp, g2);
-        for (int r = 0; r < m; r++)
-            CHECK_CLOSE(dense_j[(size_t)r * n + j], (g1[r] - g2[r]) / (2 * h), 1e-8, 1e-6);
-    }
-
-    /* Hessian of L = sigma f + lambda^T g, by differences of the analytic gradient of L */
-    nlp->hess_structure(nlp->self, hr, hc);
-    nlp->hess_values(nlp->self, x, sigma, lam, hv);
-    for (int e = 0; e < nlp->nnz_hess; e++) {
-        CHECK(hr[e] >= hc[e]); /* lower triangle */
-        CHECK(hr[e] < n && hc[e] >= 0);
-        dense_h[(size_t)hr[e] * n + hc[e]] += hv[e];
-        if (hr[e] != hc[e])
-            dense_h[(size_t)hc[e] * n + hr[e]] += hv[e];
-    }
-    double hmax = 0.0;
-    for (size_t e = 0; e < (size_t)n * n; e++)
-        hmax = fmax(hmax, fabs(dense_h[e]));
-    CHECK(hmax > 0.0);
-    for (int j = 0; j < n; j++) {
-        for (int side = 0; side < 2; side++) {
-            double *gl = side == 0 ? gl_p : gl_m;
-            memcpy(xp, x, sizeof(double) * n);
-            xp[j] = x[j] + (side == 0 ? h : -h);
-            nlp->eval_grad_f(nlp->self, xp, gl);
-            for (int q = 0; q < n; q++)
-                gl[q] *= sigma;
-            nlp->jac_values(nlp->self, xp, jv);
-            for (int e = 0; e < nlp->nnz_jac; e++)
-                gl[jc[e]] += lam[jr[e]] * jv[e];
-        }
-        for (int q = 0; q < n; q++)
-            CHECK_CLOSE(dense_h[(size_t)q * n + j], (gl_p[q] - gl_m[q]) / (2 * h), 1e-7 * hmax,
-                        1e-5);
-    }
-    free(x), free(xp), free(grad), free(lam), free(g1), free(g2), free(gl_p), free(gl_m);
-    free(jr), free(jc), free(jv), free(hr), free(hc), free(hv), free(dense_j), free(dense_h);
-    free(ma), free(mf);
+    check_nlp_derivatives(nlp, x, lam, 0.7, 1e-8, 1e-8, 0.0);
+    free(x), free(lam), free(ma), free(mf);
     myo_fourier_free(f);
 }
 
