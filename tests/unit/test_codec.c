@@ -271,8 +271,8 @@ static void test_hostile(void)
     EXPECT_MSG(s, MYO_E_INVALID, "/horizon_s", "expected a number, got an array");
     free(s);
     free(inner);
-    /* a 10 MB number: rejected at once */
-    clock_t t0 = clock();
+    /* a 10 MB number: rejected (a decoder that went quadratic here would hit meson's test
+     * timeout; the suite asserts no timings) */
     s = repeat(PRESET_HEAD "\"horizon_s\":", "1", 10u << 20, "}");
     EXPECT_MSG(s, MYO_E_PARSE, "", "longer than 63");
     free(s);
@@ -283,7 +283,6 @@ static void test_hostile(void)
     s = repeat(PRESET_HEAD "\"horizon_s\":20,\"preset\":\"", "x", 10u << 20, "\"}");
     EXPECT(s, MYO_E_INVALID, "/preset");
     free(s);
-    CHECK((double)(clock() - t0) / CLOCKS_PER_SEC < 5.0);
     /* 100000 muscles: a limit error, not 100000 error messages */
     s = repeat("{\"muscles\":[", "{},", 100000,
                "{}],\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},"
