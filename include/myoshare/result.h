@@ -57,6 +57,8 @@ struct myo_solver_report {
     int iterations;                      /**< Ipopt iterations, summed over refinement passes */
     double objective; /**< the objective of the request, without regularization */
     double wall_time_s;
+    double eval_time_s; /**< of wall_time_s, inside the model's callbacks (f, g, derivatives);
+                             the rest of the optimizer's time is mostly its linear algebra */
     double constraint_violation; /**< largest violation of the transcribed constraints */
     const char *method;          /**< static string: "collocation", "fourier", "static" */
     int intervals;               /**< final grid, after mesh refinement */

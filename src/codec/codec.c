@@ -1189,6 +1189,7 @@ char *myo_codec_encode_result(const struct myo_result *result, struct myo_error 
     jw_int(&w, "iterations", s->iterations);
     jw_number(&w, "objective", s->objective);
     jw_number(&w, "wall_time_s", s->wall_time_s);
+    jw_number(&w, "eval_time_s", s->eval_time_s);
     jw_number(&w, "constraint_violation", s->constraint_violation);
     if (s->method != NULL)
         jw_string(&w, "method", s->method, SIZE_MAX);

@@ -255,6 +255,7 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
     sr->status = nr.outcome;
     snprintf(sr->message, sizeof sr->message, "%s", nr.message);
     sr->iterations = nr.iterations;
+    sr->eval_time_s = nr.eval_time_s;
     sr->constraint_violation = nr.constraint_violation;
     sr->method = "fourier";
     sr->intervals = N;

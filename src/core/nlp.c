@@ -23,6 +23,7 @@ struct adapter {
     bool timed_out;
     bool cancelled;
     bool callback_failed;
+    double eval_s; /* time spent in the model's callbacks */
 };
 
 double myo_nlp_now(void)
@@ -35,7 +36,9 @@ double myo_nlp_now(void)
 static Bool cb_f(Index n, Number *x, Bool new_x, Number *f, UserDataPtr user)
 {
     struct adapter *a = user;
+    double t0 = myo_nlp_now();
     int rc = a->nlp->eval_f(a->nlp->self, x, f);
+    a->eval_s += myo_nlp_now() - t0;
     if (rc < 0)
         a->callback_failed = true;
     return rc == 0;
@@ -44,7 +47,9 @@ static Bool cb_f(Index n, Number *x, Bool new_x, Number *f, UserDataPtr user)
 static Bool cb_grad_f(Index n, Number *x, Bool new_x, Number *grad, UserDataPtr user)
 {
     struct adapter *a = user;
+    double t0 = myo_nlp_now();
     int rc = a->nlp->eval_grad_f(a->nlp->self, x, grad);
+    a->eval_s += myo_nlp_now() - t0;
     if (rc < 0)
         a->callback_failed = true;
     return rc == 0;
@@ -53,7 +58,9 @@ static Bool cb_grad_f(Index n, Number *x, Bool new_x, Number *grad, UserDataPtr 
 static Bool cb_g(Index n, Number *x, Bool new_x, Index m, Number *g, UserDataPtr user)
 {
     struct adapter *a = user;
+    double t0 = myo_nlp_now();
     int rc = a->nlp->eval_g(a->nlp->self, x, g);
+    a->eval_s += myo_nlp_now() - t0;
     if (rc < 0)
         a->callback_failed = true;
     return rc == 0;
@@ -63,8 +70,10 @@ static Bool cb_jac(Index n, Number *x, Bool new_x, Index m, Index nele, Index *r
                    Number *values, UserDataPtr user)
 {
     struct adapter *a = user;
+    double t0 = myo_nlp_now();
     int rc = values == NULL ? a->nlp->jac_structure(a->nlp->self, row, col)
                             : a->nlp->jac_values(a->nlp->self, x, values);
+    a->eval_s += myo_nlp_now() - t0;
     if (rc < 0)
         a->callback_failed = true;
     return rc == 0;
@@ -75,8 +84,10 @@ static Bool cb_hess(Index n, Number *x, Bool new_x, Number obj_factor, Index m, 
                     UserDataPtr user)
 {
     struct adapter *a = user;
+    double t0 = myo_nlp_now();
     int rc = values == NULL ? a->nlp->hess_structure(a->nlp->self, row, col)
                             : a->nlp->hess_values(a->nlp->self, x, obj_factor, lambda, values);
+    a->eval_s += myo_nlp_now() - t0;
     if (rc < 0)
         a->callback_failed = true;
     return rc == 0;
@@ -235,6 +246,7 @@ enum myo_status myo_nlp_solve(const struct myo_nlp *nlp, const struct myo_nlp_se
     memset(report, 0, sizeof *report);
     report->outcome = map_status(st, &a, &why);
     report->iterations = a.last_iteration;
+    report->eval_time_s = a.eval_s;
     snprintf(report->message, sizeof report->message, "%s (Ipopt status %d)", why, (int)st);
     /* the objective and violation of the point we return, recomputed: Ipopt reports scaled */
     if (nlp->eval_f(nlp->self, x, &obj) != 0 || nlp->eval_g(nlp->self, x, g) != 0) {

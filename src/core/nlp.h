@@ -48,6 +48,7 @@ struct myo_nlp_settings {
 struct myo_nlp_report {
     enum myo_outcome outcome;
     int iterations;
+    double eval_time_s; /* wall time inside the model's callbacks (f, g, derivatives) */
     double objective;
     double constraint_violation; /* max over rows of the bound violation at x */
     char message[MYO_ERROR_MESSAGE_MAX];

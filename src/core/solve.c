@@ -201,6 +201,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             if (rc != MYO_OK)
                 goto fail;
             sr->iterations += nr.iterations;
+            sr->eval_time_s += nr.eval_time_s;
             if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE) {
                 report_set(sr, nr.outcome, "while testing feasibility: %s", nr.message);
                 goto finished;
@@ -227,6 +228,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             if (rc != MYO_OK)
                 goto fail;
             sr->iterations += nr.iterations;
+            sr->eval_time_s += nr.eval_time_s;
             sr->objective = nr.objective;
             sr->constraint_violation = nr.constraint_violation;
             report_set(sr, nr.outcome, "%s", nr.message);

@@ -368,6 +368,7 @@ def parse_sse(text):
 def strip_wall_time(result):
     r = json.loads(json.dumps(result))
     r["solver"].pop("wall_time_s", None)
+    r["solver"].pop("eval_time_s", None)
     return r
 
 
