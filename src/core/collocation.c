@@ -7,8 +7,16 @@
 
 #include "model.h"
 
+/* One term of the sparse map from the solver's variables y to the transcription's x, or of a
+ * derivative pulled back through it: out[o] += coef * in[i]. */
+struct pull {
+    int in, out;
+    double coef;
+};
+
 struct myo_colloc {
-    struct myo_nlp nlp;
+    struct myo_nlp nlp;   /* what the optimizer sees: variables y, path rows as bounds */
+    struct myo_nlp inner; /* the transcription in x = (Ma, Mf, s), path rows as rows */
     const struct myo_problem *problem;
     int n, intervals, rows_per_interval;
     bool use_mid, skip_node0, shortfall;
@@ -27,6 +35,16 @@ struct myo_colloc {
     double ld[MYO_MUSCLES_MAX], rho[MYO_MUSCLES_MAX];
     double *demand_node; /* intervals + 1, scaled by the reference demand */
     double *demand_mid;  /* intervals */
+    /* the reparametrization (see myo_colloc_new): x = T y + x_off */
+    struct pull *tmap; /* x[out] += coef * y[in], grouped by out */
+    int n_tmap;
+    double *x_off;
+    int *keep; /* outer row -> inner row */
+    struct pull *jac_pull, *hess_pull;
+    int n_jac_pull, n_hess_pull;
+    int *jac_row, *jac_col, *hess_row, *hess_col; /* outer structures */
+    /* work vectors: xb inner.n, gb and lb inner.m, vb max(inner.n, inner nonzeros) */
+    double *xb, *gb, *vb, *lb;
 };
 
 /* variable layout: node k holds [Ma_0, Mf_0, ..., Ma_n-1, Mf_n-1, s_0 .. s_n-1] (no s at N) */
@@ -185,7 +203,7 @@ static int cb_grad_f(void *self, const double *x, double *grad)
 {
     struct myo_colloc *c = self;
     int n = c->n, N = c->intervals;
-    memset(grad, 0, sizeof(double) * (size_t)c->nlp.n);
+    memset(grad, 0, sizeof(double) * (size_t)c->inner.n);
     double d[2], dd[3], jm[2][3];
     if (c->shortfall)
         for (int k = 0; k <= N; k++)
@@ -400,7 +418,7 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
 {
     struct myo_colloc *c = self;
     int n = c->n, N = c->intervals;
-    memset(v, 0, sizeof(double) * (size_t)c->nlp.nnz_hess);
+    memset(v, 0, sizeof(double) * (size_t)c->inner.nnz_hess);
     double d[2], dd[3], jm[2][3];
     int r = 0;
     for (int k = 0; k < N; k++) {
@@ -444,6 +462,313 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
         add_node(v + hess_base(c, N, i), lambda[r], dd);
     }
     return 0;
+}
+
+/* ---- the reparametrization the optimizer sees ----
+ *
+ * The path rows -rho Ma_k+1 <= s_k <= 1 - Ma_k+1 - Mf_k+1 become simple bounds by a linear
+ * change of variables, block by block at the same indices: y keeps Ma_k, and in place of Mf_k
+ * (k >= 1) and s_k holds the two distances to eq. (7)'s branches,
+ *   sigma1_k = 1 - Ma_k - Mf_k - s_k-1 >= 0   (room under "recruit all", Mr - s)
+ *   sigma2_k = s_k + rho Ma_k+1        >= 0   (room above "relax at Lr")
+ * so Mf_k = 1 - (1 - rho) Ma_k - sigma1_k - sigma2_k-1 and s_k = sigma2_k - rho Ma_k+1. Ipopt
+ * gives every inequality row a slack and a multiplier row in its KKT system; as bounds the 2n
+ * path rows per interval cost nothing there, which makes each factorization cheaper (measured:
+ * docs/performance.md). The x-space callbacks above stay as they are (they are the
+ * transcription); these pull their values and derivatives back through x = T y + x_off. */
+
+static void push_t(struct myo_colloc *c, int out, int in, double coef)
+{
+    struct pull *t = &c->tmap[c->n_tmap++];
+    t->out = out, t->in = in, t->coef = coef;
+}
+
+static void build_tmap(struct myo_colloc *c)
+{
+    int n = c->n, N = c->intervals;
+    c->n_tmap = 0;
+    for (int j = 0; j < c->inner.n; j++)
+        c->x_off[j] = 0.0;
+    for (int k = 0; k <= N; k++) {
+        for (int i = 0; i < n; i++) {
+            push_t(c, ima(c, k, i), ima(c, k, i), 1.0);
+            if (k == 0) {
+                push_t(c, imf(c, 0, i), imf(c, 0, i), 1.0);
+            } else {
+                c->x_off[imf(c, k, i)] = 1.0;
+                push_t(c, imf(c, k, i), ima(c, k, i), -(1.0 - c->rho[i]));
+                push_t(c, imf(c, k, i), imf(c, k, i), -1.0);
+                push_t(c, imf(c, k, i), is(c, k - 1, i), -1.0);
+            }
+            if (k < N) {
+                push_t(c, is(c, k, i), is(c, k, i), 1.0);
+                push_t(c, is(c, k, i), ima(c, k + 1, i), -c->rho[i]);
+            }
+        }
+    }
+    for (int j = c->n_base; j < c->inner.n; j++)
+        push_t(c, j, j, 1.0); /* shortfall slacks */
+}
+
+static int cmp_pull_key(const void *a, const void *b)
+{
+    const long *x = a, *y = b;
+    return x[0] < y[0] ? -1 : x[0] > y[0];
+}
+
+/* Given contributions (key, in, coef) with key = row * ny + col of the outer matrix, sorts
+ * them, numbers the distinct keys (the outer structure) and stores the pulls. */
+static int finish_pulls(long (*terms)[3], const double *coefs, int count, long ny,
+                        struct pull **pulls, int **rows, int **cols, int *nnz)
+{
+    /* terms[e] = {key, in, index into coefs}; sort by key */
+    qsort(terms, (size_t)count, sizeof terms[0], cmp_pull_key);
+    int distinct = 0;
+    for (int e = 0; e < count; e++)
+        if (e == 0 || terms[e][0] != terms[e - 1][0])
+            distinct++;
+    *pulls = malloc(sizeof(struct pull) * (size_t)(count > 0 ? count : 1));
+    *rows = malloc(sizeof(int) * (size_t)(distinct > 0 ? distinct : 1));
+    *cols = malloc(sizeof(int) * (size_t)(distinct > 0 ? distinct : 1));
+    if (*pulls == NULL || *rows == NULL || *cols == NULL)
+        return -1;
+    int o = -1;
+    for (int e = 0; e < count; e++) {
+        if (e == 0 || terms[e][0] != terms[e - 1][0]) {
+            o++;
+            (*rows)[o] = (int)(terms[e][0] / ny);
+            (*cols)[o] = (int)(terms[e][0] % ny);
+        }
+        (*pulls)[e].in = (int)terms[e][1];
+        (*pulls)[e].out = o;
+        (*pulls)[e].coef = coefs[terms[e][2]];
+    }
+    *nnz = distinct;
+    return 0;
+}
+
+/* tmap entries of inner variable j: tmap is grouped by out in build order */
+static void tmap_index(const struct myo_colloc *c, int *first, int *count)
+{
+    for (int j = 0; j < c->inner.n; j++)
+        count[j] = 0, first[j] = -1;
+    for (int e = 0; e < c->n_tmap; e++) {
+        int j = c->tmap[e].out;
+        if (first[j] < 0)
+            first[j] = e;
+        count[j]++;
+    }
+}
+
+static int reparametrize(struct myo_colloc *c)
+{
+    int n = c->n, N = c->intervals, nx = c->inner.n, mx = c->inner.m;
+    int rc = -1;
+    long(*terms)[3] = NULL;
+    double *coefs = NULL;
+    int *irow = NULL, *icol = NULL, *first = NULL, *count = NULL;
+    c->tmap = malloc(sizeof(struct pull) * (size_t)(5 * nx + 1));
+    c->x_off = malloc(sizeof(double) * (size_t)nx);
+    c->keep = malloc(sizeof(int) * (size_t)mx);
+    c->xb = malloc(sizeof(double) * (size_t)nx);
+    c->gb = malloc(sizeof(double) * (size_t)mx);
+    c->lb = calloc((size_t)mx, sizeof(double));
+    first = malloc(sizeof(int) * (size_t)nx);
+    count = malloc(sizeof(int) * (size_t)nx);
+    int nnz_in = c->inner.nnz_jac > c->inner.nnz_hess ? c->inner.nnz_jac : c->inner.nnz_hess;
+    c->vb = malloc(sizeof(double) * (size_t)(nnz_in > nx ? nnz_in : nx));
+    irow = malloc(sizeof(int) * (size_t)nnz_in);
+    icol = malloc(sizeof(int) * (size_t)nnz_in);
+    /* every inner entry pulls through at most 3 x 3 map terms (Hessian: both orders) */
+    terms = malloc(sizeof terms[0] * (size_t)nnz_in * 18);
+    coefs = malloc(sizeof(double) * (size_t)nnz_in * 18);
+    if (c->tmap == NULL || c->x_off == NULL || c->keep == NULL || c->xb == NULL || c->gb == NULL ||
+        c->lb == NULL || c->vb == NULL || irow == NULL || icol == NULL || terms == NULL ||
+        coefs == NULL || first == NULL || count == NULL)
+        goto done;
+    build_tmap(c);
+    tmap_index(c, first, count);
+
+    /* rows: drop the 2n path rows of every interval (they are the bounds sigma >= 0) */
+    int r = 0, m = 0;
+    for (int k = 0; k < N; k++) {
+        for (int j = 0; j < 2 * n; j++)
+            c->keep[m++] = r++;
+        r += 2 * n;
+        int rest = (k == 0 && c->skip_node0 ? 0 : 1) + (c->use_mid ? 1 : 0);
+        for (int j = 0; j < rest; j++)
+            c->keep[m++] = r++;
+    }
+    c->keep[m++] = r++;
+    if (r != mx)
+        goto done;
+    int *outer_of = malloc(sizeof(int) * (size_t)mx);
+    if (outer_of == NULL)
+        goto done;
+    for (int j = 0; j < mx; j++)
+        outer_of[j] = -1;
+    for (int j = 0; j < m; j++)
+        outer_of[c->keep[j]] = j;
+
+    /* Jacobian: J_y = J_x T on the kept rows */
+    c->inner.jac_structure(c, irow, icol);
+    int t = 0;
+    for (int e = 0; e < c->inner.nnz_jac; e++) {
+        int ro = outer_of[irow[e]];
+        if (ro < 0)
+            continue;
+        int j = icol[e];
+        for (int q = first[j]; q < first[j] + count[j]; q++) {
+            terms[t][0] = (long)ro * nx + c->tmap[q].in;
+            terms[t][1] = e;
+            terms[t][2] = t;
+            coefs[t] = c->tmap[q].coef;
+            t++;
+        }
+    }
+    free(outer_of);
+    if (finish_pulls(terms, coefs, t, nx, &c->jac_pull, &c->jac_row, &c->jac_col,
+                     &c->nlp.nnz_jac) != 0)
+        goto done;
+    c->n_jac_pull = t;
+
+    /* Hessian: H_y = T' H_x T, lower triangle; every ordered pair (a, b) of the full H_x */
+    c->inner.hess_structure(c, irow, icol);
+    t = 0;
+    for (int e = 0; e < c->inner.nnz_hess; e++) {
+        for (int pass = 0; pass < (irow[e] == icol[e] ? 1 : 2); pass++) {
+            int a = pass == 0 ? irow[e] : icol[e], b = pass == 0 ? icol[e] : irow[e];
+            for (int qa = first[a]; qa < first[a] + count[a]; qa++) {
+                for (int qb = first[b]; qb < first[b] + count[b]; qb++) {
+                    int p = c->tmap[qa].in, q = c->tmap[qb].in;
+                    if (p < q)
+                        continue;
+                    terms[t][0] = (long)p * nx + q;
+                    terms[t][1] = e;
+                    terms[t][2] = t;
+                    coefs[t] = c->tmap[qa].coef * c->tmap[qb].coef;
+                    t++;
+                }
+            }
+        }
+    }
+    if (finish_pulls(terms, coefs, t, nx, &c->hess_pull, &c->hess_row, &c->hess_col,
+                     &c->nlp.nnz_hess) != 0)
+        goto done;
+    c->n_hess_pull = t;
+    c->nlp.n = nx;
+    c->nlp.m = m;
+    rc = 0;
+done:
+    free(terms);
+    free(coefs);
+    free(irow);
+    free(icol);
+    free(first);
+    free(count);
+    return rc;
+}
+
+/* x = T y + x_off */
+static void to_x(const struct myo_colloc *c, const double *y, double *x)
+{
+    memcpy(x, c->x_off, sizeof(double) * (size_t)c->inner.n);
+    for (int e = 0; e < c->n_tmap; e++)
+        x[c->tmap[e].out] += c->tmap[e].coef * y[c->tmap[e].in];
+}
+
+static int outer_bounds(void *self, double *y_l, double *y_u, double *g_l, double *g_u)
+{
+    struct myo_colloc *c = self;
+    int n = c->n, N = c->intervals;
+    double *xl = c->xb, *xu = c->vb;
+    double *gl = c->gb, *gu = c->lb;
+    if (c->inner.bounds(c, xl, xu, gl, gu) != 0)
+        return 1;
+    for (int j = 0; j < c->nlp.m; j++)
+        g_l[j] = gl[c->keep[j]], g_u[j] = gu[c->keep[j]];
+    for (int j = 0; j < c->inner.n; j++)
+        y_l[j] = xl[j], y_u[j] = xu[j];
+    for (int k = 0; k <= N; k++) {
+        for (int i = 0; i < n; i++) {
+            if (k > 0)
+                y_l[imf(c, k, i)] = 0.0, y_u[imf(c, k, i)] = 2e19;
+            if (k < N)
+                y_l[is(c, k, i)] = 0.0, y_u[is(c, k, i)] = 2e19;
+        }
+    }
+    memset(c->lb, 0, sizeof(double) * (size_t)c->inner.m);
+    return 0;
+}
+
+static int outer_f(void *self, const double *y, double *f)
+{
+    struct myo_colloc *c = self;
+    to_x(c, y, c->xb);
+    return c->inner.eval_f(c, c->xb, f);
+}
+
+static int outer_grad_f(void *self, const double *y, double *grad)
+{
+    struct myo_colloc *c = self;
+    to_x(c, y, c->xb);
+    double *gx = c->vb;
+    int rc = c->inner.eval_grad_f(c, c->xb, gx);
+    memset(grad, 0, sizeof(double) * (size_t)c->nlp.n);
+    for (int e = 0; e < c->n_tmap; e++)
+        grad[c->tmap[e].in] += c->tmap[e].coef * gx[c->tmap[e].out];
+    return rc;
+}
+
+static int outer_g(void *self, const double *y, double *g)
+{
+    struct myo_colloc *c = self;
+    to_x(c, y, c->xb);
+    int rc = c->inner.eval_g(c, c->xb, c->gb);
+    for (int j = 0; j < c->nlp.m; j++)
+        g[j] = c->gb[c->keep[j]];
+    return rc;
+}
+
+static int outer_jac_structure(void *self, int *row, int *col)
+{
+    struct myo_colloc *c = self;
+    memcpy(row, c->jac_row, sizeof(int) * (size_t)c->nlp.nnz_jac);
+    memcpy(col, c->jac_col, sizeof(int) * (size_t)c->nlp.nnz_jac);
+    return 0;
+}
+
+static int outer_jac_values(void *self, const double *y, double *values)
+{
+    struct myo_colloc *c = self;
+    to_x(c, y, c->xb);
+    int rc = c->inner.jac_values(c, c->xb, c->vb);
+    memset(values, 0, sizeof(double) * (size_t)c->nlp.nnz_jac);
+    for (int e = 0; e < c->n_jac_pull; e++)
+        values[c->jac_pull[e].out] += c->jac_pull[e].coef * c->vb[c->jac_pull[e].in];
+    return rc;
+}
+
+static int outer_hess_structure(void *self, int *row, int *col)
+{
+    struct myo_colloc *c = self;
+    memcpy(row, c->hess_row, sizeof(int) * (size_t)c->nlp.nnz_hess);
+    memcpy(col, c->hess_col, sizeof(int) * (size_t)c->nlp.nnz_hess);
+    return 0;
+}
+
+static int outer_hess_values(void *self, const double *y, double sigma, const double *lambda,
+                             double *values)
+{
+    struct myo_colloc *c = self;
+    to_x(c, y, c->xb);
+    for (int j = 0; j < c->nlp.m; j++)
+        c->lb[c->keep[j]] = lambda[j]; /* the dropped rows are linear: multiplier 0 */
+    int rc = c->inner.hess_values(c, c->xb, sigma, c->lb, c->vb);
+    memset(values, 0, sizeof(double) * (size_t)c->nlp.nnz_hess);
+    for (int e = 0; e < c->n_hess_pull; e++)
+        values[c->hess_pull[e].out] += c->hess_pull[e].coef * c->vb[c->hess_pull[e].in];
+    return rc;
 }
 
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
@@ -497,20 +822,34 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     }
     c->rows_per_interval = 4 * n + (c->use_mid ? 1 : 0) + 1;
     c->n_base = 3 * n * N + 2 * n;
-    c->nlp.n = c->n_base + (shortfall ? N + 1 : 0);
-    c->nlp.m = N * c->rows_per_interval + 1 - (c->skip_node0 ? 1 : 0);
-    c->nlp.nnz_jac = N * (12 * n + 2 * n + (c->use_mid ? 3 * n : 0)) - (c->skip_node0 ? 2 * n : 0) +
-                     2 * n + (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0);
-    c->nlp.nnz_hess = N * n * 6 + 3 * n;
+    c->inner.n = c->n_base + (shortfall ? N + 1 : 0);
+    c->inner.m = N * c->rows_per_interval + 1 - (c->skip_node0 ? 1 : 0);
+    c->inner.nnz_jac = N * (12 * n + 2 * n + (c->use_mid ? 3 * n : 0)) -
+                       (c->skip_node0 ? 2 * n : 0) + 2 * n +
+                       (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0);
+    c->inner.nnz_hess = N * n * 6 + 3 * n;
+    c->inner.self = c;
+    c->inner.bounds = cb_bounds;
+    c->inner.eval_f = cb_f;
+    c->inner.eval_grad_f = cb_grad_f;
+    c->inner.eval_g = cb_g;
+    c->inner.jac_structure = cb_jac_structure;
+    c->inner.jac_values = cb_jac_values;
+    c->inner.hess_structure = cb_hess_structure;
+    c->inner.hess_values = cb_hess_values;
     c->nlp.self = c;
-    c->nlp.bounds = cb_bounds;
-    c->nlp.eval_f = cb_f;
-    c->nlp.eval_grad_f = cb_grad_f;
-    c->nlp.eval_g = cb_g;
-    c->nlp.jac_structure = cb_jac_structure;
-    c->nlp.jac_values = cb_jac_values;
-    c->nlp.hess_structure = cb_hess_structure;
-    c->nlp.hess_values = cb_hess_values;
+    c->nlp.bounds = outer_bounds;
+    c->nlp.eval_f = outer_f;
+    c->nlp.eval_grad_f = outer_grad_f;
+    c->nlp.eval_g = outer_g;
+    c->nlp.jac_structure = outer_jac_structure;
+    c->nlp.jac_values = outer_jac_values;
+    c->nlp.hess_structure = outer_hess_structure;
+    c->nlp.hess_values = outer_hess_values;
+    if (reparametrize(c) != 0) {
+        myo_colloc_free(c);
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for a %d-interval transcription", N);
+    }
     *out = c;
     return MYO_OK;
 }
@@ -524,6 +863,19 @@ void myo_colloc_free(struct myo_colloc *c)
     free(c->half);
     free(c->demand_node);
     free(c->demand_mid);
+    free(c->tmap);
+    free(c->x_off);
+    free(c->keep);
+    free(c->jac_pull);
+    free(c->hess_pull);
+    free(c->jac_row);
+    free(c->jac_col);
+    free(c->hess_row);
+    free(c->hess_col);
+    free(c->xb);
+    free(c->gb);
+    free(c->vb);
+    free(c->lb);
     free(c);
 }
 
@@ -532,24 +884,30 @@ const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *c)
     return &c->nlp;
 }
 
-void myo_colloc_pack(const struct myo_colloc *c, const struct myo_traj *traj, double *x)
+void myo_colloc_pack(const struct myo_colloc *c, const struct myo_traj *traj, double *y)
 {
-    int n = c->n;
+    int n = c->n, N = c->intervals;
     if (c->shortfall)
-        myo_colloc_fill_shortfall(c, x, traj);
-    for (int k = 0; k <= c->intervals; k++) {
+        myo_colloc_fill_shortfall(c, y, traj);
+    for (int k = 0; k <= N; k++) {
         for (int i = 0; i < n; i++) {
-            x[ima(c, k, i)] = traj->ma[k * n + i];
-            x[imf(c, k, i)] = traj->mf[k * n + i];
-            if (k < c->intervals)
-                x[is(c, k, i)] = traj->drive[k * n + i] / c->ld[i];
+            double ma = traj->ma[k * n + i], mf = traj->mf[k * n + i];
+            y[ima(c, k, i)] = ma;
+            /* sigma1 = Mr - s at node k (the room left under eq. 7's recruit-all branch) */
+            y[imf(c, k, i)] = k == 0 ? mf : 1.0 - ma - mf - traj->drive[(k - 1) * n + i] / c->ld[i];
+            /* sigma2 = s + rho Ma at the end of interval k (the room above the relax branch) */
+            if (k < N)
+                y[is(c, k, i)] =
+                    traj->drive[k * n + i] / c->ld[i] + c->rho[i] * traj->ma[(k + 1) * n + i];
         }
     }
 }
 
-void myo_colloc_unpack(const struct myo_colloc *c, const double *x, struct myo_traj *traj)
+void myo_colloc_unpack(const struct myo_colloc *c, const double *y, struct myo_traj *traj)
 {
     int n = c->n;
+    double *x = c->xb;
+    to_x(c, y, x);
     for (int k = 0; k <= c->intervals; k++) {
         for (int i = 0; i < n; i++) {
             traj->ma[k * n + i] = x[ima(c, k, i)];

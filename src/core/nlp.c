@@ -210,10 +210,11 @@ enum myo_status myo_nlp_solve(const struct myo_nlp *nlp, const struct myo_nlp_se
     AddIpoptNumOption(ip, "tol", settings->tolerance);
     AddIpoptIntOption(ip, "max_iter", settings->max_iterations);
     AddIpoptNumOption(ip, "obj_scaling_factor", settings->obj_scaling);
-    /* measured on the paper scenario (docs/performance.md): the monotone barrier needs the
-     * fewest iterations here; SCOTCH ordering and MUMPS without scaling or its 1000 % memory
-     * reserve make each factorization 3-4x cheaper */
-    set_str(ip, "mu_strategy", "monotone");
+    /* measured on the paper scenario (docs/performance.md): with the path rows as bounds
+     * (collocation.c) the adaptive barrier needs the fewest iterations (fatigue, 20 s: 159
+     * against 286 for monotone at 300 intervals, 344 against 540 at 1000); SCOTCH ordering and
+     * MUMPS without scaling or its 1000 % memory reserve make each factorization 3-4x cheaper */
+    set_str(ip, "mu_strategy", "adaptive");
     set_str(ip, "linear_solver", "mumps");
     AddIpoptIntOption(ip, "mumps_mem_percent", 10);
     AddIpoptIntOption(ip, "mumps_scaling", 0);
