@@ -1,7 +1,10 @@
 /* tests/unit/test_collocation.c — the exact hold transcription: its first and second
  * derivatives against central finite differences, and its dynamics rows against the closed-form
  * solution of eqs. (4)-(6) integrated independently (fine RK4). */
+#include <math.h>
 #include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "check.h"
@@ -111,6 +114,62 @@ static void check_static(void)
     myo_traj_deinit(&t);
 }
 
+/* The solver's variables (the reparametrization) carry a trajectory exactly: pack then unpack
+ * gives it back, and at a static-strategy point the bounds sigma >= 0 are the path constraints
+ * -rho Ma_k+1 <= s_k <= Mr_k+1 evaluated directly. */
+static void check_pack_roundtrip(void)
+{
+    struct myo_problem p;
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 40, 20);
+    p.muscles[2].recruitment.order = MYO_RECRUIT_NORMAL;
+    struct myo_traj t, back;
+    CHECK(myo_traj_init(&t, 3, 40, NULL) == MYO_OK);
+    CHECK(myo_traj_init(&back, 3, 40, NULL) == MYO_OK);
+    myo_traj_uniform_grid(&t, p.horizon_s);
+    myo_traj_uniform_grid(&back, p.horizon_s);
+    double endurance;
+    myo_static_strategy(&p, &t, &endurance);
+    struct myo_colloc *c = NULL;
+    CHECK(myo_colloc_new(&p, &t, 0.0, &c, NULL) == MYO_OK);
+    const struct myo_nlp *nlp = myo_colloc_nlp(c);
+    /* the path rows are bounds now: 2n rows per interval fewer than 4n + 2 */
+    CHECK(nlp->m == 40 * (2 * 3 + 2) + 1);
+    double *y = malloc(sizeof(double) * nlp->n), *yl = malloc(sizeof(double) * nlp->n),
+           *yu = malloc(sizeof(double) * nlp->n), *gl = malloc(sizeof(double) * nlp->m),
+           *gu = malloc(sizeof(double) * nlp->m);
+    myo_colloc_pack(c, &t, y);
+    myo_colloc_unpack(c, y, &back);
+    double worst = 0.0;
+    for (int j = 0; j < 41 * 3; j++) {
+        worst = fmax(worst, fabs(back.ma[j] - t.ma[j]));
+        worst = fmax(worst, fabs(back.mf[j] - t.mf[j]));
+    }
+    for (int j = 0; j < 40 * 3; j++)
+        worst = fmax(worst, fabs(back.drive[j] - t.drive[j]) / 60.0);
+    CHECK(worst < 1e-14);
+    CHECK(nlp->bounds(nlp->self, yl, yu, gl, gu) == 0);
+    int violated_y = 0, violated_x = 0;
+    for (int k = 0; k < 40; k++) {
+        for (int i = 0; i < 3; i++) {
+            double s = t.drive[k * 3 + i] / 60.0, rho = p.muscles[i].fatigue.lr / 60.0;
+            double ma = t.ma[(k + 1) * 3 + i], mr = 1.0 - ma - t.mf[(k + 1) * 3 + i];
+            bool ok_x = s >= -rho * ma - 1e-12 && s <= mr + 1e-12;
+            double sig1 = y[(k + 1) * 9 + 2 * i + 1], sig2 = y[k * 9 + 6 + i];
+            bool ok_y =
+                sig1 >= yl[(k + 1) * 9 + 2 * i + 1] - 1e-12 && sig2 >= yl[k * 9 + 6 + i] - 1e-12;
+            violated_x += !ok_x;
+            violated_y += !ok_y;
+            CHECK(ok_x == ok_y);
+        }
+    }
+    printf("pack round trip: max error %.1e; path constraints violated %d (x) %d (y)\n", worst,
+           violated_x, violated_y);
+    free(y), free(yl), free(yu), free(gl), free(gu);
+    myo_colloc_free(c);
+    myo_traj_deinit(&t);
+    myo_traj_deinit(&back);
+}
+
 int main(void)
 {
     struct myo_problem p;
@@ -130,5 +189,6 @@ int main(void)
     check_derivatives(&p, true);
     check_hold_map();
     check_static();
+    check_pack_roundtrip();
     CHECK_DONE();
 }
