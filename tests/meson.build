@@ -62,7 +62,7 @@ test('robust', test_robust, suite : 'robustness', timeout : 600, is_parallel : f
 
 # the daemon (src/service): its modules without processes or HTTP (unit), then the HTTP suite:
 # each group starts its own daemons on 127.0.0.1 port 0; not in parallel (they time solves)
-if microhttpd_dep.found()
+if microhttpd_dep.found() and gnutls_dep.found()
   test_service = executable('test_service', 'unit/test_service.c', dependencies : [service_dep],
     include_directories : inc)
   test('service', test_service, suite : 'unit', timeout : 120)

@@ -29,7 +29,9 @@
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <stdint.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/socket.h>
 
 #include "log.h"
@@ -59,6 +61,9 @@ struct myo_http {
     atomic_bool draining;
     atomic_long by_code[MYO_HTTP_CODES];
     atomic_long connections_open, connections_total, streams_open;
+    struct myo_clients *clients; /* access control: per-client rate and streams */
+    char *tls_cert, *tls_key;
+    bool loopback;
 };
 
 enum route {
@@ -84,11 +89,19 @@ struct req {
     bool responded;
     char *body;
     size_t body_len, body_cap;
+    /* access control (issue #4) */
+    char owner[MYO_OWNER_LEN + 1];  /* hex SHA-256 of the bearer token; "" without auth */
+    char client[MYO_OWNER_LEN + 8]; /* rate and stream key: the owner, or the address */
+    int deny;                       /* 0, or 401 / 429: the answer, decided on the headers */
+    bool bad_token;                 /* 401: a token was given but is not known */
+    int retry_after;                /* 429 */
+    bool stream_slot;               /* holds one of the client's stream slots */
 };
 
 struct stream {
     struct myo_http *h;
     struct myo_job *job;
+    char client[MYO_OWNER_LEN + 8]; /* whose stream slot it holds */
     bool sse;
     bool solve; /* POST /v1/solve: a client leaving before the end cancels the job */
     bool final_sent, done;
@@ -264,6 +277,10 @@ static const char *reason_phrase(int status)
     switch (status) {
     case 400:
         return "Bad Request";
+    case 401:
+        return "Unauthorized";
+    case 429:
+        return "Too Many Requests";
     case 404:
         return "Not Found";
     case 405:
@@ -429,11 +446,13 @@ static void stream_free(void *cls)
     }
     myo_blob_unref(s->body);
     myo_jobs_unref(s->h->jobs, s->job);
+    myo_clients_stream_close(s->h->clients, s->client);
     atomic_fetch_sub(&s->h->streams_open, 1);
     free(s);
 }
 
-/* Starts streaming job's events after `after` (takes the job reference). */
+/* Starts streaming job's events after `after` (takes the job reference and the client's
+ * stream slot, r->stream_slot, which the caller must hold). */
 static enum MHD_Result start_stream(struct MHD_Connection *c, struct req *r, struct myo_http *h,
                                     struct myo_job *job, bool sse, bool solve, uint64_t after,
                                     int status, const char *location)
@@ -443,6 +462,8 @@ static enum MHD_Result start_stream(struct MHD_Connection *c, struct req *r, str
         myo_jobs_unref(h->jobs, job);
         return problem(c, r, 500, "out of memory", NULL, 0, NULL);
     }
+    snprintf(s->client, sizeof s->client, "%s", r->client);
+    r->stream_slot = false; /* the stream's now: released by stream_free */
     s->h = h;
     s->job = job;
     s->sse = sse;
@@ -461,6 +482,98 @@ static enum MHD_Result start_stream(struct MHD_Connection *c, struct req *r, str
     if (location != NULL)
         MHD_add_response_header(resp, "Location", location);
     return queue(c, r, status, resp);
+}
+
+/* ---- access control (issue #4) ---- */
+
+/* 401 with the challenge of RFC 6750; error="invalid_token" when a token was given. */
+static enum MHD_Result unauthorized(struct MHD_Connection *c, struct req *r)
+{
+    const char *detail = r->bad_token ? "the bearer token is not valid"
+                                      : "this endpoint needs an Authorization: Bearer token";
+    char *doc = myo_codec_encode_problem(401, reason_phrase(401), detail, NULL);
+    struct MHD_Response *resp = heap_response(doc, doc != NULL ? strlen(doc) : 0, CT_PROBLEM);
+    if (resp == NULL)
+        return MHD_NO;
+    MHD_add_response_header(resp, "WWW-Authenticate",
+                            r->bad_token ? "Bearer realm=\"myoshare\", error=\"invalid_token\""
+                                         : "Bearer realm=\"myoshare\"");
+    return queue(c, r, 401, resp);
+}
+
+/* Decides, on the headers, whether the request may go on: r->deny is 0, 401 or 429. Sets the
+ * owner and the client key. /livez is open to all and counts against nothing. */
+static void authorize(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    r->owner[0] = '\0';
+    snprintf(r->client, sizeof r->client, "ip:%s", r->remote);
+    if (r->route == ROUTE_LIVEZ)
+        return;
+    if (h->cfg.auth != NULL) {
+        const char *a = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Authorization");
+        bool bearer = a != NULL && strncasecmp(a, "Bearer ", 7) == 0;
+        if (!bearer) {
+            r->deny = 401;
+            return;
+        }
+        const char *tok = a + 7;
+        while (*tok == ' ')
+            tok++;
+        size_t n = strlen(tok);
+        while (n > 0 && tok[n - 1] == ' ')
+            n--;
+        if (n == 0 || !myo_auth_check(h->cfg.auth, tok, n, r->owner)) {
+            r->owner[0] = '\0';
+            r->deny = 401;
+            r->bad_token = n > 0;
+            return;
+        }
+        snprintf(r->client, sizeof r->client, "%s", r->owner);
+    }
+    if (!myo_clients_take(h->clients, r->client, myo_log_mono_s(), &r->retry_after))
+        r->deny = 429;
+}
+
+/* The answer to a denied request (r->deny != 0). */
+static enum MHD_Result deny(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    if (r->deny == 401)
+        return unauthorized(c, r);
+    char detail[160];
+    snprintf(detail, sizeof detail,
+             "too many requests: this server allows %g a second from one client (burst %g); "
+             "retry later",
+             h->cfg.clients.rate, h->cfg.clients.burst);
+    return problem(c, r, 429, detail, NULL, r->retry_after, NULL);
+}
+
+/* Takes one of the client's stream slots; false (with the 429 queued) when it has none. */
+static bool take_stream_slot(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                             enum MHD_Result *rc)
+{
+    if (myo_clients_stream_open(h->clients, r->client)) {
+        r->stream_slot = true;
+        return true;
+    }
+    struct myo_error_list errors;
+    memset(&errors, 0, sizeof errors);
+    myo_error_list_add(&errors, MYO_E_LIMIT, "",
+                       "this client has %d event streams open already, the most allowed",
+                       h->cfg.clients.max_streams);
+    *rc = problem(c, r, 429, "too many open event streams: close one first", &errors, 1, NULL);
+    return false;
+}
+
+/* The job of the path if it exists and is the client's own; another client's job is not
+ * found, exactly like a job that does not exist (404, not 403: ids cannot be probed). */
+static struct myo_job *find_own_job(struct myo_http *h, struct req *r)
+{
+    struct myo_job *job = myo_jobs_find(h->jobs, r->id);
+    if (job != NULL && strcmp(myo_job_owner(job), r->owner) != 0) {
+        myo_jobs_unref(h->jobs, job);
+        return NULL;
+    }
+    return job;
 }
 
 /* ---- handlers ---- */
@@ -530,7 +643,7 @@ static enum MHD_Result not_found_job(struct MHD_Connection *c, struct req *r)
 static enum MHD_Result on_job(struct MHD_Connection *c, struct req *r, struct myo_http *h,
                               const char *method)
 {
-    struct myo_job *job = myo_jobs_find(h->jobs, r->id);
+    struct myo_job *job = find_own_job(h, r);
     if (job == NULL)
         return not_found_job(c, r);
     int status = 200;
@@ -572,7 +685,7 @@ static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct
     if (qa == NULL && le != NULL && !parse_u64(le, &after))
         return problem1(c, r, 400, MYO_E_INVALID, "", "the Last-Event-ID header is invalid",
                         "Last-Event-ID must be a non-negative integer (a sequence number)");
-    struct myo_job *job = myo_jobs_find(h->jobs, r->id);
+    struct myo_job *job = find_own_job(h, r);
     if (job == NULL)
         return not_found_job(c, r);
     bool sse = wants_sse(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Accept"));
@@ -594,6 +707,11 @@ static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct
             MHD_add_response_header(resp, "Content-Type", sse ? CT_SSE : CT_NDJSON);
         return queue(c, r, status, resp);
     }
+    enum MHD_Result rc;
+    if (!take_stream_slot(c, r, h, &rc)) {
+        myo_jobs_unref(h->jobs, job);
+        return rc;
+    }
     return start_stream(c, r, h, job, sse, false, after, 200, NULL);
 }
 
@@ -601,6 +719,8 @@ static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct
  * false means: go on and read the body. */
 static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struct myo_http *h)
 {
+    if (r->deny != 0)
+        return deny(c, r, h);
     const char *te = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Transfer-Encoding");
     if (te != NULL) {
         if (streq_ci(te, "chunked"))
@@ -654,7 +774,10 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
         rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
         goto done;
     }
-    enum myo_status st = myo_codec_decode_request(r->body, r->body_len, NULL, pb, errors);
+    if (r->route == ROUTE_SOLVE && !take_stream_slot(c, r, h, &rc))
+        goto done;
+    /* the per-job limits (--max-muscles ...) are checked by the decoder: 422 with a pointer */
+    enum myo_status st = myo_codec_decode_request(r->body, r->body_len, &h->cfg.limits, pb, errors);
     free(r->body);
     r->body = NULL;
     if (st == MYO_E_PARSE) {
@@ -679,7 +802,7 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     }
     struct myo_job *job = NULL;
     enum myo_submit sr =
-        myo_jobs_submit(h->jobs, canon, strlen(canon), pb->solver.time_limit_s, &job);
+        myo_jobs_submit(h->jobs, canon, strlen(canon), pb->solver.time_limit_s, r->owner, &job);
     free(canon);
     if (sr == MYO_SUBMIT_FULL) {
         struct myo_jobs_stats js;
@@ -734,6 +857,8 @@ done:
 static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct myo_http *h,
                                 const char *method)
 {
+    if (r->deny != 0)
+        return deny(c, r, h);
     if (r->route == ROUTE_NONE)
         return problem(c, r, 404, "no such resource", NULL, 0, NULL);
     if (!method_allowed(r->route, method))
@@ -773,6 +898,7 @@ static enum MHD_Result begin(struct MHD_Connection *c, struct req *r, struct myo
                              const char *url, const char *method)
 {
     r->route = parse_route(url, r->id);
+    authorize(c, r, h);
     if (is_upload(r))
         return begin_post(c, r, h);
     const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
@@ -865,6 +991,8 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
         myo_log_str(&l, "terminated", why);
     }
     myo_log_end(&l);
+    if (r->stream_slot)
+        myo_clients_stream_close(h->clients, r->client);
     free(r->body);
     free(r);
 }
@@ -931,6 +1059,65 @@ static enum myo_status resolve(const char *listen, struct sockaddr_storage *ss, 
     return MYO_OK;
 }
 
+/* ---- access control at start (issue #4) ---- */
+
+static bool is_loopback(const struct sockaddr_storage *ss)
+{
+    if (ss->ss_family == AF_INET) {
+        const struct sockaddr_in *a = (const struct sockaddr_in *)(const void *)ss;
+        return (ntohl(a->sin_addr.s_addr) >> 24) == 127;
+    }
+    if (ss->ss_family == AF_INET6) {
+        const struct sockaddr_in6 *a = (const struct sockaddr_in6 *)(const void *)ss;
+        if (IN6_IS_ADDR_LOOPBACK(&a->sin6_addr))
+            return true;
+        return IN6_IS_ADDR_V4MAPPED(&a->sin6_addr) && a->sin6_addr.s6_addr[12] == 127;
+    }
+    return false;
+}
+
+static void free_http(struct myo_http *h)
+{
+    myo_clients_free(h->clients);
+    free(h->tls_cert);
+    if (h->tls_key != NULL) {
+        memset(h->tls_key, 0, strlen(h->tls_key));
+        free(h->tls_key);
+    }
+    free(h->presets);
+    free(h);
+}
+
+/* The loopback rule, the client table and the TLS material. */
+static enum myo_status access_setup(struct myo_http *h, const struct myo_http_config *cfg,
+                                    const struct sockaddr_storage *ss, struct myo_error *err)
+{
+    h->loopback = is_loopback(ss);
+    if (cfg->auth == NULL && !h->loopback && !cfg->allow_public)
+        return myo_error_set(err, MYO_E_INVALID, "",
+                             "refusing to listen on %s without authentication: give "
+                             "--auth-tokens FILE, listen on a loopback address, or pass "
+                             "--insecure-no-auth",
+                             cfg->listen);
+    if ((cfg->tls_cert == NULL) != (cfg->tls_key == NULL))
+        return myo_error_set(err, MYO_E_INVALID, "", "TLS needs both a certificate and a key");
+    if (cfg->tls_cert != NULL) {
+        h->tls_cert = strdup(cfg->tls_cert);
+        h->tls_key = strdup(cfg->tls_key);
+        if (h->tls_cert == NULL || h->tls_key == NULL)
+            return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    }
+    h->cfg.tls_cert = h->tls_cert;
+    h->cfg.tls_key = h->tls_key;
+    if (h->cfg.max_header_bytes == 0)
+        h->cfg.max_header_bytes = (size_t)32 << 10;
+    if (h->cfg.limits.max_muscles == 0) /* a config that did not say: the library's defaults */
+        myo_limits_default(&h->cfg.limits);
+    if (myo_clients_new(&cfg->clients, &h->clients) != MYO_OK)
+        return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    return MYO_OK;
+}
+
 enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_jobs *jobs,
                                struct myo_pool *pool, struct myo_http **out, struct myo_error *err)
 {
@@ -959,15 +1146,27 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
     struct sockaddr_storage ss;
     socklen_t sl = 0;
     enum myo_status st = resolve(cfg->listen, &ss, &sl, err);
+    if (st == MYO_OK)
+        st = access_setup(h, cfg, &ss, err);
     if (st != MYO_OK) {
-        free(h->presets);
-        free(h);
+        free_http(h);
         return st;
     }
     unsigned flags = MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD |
                      MHD_USE_POLL | MHD_USE_ERROR_LOG;
     if (ss.ss_family == AF_INET6)
         flags |= MHD_USE_IPv6;
+    /* TLS and the header memory limit, issue #4 */
+    struct MHD_OptionItem extra[4];
+    int ne = 0;
+    extra[ne++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
+                                          (intptr_t)h->cfg.max_header_bytes, NULL};
+    if (h->tls_cert != NULL) {
+        flags |= MHD_USE_TLS;
+        extra[ne++] = (struct MHD_OptionItem){MHD_OPTION_HTTPS_MEM_CERT, 0, h->tls_cert};
+        extra[ne++] = (struct MHD_OptionItem){MHD_OPTION_HTTPS_MEM_KEY, 0, h->tls_key};
+    }
+    extra[ne] = (struct MHD_OptionItem){MHD_OPTION_END, 0, NULL};
     h->daemon = MHD_start_daemon(
         flags, 0, NULL, NULL, on_access, h, MHD_OPTION_EXTERNAL_LOGGER, on_mhd_log, h,
         MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&ss, MHD_OPTION_CONNECTION_TIMEOUT,
@@ -975,12 +1174,15 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
         MHD_OPTION_PER_IP_CONNECTION_LIMIT, cfg->max_per_ip, MHD_OPTION_NOTIFY_COMPLETED,
         on_completed, h, MHD_OPTION_NOTIFY_CONNECTION, on_connection, h,
         MHD_OPTION_THREAD_STACK_SIZE, THREAD_STACK, MHD_OPTION_LISTEN_BACKLOG_SIZE, 256u,
-        MHD_OPTION_END);
+        MHD_OPTION_ARRAY, extra, MHD_OPTION_END);
     if (h->daemon == NULL) {
-        free(h->presets);
-        free(h);
+        free_http(h);
         return myo_error_set(err, MYO_E_INTERNAL, "",
-                             "cannot listen on %s (in use, or not a local address?)", cfg->listen);
+                             h->cfg.tls_cert != NULL
+                                 ? "cannot listen on %s (in use, not a local address, or a TLS "
+                                   "certificate and key that do not load or match?)"
+                                 : "cannot listen on %s (in use, or not a local address?)",
+                             cfg->listen);
     }
     const union MHD_DaemonInfo *di = MHD_get_daemon_info(h->daemon, MHD_DAEMON_INFO_BIND_PORT);
     h->port = di != NULL ? di->port : 0;
@@ -991,6 +1193,11 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
 int myo_http_port(const struct myo_http *h)
 {
     return h->port;
+}
+
+bool myo_http_loopback(const struct myo_http *h)
+{
+    return h->loopback;
 }
 
 void myo_http_set_draining(struct myo_http *h)
@@ -1008,6 +1215,5 @@ void myo_http_stop(struct myo_http *h)
     if (h == NULL)
         return;
     MHD_stop_daemon(h->daemon);
-    free(h->presets);
-    free(h);
+    free_http(h);
 }

@@ -10,7 +10,9 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "auth.h"
 #include "jobs.h"
+#include "myoshare/problem.h"
 #include "myoshare/status.h"
 #include "pool.h"
 
@@ -23,6 +25,13 @@ struct myo_http_config {
     double job_time_limit_s;       /* a request's solver.time_limit_s is capped to this */
     double heartbeat_s;            /* an idle stream gets a heartbeat this often */
     const char *version;
+    /* ---- access control and limits against abuse (issue #4; docs/security.md) ---- */
+    struct myo_auth *auth;             /* bearer tokens (borrowed); NULL: none, loopback only */
+    bool allow_public;                 /* without auth, a non-loopback address is still allowed */
+    const char *tls_cert, *tls_key;    /* PEM text (copied at start), both or neither */
+    size_t max_header_bytes;           /* memory per connection for the request head; 0: 32 KiB */
+    struct myo_clients_config clients; /* per client: request rate and open streams */
+    struct myo_limits limits;          /* per job: muscles, intervals, horizon, time limit */
 };
 
 struct myo_http;
@@ -32,6 +41,8 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
                                struct myo_pool *pool, struct myo_http **out, struct myo_error *err);
 /** The bound port (the real one when 0 was asked for). */
 int myo_http_port(const struct myo_http *http);
+/** Whether the bound address is a loopback one (127.0.0.0/8, ::1). */
+bool myo_http_loopback(const struct myo_http *http);
 /** From now on /readyz is 503 and submissions are refused with 503. */
 void myo_http_set_draining(struct myo_http *http);
 /** Event streams open now. */

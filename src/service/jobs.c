@@ -97,6 +97,7 @@ struct slot {
 
 struct myo_job {
     char id[MYO_JOB_ID_LEN + 1];
+    char owner[MYO_JOB_OWNER_MAX + 1]; /* access control: who submitted it */
     int refs;
     bool in_table;
     enum myo_job_status status;
@@ -393,7 +394,7 @@ static void append_final(struct myo_job *job, double t)
 /* ---- lifecycle ---- */
 
 enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size_t len,
-                                double time_limit_s, struct myo_job **out)
+                                double time_limit_s, const char *owner, struct myo_job **out)
 {
     struct myo_job *job = calloc(1, sizeof *job);
     struct myo_blob *req = myo_blob_new(request, len);
@@ -412,6 +413,7 @@ enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size
         return MYO_SUBMIT_NOMEM;
     }
     job->request = req;
+    snprintf(job->owner, sizeof job->owner, "%s", owner != NULL ? owner : "");
     job->time_limit_s = time_limit_s;
     job->status = MYO_JOB_QUEUED;
     job->stride = 1;
@@ -486,6 +488,11 @@ void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job)
 const char *myo_job_id(const struct myo_job *job)
 {
     return job->id;
+}
+
+const char *myo_job_owner(const struct myo_job *job)
+{
+    return job->owner;
 }
 
 /* Removes a job from the hash (lock held); the caller drops the table's reference. */

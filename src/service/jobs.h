@@ -99,15 +99,21 @@ void myo_jobs_set_notify(struct myo_jobs *jobs, void (*fn)(void *user), void *us
 enum myo_submit { MYO_SUBMIT_OK = 0, MYO_SUBMIT_FULL, MYO_SUBMIT_DRAINING, MYO_SUBMIT_NOMEM };
 
 /** Queues a job for request (copied: the canonical request JSON a worker will decode) with
- *  the time limit it will run under. On MYO_SUBMIT_OK *out is a new reference. */
+ *  the time limit it will run under, owned by owner (copied, at most MYO_JOB_OWNER_MAX
+ *  characters: the hex SHA-256 of the client's token, "" without authentication; NULL is "").
+ *  On MYO_SUBMIT_OK *out is a new reference. */
 enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size_t len,
-                                double time_limit_s, struct myo_job **out);
+                                double time_limit_s, const char *owner, struct myo_job **out);
 
 /** The job with this id, as a new reference, or NULL. */
 struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id);
 void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job);
 /** The job's id: immutable, valid while the reference is held. */
 const char *myo_job_id(const struct myo_job *job);
+/* access control (issue #4): who may see a job */
+#define MYO_JOB_OWNER_MAX 64
+/** The job's owner as given to myo_jobs_submit() ("" for none): immutable, like the id. */
+const char *myo_job_owner(const struct myo_job *job);
 
 enum myo_cancel {
     MYO_CANCEL_DONE = 0,  /* it was queued: cancelled now */

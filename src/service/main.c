@@ -7,7 +7,8 @@
  * waits in sigwait(). SIGTERM or SIGINT drains: /readyz turns 503, submissions are refused with
  * 503, queued jobs fail (reason shutdown), running jobs get --grace-s to finish (then their
  * workers are killed and the jobs fail), open streams get their final event and end, and the
- * process exits 0. SIGHUP is logged and ignored. Only main() decides the exit status.
+ * process exits 0. SIGHUP reloads the --auth-tokens file (a bad file keeps the old set). Only
+ * main() decides the exit status.
  */
 #include <errno.h>
 #include <limits.h>
@@ -52,6 +53,14 @@ struct options {
     long worker_nice;
     enum myo_log_level log_level;
     const char *log_level_name;
+    /* access control and limits (issue #4) */
+    const char *auth_tokens;
+    bool insecure_no_auth;
+    const char *tls_cert, *tls_key;
+    long max_header_bytes;
+    double rate_limit, rate_burst;
+    long max_streams;
+    struct myo_limits limits;
 };
 
 static const char usage[] =
@@ -82,10 +91,29 @@ static const char usage[] =
     "1000)\n"
     "  --worker-nice N             nice value of the worker processes, 0-19 (default 0)\n"
     "  --log-level LEVEL           debug, info, warn or error (default info)\n"
+    "\n"
+    "access control and limits against abuse (docs/security.md):\n"
+    "  --auth-tokens FILE          bearer tokens, one a line (or sha256:HEX); every endpoint\n"
+    "                              but /livez then needs one; reloaded on SIGHUP. Without it\n"
+    "                              the daemon listens on loopback addresses only\n"
+    "  --insecure-no-auth          allow a non-loopback --listen without --auth-tokens\n"
+    "  --tls-cert FILE             serve HTTPS with this PEM certificate (chain) ...\n"
+    "  --tls-key FILE              ... and this PEM private key\n"
+    "  --max-header-bytes N        memory for a request's line and headers (default 32768);\n"
+    "                              beyond, 431\n"
+    "  --rate-limit R              requests a second per client (token, or address without\n"
+    "                              auth; default 20; 0: none); beyond, 429 with Retry-After\n"
+    "  --rate-burst N              requests at once after an idle spell (default 40)\n"
+    "  --max-streams-per-client N  open event streams per client (default 8; 0: none)\n"
+    "  --max-muscles N             muscles per job, 1-64 (default 64); beyond, 422\n"
+    "  --max-intervals N           discretization.intervals per job (default 20000)\n"
+    "  --max-horizon-s S           horizon_s per job (default 3600)\n"
+    "  --max-time-limit-s S        solver.time_limit_s a job may ask for (default 600);\n"
+    "                              beyond, 422 (--job-time-limit-s caps what is accepted)\n"
     "  -h, --help                  this help\n"
     "  --version                   print the version\n"
     "\n"
-    "signals: SIGTERM or SIGINT drains and exits 0; SIGHUP is ignored.\n"
+    "signals: SIGTERM or SIGINT drains and exits 0; SIGHUP reloads --auth-tokens.\n"
     "exit status: 0 after a drain, 1 when the daemon cannot start, 2 for a usage error.\n";
 
 static int usage_error(const char *what, const char *arg)
@@ -121,6 +149,92 @@ static bool parse_double(const char *s, double lo, double hi, double *out)
     return true;
 }
 
+/* The options of issue #4 (access control, limits). */
+static bool parse_access_option(const char *name, const char *value, struct options *o)
+{
+    long v = 0;
+    bool ok = true;
+    if (strcmp(name, "--auth-tokens") == 0)
+        o->auth_tokens = value;
+    else if (strcmp(name, "--tls-cert") == 0)
+        o->tls_cert = value;
+    else if (strcmp(name, "--tls-key") == 0)
+        o->tls_key = value;
+    else if (strcmp(name, "--max-header-bytes") == 0)
+        ok = parse_long(value, 1024, 1 << 24, &o->max_header_bytes);
+    else if (strcmp(name, "--rate-limit") == 0)
+        ok = parse_double(value, 0, 1e6, &o->rate_limit);
+    else if (strcmp(name, "--rate-burst") == 0)
+        ok = parse_double(value, 1, 1e6, &o->rate_burst);
+    else if (strcmp(name, "--max-streams-per-client") == 0)
+        ok = parse_long(value, 0, 100000, &o->max_streams);
+    else if (strcmp(name, "--max-muscles") == 0) {
+        ok = parse_long(value, 1, MYO_MUSCLES_MAX, &v);
+        o->limits.max_muscles = (int)v;
+    } else if (strcmp(name, "--max-intervals") == 0) {
+        ok = parse_long(value, 2, 10000000, &v);
+        o->limits.max_intervals = (int)v;
+    } else if (strcmp(name, "--max-horizon-s") == 0)
+        ok = parse_double(value, 0.001, 1e7, &o->limits.max_horizon_s);
+    else if (strcmp(name, "--max-time-limit-s") == 0)
+        ok = parse_double(value, 0.001, 86400, &o->limits.max_time_limit_s);
+    return ok;
+}
+
+/* A whole (small) file as a NUL-terminated string: TLS certificate and key. */
+static char *read_small_file(const char *path, struct myo_error *err)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        myo_error_set(err, MYO_E_INVALID, "", "cannot read %s: %s", path, strerror(errno));
+        return NULL;
+    }
+    size_t cap = 1 << 20, len = 0;
+    char *buf = malloc(cap + 1);
+    if (buf != NULL)
+        len = fread(buf, 1, cap + 1, f);
+    bool bad = ferror(f) != 0;
+    fclose(f);
+    if (buf == NULL || bad || len > cap || len == 0) {
+        myo_error_set(err, MYO_E_INVALID, "", "cannot read %s: %s", path,
+                      buf == NULL ? "out of memory"
+                      : bad       ? "read error"
+                      : len == 0  ? "empty file"
+                                  : "larger than 1 MiB");
+        free(buf);
+        return NULL;
+    }
+    buf[len] = '\0';
+    if (strstr(buf, "-----BEGIN ") == NULL) {
+        myo_error_set(err, MYO_E_INVALID, "", "%s is not a PEM file (no -----BEGIN line)", path);
+        free(buf);
+        return NULL;
+    }
+    return buf;
+}
+
+static void reload_tokens(struct myo_auth *auth, const char *path)
+{
+    if (auth == NULL) {
+        myo_log(MYO_LOG_INFO, "SIGHUP ignored (no --auth-tokens to reload)");
+        return;
+    }
+    struct myo_error err;
+    myo_error_clear(&err);
+    int count = 0;
+    struct myo_log_line l;
+    if (myo_auth_reload(auth, &count, &err) == MYO_OK) {
+        myo_log_begin(&l, MYO_LOG_INFO, "auth tokens reloaded");
+        myo_log_str(&l, "path", path);
+        myo_log_int(&l, "tokens", count);
+    } else {
+        myo_log_begin(&l, MYO_LOG_ERROR, "auth tokens not reloaded: the previous set stays");
+        myo_log_str(&l, "error", err.message);
+        myo_log_int(&l, "tokens", myo_auth_count(auth));
+    }
+    myo_log_end(&l);
+}
+
 /* Parses argv into o; returns -1 to go on, or an exit status. */
 static int parse_options(int argc, char **argv, struct options *o)
 {
@@ -143,6 +257,10 @@ static int parse_options(int argc, char **argv, struct options *o)
             printf("myoshared %s\n", MYO_VERSION);
             return EXIT_OK;
         }
+        if (strcmp(name, "--insecure-no-auth") == 0 && value == NULL) {
+            o->insecure_no_auth = true;
+            continue;
+        }
         static const char *const takes_value[] = {"--listen",
                                                   "--port-file",
                                                   "--workers",
@@ -159,6 +277,17 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--max-events",
                                                   "--worker-nice",
                                                   "--log-level",
+                                                  "--auth-tokens",
+                                                  "--tls-cert",
+                                                  "--tls-key",
+                                                  "--max-header-bytes",
+                                                  "--rate-limit",
+                                                  "--rate-burst",
+                                                  "--max-streams-per-client",
+                                                  "--max-muscles",
+                                                  "--max-intervals",
+                                                  "--max-horizon-s",
+                                                  "--max-time-limit-s",
                                                   NULL};
         bool known = false;
         for (int k = 0; takes_value[k] != NULL; k++)
@@ -204,7 +333,8 @@ static int parse_options(int argc, char **argv, struct options *o)
         else if (strcmp(name, "--log-level") == 0) {
             ok = myo_log_parse_level(value, &o->log_level);
             o->log_level_name = value;
-        }
+        } else
+            ok = parse_access_option(name, value, o);
         if (!ok) {
             char what[96];
             snprintf(what, sizeof what, "invalid value for %s:", name);
@@ -282,7 +412,12 @@ int main(int argc, char **argv)
         .worker_nice = 0,
         .log_level = MYO_LOG_INFO,
         .log_level_name = "info",
+        .max_header_bytes = 32768,
+        .rate_limit = 20,
+        .rate_burst = 40,
+        .max_streams = 8,
     };
+    myo_limits_default(&o.limits);
     int rc = parse_options(argc, argv, &o);
     if (rc >= 0)
         return rc;
@@ -313,9 +448,24 @@ int main(int argc, char **argv)
     struct myo_jobs *jobs = NULL;
     struct myo_pool *pool = NULL;
     struct myo_http *http = NULL;
+    struct myo_auth *auth = NULL;
+    char *tls_cert = NULL, *tls_key = NULL;
     struct myo_error err;
     myo_error_clear(&err);
     rc = EXIT_FAIL;
+    if (o.auth_tokens != NULL && myo_auth_new(o.auth_tokens, &auth, &err) != MYO_OK) {
+        log_error("cannot load the auth tokens", &err);
+        goto out;
+    }
+    if ((o.tls_cert != NULL) != (o.tls_key != NULL)) {
+        myo_log(MYO_LOG_ERROR, "--tls-cert and --tls-key go together");
+        goto out;
+    }
+    if (o.tls_cert != NULL && ((tls_cert = read_small_file(o.tls_cert, &err)) == NULL ||
+                               (tls_key = read_small_file(o.tls_key, &err)) == NULL)) {
+        log_error("cannot load the TLS certificate or key", &err);
+        goto out;
+    }
     if (myo_jobs_new(&jc, &jobs) != MYO_OK) {
         myo_log(MYO_LOG_ERROR, "out of memory");
         goto out;
@@ -333,7 +483,14 @@ int main(int argc, char **argv)
                                  (size_t)o.max_body_bytes,
                                  o.job_time_limit_s,
                                  o.heartbeat_s,
-                                 MYO_VERSION};
+                                 MYO_VERSION,
+                                 auth,
+                                 o.insecure_no_auth,
+                                 tls_cert,
+                                 tls_key,
+                                 (size_t)o.max_header_bytes,
+                                 {o.rate_limit, o.rate_burst, (int)o.max_streams},
+                                 o.limits};
     if (myo_http_start(&hc, jobs, pool, &http, &err) != MYO_OK) {
         log_error("cannot start the HTTP server", &err);
         goto out;
@@ -352,7 +509,8 @@ int main(int argc, char **argv)
         char url[300];
         const char *colon = strrchr(o.listen, ':');
         int hl = colon != NULL ? (int)(colon - o.listen) : (int)strlen(o.listen);
-        snprintf(url, sizeof url, "http://%.*s:%d/", hl, o.listen, port);
+        snprintf(url, sizeof url, "%s://%.*s:%d/", tls_cert != NULL ? "https" : "http", hl,
+                 o.listen, port);
         struct myo_log_line l;
         myo_log_begin(&l, MYO_LOG_INFO, "listening");
         myo_log_str(&l, "url", url);
@@ -361,6 +519,17 @@ int main(int argc, char **argv)
         myo_log_int(&l, "workers", o.workers);
         myo_log_int(&l, "queue_size", o.queue_size);
         myo_log_str(&l, "version", MYO_VERSION);
+        /* access control (issue #4): say how the door is locked */
+        myo_log_str(&l, "auth", auth != NULL ? "bearer" : "none");
+        if (auth != NULL)
+            myo_log_int(&l, "tokens", myo_auth_count(auth));
+        else
+            myo_log_str(&l, "access",
+                        myo_http_loopback(http)
+                            ? "no --auth-tokens: listening on loopback only"
+                            : "no --auth-tokens and --insecure-no-auth: OPEN to "
+                              "the network");
+        myo_log_bool(&l, "tls", tls_cert != NULL);
         myo_log_end(&l);
     }
 
@@ -370,7 +539,7 @@ int main(int argc, char **argv)
             continue;
         if (sig != SIGHUP)
             break;
-        myo_log(MYO_LOG_INFO, "SIGHUP ignored (there is no configuration to reload)");
+        reload_tokens(auth, o.auth_tokens);
     }
     {
         struct myo_log_line l;
@@ -401,6 +570,12 @@ out:
     myo_http_stop(http);
     myo_pool_stop(pool);
     myo_jobs_free(jobs);
+    myo_auth_free(auth);
+    free(tls_cert);
+    if (tls_key != NULL) {
+        memset(tls_key, 0, strlen(tls_key));
+        free(tls_key);
+    }
     if (rc == EXIT_OK)
         myo_log(MYO_LOG_INFO, "stopped");
     return rc;

@@ -5,12 +5,15 @@
 microhttpd_dep = dependency('libmicrohttpd', version : '>= 0.9.71',
   required : get_option('service'))
 threads_dep = dependency('threads')
+# SHA-256 of bearer tokens (auth.c): GnuTLS, which libmicrohttpd links already
+gnutls_dep = dependency('gnutls', required : get_option('service'))
 
-if microhttpd_dep.found()
+if microhttpd_dep.found() and gnutls_dep.found()
   service_lib = static_library('myo_service', 'jobs.c', 'pool.c', 'worker.c', 'log.c',
-    'render.c', include_directories : inc, dependencies : [codec_dep, nlp_dep, threads_dep])
+    'render.c', 'auth.c', include_directories : inc,
+    dependencies : [codec_dep, nlp_dep, threads_dep, gnutls_dep])
   service_dep = declare_dependency(link_with : service_lib,
-    dependencies : [codec_dep, nlp_dep, threads_dep, m_dep])
+    dependencies : [codec_dep, nlp_dep, threads_dep, m_dep, gnutls_dep])
 
   http_lib = static_library('myo_http', 'http.c', include_directories : inc,
     dependencies : [service_dep, microhttpd_dep])

@@ -120,7 +120,13 @@ class Daemon:
         self.port_file = os.path.join(self.tmp, "port")
         self.log_path = os.path.join(self.tmp, "stderr.log")
         self.log = open(self.log_path, "wb")
-        cmd = [exe, "--listen", "127.0.0.1:0", "--port-file", self.port_file] + list(args)
+        args = list(args)
+        # the harness polls far faster than a client should (every 20 ms, from many threads):
+        # no per-client rate or stream limit unless a test asks for one (test_access.py does)
+        for flag in ("--rate-limit", "--max-streams-per-client"):
+            if flag not in args:
+                args += [flag, "0"]
+        cmd = [exe, "--listen", "127.0.0.1:0", "--port-file", self.port_file] + args
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.log,
                                      env=env if env is not None else os.environ.copy())
         self.port = None

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "service/auth.h"
 #include "service/jobs.h"
 #include "service/log.h"
 #include "service/render.h"
@@ -71,9 +72,9 @@ static void test_jobs_lifecycle(void)
     myo_jobs_set_notify(jobs, on_notify, NULL);
 
     struct myo_job *a, *b, *c;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, &a) == MYO_SUBMIT_OK);
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 30, &b) == MYO_SUBMIT_OK);
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, &c) == MYO_SUBMIT_FULL);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, "", &a) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 30, "", &b) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, "", &c) == MYO_SUBMIT_FULL);
     CHECK(notified == 2);
     CHECK(myo_job_id_valid(myo_job_id(a)) && strcmp(myo_job_id(a), myo_job_id(b)) != 0);
     CHECK(!myo_job_id_valid("abc") && !myo_job_id_valid("0123456789ABCDEF0123456789abcdef"));
@@ -145,7 +146,7 @@ static void test_jobs_lifecycle(void)
     /* forgetting: more than max_finished (3) finished jobs drop the oldest (b, then a) */
     for (int i = 0; i < 2; i++) {
         struct myo_job *x;
-        CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &x) == MYO_SUBMIT_OK);
+        CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", &x) == MYO_SUBMIT_OK);
         struct myo_job *y = myo_jobs_take(jobs, &req, &limit, &serial);
         CHECK(y == x);
         myo_blob_unref(req);
@@ -171,13 +172,13 @@ static void test_jobs_lifecycle(void)
 
     /* drain: queued jobs fail, new ones are refused */
     struct myo_job *q;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &q) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", &q) == MYO_SUBMIT_OK);
     myo_jobs_drain(jobs);
     myo_jobs_view(jobs, q, &v);
     CHECK(v.status == MYO_JOB_FAILED && v.reason == MYO_REASON_SHUTDOWN);
     myo_job_view_deinit(&v);
     struct myo_job *r;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &r) == MYO_SUBMIT_DRAINING);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", &r) == MYO_SUBMIT_DRAINING);
     myo_jobs_unref(jobs, q);
     myo_jobs_unref(jobs, a);
     myo_jobs_unref(jobs, b);
@@ -190,7 +191,7 @@ static void test_thinning(void)
     struct myo_jobs *jobs;
     CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
     struct myo_job *job;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &job) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", &job) == MYO_SUBMIT_OK);
     struct myo_blob *req;
     double limit;
     uint64_t serial;
@@ -247,7 +248,7 @@ static void test_waiting(void)
     struct myo_jobs *jobs;
     CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
     struct myo_job *job;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &job) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", &job) == MYO_SUBMIT_OK);
     struct myo_event ev;
     double t0 = myo_log_mono_s();
     CHECK(myo_jobs_next_event(jobs, job, 1, 0.05, &ev) == 0); /* times out */
@@ -328,6 +329,104 @@ static void test_render(void)
     CHECK(strcmp(ts, "1970-01-01T00:00:00.500Z") == 0);
 }
 
+/* access control (issue #4): the token file, the constant-time check, reload, the buckets */
+static void write_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    CHECK(f != NULL);
+    if (f != NULL) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
+static void test_auth(void)
+{
+    uint8_t d[MYO_SHA256_LEN];
+    char hex[MYO_OWNER_LEN + 1];
+    myo_sha256("abc", 3, d); /* FIPS 180-2 test vector */
+    myo_sha256_hex(d, hex);
+    CHECK(strcmp(hex, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad") == 0);
+
+    char dir[] = "/tmp/myo-auth-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    char path[64];
+    snprintf(path, sizeof path, "%s/tokens", dir);
+    /* "abc" hashed, a plaintext token, comments and blanks (with CRLF and surrounding blanks) */
+    write_file(path, "# clients\n\n  sha256:BA7816BF8F01CFEA414140DE5DAE2223B00361A396177A9CB410FF"
+                     "61F20015AD \r\nplain-token\n   # indented comment\n");
+    struct myo_auth *a = NULL;
+    struct myo_error err;
+    CHECK(myo_auth_new(path, &a, &err) == MYO_OK && myo_auth_count(a) == 2);
+    char owner[MYO_OWNER_LEN + 1] = "";
+    CHECK(a != NULL && myo_auth_check(a, "abc", 3, owner) && strcmp(owner, hex) == 0);
+    CHECK(a != NULL && myo_auth_check(a, "plain-token", 11, owner));
+    CHECK(a != NULL && !myo_auth_check(a, "plain-toke", 10, owner));
+    CHECK(a != NULL && !myo_auth_check(a, "plain-token2", 12, owner));
+    CHECK(a != NULL && !myo_auth_check(a, "", 0, owner));
+    /* a reload replaces the set; a bad file keeps the old one and says which line */
+    write_file(path, "new-token\n");
+    int count = 0;
+    CHECK(a != NULL && myo_auth_reload(a, &count, &err) == MYO_OK && count == 1);
+    CHECK(a != NULL && myo_auth_check(a, "new-token", 9, owner));
+    CHECK(a != NULL && !myo_auth_check(a, "plain-token", 11, owner));
+    write_file(path, "ok\nsha256:12\n");
+    CHECK(a != NULL && myo_auth_reload(a, &count, &err) == MYO_E_INVALID);
+    CHECK(strstr(err.message, "line 2") != NULL && strstr(err.message, "sha256:12") == NULL);
+    CHECK(a != NULL && myo_auth_check(a, "new-token", 9, owner) && myo_auth_count(a) == 1);
+    write_file(path, "two words\n");
+    CHECK(a != NULL && myo_auth_reload(a, &count, &err) == MYO_E_INVALID);
+    CHECK(strstr(err.message, "two") == NULL); /* never the content */
+    write_file(path, "# only a comment\n");
+    CHECK(a != NULL && myo_auth_reload(a, &count, &err) == MYO_E_INVALID);
+    unlink(path);
+    CHECK(a != NULL && myo_auth_reload(a, &count, &err) == MYO_E_INVALID);
+    CHECK(a != NULL && myo_auth_check(a, "new-token", 9, owner));
+    myo_auth_free(a);
+    struct myo_auth *b = NULL;
+    CHECK(myo_auth_new(path, &b, &err) == MYO_E_INVALID && b == NULL);
+    rmdir(dir);
+
+    /* a bucket of 3, refilled at 2 a second; streams at most 2 per client */
+    struct myo_clients_config cc = {2.0, 3.0, 2};
+    struct myo_clients *c = NULL;
+    CHECK(myo_clients_new(&cc, &c) == MYO_OK);
+    int retry = 0;
+    for (int i = 0; i < 3; i++)
+        CHECK(myo_clients_take(c, "k", 100.0, &retry));
+    CHECK(!myo_clients_take(c, "k", 100.0, &retry) && retry == 1);
+    CHECK(myo_clients_take(c, "other", 100.0, &retry)); /* each client its own bucket */
+    CHECK(myo_clients_take(c, "k", 100.5, &retry));     /* one refilled after 0.5 s */
+    CHECK(!myo_clients_take(c, "k", 100.5, &retry));
+    CHECK(myo_clients_take(c, "k", 110.0, &retry) && myo_clients_take(c, "k", 110.0, &retry) &&
+          myo_clients_take(c, "k", 110.0, &retry) && !myo_clients_take(c, "k", 110.0, &retry));
+    CHECK(myo_clients_stream_open(c, "k") && myo_clients_stream_open(c, "k"));
+    CHECK(!myo_clients_stream_open(c, "k"));
+    CHECK(myo_clients_stream_open(c, "other"));
+    myo_clients_stream_close(c, "k");
+    CHECK(myo_clients_stream_open(c, "k"));
+    myo_clients_free(c);
+    struct myo_clients_config off = {0, 1, 0};
+    CHECK(myo_clients_new(&off, &c) == MYO_OK);
+    for (int i = 0; i < 100; i++)
+        CHECK(myo_clients_take(c, "k", 1.0, &retry) && myo_clients_stream_open(c, "k"));
+    myo_clients_free(c);
+
+    /* a job's owner */
+    struct myo_jobs_config jc = {4, 4, 100};
+    struct myo_jobs *jobs = NULL;
+    CHECK(myo_jobs_new(&jc, &jobs) == MYO_OK);
+    struct myo_job *j1 = NULL, *j2 = NULL;
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, hex, &j1) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, NULL, &j2) == MYO_SUBMIT_OK);
+    CHECK(j1 != NULL && strcmp(myo_job_owner(j1), hex) == 0);
+    CHECK(j2 != NULL && strcmp(myo_job_owner(j2), "") == 0);
+    myo_jobs_unref(jobs, j1);
+    myo_jobs_unref(jobs, j2);
+    myo_jobs_drain(jobs);
+    myo_jobs_free(jobs);
+}
+
 int main(void)
 {
     test_frames();
@@ -335,5 +434,6 @@ int main(void)
     test_thinning();
     test_waiting();
     test_render();
+    test_auth();
     CHECK_DONE();
 }
