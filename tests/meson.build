@@ -85,3 +85,25 @@ endif
 # api/openapi.yaml linted by @redocly/cli (deploy/install-deps.sh puts it in tools/; 77 without)
 test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_root()],
   suite : 'schema', timeout : 300)
+
+# issue #4: HTTP request handling under hostile input (tests/fuzz/fuzz_http.c): the real
+# http.c, job table, logs, documents and tokens, with a stub in place of the worker pool. The
+# replay runs the committed corpus through the same checks in every build (suite 'fuzz').
+if microhttpd_dep.found() and gnutls_dep.found()
+  fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/service/http.c', '../src/service/jobs.c',
+    '../src/service/log.c', '../src/service/render.c', '../src/service/auth.c']
+  fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep]
+  fuzz_http_replay = executable('fuzz_http_replay', fuzz_http_srcs, 'fuzz/replay.c',
+    dependencies : fuzz_http_deps + [codec_dep], include_directories : inc)
+  test('fuzz_http', fuzz_http_replay,
+    args : [meson.current_source_dir() / 'fuzz' / 'corpus-http'], suite : 'fuzz',
+    env : ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'],
+    timeout : 300)
+  if get_option('fuzz').enabled()
+    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/core/problem.c',
+      '../src/core/model.c', '../src/core/status.c', '../src/core/result.c',
+      dependencies : fuzz_http_deps, include_directories : inc,
+      c_args : ['-fsanitize=fuzzer,address,undefined'],
+      link_args : ['-fsanitize=fuzzer,address,undefined'])
+  endif
+endif
