@@ -26,6 +26,7 @@
 #include <microhttpd.h>
 #include <netdb.h>
 #include <netinet/in.h>
+#include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,6 +34,7 @@
 #include <string.h>
 #include <strings.h>
 #include <sys/socket.h>
+#include <time.h>
 
 #include "log.h"
 #include "myoshare/codec.h"
@@ -64,6 +66,27 @@ struct myo_http {
     struct myo_clients *clients; /* access control: per-client rate and streams */
     char *tls_cert, *tls_key;
     bool loopback;
+    /* the request deadline (slow clients): every open connection, and its watchdog */
+    pthread_mutex_t conns_lock;
+    pthread_cond_t conns_cond;
+    struct conn *conns;
+    pthread_t watchdog;
+    bool watchdog_on, watchdog_stop;
+    atomic_long deadline_cuts;
+};
+
+/* An open connection. libmicrohttpd's timeout is one of inactivity: a client that sends a
+ * header byte every few seconds would hold its connection (and thread) for ever. So every
+ * request must arrive whole (line, headers, body) within connection_timeout_s of the
+ * connection's opening or of the previous response; the watchdog shuts down the socket of
+ * one that does not. The entry leaves the list (under conns_lock) in the close notification,
+ * which libmicrohttpd makes before it closes the socket: a listed fd is always this
+ * connection's. */
+struct conn {
+    int fd;
+    _Atomic double deadline; /* monotonic; 0 while a response is under way */
+    char remote[64];
+    struct conn *prev, *next;
 };
 
 enum route {
@@ -243,6 +266,51 @@ static bool method_allowed(enum route r, const char *m)
     }
 }
 
+/* ---- the request deadline (slow clients; see struct conn) ---- */
+
+static void deadline_set(struct MHD_Connection *c, double deadline)
+{
+    const union MHD_ConnectionInfo *si =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    if (si != NULL && si->socket_context != NULL)
+        atomic_store(&((struct conn *)si->socket_context)->deadline, deadline);
+}
+
+/* Every 100 ms: shuts down the socket of every connection past its deadline. libmicrohttpd's
+ * thread then reads the end of the stream and closes the connection itself. */
+static void *watchdog_main(void *arg)
+{
+    struct myo_http *h = arg;
+    pthread_mutex_lock(&h->conns_lock);
+    while (!h->watchdog_stop) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        ts.tv_nsec += 100 * 1000 * 1000;
+        if (ts.tv_nsec >= 1000000000L) {
+            ts.tv_sec++;
+            ts.tv_nsec -= 1000000000L;
+        }
+        pthread_cond_timedwait(&h->conns_cond, &h->conns_lock, &ts);
+        double now = myo_log_mono_s();
+        for (struct conn *k = h->conns; k != NULL; k = k->next) {
+            double d = atomic_load(&k->deadline);
+            if (d > 0 && now > d) {
+                atomic_store(&k->deadline, 0.0);
+                shutdown(k->fd, SHUT_RDWR);
+                atomic_fetch_add(&h->deadline_cuts, 1);
+                struct myo_log_line l;
+                myo_log_begin(&l, MYO_LOG_INFO,
+                              "connection closed: the request did not arrive in time");
+                myo_log_str(&l, "remote", k->remote);
+                myo_log_int(&l, "timeout_s", h->cfg.connection_timeout_s);
+                myo_log_end(&l);
+            }
+        }
+    }
+    pthread_mutex_unlock(&h->conns_lock);
+    return NULL;
+}
+
 /* ---- responses ---- */
 
 static enum MHD_Result queue(struct MHD_Connection *c, struct req *r, int status,
@@ -251,6 +319,7 @@ static enum MHD_Result queue(struct MHD_Connection *c, struct req *r, int status
     if (resp == NULL)
         return MHD_NO;
     MHD_add_response_header(resp, "Cache-Control", "no-store");
+    deadline_set(c, 0); /* the request is in: no deadline while it is answered */
     enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, resp);
     MHD_destroy_response(resp);
     r->status = status;
@@ -993,8 +1062,58 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     myo_log_end(&l);
     if (r->stream_slot)
         myo_clients_stream_close(h->clients, r->client);
+    /* the next request on this connection has its own deadline */
+    deadline_set(c, myo_log_mono_s() + h->cfg.connection_timeout_s);
     free(r->body);
     free(r);
+}
+
+/* The request deadline's list (see struct conn). Without memory for an entry, the connection
+ * simply has no deadline (its idle timeout still holds). */
+static void conn_opened(struct myo_http *h, struct MHD_Connection *c, void **socket_context)
+{
+    const union MHD_ConnectionInfo *fi =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+    struct conn *k = fi != NULL ? calloc(1, sizeof *k) : NULL;
+    if (k == NULL)
+        return;
+    k->fd = fi->connect_fd;
+    atomic_init(&k->deadline, myo_log_mono_s() + h->cfg.connection_timeout_s);
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+    if (ci != NULL && ci->client_addr != NULL) {
+        const struct sockaddr *sa = ci->client_addr;
+        if (sa->sa_family == AF_INET)
+            inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)sa)->sin_addr, k->remote,
+                      sizeof k->remote);
+        else if (sa->sa_family == AF_INET6)
+            inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr,
+                      k->remote, sizeof k->remote);
+    }
+    pthread_mutex_lock(&h->conns_lock);
+    k->next = h->conns;
+    if (h->conns != NULL)
+        h->conns->prev = k;
+    h->conns = k;
+    pthread_mutex_unlock(&h->conns_lock);
+    *socket_context = k;
+}
+
+static void conn_closed(struct myo_http *h, void **socket_context)
+{
+    struct conn *k = *socket_context;
+    if (k == NULL)
+        return;
+    *socket_context = NULL;
+    pthread_mutex_lock(&h->conns_lock);
+    if (k->prev != NULL)
+        k->prev->next = k->next;
+    else
+        h->conns = k->next;
+    if (k->next != NULL)
+        k->next->prev = k->prev;
+    pthread_mutex_unlock(&h->conns_lock);
+    free(k);
 }
 
 static void on_connection(void *cls, struct MHD_Connection *c, void **socket_context,
@@ -1004,8 +1123,10 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **socket_con
     if (toe == MHD_CONNECTION_NOTIFY_STARTED) {
         atomic_fetch_add(&h->connections_open, 1);
         atomic_fetch_add(&h->connections_total, 1);
+        conn_opened(h, c, socket_context);
     } else {
         atomic_fetch_sub(&h->connections_open, 1);
+        conn_closed(h, socket_context);
     }
 }
 
@@ -1078,6 +1199,8 @@ static bool is_loopback(const struct sockaddr_storage *ss)
 
 static void free_http(struct myo_http *h)
 {
+    pthread_cond_destroy(&h->conns_cond);
+    pthread_mutex_destroy(&h->conns_lock);
     myo_clients_free(h->clients);
     free(h->tls_cert);
     if (h->tls_key != NULL) {
@@ -1135,10 +1258,16 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
     h->jobs = jobs;
     h->pool = pool;
     h->started = myo_log_mono_s();
+    pthread_mutex_init(&h->conns_lock, NULL);
+    pthread_condattr_t ca;
+    pthread_condattr_init(&ca);
+    pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
+    pthread_cond_init(&h->conns_cond, &ca);
+    pthread_condattr_destroy(&ca);
     atomic_init(&h->draining, false);
     h->presets = myo_codec_encode_presets(err);
     if (h->presets == NULL) {
-        free(h);
+        free_http(h);
         return err != NULL ? err->code : MYO_E_INTERNAL;
     }
     h->presets_len = strlen(h->presets);
@@ -1186,6 +1315,12 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
     }
     const union MHD_DaemonInfo *di = MHD_get_daemon_info(h->daemon, MHD_DAEMON_INFO_BIND_PORT);
     h->port = di != NULL ? di->port : 0;
+    if (pthread_create(&h->watchdog, NULL, watchdog_main, h) != 0) {
+        MHD_stop_daemon(h->daemon);
+        free_http(h);
+        return myo_error_set(err, MYO_E_INTERNAL, "", "cannot start a thread");
+    }
+    h->watchdog_on = true;
     *out = h;
     return MYO_OK;
 }
@@ -1214,6 +1349,13 @@ void myo_http_stop(struct myo_http *h)
 {
     if (h == NULL)
         return;
+    if (h->watchdog_on) {
+        pthread_mutex_lock(&h->conns_lock);
+        h->watchdog_stop = true;
+        pthread_cond_signal(&h->conns_cond);
+        pthread_mutex_unlock(&h->conns_lock);
+        pthread_join(h->watchdog, NULL);
+    }
     MHD_stop_daemon(h->daemon);
     free_http(h);
 }
