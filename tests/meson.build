@@ -75,6 +75,12 @@ if microhttpd_dep.found() and gnutls_dep.found()
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 900)
     endforeach
+    # issue #4: access control and limits against abuse (tests/integration/test_access.py)
+    foreach group : ['auth', 'tls', 'limits', 'slow']
+      test('access_' + group, python3_sys, args : [files('integration/test_access.py'), group,
+        myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+        suite : 'integration', is_parallel : false, timeout : 600)
+    endforeach
   endif
   test('systemd_unit', bash_prog, args : [files('deploy/test_systemd.sh'), myoshared_exe,
     meson.project_source_root()], suite : 'integration')

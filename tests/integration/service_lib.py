@@ -159,6 +159,32 @@ class Daemon:
             time.sleep(0.02)
         return False
 
+    # ---- with a bearer token (test_access.py) ----
+    def wait_ready_auth(self, token, timeout=20):
+        deadline = time.monotonic() + timeout * SLOW
+        while time.monotonic() < deadline:
+            try:
+                if self.get("/readyz", headers={"Authorization": f"Bearer {token}"}).status == 200:
+                    return True
+            except OSError:
+                pass
+            time.sleep(0.02)
+        return False
+
+    def job_auth(self, job_id, token):
+        r = self.get(f"/v1/jobs/{job_id}", headers={"Authorization": f"Bearer {token}"})
+        return r.json() if r.status == 200 else None
+
+    def wait_final_auth(self, job_id, token, timeout=120):
+        deadline = time.monotonic() + timeout * SLOW
+        doc = None
+        while time.monotonic() < deadline:
+            doc = self.job_auth(job_id, token)
+            if doc is not None and doc["status"] in ("succeeded", "failed", "cancelled"):
+                return doc
+            time.sleep(0.05)
+        return doc
+
     # ---- HTTP ----
     def conn(self, timeout=60):
         return http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout * SLOW)
