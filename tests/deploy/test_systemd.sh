@@ -33,12 +33,13 @@ if systemd-analyze security --help 2>/dev/null | grep -q -- --offline; then
     [ $? -eq 0 ] || { echo "FAIL: exposure above 2.5:"; echo "$sec" | tail -3; fail=1; }
     echo "$sec" | grep "Overall exposure"
 fi
-for key in DynamicUser=yes ProtectSystem=strict NoNewPrivileges=yes KillMode=mixed \
+for key in DynamicUser=yes ProtectSystem=strict NoNewPrivileges=yes KillMode=mixed ExecReload= \
     PrivateDevices=yes CapabilityBoundingSet= LimitNOFILE= TasksMax= MemoryMax=; do
     grep -q "^$key" "$unit" || { echo "FAIL: $key missing"; fail=1; }
 done
 # every option the unit passes is one the daemon knows (it parses them and exits on --help)
 opts=$(sed -n '/^ExecStart=/,/[^\\]$/p' "$unit" | sed 's/^ExecStart=[^ ]*//; s/\\$//' | tr -s ' \n' ' ')
+opts=${opts//\$MYOSHARED_OPTS/} # from the optional EnvironmentFile: empty by default
 "$exe" $opts --help >/dev/null || { echo "FAIL: myoshared rejects the unit's options: $opts"; fail=1; }
 [ $fail -eq 0 ] && echo "ok: the unit verifies"
 exit $fail
