@@ -19,6 +19,20 @@ info:
       uploads are answered `411`.
     * Jobs live in memory: a finished job can be read until more than `--max-jobs` finished
       jobs are kept, then the oldest is forgotten (`404`).
+    * Access control (docs/security.md): a daemon started with `--auth-tokens` needs
+      `Authorization: Bearer TOKEN` on every endpoint but `/livez` (`401` with
+      `WWW-Authenticate: Bearer realm="myoshare"` otherwise, plus `error="invalid_token"`
+      when the token is not known). A job belongs to the token that created it: any other
+      token gets `404` for it, exactly as for a job that does not exist (not `403`: job ids
+      cannot be probed). Without `--auth-tokens` the daemon listens on loopback only and
+      asks for nothing. TLS: `--tls-cert`/`--tls-key`, or a proxy in front.
+    * Limits against abuse: per client (token, or address without tokens) at most
+      `--rate-limit` requests a second with bursts of `--rate-burst`, and
+      `--max-streams-per-client` open event streams, beyond which the answer is `429` with
+      `Retry-After`; per job `--max-muscles`, `--max-intervals`, `--max-horizon-s`,
+      `--max-time-limit-s` (`422` with the pointer of the field); a request head larger than
+      `--max-header-bytes` is answered `431` by the HTTP library itself (not a problem
+      document); a request must arrive whole within `--connection-timeout-s`.
 
     Operations (flags, limits, signals, logs, metrics): docs/operations.md.
   license:
@@ -26,8 +40,11 @@ info:
     identifier: MIT
 servers:
   - url: http://127.0.0.1:8080
-    description: the daemon's default address (put TLS in front of it, deploy/nginx/)
-security: []
+    description: the daemon's default address (put TLS in front of it, deploy/nginx/, or give it --tls-cert)
+# bearer when the daemon runs with --auth-tokens; nothing without (loopback only)
+security:
+  - bearer: []
+  - {}
 tags:
   - name: jobs
     description: Submit, follow, read and cancel solves.
@@ -77,6 +94,8 @@ paths:
         '422': {$ref: '#/components/responses/Unprocessable'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
   /v1/jobs/{id}:
     parameters:
@@ -97,6 +116,8 @@ paths:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/job'
         '404': {$ref: '#/components/responses/NotFound'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
     delete:
       tags: [jobs]
       operationId: cancelJob
@@ -127,6 +148,8 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
   /v1/jobs/{id}/events:
     parameters:
@@ -185,6 +208,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
         '404': {$ref: '#/components/responses/NotFound'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
   /v1/solve:
     post:
@@ -225,6 +250,8 @@ paths:
         '422': {$ref: '#/components/responses/Unprocessable'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
   /v1/presets:
     get:
@@ -239,13 +266,18 @@ paths:
             application/json:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/presets'
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
   /livez:
     get:
       tags: [operations]
       operationId: livez
       summary: Liveness
-      description: '`200` whenever the daemon answers HTTP at all, draining or not.'
+      description: |
+        `200` whenever the daemon answers HTTP at all, draining or not. Needs no token and
+        counts against no rate limit.
+      security: []
       responses:
         '200':
           description: Alive.
@@ -275,6 +307,8 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
   /metrics:
     get:
@@ -292,8 +326,18 @@ paths:
           content:
             text/plain:
               schema: {type: string}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
 components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: |
+        A token from the daemon's `--auth-tokens` file (opaque: any 1 to 512 visible ASCII
+        characters; `openssl rand -hex 32` makes a good one). The daemon compares SHA-256
+        digests in constant time and never logs tokens.
   parameters:
     JobId:
       name: id
@@ -332,7 +376,32 @@ components:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
     NotFound:
-      description: No job with this id (it never existed, or was forgotten beyond `--max-jobs`).
+      description: |
+        No job with this id that this client may see: it never existed, was forgotten beyond
+        `--max-jobs`, or belongs to another token (the same answer in all three cases).
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Unauthorized:
+      description: |
+        No `Authorization: Bearer` token, another scheme, or a token that is not in the
+        daemon's `--auth-tokens` file (only when the daemon runs with one).
+      headers:
+        WWW-Authenticate:
+          description: '`Bearer realm="myoshare"`, with `, error="invalid_token"` when a token was sent.'
+          schema: {type: string}
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    TooManyRequests:
+      description: |
+        This client (its token, or its address without tokens) sent more than
+        `--rate-limit` requests a second beyond a burst of `--rate-burst`, or, for a stream,
+        has `--max-streams-per-client` streams open already.
+      headers:
+        Retry-After:
+          description: Seconds until the next request would be taken.
+          schema: {type: integer, minimum: 1}
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}

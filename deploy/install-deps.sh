@@ -6,14 +6,18 @@
 #   deploy/install-deps.sh --run    only what the built programs need at run time
 set -eu
 
-run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libopenblas0-serial"
-build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev"
+# GnuTLS: TLS (through libmicrohttpd) and the SHA-256 of bearer tokens (src/service/auth.c)
+run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-serial"
+build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev
+libgnutls28-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
-# valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh).
+# valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh),
+# slowhttptest for the slow-client test and openssl for the TLS test (test_access.py).
 # The OpenAPI lint (tests/api/lint.sh) uses @redocly/cli, installed below from the npm registry
 # into tools/ of the source tree (ignored by git) when Node.js >= 20.19 with npm is present;
 # without it that one test is skipped. Tests themselves never download anything.
-test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk"
+test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk
+slowhttptest openssl"
 
 case "${1:-}" in
 --run) pkgs="$run_pkgs" ;;
