@@ -1307,7 +1307,7 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
     if (h->daemon == NULL) {
         free_http(h);
         return myo_error_set(err, MYO_E_INTERNAL, "",
-                             h->cfg.tls_cert != NULL
+                             cfg->tls_cert != NULL
                                  ? "cannot listen on %s (in use, not a local address, or a TLS "
                                    "certificate and key that do not load or match?)"
                                  : "cannot listen on %s (in use, or not a local address?)",
