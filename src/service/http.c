@@ -677,6 +677,7 @@ static enum MHD_Result on_metrics(struct MHD_Connection *c, struct req *r, struc
     hs->connections_open = atomic_load(&h->connections_open);
     hs->connections_total = atomic_load(&h->connections_total);
     hs->streams_open = atomic_load(&h->streams_open);
+    hs->deadline_closed_total = atomic_load(&h->deadline_cuts);
     struct myo_metrics m = {&js,
                             &ps,
                             hs,

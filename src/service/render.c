@@ -239,6 +239,9 @@ char *myo_render_metrics(const struct myo_metrics *m, size_t *len)
     myo_buf_printf(&b, "myoshare_http_connections_total %ld\n", h->connections_total);
     help_type(&b, "myoshare_http_streams", "gauge", "Open event streams.");
     myo_buf_printf(&b, "myoshare_http_streams %ld\n", h->streams_open);
+    help_type(&b, "myoshare_http_deadline_closed_total", "counter",
+              "Connections shut because a request did not arrive whole within the timeout.");
+    myo_buf_printf(&b, "myoshare_http_deadline_closed_total %ld\n", h->deadline_closed_total);
     return myo_buf_take(&b, len);
 }
 

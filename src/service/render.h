@@ -43,6 +43,7 @@ struct myo_http_stats {
     long connections_open;
     long connections_total;
     long streams_open;
+    long deadline_closed_total; /* connections shut: a request did not arrive in time */
 };
 
 struct myo_metrics {

@@ -508,6 +508,8 @@ def group_slow(c, exe, cli, root, s):
         cuts = [l for l in d.log_lines()
                 if l.get("msg") == "connection closed: the request did not arrive in time"]
         print(f"server-side cuts logged: {len(cuts)}", flush=True)
+        cut_metric = d.metrics().get("myoshare_http_deadline_closed_total")
+        c.eq(cut_metric, float(len(cuts)), "the metric counts the logged cuts")
         c.ok(rows, "slowhttptest wrote its CSV")
         c.ok(summary["max_connected"] >= 50, f"the attack connected: {summary}")
         # (a) normal requests kept being served, every one of them
