@@ -79,10 +79,14 @@ def start_fails(exe, args, timeout=20):
         return None, "still running"
 
 
-def listening_line(d):
-    for line in d.log_lines():
-        if line.get("msg") == "listening":
-            return line
+def listening_line(d, timeout=10):
+    """The start line (written just after the port file: waited for)."""
+    deadline = time.monotonic() + timeout * SLOW
+    while time.monotonic() < deadline:
+        for line in d.log_lines():
+            if line.get("msg") == "listening":
+                return line
+        time.sleep(0.02)
     return {}
 
 
