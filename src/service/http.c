@@ -16,6 +16,16 @@
  * the codec in the connection's thread, capped to job_time_limit_s, re-encoded canonically
  * and handed to the job table; numerics happen only in the workers. Every 4xx and 5xx body is
  * an RFC 9457 problem document from myo_codec_encode_problem(). The counters are atomics.
+ *
+ * Access control and limits against abuse (issue #4, docs/security.md) are decided on the
+ * headers, in authorize(), before anything else: with tokens (auth.c) a request without a
+ * known bearer token is 401 whatever its route (but /livez); then the client's token bucket
+ * (keyed by its token's digest, or its address without tokens) may make it 429. A job is
+ * found only by its owner (find_own_job(): another owner's job is 404). Event streams take a
+ * per-client slot, given back when the stream is freed. The per-job limits are the decoder's
+ * (myo_limits). libmicrohttpd's timeout being one of inactivity, a watchdog thread gives
+ * every request a deadline to arrive whole (struct conn). TLS is libmicrohttpd's (GnuTLS),
+ * with the PEM texts read by main.c.
  */
 #include "http.h"
 

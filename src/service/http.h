@@ -1,8 +1,9 @@
 /* src/service/http.h — the HTTP API of myoshared (the only place with libmicrohttpd).
  *
- * Ownership: the server borrows the job table and the pool (both must outlive it) and owns
- * its listening socket, connection threads and the cached presets document. The configuration
- * is copied.
+ * Ownership: the server borrows the job table, the pool and the token set (all must outlive
+ * it) and owns its listening socket, connection threads, the deadline watchdog thread, the
+ * per-client table and the cached presets document. The configuration (and the TLS PEM
+ * texts) is copied.
  */
 #ifndef MYO_SERVICE_HTTP_H
 #define MYO_SERVICE_HTTP_H
