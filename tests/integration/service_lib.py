@@ -120,7 +120,13 @@ class Daemon:
         self.port_file = os.path.join(self.tmp, "port")
         self.log_path = os.path.join(self.tmp, "stderr.log")
         self.log = open(self.log_path, "wb")
-        cmd = [exe, "--listen", "127.0.0.1:0", "--port-file", self.port_file] + list(args)
+        args = list(args)
+        # the harness polls far faster than a client should (every 20 ms, from many threads):
+        # no per-client rate or stream limit unless a test asks for one (test_access.py does)
+        for flag in ("--rate-limit", "--max-streams-per-client"):
+            if flag not in args:
+                args += [flag, "0"]
+        cmd = [exe, "--listen", "127.0.0.1:0", "--port-file", self.port_file] + args
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.log,
                                      env=env if env is not None else os.environ.copy())
         self.port = None
@@ -152,6 +158,32 @@ class Daemon:
                 pass
             time.sleep(0.02)
         return False
+
+    # ---- with a bearer token (test_access.py) ----
+    def wait_ready_auth(self, token, timeout=20):
+        deadline = time.monotonic() + timeout * SLOW
+        while time.monotonic() < deadline:
+            try:
+                if self.get("/readyz", headers={"Authorization": f"Bearer {token}"}).status == 200:
+                    return True
+            except OSError:
+                pass
+            time.sleep(0.02)
+        return False
+
+    def job_auth(self, job_id, token):
+        r = self.get(f"/v1/jobs/{job_id}", headers={"Authorization": f"Bearer {token}"})
+        return r.json() if r.status == 200 else None
+
+    def wait_final_auth(self, job_id, token, timeout=120):
+        deadline = time.monotonic() + timeout * SLOW
+        doc = None
+        while time.monotonic() < deadline:
+            doc = self.job_auth(job_id, token)
+            if doc is not None and doc["status"] in ("succeeded", "failed", "cancelled"):
+                return doc
+            time.sleep(0.05)
+        return doc
 
     # ---- HTTP ----
     def conn(self, timeout=60):
