@@ -75,6 +75,13 @@ if microhttpd_dep.found()
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 900)
     endforeach
+    # issue #4: the job store (crashes, faults, idempotency, retention); store_faults mounts
+    # tmpfs file systems when run as root
+    foreach group : ['daemon_kill', 'worker_kill', 'store_faults', 'idempotency', 'retention']
+      test('durability_' + group, python3_sys, args : [files('integration/test_durability.py'),
+        group, myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+        suite : 'integration', is_parallel : false, timeout : 1200)
+    endforeach
   endif
   test('systemd_unit', bash_prog, args : [files('deploy/test_systemd.sh'), myoshared_exe,
     meson.project_source_root()], suite : 'integration')

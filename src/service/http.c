@@ -634,6 +634,16 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
     return MHD_YES;
 }
 
+/* An Idempotency-Key: 1 to 255 printable ASCII characters (space to tilde). */
+static bool idempotency_key_valid(const char *k)
+{
+    size_t n = 0;
+    for (; k[n] != '\0'; n++)
+        if (n >= 255 || (unsigned char)k[n] < 0x20 || (unsigned char)k[n] > 0x7e)
+            return false;
+    return n > 0;
+}
+
 /* Seconds a client should wait before submitting again when the queue is full. */
 static int retry_after_s(struct myo_http *h, const struct myo_jobs_stats *js)
 {
@@ -677,10 +687,55 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
         rc = problem(c, r, 500, err.message, NULL, 0, NULL);
         goto done;
     }
+    /* ---- durability: owner and Idempotency-Key (store.h) ---- */
+    const char *owner = ""; /* no access control yet: every client is the same owner */
+    const char *idem_key = NULL;
+    if (r->route == ROUTE_JOBS) {
+        idem_key = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Idempotency-Key");
+        if (idem_key != NULL && !idempotency_key_valid(idem_key)) {
+            free(canon);
+            rc = problem1(c, r, 400, MYO_E_INVALID, "/headers/Idempotency-Key",
+                          "the Idempotency-Key header is invalid",
+                          "Idempotency-Key must be 1 to 255 printable ASCII characters");
+            goto done;
+        }
+    }
     struct myo_job *job = NULL;
-    enum myo_submit sr =
-        myo_jobs_submit(h->jobs, canon, strlen(canon), pb->solver.time_limit_s, &job);
+    enum myo_submit sr = myo_jobs_submit(h->jobs, canon, strlen(canon), pb->solver.time_limit_s,
+                                         owner, idem_key, &job);
     free(canon);
+    if (sr == MYO_SUBMIT_CONFLICT) {
+        rc = problem1(c, r, 422, MYO_E_INVALID, "/headers/Idempotency-Key",
+                      "the Idempotency-Key was used with another request",
+                      "this key belongs to a job submitted with a different body: use a new key");
+        goto done;
+    }
+    if (sr == MYO_SUBMIT_STORE) {
+        rc = problem(c, r, 503, "the job store cannot take the job now (see the daemon's log)",
+                     NULL, 5, NULL);
+        goto done;
+    }
+    if (sr == MYO_SUBMIT_EXISTS) {
+        /* the same key and request again: the job that was made the first time, as it is now */
+        snprintf(r->id, sizeof r->id, "%s", myo_job_id(job));
+        char loc[64];
+        snprintf(loc, sizeof loc, "/v1/jobs/%s", r->id);
+        struct myo_job_view v;
+        myo_jobs_view(h->jobs, job, &v);
+        myo_jobs_unref(h->jobs, job);
+        size_t blen = 0;
+        char *doc = myo_render_job(&v, &blen);
+        myo_job_view_deinit(&v);
+        struct MHD_Response *resp = heap_response(doc, blen, CT_JSON);
+        if (resp == NULL) {
+            rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
+            goto done;
+        }
+        MHD_add_response_header(resp, "Location", loc);
+        rc = queue(c, r, 200, resp);
+        goto done;
+    }
+    /* ---- end durability ---- */
     if (sr == MYO_SUBMIT_FULL) {
         struct myo_jobs_stats js;
         myo_jobs_stats(h->jobs, &js);

@@ -34,6 +34,7 @@
 
 #include "log.h"
 #include "myoshare/codec.h"
+#include "store.h"
 
 #define HASH_BUCKETS 4096
 #define RECENT_SOLVES 64
@@ -42,8 +43,9 @@ const double myo_solve_bucket_le[MYO_SOLVE_BUCKETS] = {0.01, 0.025, 0.05, 0.1, 0
                                                        2.5,  5,     10,   30,  60,   120, 600};
 
 static const char *const status_names[] = {"queued", "running", "succeeded", "failed", "cancelled"};
-static const char *const reason_names[] = {"none",           "time_limit", "solver_error",
-                                           "worker_crashed", "shutdown",   "internal"};
+static const char *const reason_names[] = {
+    "none",     "time_limit", "solver_error",      "worker_crashed",
+    "shutdown", "internal",   "attempts_exhausted"};
 static const char *const event_names[] = {"queued", "started", "iteration",
                                           "result", "failed",  "cancelled"};
 
@@ -54,7 +56,7 @@ const char *myo_job_status_str(enum myo_job_status s)
 
 const char *myo_job_reason_str(enum myo_job_reason r)
 {
-    return (unsigned)r <= MYO_REASON_INTERNAL ? reason_names[r] : "unknown";
+    return (unsigned)r < MYO_REASON_COUNT ? reason_names[r] : "unknown";
 }
 
 const char *myo_event_type_str(enum myo_event_type t)
@@ -97,8 +99,13 @@ struct slot {
 
 struct myo_job {
     char id[MYO_JOB_ID_LEN + 1];
+    char *owner;
     int refs;
     bool in_table;
+    int attempts;          /* times started */
+    uint64_t seq_reserved; /* the store knows sequence numbers up to this may be in use */
+    bool unsaved;          /* final, but its final state is not in the store yet */
+    struct myo_job *unsaved_next;
     enum myo_job_status status;
     enum myo_job_reason reason;
     char message[256];
@@ -129,6 +136,10 @@ struct myo_jobs {
     void *notify_user;
     uint64_t next_serial;
     struct myo_jobs_stats st; /* counters; queue fields filled on read */
+    /* finished jobs to write to the store (each holds a reference): to_save are new,
+     * save_failed were refused by the store and wait for myo_jobs_maintain() */
+    struct myo_job *to_save, *save_failed;
+    pthread_mutex_t submit_lock; /* one submit at a time: store insert, then the table */
     double recent[RECENT_SOLVES];
     int recent_n, recent_i;
 };
@@ -196,7 +207,18 @@ enum myo_status myo_jobs_new(const struct myo_jobs_config *cfg, struct myo_jobs 
     j->cfg = *cfg;
     if (j->cfg.max_events < 16)
         j->cfg.max_events = 16;
+    if (j->cfg.max_attempts <= 0)
+        j->cfg.max_attempts = 3;
+    if (j->cfg.retain_s <= 0)
+        j->cfg.retain_s = 7 * 86400.0;
+    if (j->cfg.retain_jobs <= 0)
+        j->cfg.retain_jobs = 10000;
     if (pthread_mutex_init(&j->lock, NULL) != 0) {
+        free(j);
+        return MYO_E_INTERNAL;
+    }
+    if (pthread_mutex_init(&j->submit_lock, NULL) != 0) {
+        pthread_mutex_destroy(&j->lock);
         free(j);
         return MYO_E_INTERNAL;
     }
@@ -212,6 +234,7 @@ static void job_free(struct myo_job *job)
     myo_blob_unref(job->request);
     myo_blob_unref(job->progress);
     myo_blob_unref(job->result);
+    free(job->owner);
     pthread_cond_destroy(&job->cond);
     free(job);
 }
@@ -223,10 +246,15 @@ static void unref_locked(struct myo_job *job)
         job_free(job);
 }
 
+static void forget_unsaved(struct myo_jobs *jobs);
+static void flush_saves(struct myo_jobs *jobs, bool retry);
+
 void myo_jobs_free(struct myo_jobs *jobs)
 {
     if (jobs == NULL)
         return;
+    flush_saves(jobs, true); /* a last try */
+    forget_unsaved(jobs);
     for (int b = 0; b < HASH_BUCKETS; b++) {
         struct myo_job *job = jobs->buckets[b];
         while (job != NULL) {
@@ -237,6 +265,7 @@ void myo_jobs_free(struct myo_jobs *jobs)
         }
     }
     pthread_mutex_destroy(&jobs->lock);
+    pthread_mutex_destroy(&jobs->submit_lock);
     free(jobs);
 }
 
@@ -390,34 +419,178 @@ static void append_final(struct myo_job *job, double t)
         myo_log(MYO_LOG_ERROR, "out of memory: a final event was lost");
 }
 
+/* ---- the store (every call without the table lock) ---- */
+
+static void log_store_error(const char *msg, const char *id, const struct myo_error *err)
+{
+    struct myo_log_line l;
+    myo_log_begin(&l, MYO_LOG_ERROR, msg);
+    if (id != NULL)
+        myo_log_str(&l, "job", id);
+    myo_log_str(&l, "error", err->message);
+    myo_log_end(&l);
+}
+
+static void count_store_error(struct myo_jobs *jobs)
+{
+    pthread_mutex_lock(&jobs->lock);
+    jobs->st.store_errors_total++;
+    pthread_mutex_unlock(&jobs->lock);
+}
+
+/* Writes a finished job's final state and log. A finished job no longer changes, so its
+ * fields are read without the lock (the caller holds a reference). */
+static bool save_final(struct myo_jobs *jobs, struct myo_job *job)
+{
+    struct myo_store_event *ev = calloc((size_t)(job->n_log > 0 ? job->n_log : 1), sizeof *ev);
+    if (ev == NULL)
+        return false;
+    for (int i = 0; i < job->n_log; i++)
+        ev[i] = (struct myo_store_event){job->log[i].seq, job->log[i].type, job->log[i].json->text,
+                                         job->log[i].json->len};
+    struct myo_store_record r = {
+        .owner = job->owner,
+        .status = job->status,
+        .reason = job->reason,
+        .message = job->message,
+        .attempts = job->attempts,
+        .started_at = job->started_at,
+        .finished_at = job->finished_at,
+        .cancel_requested = job->cancel_requested,
+        .iterations = job->iterations,
+        .progress = job->progress != NULL ? job->progress->text : NULL,
+        .progress_len = job->progress != NULL ? job->progress->len : 0,
+        .result = job->result != NULL ? job->result->text : NULL,
+        .result_len = job->result != NULL ? job->result->len : 0,
+        .events = ev,
+        .n_events = job->n_log,
+    };
+    memcpy(r.id, job->id, sizeof r.id);
+    struct myo_error err;
+    myo_error_clear(&err);
+    enum myo_status st = myo_store_finish(jobs->cfg.store, &r, &err);
+    free(ev);
+    if (st != MYO_OK) {
+        log_store_error("job store: cannot record a finished job (kept in memory, retried)",
+                        job->id, &err);
+        count_store_error(jobs);
+    }
+    return st == MYO_OK;
+}
+
+/* Writes every job on the to_save list (and, when retry, those that failed before); the
+ * ones the store refuses go (back) to save_failed. */
+static void flush_saves(struct myo_jobs *jobs, bool retry)
+{
+    if (jobs->cfg.store == NULL)
+        return;
+    pthread_mutex_lock(&jobs->lock);
+    struct myo_job *list = jobs->to_save;
+    jobs->to_save = NULL;
+    if (retry) {
+        struct myo_job **tail = &list;
+        while (*tail != NULL)
+            tail = &(*tail)->unsaved_next;
+        *tail = jobs->save_failed;
+        jobs->save_failed = NULL;
+    }
+    pthread_mutex_unlock(&jobs->lock);
+    while (list != NULL) {
+        struct myo_job *job = list;
+        list = job->unsaved_next;
+        job->unsaved_next = NULL;
+        bool ok = save_final(jobs, job);
+        pthread_mutex_lock(&jobs->lock);
+        if (ok) {
+            job->unsaved = false;
+            jobs->st.unsaved--;
+            unref_locked(job);
+        } else {
+            job->unsaved_next = jobs->save_failed;
+            jobs->save_failed = job;
+        }
+        pthread_mutex_unlock(&jobs->lock);
+    }
+}
+
 /* ---- lifecycle ---- */
 
-enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size_t len,
-                                double time_limit_s, struct myo_job **out)
+static struct myo_job *job_alloc(const char *owner)
 {
     struct myo_job *job = calloc(1, sizeof *job);
-    struct myo_blob *req = myo_blob_new(request, len);
+    if (job == NULL)
+        return NULL;
     pthread_condattr_t ca;
     bool cond_ok = false;
-    if (job != NULL && pthread_condattr_init(&ca) == 0) {
+    if (pthread_condattr_init(&ca) == 0) {
         pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
         cond_ok = pthread_cond_init(&job->cond, &ca) == 0;
         pthread_condattr_destroy(&ca);
     }
-    if (job == NULL || req == NULL || !cond_ok) {
-        myo_blob_unref(req);
+    job->owner = strdup(owner != NULL ? owner : "");
+    if (!cond_ok || job->owner == NULL) {
         if (cond_ok)
             pthread_cond_destroy(&job->cond);
+        free(job->owner);
         free(job);
+        return NULL;
+    }
+    job->stride = 1;
+    job->next_seq = 1;
+    return job;
+}
+
+/* Whether an id is in the table (lock held). */
+static struct myo_job *lookup_locked(struct myo_jobs *jobs, const char *id)
+{
+    struct myo_job *o = jobs->buckets[hash_id(id)];
+    while (o != NULL && strcmp(o->id, id) != 0)
+        o = o->hash_next;
+    return o;
+}
+
+static void link_hash(struct myo_jobs *jobs, struct myo_job *job)
+{
+    unsigned b = hash_id(job->id);
+    job->hash_next = jobs->buckets[b];
+    jobs->buckets[b] = job;
+    job->in_table = true;
+}
+
+static void queue_tail_locked(struct myo_jobs *jobs, struct myo_job *job)
+{
+    job->queue_next = NULL;
+    if (jobs->queue_tail != NULL)
+        jobs->queue_tail->queue_next = job;
+    else
+        jobs->queue_head = job;
+    jobs->queue_tail = job;
+    jobs->queue_len++;
+}
+
+struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id);
+
+enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size_t len,
+                                double time_limit_s, const char *owner, const char *idem_key,
+                                struct myo_job **out)
+{
+    struct myo_job *job = job_alloc(owner);
+    struct myo_blob *req = myo_blob_new(request, len);
+    if (job == NULL || req == NULL) {
+        myo_blob_unref(req);
+        if (job != NULL) {
+            job->refs = 1;
+            unref_locked(job); /* never shared: no lock needed */
+        }
         return MYO_SUBMIT_NOMEM;
     }
     job->request = req;
     job->time_limit_s = time_limit_s;
     job->status = MYO_JOB_QUEUED;
-    job->stride = 1;
-    job->next_seq = 1;
     job->created_at = myo_log_wall_s();
+    job->refs = 1;
 
+    pthread_mutex_lock(&jobs->submit_lock);
     pthread_mutex_lock(&jobs->lock);
     if (jobs->draining || jobs->queue_len >= jobs->cfg.queue_size) {
         enum myo_submit why = jobs->draining ? MYO_SUBMIT_DRAINING : MYO_SUBMIT_FULL;
@@ -426,38 +599,130 @@ enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size
         else
             jobs->st.rejected_full_total++;
         pthread_mutex_unlock(&jobs->lock);
-        job->refs = 1;
-        unref_locked(job); /* never shared: no lock needed */
+        pthread_mutex_unlock(&jobs->submit_lock);
+        unref_locked(job);
         return why;
     }
     /* 128 random bits: a collision is not expected, but it costs nothing to rule out */
-    unsigned b;
-    for (;;) {
+    do
         new_id(job->id, ++jobs->next_serial);
-        b = hash_id(job->id);
-        struct myo_job *o = jobs->buckets[b];
-        while (o != NULL && strcmp(o->id, job->id) != 0)
-            o = o->hash_next;
-        if (o == NULL)
-            break;
+    while (lookup_locked(jobs, job->id) != NULL);
+    pthread_mutex_unlock(&jobs->lock);
+    /* the job is not shared yet: its queued event is made without the lock */
+    append_simple(job, MYO_EVENT_QUEUED, job->created_at);
+    job->seq_reserved = MYO_STORE_SEQ_BLOCK;
+
+    if (jobs->cfg.store != NULL) {
+        struct myo_store_event ev = {0};
+        if (job->n_log > 0)
+            ev = (struct myo_store_event){job->log[0].seq, job->log[0].type, job->log[0].json->text,
+                                          job->log[0].json->len};
+        struct myo_store_record r = {
+            .owner = job->owner,
+            .idem_key = idem_key,
+            .request = req->text,
+            .request_len = req->len,
+            .status = MYO_JOB_QUEUED,
+            .created_at = job->created_at,
+            .time_limit_s = time_limit_s,
+            .seq_reserved = job->seq_reserved,
+            .events = &ev,
+            .n_events = job->n_log > 0 ? 1 : 0,
+        };
+        memcpy(r.id, job->id, sizeof r.id);
+        char existing[MYO_JOB_ID_LEN + 1] = "";
+        struct myo_error err;
+        myo_error_clear(&err);
+        enum myo_store_insert ir = myo_store_insert(jobs->cfg.store, &r, existing, &err);
+        if (ir != MYO_STORE_INSERTED) {
+            unref_locked(job);
+            if (ir == MYO_STORE_FAILED) {
+                pthread_mutex_unlock(&jobs->submit_lock);
+                log_store_error("job store: cannot accept a job", NULL, &err);
+                count_store_error(jobs);
+                return MYO_SUBMIT_STORE;
+            }
+            /* the key's job was committed by an earlier submit, which has put it in the
+             * table already (submits are serialized): find loads it when it was evicted */
+            struct myo_job *other = ir == MYO_STORE_SAME ? myo_jobs_find(jobs, existing) : NULL;
+            pthread_mutex_unlock(&jobs->submit_lock);
+            if (ir == MYO_STORE_CONFLICT)
+                return MYO_SUBMIT_CONFLICT;
+            if (other == NULL)
+                return MYO_SUBMIT_STORE;
+            *out = other;
+            return MYO_SUBMIT_EXISTS;
+        }
     }
-    job->hash_next = jobs->buckets[b];
-    jobs->buckets[b] = job;
-    job->in_table = true;
+
+    pthread_mutex_lock(&jobs->lock);
+    link_hash(jobs, job);
     job->refs = 2; /* the table's and the caller's */
-    if (jobs->queue_tail != NULL)
-        jobs->queue_tail->queue_next = job;
-    else
-        jobs->queue_head = job;
-    jobs->queue_tail = job;
-    jobs->queue_len++;
+    queue_tail_locked(jobs, job);
     jobs->st.submitted_total++;
     jobs->st.by_status[MYO_JOB_QUEUED]++;
-    append_simple(job, MYO_EVENT_QUEUED, job->created_at);
     pthread_mutex_unlock(&jobs->lock);
+    pthread_mutex_unlock(&jobs->submit_lock);
     notify(jobs);
     *out = job;
     return MYO_SUBMIT_OK;
+}
+
+/* A job made from a store record (not in the table yet; refs 1); NULL when out of memory. */
+static struct myo_job *job_from_record(const struct myo_store_record *r)
+{
+    struct myo_job *job = job_alloc(r->owner);
+    if (job == NULL)
+        return NULL;
+    job->refs = 1;
+    memcpy(job->id, r->id, sizeof job->id);
+    job->status = r->status;
+    job->reason = r->reason;
+    snprintf(job->message, sizeof job->message, "%s", r->message != NULL ? r->message : "");
+    job->attempts = r->attempts;
+    job->created_at = r->created_at;
+    job->started_at = r->started_at;
+    job->finished_at = r->finished_at;
+    job->time_limit_s = r->time_limit_s;
+    job->cancel_requested = r->cancel_requested;
+    job->iterations = r->iterations;
+    job->seq_reserved = r->seq_reserved;
+    bool ok = true;
+    if (!is_final(r->status) && r->request != NULL)
+        ok = (job->request = myo_blob_new(r->request, r->request_len)) != NULL;
+    if (ok && r->progress != NULL)
+        ok = (job->progress = myo_blob_new(r->progress, r->progress_len)) != NULL;
+    if (ok && r->result != NULL)
+        ok = (job->result = myo_blob_new(r->result, r->result_len)) != NULL;
+    uint64_t last = 0;
+    for (int i = 0; ok && i < r->n_events; i++) {
+        char *text = malloc(r->events[i].len + 1);
+        if (text != NULL)
+            memcpy(text, r->events[i].json, r->events[i].len);
+        ok = append(job, r->events[i].type, r->events[i].type == MYO_EVENT_ITERATION ? 0 : -1, text,
+                    r->events[i].len, r->events[i].seq);
+        last = r->events[i].seq;
+    }
+    if (!ok) {
+        unref_locked(job);
+        return NULL;
+    }
+    /* numbers up to seq_reserved may have reached a client before a crash */
+    job->next_seq = (last > r->seq_reserved ? last : r->seq_reserved) + 1;
+    return job;
+}
+
+/* Caches a finished job read from the store (lock held): the finished FIFO, with eviction. */
+static void evict_locked(struct myo_jobs *jobs);
+static void add_done_locked(struct myo_jobs *jobs, struct myo_job *job)
+{
+    job->done_next = NULL;
+    if (jobs->done_tail != NULL)
+        jobs->done_tail->done_next = job;
+    else
+        jobs->done_head = job;
+    jobs->done_tail = job;
+    jobs->done_len++;
 }
 
 struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
@@ -465,11 +730,43 @@ struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
     if (!myo_job_id_valid(id))
         return NULL;
     pthread_mutex_lock(&jobs->lock);
-    struct myo_job *job = jobs->buckets[hash_id(id)];
-    while (job != NULL && strcmp(job->id, id) != 0)
-        job = job->hash_next;
+    struct myo_job *job = lookup_locked(jobs, id);
     if (job != NULL)
         job->refs++;
+    pthread_mutex_unlock(&jobs->lock);
+    if (job != NULL || jobs->cfg.store == NULL)
+        return job;
+    /* not cached: a finished job the table evicted (a live one is always in the table) */
+    struct myo_store_record *r = NULL;
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (myo_store_get(jobs->cfg.store, id, &r, &err) != MYO_OK) {
+        log_store_error("job store: cannot read a job", id, &err);
+        count_store_error(jobs);
+        return NULL;
+    }
+    if (r == NULL || !is_final(r->status)) {
+        myo_store_record_free(r);
+        return NULL;
+    }
+    struct myo_job *loaded = job_from_record(r);
+    myo_store_record_free(r);
+    if (loaded == NULL)
+        return NULL;
+    pthread_mutex_lock(&jobs->lock);
+    job = lookup_locked(jobs, id); /* another thread may have loaded it meanwhile */
+    if (job == NULL) {
+        job = loaded;
+        loaded = NULL;
+        link_hash(jobs, job);
+        job->refs = 1;
+        jobs->st.by_status[job->status]++;
+        add_done_locked(jobs, job);
+        evict_locked(jobs);
+    }
+    job->refs++;
+    if (loaded != NULL)
+        unref_locked(loaded);
     pthread_mutex_unlock(&jobs->lock);
     return job;
 }
@@ -486,6 +783,11 @@ void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job)
 const char *myo_job_id(const struct myo_job *job)
 {
     return job->id;
+}
+
+const char *myo_job_owner(const struct myo_job *job)
+{
+    return job->owner;
 }
 
 /* Removes a job from the hash (lock held); the caller drops the table's reference. */
@@ -552,14 +854,24 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
     job->request = NULL;
     append_final(job, now);
     pthread_cond_broadcast(&job->cond);
+    if (jobs->cfg.store != NULL) {
+        /* written by the caller once the lock is released (flush_saves) */
+        job->unsaved = true;
+        job->refs++;
+        job->unsaved_next = jobs->to_save;
+        jobs->to_save = job;
+        jobs->st.unsaved++;
+    }
+    add_done_locked(jobs, job);
+    evict_locked(jobs);
+}
 
-    if (jobs->done_tail != NULL)
-        jobs->done_tail->done_next = job;
-    else
-        jobs->done_head = job;
-    jobs->done_tail = job;
-    jobs->done_len++;
-    while (jobs->done_len > jobs->cfg.max_finished && jobs->done_head != NULL) {
+/* Forgets the oldest finished jobs beyond the cache size (lock held); one whose final state
+ * is not in the store yet stays, and with it those after it. */
+static void evict_locked(struct myo_jobs *jobs)
+{
+    while (jobs->done_len > jobs->cfg.max_finished && jobs->done_head != NULL &&
+           !jobs->done_head->unsaved) {
         struct myo_job *old = jobs->done_head;
         jobs->done_head = old->done_next;
         if (jobs->done_head == NULL)
@@ -595,6 +907,17 @@ enum myo_cancel myo_jobs_cancel(struct myo_jobs *jobs, struct myo_job *job)
         break;
     }
     pthread_mutex_unlock(&jobs->lock);
+    if (rc == MYO_CANCEL_DONE)
+        flush_saves(jobs, false);
+    if (rc == MYO_CANCEL_REQUESTED && jobs->cfg.store != NULL) {
+        /* so that a restart does not run it again; the cancel itself stands regardless */
+        struct myo_error err;
+        myo_error_clear(&err);
+        if (myo_store_cancel(jobs->cfg.store, job->id, &err) != MYO_OK) {
+            log_store_error("job store: cannot record a cancel", job->id, &err);
+            count_store_error(jobs);
+        }
+    }
     if (rc == MYO_CANCEL_REQUESTED)
         notify(jobs);
     return rc;
@@ -611,6 +934,7 @@ void myo_jobs_view(struct myo_jobs *jobs, struct myo_job *job, struct myo_job_vi
     v->started_at = job->started_at;
     v->finished_at = job->finished_at;
     v->time_limit_s = job->time_limit_s;
+    v->attempts = job->attempts;
     v->cancel_requested = job->cancel_requested;
     v->last_seq = job->next_seq - 1;
     v->iterations = (int)job->iterations;
@@ -692,14 +1016,28 @@ struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
         job->status = MYO_JOB_RUNNING;
         job->started_at = myo_log_wall_s();
         job->started_mono = myo_log_mono_s();
+        job->attempts++;
         job->refs++;
-        *request = job->request;
-        job->request = NULL;
+        *request = myo_blob_ref(job->request); /* kept: a crashed run is queued again */
         *time_limit_s = job->time_limit_s;
         *serial = ++jobs->next_serial;
         append_simple(job, MYO_EVENT_STARTED, job->started_at);
     }
     pthread_mutex_unlock(&jobs->lock);
+    if (job != NULL && jobs->cfg.store != NULL) {
+        /* only the pool's thread appends to a running job's log: the started event is the
+         * last one, and stays put while it is written */
+        const struct slot *sl = &job->log[job->n_log - 1];
+        struct myo_store_event ev = {sl->seq, sl->type, sl->json->text, sl->json->len};
+        struct myo_error err;
+        myo_error_clear(&err);
+        if (myo_store_started(jobs->cfg.store, job->id, job->started_at, job->attempts,
+                              job->seq_reserved, &ev, &err) != MYO_OK) {
+            /* the run goes on: its end is written in full; a crash before then runs it again */
+            log_store_error("job store: cannot record a start", job->id, &err);
+            count_store_error(jobs);
+        }
+    }
     return job;
 }
 
@@ -712,6 +1050,20 @@ void myo_jobs_progress(struct myo_jobs *jobs, struct myo_job *job, const char *j
     if (p == NULL)
         return;
     pthread_mutex_lock(&jobs->lock);
+    if (jobs->cfg.store != NULL && job->next_seq + 1 > job->seq_reserved) {
+        /* the store must know of a sequence number before a client can see it (store.h) */
+        uint64_t want = job->next_seq + MYO_STORE_SEQ_BLOCK;
+        pthread_mutex_unlock(&jobs->lock);
+        struct myo_error err;
+        myo_error_clear(&err);
+        if (myo_store_reserve(jobs->cfg.store, job->id, want, &err) != MYO_OK) {
+            log_store_error("job store: cannot reserve event numbers", job->id, &err);
+            count_store_error(jobs);
+        }
+        pthread_mutex_lock(&jobs->lock);
+        if (want > job->seq_reserved)
+            job->seq_reserved = want;
+    }
     if (job->status != MYO_JOB_RUNNING) {
         pthread_mutex_unlock(&jobs->lock);
         myo_blob_unref(p);
@@ -749,6 +1101,49 @@ void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_st
     }
     pthread_mutex_unlock(&jobs->lock);
     myo_blob_unref(r);
+    flush_saves(jobs, false);
+}
+
+bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *message)
+{
+    pthread_mutex_lock(&jobs->lock);
+    if (job->status != MYO_JOB_RUNNING) {
+        pthread_mutex_unlock(&jobs->lock);
+        return false;
+    }
+    if (job->attempts >= jobs->cfg.max_attempts || job->request == NULL) {
+        char msg[256];
+        snprintf(msg, sizeof msg, "%s; started %d times, the limit (--max-attempts)", message,
+                 job->attempts);
+        finish_locked(jobs, job, MYO_JOB_FAILED, MYO_REASON_ATTEMPTS_EXHAUSTED, msg);
+        pthread_mutex_unlock(&jobs->lock);
+        flush_saves(jobs, false);
+        return false;
+    }
+    jobs->st.by_status[MYO_JOB_RUNNING]--;
+    jobs->st.by_status[MYO_JOB_QUEUED]++;
+    jobs->st.requeued_total++;
+    job->status = MYO_JOB_QUEUED;
+    job->iterations = 0;
+    myo_blob_unref(job->progress);
+    job->progress = NULL;
+    /* first in line: it was taken before anything queued now */
+    job->queue_next = jobs->queue_head;
+    jobs->queue_head = job;
+    if (jobs->queue_tail == NULL)
+        jobs->queue_tail = job;
+    jobs->queue_len++;
+    pthread_mutex_unlock(&jobs->lock);
+    if (jobs->cfg.store != NULL) {
+        struct myo_error err;
+        myo_error_clear(&err);
+        if (myo_store_requeue(jobs->cfg.store, job->id, &err) != MYO_OK) {
+            log_store_error("job store: cannot record a re-queue", job->id, &err);
+            count_store_error(jobs);
+        }
+    }
+    notify(jobs);
+    return true;
 }
 
 bool myo_jobs_cancel_requested(struct myo_jobs *jobs, struct myo_job *job)
@@ -770,6 +1165,7 @@ void myo_jobs_drain(struct myo_jobs *jobs)
                       "the daemon is shutting down: the job was never started");
     }
     pthread_mutex_unlock(&jobs->lock);
+    flush_saves(jobs, false);
 }
 
 bool myo_jobs_draining(struct myo_jobs *jobs)
@@ -801,4 +1197,173 @@ void myo_jobs_stats(struct myo_jobs *jobs, struct myo_jobs_stats *out)
         sum += jobs->recent[i];
     out->mean_solve_s = jobs->recent_n > 0 ? sum / jobs->recent_n : 0;
     pthread_mutex_unlock(&jobs->lock);
+}
+
+/* ---- recovery, retention ---- */
+
+/* At exit: the finished jobs the store still refuses are lost now; say which. */
+static void forget_unsaved(struct myo_jobs *jobs)
+{
+    pthread_mutex_lock(&jobs->lock);
+    struct myo_job *list = jobs->save_failed;
+    jobs->save_failed = NULL;
+    while (list != NULL) {
+        struct myo_job *job = list;
+        list = job->unsaved_next;
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_ERROR,
+                      "job store: a finished job could not be saved and is lost");
+        myo_log_str(&l, "job", job->id);
+        myo_log_str(&l, "status", myo_job_status_str(job->status));
+        myo_log_end(&l);
+        job->unsaved = false;
+        jobs->st.unsaved--;
+        unref_locked(job);
+    }
+    pthread_mutex_unlock(&jobs->lock);
+}
+
+struct recovered {
+    struct myo_job **jobs;
+    int n, cap;
+    bool nomem;
+};
+
+static void collect(void *user, const struct myo_store_record *r)
+{
+    struct recovered *rc = user;
+    if (rc->nomem)
+        return;
+    if (rc->n == rc->cap) {
+        int cap = rc->cap == 0 ? 64 : rc->cap * 2;
+        struct myo_job **p = realloc(rc->jobs, (size_t)cap * sizeof *p);
+        if (p == NULL) {
+            rc->nomem = true;
+            return;
+        }
+        rc->jobs = p;
+        rc->cap = cap;
+    }
+    struct myo_job *job = job_from_record(r);
+    if (job == NULL) {
+        rc->nomem = true;
+        return;
+    }
+    rc->jobs[rc->n++] = job;
+}
+
+enum myo_status myo_jobs_recover(struct myo_jobs *jobs, long *queued, long *requeued, long *failed,
+                                 struct myo_error *err)
+{
+    long nq = 0, nr = 0, nf = 0;
+    if (jobs->cfg.store == NULL)
+        goto out;
+    struct recovered rc = {0};
+    enum myo_status st = myo_store_load_pending(jobs->cfg.store, collect, &rc, err);
+    if (st == MYO_OK && rc.nomem)
+        st = myo_error_set(err, MYO_E_NOMEM, "", "out of memory while loading the jobs");
+    if (st != MYO_OK) {
+        for (int i = 0; i < rc.n; i++)
+            unref_locked(rc.jobs[i]);
+        free(rc.jobs);
+        return st;
+    }
+    for (int i = 0; i < rc.n; i++) {
+        struct myo_job *job = rc.jobs[i];
+        bool was_running = job->status == MYO_JOB_RUNNING;
+        /* numbers up to next_seq - 1 are known; reserve the next block before any is shown */
+        job->seq_reserved = job->next_seq - 1 + MYO_STORE_SEQ_BLOCK;
+        struct myo_error e2;
+        myo_error_clear(&e2);
+        if (myo_store_reserve(jobs->cfg.store, job->id, job->seq_reserved, &e2) != MYO_OK)
+            return myo_error_set(err, MYO_E_INTERNAL, "", "%s", e2.message);
+        if (was_running && !job->cancel_requested && job->attempts < jobs->cfg.max_attempts &&
+            myo_store_requeue(jobs->cfg.store, job->id, &e2) != MYO_OK)
+            return myo_error_set(err, MYO_E_INTERNAL, "", "%s", e2.message);
+        pthread_mutex_lock(&jobs->lock);
+        link_hash(jobs, job); /* the table takes the record's reference */
+        job->status = MYO_JOB_QUEUED;
+        jobs->st.by_status[MYO_JOB_QUEUED]++;
+        if (was_running && job->cancel_requested) {
+            finish_locked(jobs, job, MYO_JOB_CANCELLED, MYO_REASON_NONE,
+                          "cancelled: the daemon stopped while the cancel was under way");
+            nf++;
+        } else if (was_running && job->attempts >= jobs->cfg.max_attempts) {
+            char msg[200];
+            snprintf(msg, sizeof msg,
+                     "the daemon stopped during the solve; started %d times, the limit "
+                     "(--max-attempts)",
+                     job->attempts);
+            finish_locked(jobs, job, MYO_JOB_FAILED, MYO_REASON_ATTEMPTS_EXHAUSTED, msg);
+            nf++;
+        } else {
+            queue_tail_locked(jobs, job);
+            if (was_running) {
+                jobs->st.requeued_total++;
+                nr++;
+            } else {
+                nq++;
+            }
+        }
+        pthread_mutex_unlock(&jobs->lock);
+        flush_saves(jobs, false);
+    }
+    free(rc.jobs);
+    myo_jobs_maintain(jobs);
+out:
+    if (queued != NULL)
+        *queued = nq;
+    if (requeued != NULL)
+        *requeued = nr;
+    if (failed != NULL)
+        *failed = nf;
+    if (nq + nr > 0)
+        notify(jobs);
+    return MYO_OK;
+}
+
+/* A job retention deleted from the store: out of the table too, if cached there. */
+static void forget(void *user, const char *id)
+{
+    struct myo_jobs *jobs = user;
+    pthread_mutex_lock(&jobs->lock);
+    struct myo_job *job = lookup_locked(jobs, id);
+    if (job != NULL && is_final(job->status) && !job->unsaved) {
+        struct myo_job **p = &jobs->done_head, *prev = NULL;
+        while (*p != NULL && *p != job) {
+            prev = *p;
+            p = &(*p)->done_next;
+        }
+        if (*p == job) {
+            *p = job->done_next;
+            if (jobs->done_tail == job)
+                jobs->done_tail = prev;
+            jobs->done_len--;
+            jobs->st.by_status[job->status]--;
+            unlink_hash(jobs, job);
+            unref_locked(job);
+        }
+    }
+    jobs->st.pruned_total++;
+    pthread_mutex_unlock(&jobs->lock);
+}
+
+void myo_jobs_maintain(struct myo_jobs *jobs)
+{
+    if (jobs->cfg.store == NULL)
+        return;
+    flush_saves(jobs, true);
+    long n = 0;
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (myo_store_prune(jobs->cfg.store, myo_log_wall_s(), jobs->cfg.retain_s,
+                        jobs->cfg.retain_jobs, forget, jobs, &n, &err) != MYO_OK) {
+        log_store_error("job store: retention failed", NULL, &err);
+        count_store_error(jobs);
+    } else if (n > 0) {
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "retention: finished jobs deleted");
+        myo_log_int(&l, "jobs", n);
+        myo_log_end(&l);
+    }
 }

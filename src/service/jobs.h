@@ -32,12 +32,14 @@ const char *myo_job_status_str(enum myo_job_status status);
 /** Why a job failed. */
 enum myo_job_reason {
     MYO_REASON_NONE = 0,
-    MYO_REASON_TIME_LIMIT,     /* the solve ran out of its time limit (or was killed past it) */
-    MYO_REASON_SOLVER_ERROR,   /* the optimizer failed (solver.status "error") or no result */
-    MYO_REASON_WORKER_CRASHED, /* the worker process died during the job */
-    MYO_REASON_SHUTDOWN,       /* the daemon stopped before the job could finish */
-    MYO_REASON_INTERNAL,       /* a fault of the daemon (out of memory, a broken pipe) */
+    MYO_REASON_TIME_LIMIT,         /* the solve ran out of its time limit (or was killed past it) */
+    MYO_REASON_SOLVER_ERROR,       /* the optimizer failed (solver.status "error") or no result */
+    MYO_REASON_WORKER_CRASHED,     /* the worker process died during the job */
+    MYO_REASON_SHUTDOWN,           /* the daemon stopped before the job could finish */
+    MYO_REASON_INTERNAL,           /* a fault of the daemon (out of memory, a broken pipe) */
+    MYO_REASON_ATTEMPTS_EXHAUSTED, /* started max_attempts times, each ended by a crash */
 };
+#define MYO_REASON_COUNT (MYO_REASON_ATTEMPTS_EXHAUSTED + 1)
 const char *myo_job_reason_str(enum myo_job_reason reason);
 
 enum myo_event_type {
@@ -60,10 +62,19 @@ struct myo_blob *myo_blob_new(const char *text, size_t len);
 struct myo_blob *myo_blob_ref(struct myo_blob *blob);
 void myo_blob_unref(struct myo_blob *blob); /* NULL is fine */
 
+struct myo_store;
+
 struct myo_jobs_config {
     int queue_size;   /* queued jobs at most; a submit beyond is refused */
-    int max_finished; /* finished jobs kept for GET; the oldest is forgotten beyond */
+    int max_finished; /* finished jobs cached in memory; beyond, the oldest is dropped from
+                         memory (and read back from the store when asked for) */
     int max_events;   /* iteration events kept per job; beyond, the log is thinned */
+    /* durability (store.h); all optional: without a store, jobs live in memory only and
+     * idempotency keys are not enforced */
+    struct myo_store *store; /* borrowed: must outlive the table */
+    int max_attempts;        /* starts of a job whose worker or daemon died; 0: 3 */
+    double retain_s;         /* finished jobs older than this are deleted; 0: 7 days */
+    long retain_jobs;        /* finished jobs in the store at most; 0: 10000 */
 };
 
 /* Solve-time histogram bounds in seconds (the last bucket is +Inf). */
@@ -74,7 +85,11 @@ struct myo_jobs_stats {
     long by_status[MYO_JOB_STATUS_COUNT]; /* jobs in the table now */
     long submitted_total;
     long finished_total[MYO_JOB_STATUS_COUNT]; /* succeeded, failed, cancelled only */
-    long failed_by_reason[MYO_REASON_INTERNAL + 1];
+    long failed_by_reason[MYO_REASON_COUNT];
+    long requeued_total;     /* runs ended by a crash and queued again */
+    long store_errors_total; /* failed writes to the store */
+    long unsaved;            /* finished jobs whose final state is not in the store yet */
+    long pruned_total;       /* finished jobs deleted by retention */
     long rejected_full_total, rejected_draining_total;
     long evicted_total;
     int queue_depth, queue_capacity;
@@ -96,18 +111,41 @@ void myo_jobs_free(struct myo_jobs *jobs);
  *  was queued or a cancel requested. */
 void myo_jobs_set_notify(struct myo_jobs *jobs, void (*fn)(void *user), void *user);
 
-enum myo_submit { MYO_SUBMIT_OK = 0, MYO_SUBMIT_FULL, MYO_SUBMIT_DRAINING, MYO_SUBMIT_NOMEM };
+enum myo_submit {
+    MYO_SUBMIT_OK = 0,
+    MYO_SUBMIT_FULL,
+    MYO_SUBMIT_DRAINING,
+    MYO_SUBMIT_NOMEM,
+    MYO_SUBMIT_EXISTS,   /* the owner's idempotency key names a job of the same request: *out */
+    MYO_SUBMIT_CONFLICT, /* the owner's idempotency key names a job of another request */
+    MYO_SUBMIT_STORE,    /* the store could not commit the job: nothing was accepted */
+};
 
 /** Queues a job for request (copied: the canonical request JSON a worker will decode) with
- *  the time limit it will run under. On MYO_SUBMIT_OK *out is a new reference. */
+ *  the time limit it will run under, for owner ("" without access control; stored) and with
+ *  an idempotency key (NULL: none) unique per owner. With a store, the job is committed to it
+ *  before it is queued. On MYO_SUBMIT_OK and MYO_SUBMIT_EXISTS *out is a new reference. */
 enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size_t len,
-                                double time_limit_s, struct myo_job **out);
+                                double time_limit_s, const char *owner, const char *idem_key,
+                                struct myo_job **out);
+
+/** Loads the store's unfinished jobs at start, before the pool runs: queued jobs are queued
+ *  again in their order; running ones (the daemon died under them) are queued again, or
+ *  failed with reason attempts_exhausted after max_attempts starts, or cancelled when a
+ *  cancel was pending. The counts go to *queued, *requeued, *failed (any may be NULL). */
+enum myo_status myo_jobs_recover(struct myo_jobs *jobs, long *queued, long *requeued, long *failed,
+                                 struct myo_error *err);
+/** Periodic work: retries writing the final state of finished jobs the store refused, and
+ *  applies retention to the store (and forgets the deleted jobs). */
+void myo_jobs_maintain(struct myo_jobs *jobs);
 
 /** The job with this id, as a new reference, or NULL. */
 struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id);
 void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job);
 /** The job's id: immutable, valid while the reference is held. */
 const char *myo_job_id(const struct myo_job *job);
+/** The job's owner ("" without access control): immutable, valid while the reference is held. */
+const char *myo_job_owner(const struct myo_job *job);
 
 enum myo_cancel {
     MYO_CANCEL_DONE = 0,  /* it was queued: cancelled now */
@@ -127,6 +165,7 @@ struct myo_job_view {
     double started_at;  /* 0 when not started */
     double finished_at; /* 0 when not finished */
     double time_limit_s;
+    int attempts; /* times started */
     bool cancel_requested;
     uint64_t last_seq;         /* sequence number of its latest event */
     int iterations;            /* progress records received */
@@ -164,6 +203,10 @@ void myo_jobs_progress(struct myo_jobs *jobs, struct myo_job *job, const char *j
 void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status status,
                      enum myo_job_reason reason, const char *message, const char *result,
                      size_t result_len);
+/** A running job's worker died (message says how): the job is queued again, at the head of
+ *  the queue, and true returned; after max_attempts starts it fails instead (reason
+ *  attempts_exhausted, with message) and false is returned. The caller's reference stays. */
+bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *message);
 bool myo_jobs_cancel_requested(struct myo_jobs *jobs, struct myo_job *job);
 
 /** Refuses new submissions from now on and fails every queued job (reason shutdown). */

@@ -2,12 +2,15 @@
  *
  * DESIGN: main() parses the flags, blocks SIGTERM/SIGINT/SIGHUP before any thread exists (so
  * every thread inherits the mask and the signals stay pending for main alone), ignores
- * SIGPIPE, and starts the three parts: the job table, the worker pool (which re-executes this
- * binary with the hidden --worker flag for each worker process) and the HTTP server. Then it
- * waits in sigwait(). SIGTERM or SIGINT drains: /readyz turns 503, submissions are refused with
- * 503, queued jobs fail (reason shutdown), running jobs get --grace-s to finish (then their
- * workers are killed and the jobs fail), open streams get their final event and end, and the
- * process exits 0. SIGHUP is logged and ignored. Only main() decides the exit status.
+ * SIGPIPE, and starts the parts: the job store (--data-dir; a store it cannot open or write
+ * is a clear error and exit 1, never a half-working daemon), the job table with the jobs the
+ * store recovered, the worker pool (which re-executes this binary with the hidden --worker
+ * flag for each worker process) and the HTTP server. Then it waits in sigtimedwait(), waking
+ * every MAINTAIN_INTERVAL_S for retention and for retrying unsaved results. SIGTERM or SIGINT
+ * drains: /readyz turns 503, submissions are refused with 503, queued jobs fail (reason shutdown),
+ * running jobs get --grace-s to finish (then their workers are killed and the jobs fail), open
+ * streams get their final event and end, and the process exits 0. SIGHUP is logged and ignored.
+ * Only main() decides the exit status.
  */
 #include <errno.h>
 #include <limits.h>
@@ -18,12 +21,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "http.h"
 #include "jobs.h"
 #include "log.h"
 #include "pool.h"
+#include "store.h"
 #include "worker.h"
 
 #ifndef MYO_VERSION
@@ -31,6 +36,7 @@
 #endif
 
 #define STREAM_FLUSH_WAIT_S 5.0
+#define MAINTAIN_INTERVAL_S 10.0
 
 enum { EXIT_OK = 0, EXIT_FAIL = 1, EXIT_USAGE = 2 };
 
@@ -52,6 +58,11 @@ struct options {
     long worker_nice;
     enum myo_log_level log_level;
     const char *log_level_name;
+    /* durability */
+    const char *data_dir;
+    long max_attempts;
+    double retain_days;
+    long retain_jobs;
 };
 
 static const char usage[] =
@@ -82,6 +93,13 @@ static const char usage[] =
     "1000)\n"
     "  --worker-nice N             nice value of the worker processes, 0-19 (default 0)\n"
     "  --log-level LEVEL           debug, info, warn or error (default info)\n"
+    "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
+    "                              $STATE_DIRECTORY under systemd, else ./myoshare-data)\n"
+    "  --max-attempts N            starts of a job whose worker or daemon died before it is\n"
+    "                              failed with reason attempts_exhausted (default 3)\n"
+    "  --retain-days D             finished jobs are deleted D days after they finished\n"
+    "                              (default 7)\n"
+    "  --retain-jobs N             finished jobs kept in the store at most (default 10000)\n"
     "  -h, --help                  this help\n"
     "  --version                   print the version\n"
     "\n"
@@ -159,6 +177,10 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--max-events",
                                                   "--worker-nice",
                                                   "--log-level",
+                                                  "--data-dir",
+                                                  "--max-attempts",
+                                                  "--retain-days",
+                                                  "--retain-jobs",
                                                   NULL};
         bool known = false;
         for (int k = 0; takes_value[k] != NULL; k++)
@@ -201,6 +223,14 @@ static int parse_options(int argc, char **argv, struct options *o)
             ok = parse_long(value, 16, 10000000, &o->max_events);
         else if (strcmp(name, "--worker-nice") == 0)
             ok = parse_long(value, 0, 19, &o->worker_nice);
+        else if (strcmp(name, "--data-dir") == 0)
+            ok = *(o->data_dir = value) != '\0';
+        else if (strcmp(name, "--max-attempts") == 0)
+            ok = parse_long(value, 1, 100, &o->max_attempts);
+        else if (strcmp(name, "--retain-days") == 0)
+            ok = parse_double(value, 0.00001, 36500, &o->retain_days);
+        else if (strcmp(name, "--retain-jobs") == 0)
+            ok = parse_long(value, 1, 100000000, &o->retain_jobs);
         else if (strcmp(name, "--log-level") == 0) {
             ok = myo_log_parse_level(value, &o->log_level);
             o->log_level_name = value;
@@ -282,6 +312,12 @@ int main(int argc, char **argv)
         .worker_nice = 0,
         .log_level = MYO_LOG_INFO,
         .log_level_name = "info",
+        .data_dir = getenv("STATE_DIRECTORY") != NULL && *getenv("STATE_DIRECTORY") != '\0'
+                        ? getenv("STATE_DIRECTORY")
+                        : "./myoshare-data",
+        .max_attempts = 3,
+        .retain_days = 7,
+        .retain_jobs = 10000,
     };
     int rc = parse_options(argc, argv, &o);
     if (rc >= 0)
@@ -309,17 +345,43 @@ int main(int argc, char **argv)
     const char *worker_argv[] = {exe,           "--worker",       "--nice", nice_text,
                                  "--log-level", o.log_level_name, NULL};
 
-    struct myo_jobs_config jc = {(int)o.queue_size, (int)o.max_jobs, (int)o.max_events};
+    struct myo_store *store = NULL;
     struct myo_jobs *jobs = NULL;
     struct myo_pool *pool = NULL;
     struct myo_http *http = NULL;
     struct myo_error err;
     myo_error_clear(&err);
     rc = EXIT_FAIL;
+    /* ---- durability: the store, then the jobs it holds, before any worker runs ---- */
+    struct myo_store_config sc = {o.data_dir};
+    if (myo_store_open(&sc, &store, &err) != MYO_OK) {
+        log_error("cannot open the job store", &err);
+        fprintf(stderr, "myoshared: %s\n", err.message);
+        goto out;
+    }
+    struct myo_jobs_config jc = {
+        (int)o.queue_size,   (int)o.max_jobs,         (int)o.max_events, store,
+        (int)o.max_attempts, o.retain_days * 86400.0, o.retain_jobs};
     if (myo_jobs_new(&jc, &jobs) != MYO_OK) {
         myo_log(MYO_LOG_ERROR, "out of memory");
         goto out;
     }
+    {
+        long nq = 0, nr = 0, nf = 0;
+        if (myo_jobs_recover(jobs, &nq, &nr, &nf, &err) != MYO_OK) {
+            log_error("cannot recover the jobs of the store", &err);
+            fprintf(stderr, "myoshared: %s\n", err.message);
+            goto out;
+        }
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "job store open");
+        myo_log_str(&l, "path", myo_store_location(store));
+        myo_log_int(&l, "queued", nq);
+        myo_log_int(&l, "requeued", nr);
+        myo_log_int(&l, "failed", nf);
+        myo_log_end(&l);
+    }
+    /* ---- end durability ---- */
     struct myo_pool_config pc = {(int)o.workers, o.kill_grace_s, exe, worker_argv};
     if (myo_pool_start(&pc, jobs, &pool, &err) != MYO_OK) {
         log_error("cannot start the worker pool", &err);
@@ -365,9 +427,23 @@ int main(int argc, char **argv)
     }
 
     int sig = 0;
+    double next_maintain = myo_log_mono_s() + MAINTAIN_INTERVAL_S;
     for (;;) {
-        if (sigwait(&set, &sig) != 0)
+        /* durability: retention and the retry of unsaved results, every MAINTAIN_INTERVAL_S */
+        double wait = next_maintain - myo_log_mono_s();
+        struct timespec ts = {0, 0};
+        if (wait > 0) {
+            ts.tv_sec = (time_t)wait;
+            ts.tv_nsec = (long)((wait - (double)ts.tv_sec) * 1e9);
+        }
+        sig = sigtimedwait(&set, NULL, &ts);
+        if (sig < 0) {
+            if (errno == EAGAIN) {
+                myo_jobs_maintain(jobs);
+                next_maintain = myo_log_mono_s() + MAINTAIN_INTERVAL_S;
+            }
             continue;
+        }
         if (sig != SIGHUP)
             break;
         myo_log(MYO_LOG_INFO, "SIGHUP ignored (there is no configuration to reload)");
@@ -401,6 +477,7 @@ out:
     myo_http_stop(http);
     myo_pool_stop(pool);
     myo_jobs_free(jobs);
+    myo_store_close(store);
     if (rc == EXIT_OK)
         myo_log(MYO_LOG_INFO, "stopped");
     return rc;

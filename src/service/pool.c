@@ -15,8 +15,11 @@
  *     own deadline should have ended the solve first), kill_grace_s after an ignored cancel,
  *     and the end of the drain grace;
  *   - reads frames: progress and the final result or error go to the job table; end of file
- *     means the process died, and then it is reaped, its job failed with the reason in words
- *     (the signal, the exit status, or why we killed it) and the slot is refilled.
+ *     means the process died, and then it is reaped, and the slot is refilled. Its job fails
+ *     with the reason in words when we killed it (time limit, ignored cancel, protocol,
+ *     shutdown); a worker that died on its own (a crash, the OOM killer, a SIGKILL from
+ *     outside) puts its job back at the head of the queue, up to the job table's
+ *     max_attempts starts (then it fails with reason attempts_exhausted).
  * Pipes are non-blocking on the daemon's side and the output of a frame is queued per worker,
  * so a stopped or stuck worker can never block the supervisor. Every pipe end is close-on-exec
  * and the child closes everything above fd 3 before the exec, so a worker holds only its own
@@ -448,9 +451,20 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
         if (s->job != NULL && myo_jobs_cancel_requested(pool->jobs, s->job) && s->cancel_sent) {
             snprintf(msg, sizeof msg, "cancelled: %s", how);
             end_job(pool, s, MYO_JOB_CANCELLED, MYO_REASON_NONE, msg, NULL, 0);
-        } else {
+        } else if (s->job != NULL) {
+            /* not the job's fault as far as we know: run it again, a bounded number of times */
             snprintf(msg, sizeof msg, "%s during the solve", how);
-            end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_WORKER_CRASHED, msg, NULL, 0);
+            bool again = myo_jobs_retry(pool->jobs, s->job, msg);
+            struct myo_log_line l;
+            myo_log_begin(&l, MYO_LOG_WARN,
+                          again ? "job re-queued" : "job failed: attempts exhausted");
+            myo_log_str(&l, "job", myo_job_id(s->job));
+            myo_log_str(&l, "error", msg);
+            myo_log_end(&l);
+            myo_jobs_unref(pool->jobs, s->job);
+            s->job = NULL;
+            s->state = SLOT_IDLE;
+            set_busy_stats(pool, -1);
         }
         break;
     }

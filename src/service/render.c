@@ -122,6 +122,7 @@ char *myo_render_job(const struct myo_job_view *v, size_t *len)
     put_time(&b, "started_at", v->started_at);
     put_time(&b, "finished_at", v->finished_at);
     put_number(&b, "time_limit_s", v->time_limit_s);
+    myo_buf_printf(&b, ",\"attempts\":%d", v->attempts);
     myo_buf_printf(&b, ",\"cancel_requested\":%s", v->cancel_requested ? "true" : "false");
     myo_buf_printf(&b, ",\"last_event\":%llu,\"iterations\":%d", (unsigned long long)v->last_seq,
                    v->iterations);
@@ -183,7 +184,7 @@ char *myo_render_metrics(const struct myo_metrics *m, size_t *len)
         myo_buf_printf(&b, "myoshare_jobs_finished_total{status=\"%s\"} %ld\n",
                        myo_job_status_str((enum myo_job_status)s), j->finished_total[s]);
     help_type(&b, "myoshare_jobs_failed_total", "counter", "Failed jobs, by reason.");
-    for (int r = MYO_REASON_TIME_LIMIT; r <= MYO_REASON_INTERNAL; r++)
+    for (int r = MYO_REASON_TIME_LIMIT; r < MYO_REASON_COUNT; r++)
         myo_buf_printf(&b, "myoshare_jobs_failed_total{reason=\"%s\"} %ld\n",
                        myo_job_reason_str((enum myo_job_reason)r), j->failed_by_reason[r]);
     help_type(&b, "myoshare_jobs_rejected_total", "counter",
@@ -195,6 +196,18 @@ char *myo_render_metrics(const struct myo_metrics *m, size_t *len)
     help_type(&b, "myoshare_jobs_forgotten_total", "counter",
               "Finished jobs dropped from the table (beyond --max-jobs).");
     myo_buf_printf(&b, "myoshare_jobs_forgotten_total %ld\n", j->evicted_total);
+    help_type(&b, "myoshare_jobs_requeued_total", "counter",
+              "Runs ended by a worker or daemon crash whose job was queued again.");
+    myo_buf_printf(&b, "myoshare_jobs_requeued_total %ld\n", j->requeued_total);
+    help_type(&b, "myoshare_jobs_pruned_total", "counter",
+              "Finished jobs deleted from the store by retention.");
+    myo_buf_printf(&b, "myoshare_jobs_pruned_total %ld\n", j->pruned_total);
+    help_type(&b, "myoshare_store_errors_total", "counter",
+              "Reads and writes of the job store that failed.");
+    myo_buf_printf(&b, "myoshare_store_errors_total %ld\n", j->store_errors_total);
+    help_type(&b, "myoshare_store_unsaved_jobs", "gauge",
+              "Finished jobs whose final state the store has not taken yet (kept in memory).");
+    myo_buf_printf(&b, "myoshare_store_unsaved_jobs %ld\n", j->unsaved);
 
     help_type(&b, "myoshare_queue_depth", "gauge", "Jobs waiting for a worker.");
     myo_buf_printf(&b, "myoshare_queue_depth %d\n", j->queue_depth);

@@ -115,14 +115,18 @@ class Response:
 
 
 class Daemon:
-    def __init__(self, exe, args=(), name="daemon", env=None):
+    def __init__(self, exe, args=(), name="daemon", env=None, data_dir=None, preexec_fn=None):
         self.tmp = mkdtemp("myoshared-test-")
         self.port_file = os.path.join(self.tmp, "port")
         self.log_path = os.path.join(self.tmp, "stderr.log")
         self.log = open(self.log_path, "wb")
-        cmd = [exe, "--listen", "127.0.0.1:0", "--port-file", self.port_file] + list(args)
+        # every daemon gets its own job store unless the test names one (to restart on it)
+        self.data_dir = data_dir or os.path.join(self.tmp, "data")
+        cmd = [exe, "--listen", "127.0.0.1:0", "--port-file", self.port_file,
+               "--data-dir", self.data_dir] + list(args)
         self.proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=self.log,
-                                     env=env if env is not None else os.environ.copy())
+                                     env=env if env is not None else os.environ.copy(),
+                                     preexec_fn=preexec_fn)
         self.port = None
         deadline = time.monotonic() + 20 * SLOW
         while time.monotonic() < deadline:

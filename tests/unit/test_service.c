@@ -65,15 +65,15 @@ static int count_events(struct myo_jobs *jobs, struct myo_job *job, int *iterati
 
 static void test_jobs_lifecycle(void)
 {
-    struct myo_jobs_config cfg = {2, 3, 16};
+    struct myo_jobs_config cfg = {.queue_size = 2, .max_finished = 3, .max_events = 16};
     struct myo_jobs *jobs;
     CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
     myo_jobs_set_notify(jobs, on_notify, NULL);
 
     struct myo_job *a, *b, *c;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, &a) == MYO_SUBMIT_OK);
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 30, &b) == MYO_SUBMIT_OK);
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, &c) == MYO_SUBMIT_FULL);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, "", NULL, &a) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 30, "", NULL, &b) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 60, "", NULL, &c) == MYO_SUBMIT_FULL);
     CHECK(notified == 2);
     CHECK(myo_job_id_valid(myo_job_id(a)) && strcmp(myo_job_id(a), myo_job_id(b)) != 0);
     CHECK(!myo_job_id_valid("abc") && !myo_job_id_valid("0123456789ABCDEF0123456789abcdef"));
@@ -145,7 +145,7 @@ static void test_jobs_lifecycle(void)
     /* forgetting: more than max_finished (3) finished jobs drop the oldest (b, then a) */
     for (int i = 0; i < 2; i++) {
         struct myo_job *x;
-        CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &x) == MYO_SUBMIT_OK);
+        CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", NULL, &x) == MYO_SUBMIT_OK);
         struct myo_job *y = myo_jobs_take(jobs, &req, &limit, &serial);
         CHECK(y == x);
         myo_blob_unref(req);
@@ -171,13 +171,13 @@ static void test_jobs_lifecycle(void)
 
     /* drain: queued jobs fail, new ones are refused */
     struct myo_job *q;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &q) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", NULL, &q) == MYO_SUBMIT_OK);
     myo_jobs_drain(jobs);
     myo_jobs_view(jobs, q, &v);
     CHECK(v.status == MYO_JOB_FAILED && v.reason == MYO_REASON_SHUTDOWN);
     myo_job_view_deinit(&v);
     struct myo_job *r;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &r) == MYO_SUBMIT_DRAINING);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", NULL, &r) == MYO_SUBMIT_DRAINING);
     myo_jobs_unref(jobs, q);
     myo_jobs_unref(jobs, a);
     myo_jobs_unref(jobs, b);
@@ -186,11 +186,11 @@ static void test_jobs_lifecycle(void)
 
 static void test_thinning(void)
 {
-    struct myo_jobs_config cfg = {4, 10, 16};
+    struct myo_jobs_config cfg = {.queue_size = 4, .max_finished = 10, .max_events = 16};
     struct myo_jobs *jobs;
     CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
     struct myo_job *job;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &job) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", NULL, &job) == MYO_SUBMIT_OK);
     struct myo_blob *req;
     double limit;
     uint64_t serial;
@@ -243,11 +243,11 @@ static void *wait_event(void *arg)
 
 static void test_waiting(void)
 {
-    struct myo_jobs_config cfg = {4, 10, 16};
+    struct myo_jobs_config cfg = {.queue_size = 4, .max_finished = 10, .max_events = 16};
     struct myo_jobs *jobs;
     CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
     struct myo_job *job;
-    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, &job) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{}", 2, 1, "", NULL, &job) == MYO_SUBMIT_OK);
     struct myo_event ev;
     double t0 = myo_log_mono_s();
     CHECK(myo_jobs_next_event(jobs, job, 1, 0.05, &ev) == 0); /* times out */

@@ -1,0 +1,129 @@
+/* src/service/store.h — the durable job store: one small interface, one backend per file.
+ *
+ * DESIGN: the job table (jobs.c) stays the fast path: live state, the queue, the event log
+ * that streams wait on, all in memory under one lock. The store is the source of truth on
+ * restart and for finished jobs that the table no longer caches. jobs.c is its only caller
+ * and calls it outside the table lock, at the moments that matter:
+ *   insert    a new job with its queued event, in one transaction; POST /v1/jobs answers 202
+ *             only after this commit (the job enters the in-memory queue after it). The
+ *             idempotency key is a unique index on (owner, key), so a second insert with the
+ *             same key is refused by the store itself, whichever daemon thread tries;
+ *   started   status running, attempts + 1, the started event, and a reservation of event
+ *             sequence numbers (seq_reserved; re-reserved every MYO_STORE_SEQ_BLOCK events),
+ *             so that after a crash the job's next events get numbers above any a client may
+ *             have seen, even though iteration events are not written one by one;
+ *   requeue   a running job back to queued (its worker died: bounded attempts);
+ *   cancel    cancel_requested of a running job (a restart then does not run it again);
+ *   finish    the final state, the result or error, and the whole (thinned) event log: the
+ *             iteration events are written here, once, in the transaction of the final event.
+ * A crash therefore loses at most the iteration events of the jobs in flight, never an
+ * accepted job nor a final result that was committed. Reads: the pending jobs (queued and
+ * running, in submission order) at start, one job by id (a finished job the table evicted),
+ * and the pruning of finished jobs by age and count (retention).
+ * Everything here is backend-neutral: store_sqlite.c (the only file that includes sqlite3.h)
+ * implements it on an embedded SQLite database in WAL mode with synchronous=FULL; a
+ * PostgreSQL backend (several daemons sharing jobs) would implement the same functions, with
+ * `SELECT ... FOR UPDATE SKIP LOCKED` for the queue. Every function is thread-safe (the SQLite
+ * backend serializes on one connection and one mutex: a commit is a few milliseconds). On a
+ * failure a function returns a negative myo_status and fills err with words for the log.
+ */
+#ifndef MYO_SERVICE_STORE_H
+#define MYO_SERVICE_STORE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "jobs.h"
+#include "myoshare/status.h"
+
+#define MYO_STORE_SCHEMA_VERSION 1
+#define MYO_STORE_SEQ_BLOCK 1024 /* event sequence numbers reserved at a time */
+
+struct myo_store_config {
+    const char *dir; /* the data directory; created (mode 0700) when missing */
+};
+
+struct myo_store_event {
+    uint64_t seq;
+    enum myo_event_type type;
+    const char *json;
+    size_t len;
+};
+
+/** One job as written or read. Strings are NUL-terminated; lengths exclude the NUL. In a
+ *  record read from the store (myo_store_get, myo_store_load_pending), the store owns the
+ *  strings and events: release with myo_store_record_free(). */
+struct myo_store_record {
+    char id[MYO_JOB_ID_LEN + 1];
+    const char *owner;    /* "" without access control */
+    const char *idem_key; /* NULL: none */
+    const char *request;  /* canonical request JSON */
+    size_t request_len;
+    enum myo_job_status status;
+    enum myo_job_reason reason;
+    const char *message;                                      /* "" unless failed */
+    int attempts;                                             /* times started */
+    double created_at, started_at, finished_at, time_limit_s; /* 0: not yet */
+    bool cancel_requested;
+    long iterations;
+    const char *progress; /* latest progress object or NULL */
+    size_t progress_len;
+    const char *result; /* result JSON or NULL */
+    size_t result_len;
+    uint64_t seq_reserved; /* event sequence numbers up to this may have been handed out */
+    const struct myo_store_event *events;
+    int n_events;
+};
+
+struct myo_store;
+
+/** Opens (creating when needed) the store in cfg->dir and checks it can write there: a
+ *  missing permission, a read-only or full file system, or an unknown schema version is an
+ *  error with the reason and the path in err->message. */
+enum myo_status myo_store_open(const struct myo_store_config *cfg, struct myo_store **out,
+                               struct myo_error *err);
+void myo_store_close(struct myo_store *store); /* NULL is fine */
+/** Where the data lives (for the log). */
+const char *myo_store_location(const struct myo_store *store);
+
+enum myo_store_insert {
+    MYO_STORE_INSERTED = 0,
+    MYO_STORE_SAME,     /* the owner's key is taken by a job with the same request: *existing */
+    MYO_STORE_CONFLICT, /* the owner's key is taken by a job with another request: *existing */
+    MYO_STORE_FAILED,   /* nothing written: err says why */
+};
+/** Inserts a queued job and its events (the queued event). existing receives the id of the
+ *  job that holds the key, for SAME and CONFLICT. */
+enum myo_store_insert myo_store_insert(struct myo_store *store, const struct myo_store_record *rec,
+                                       char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err);
+
+enum myo_status myo_store_started(struct myo_store *store, const char *id, double started_at,
+                                  int attempts, uint64_t seq_reserved,
+                                  const struct myo_store_event *event, struct myo_error *err);
+enum myo_status myo_store_reserve(struct myo_store *store, const char *id, uint64_t seq_reserved,
+                                  struct myo_error *err);
+enum myo_status myo_store_requeue(struct myo_store *store, const char *id, struct myo_error *err);
+enum myo_status myo_store_cancel(struct myo_store *store, const char *id, struct myo_error *err);
+/** Writes the final state of rec (status, reason, message, finished_at, iterations,
+ *  progress, result) and all of rec's events (those already there are kept). */
+enum myo_status myo_store_finish(struct myo_store *store, const struct myo_store_record *rec,
+                                 struct myo_error *err);
+
+/** Calls fn for every queued or running job, in submission order, with a record valid during
+ *  the call. */
+enum myo_status myo_store_load_pending(struct myo_store *store,
+                                       void (*fn)(void *user, const struct myo_store_record *rec),
+                                       void *user, struct myo_error *err);
+/** The job with this id, with its events: *out is a new record or NULL when there is none. */
+enum myo_status myo_store_get(struct myo_store *store, const char *id,
+                              struct myo_store_record **out, struct myo_error *err);
+void myo_store_record_free(struct myo_store_record *rec);
+
+/** Deletes finished jobs that finished before now - max_age_s, and the oldest finished jobs
+ *  beyond max_finished; fn(user, id) is called for each deleted job. *deleted counts them. */
+enum myo_status myo_store_prune(struct myo_store *store, double now, double max_age_s,
+                                long max_finished, void (*fn)(void *user, const char *id),
+                                void *user, long *deleted, struct myo_error *err);
+
+#endif

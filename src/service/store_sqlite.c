@@ -1,0 +1,661 @@
+/* src/service/store_sqlite.c — the job store on SQLite (see store.h).
+ *
+ * DESIGN: the only file that includes sqlite3.h. One database file, DIR/myoshare.db, in WAL
+ * mode with synchronous=FULL: a commit returns once the WAL is on disk, so a job answered 202
+ * survives a crash of the daemon or of the machine. One connection, serialized by a mutex
+ * (SQLite would serialize the writers anyway; one connection keeps the prepared statements
+ * simple), busy_timeout for another process (sqlite3 .backup) holding the lock. The schema
+ * carries a version in PRAGMA user_version: 0 on a new file (the schema is created), 1 is
+ * this code, anything else is refused at open. Open also writes (the meta row), so that a
+ * read-only or full data directory is an error at start rather than at the first submit.
+ * Tables: jobs (one row per job, `seq` its submission order) and events (job_id, seq) with
+ * ON DELETE CASCADE; the idempotency key is the partial unique index jobs_idem.
+ */
+#include "store.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <pthread.h>
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#define BUSY_TIMEOUT_MS 5000
+
+struct myo_store {
+    sqlite3 *db;
+    pthread_mutex_t lock;
+    char path[PATH_MAX];
+};
+
+static const char schema_sql[] =
+    "CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL) WITHOUT ROWID;"
+    "CREATE TABLE jobs ("
+    " seq INTEGER PRIMARY KEY AUTOINCREMENT,"
+    " id TEXT NOT NULL UNIQUE,"
+    " owner TEXT NOT NULL DEFAULT '',"
+    " idem_key TEXT,"
+    " request TEXT NOT NULL,"
+    " status TEXT NOT NULL,"
+    " reason TEXT NOT NULL DEFAULT 'none',"
+    " message TEXT NOT NULL DEFAULT '',"
+    " attempts INTEGER NOT NULL DEFAULT 0,"
+    " created_at REAL NOT NULL,"
+    " started_at REAL,"
+    " finished_at REAL,"
+    " time_limit_s REAL NOT NULL,"
+    " cancel_requested INTEGER NOT NULL DEFAULT 0,"
+    " iterations INTEGER NOT NULL DEFAULT 0,"
+    " progress TEXT,"
+    " result TEXT,"
+    " seq_reserved INTEGER NOT NULL DEFAULT 0);"
+    "CREATE UNIQUE INDEX jobs_idem ON jobs (owner, idem_key) WHERE idem_key IS NOT NULL;"
+    "CREATE INDEX jobs_finished ON jobs (finished_at) WHERE finished_at IS NOT NULL;"
+    "CREATE INDEX jobs_pending ON jobs (status, seq);"
+    "CREATE TABLE events ("
+    " job_id TEXT NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,"
+    " seq INTEGER NOT NULL,"
+    " type TEXT NOT NULL,"
+    " json TEXT NOT NULL,"
+    " PRIMARY KEY (job_id, seq)) WITHOUT ROWID;";
+
+static enum myo_status db_error(struct myo_store *s, struct myo_error *err, const char *what)
+{
+    return myo_error_set(err, MYO_E_INTERNAL, "", "job store %s: %s: %s", s->path, what,
+                         sqlite3_errmsg(s->db));
+}
+
+static int exec(struct myo_store *s, const char *sql)
+{
+    return sqlite3_exec(s->db, sql, NULL, NULL, NULL);
+}
+
+static bool begin(struct myo_store *s, struct myo_error *err)
+{
+    if (exec(s, "BEGIN IMMEDIATE") == SQLITE_OK)
+        return true;
+    db_error(s, err, "begin");
+    return false;
+}
+
+static enum myo_status commit(struct myo_store *s, struct myo_error *err)
+{
+    if (exec(s, "COMMIT") == SQLITE_OK)
+        return MYO_OK;
+    enum myo_status st = db_error(s, err, "commit");
+    exec(s, "ROLLBACK");
+    return st;
+}
+
+static enum myo_status rollback(struct myo_store *s, struct myo_error *err, const char *what)
+{
+    enum myo_status st = db_error(s, err, what);
+    exec(s, "ROLLBACK");
+    return st;
+}
+
+static sqlite3_stmt *prepare(struct myo_store *s, const char *sql)
+{
+    sqlite3_stmt *st = NULL;
+    if (sqlite3_prepare_v2(s->db, sql, -1, &st, NULL) != SQLITE_OK)
+        return NULL;
+    return st;
+}
+
+/* Runs a statement that returns no rows; true on success. Finalizes it. */
+static bool run(sqlite3_stmt *st)
+{
+    if (st == NULL)
+        return false;
+    int rc = sqlite3_step(st);
+    sqlite3_finalize(st);
+    return rc == SQLITE_DONE;
+}
+
+static void bind_text(sqlite3_stmt *st, int i, const char *text, size_t len)
+{
+    if (text == NULL)
+        sqlite3_bind_null(st, i);
+    else
+        sqlite3_bind_text(st, i, text, (int)len, SQLITE_STATIC);
+}
+
+static void bind_time(sqlite3_stmt *st, int i, double t)
+{
+    if (t > 0)
+        sqlite3_bind_double(st, i, t);
+    else
+        sqlite3_bind_null(st, i);
+}
+
+static bool insert_events(struct myo_store *s, const char *id, const struct myo_store_event *ev,
+                          int n)
+{
+    if (n == 0)
+        return true;
+    sqlite3_stmt *st =
+        prepare(s, "INSERT OR IGNORE INTO events (job_id, seq, type, json) VALUES (?,?,?,?)");
+    if (st == NULL)
+        return false;
+    bool ok = true;
+    for (int i = 0; i < n && ok; i++) {
+        sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
+        sqlite3_bind_int64(st, 2, (sqlite3_int64)ev[i].seq);
+        sqlite3_bind_text(st, 3, myo_event_type_str(ev[i].type), -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 4, ev[i].json, (int)ev[i].len, SQLITE_STATIC);
+        ok = sqlite3_step(st) == SQLITE_DONE;
+        sqlite3_reset(st);
+        sqlite3_clear_bindings(st);
+    }
+    sqlite3_finalize(st);
+    return ok;
+}
+
+/* ---- open ---- */
+
+static enum myo_status open_db(struct myo_store *s, struct myo_error *err)
+{
+    int rc = sqlite3_open_v2(
+        s->path, &s->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, NULL);
+    if (rc != SQLITE_OK)
+        return db_error(s, err, "cannot open");
+    sqlite3_extended_result_codes(s->db, 1);
+    sqlite3_busy_timeout(s->db, BUSY_TIMEOUT_MS);
+    /* journal_mode answers a row: run it as a query to see the mode we got */
+    sqlite3_stmt *st = prepare(s, "PRAGMA journal_mode=WAL");
+    if (st == NULL)
+        return db_error(s, err, "cannot set WAL mode");
+    rc = sqlite3_step(st);
+    bool wal = rc == SQLITE_ROW && strcmp((const char *)sqlite3_column_text(st, 0), "wal") == 0;
+    sqlite3_finalize(st);
+    if (!wal)
+        return db_error(s, err, "cannot switch to WAL mode (read-only or full?)");
+    if (exec(s, "PRAGMA synchronous=FULL") != SQLITE_OK ||
+        exec(s, "PRAGMA foreign_keys=ON") != SQLITE_OK)
+        return db_error(s, err, "cannot set pragmas");
+
+    st = prepare(s, "PRAGMA user_version");
+    if (st == NULL || sqlite3_step(st) != SQLITE_ROW) {
+        sqlite3_finalize(st);
+        return db_error(s, err, "cannot read the schema version");
+    }
+    int version = sqlite3_column_int(st, 0);
+    sqlite3_finalize(st);
+    if (version != 0 && version != MYO_STORE_SCHEMA_VERSION)
+        return myo_error_set(err, MYO_E_UNSUPPORTED, "",
+                             "job store %s has schema version %d; this myoshared knows version "
+                             "%d only (a newer daemon wrote it?): refusing to touch it",
+                             s->path, version, MYO_STORE_SCHEMA_VERSION);
+    if (!begin(s, err))
+        return MYO_E_INTERNAL;
+    if (version == 0) {
+        char sql[sizeof schema_sql + 64];
+        snprintf(sql, sizeof sql, "%sPRAGMA user_version=%d;", schema_sql,
+                 MYO_STORE_SCHEMA_VERSION);
+        if (exec(s, sql) != SQLITE_OK)
+            return rollback(s, err, "cannot create the schema");
+    }
+    /* a write at every start: a store we cannot write to fails now, not at the first job */
+    char when[32];
+    snprintf(when, sizeof when, "%ld", (long)time(NULL));
+    st = prepare(s, "INSERT OR REPLACE INTO meta (key, value) VALUES ('opened_at', ?)");
+    if (st != NULL)
+        sqlite3_bind_text(st, 1, when, -1, SQLITE_TRANSIENT);
+    if (!run(st))
+        return rollback(s, err, "cannot write");
+    return commit(s, err);
+}
+
+enum myo_status myo_store_open(const struct myo_store_config *cfg, struct myo_store **out,
+                               struct myo_error *err)
+{
+    *out = NULL;
+    if (mkdir(cfg->dir, 0700) != 0 && errno != EEXIST)
+        return myo_error_set(err, MYO_E_INTERNAL, "", "cannot create the data directory %s: %s",
+                             cfg->dir, strerror(errno));
+    struct stat sb;
+    if (stat(cfg->dir, &sb) != 0 || !S_ISDIR(sb.st_mode))
+        return myo_error_set(err, MYO_E_INTERNAL, "", "the data directory %s is not a directory",
+                             cfg->dir);
+    /* SQLite needs to create the -wal and -shm files next to the database */
+    if (access(cfg->dir, W_OK | X_OK) != 0)
+        return myo_error_set(err, MYO_E_INTERNAL, "", "cannot write to the data directory %s: %s",
+                             cfg->dir, strerror(errno));
+    struct myo_store *s = calloc(1, sizeof *s);
+    if (s == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    if (snprintf(s->path, sizeof s->path, "%s/myoshare.db", cfg->dir) >= (int)sizeof s->path) {
+        free(s);
+        return myo_error_set(err, MYO_E_INTERNAL, "", "the data directory path is too long");
+    }
+    pthread_mutex_init(&s->lock, NULL);
+    enum myo_status st = open_db(s, err);
+    if (st != MYO_OK) {
+        myo_store_close(s);
+        return st;
+    }
+    *out = s;
+    return MYO_OK;
+}
+
+void myo_store_close(struct myo_store *s)
+{
+    if (s == NULL)
+        return;
+    if (s->db != NULL)
+        sqlite3_close(s->db); /* checkpoints the WAL when it is the last connection */
+    pthread_mutex_destroy(&s->lock);
+    free(s);
+}
+
+const char *myo_store_location(const struct myo_store *s)
+{
+    return s->path;
+}
+
+/* ---- writes ---- */
+
+enum myo_store_insert myo_store_insert(struct myo_store *s, const struct myo_store_record *r,
+                                       char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
+{
+    enum myo_store_insert out = MYO_STORE_FAILED;
+    pthread_mutex_lock(&s->lock);
+    if (!begin(s, err))
+        goto done;
+    if (r->idem_key != NULL) {
+        sqlite3_stmt *st = prepare(s, "SELECT id, request FROM jobs WHERE owner=? AND idem_key=?");
+        if (st == NULL) {
+            rollback(s, err, "idempotency lookup");
+            goto done;
+        }
+        sqlite3_bind_text(st, 1, r->owner, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 2, r->idem_key, -1, SQLITE_STATIC);
+        int rc = sqlite3_step(st);
+        if (rc == SQLITE_ROW) {
+            snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", (const char *)sqlite3_column_text(st, 0));
+            const void *req = sqlite3_column_blob(st, 1);
+            size_t n = (size_t)sqlite3_column_bytes(st, 1);
+            out = n == r->request_len && memcmp(req, r->request, n) == 0 ? MYO_STORE_SAME
+                                                                         : MYO_STORE_CONFLICT;
+        }
+        sqlite3_finalize(st);
+        if (rc != SQLITE_ROW && rc != SQLITE_DONE) {
+            rollback(s, err, "idempotency lookup");
+            goto done;
+        }
+        if (out != MYO_STORE_FAILED) {
+            exec(s, "ROLLBACK");
+            goto done;
+        }
+    }
+    sqlite3_stmt *st = prepare(s, "INSERT INTO jobs (id, owner, idem_key, request, status, "
+                                  "created_at, time_limit_s, seq_reserved) VALUES "
+                                  "(?,?,?,?,?,?,?,?)");
+    if (st != NULL) {
+        sqlite3_bind_text(st, 1, r->id, -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 2, r->owner, -1, SQLITE_STATIC);
+        bind_text(st, 3, r->idem_key, r->idem_key != NULL ? strlen(r->idem_key) : 0);
+        sqlite3_bind_text(st, 4, r->request, (int)r->request_len, SQLITE_STATIC);
+        sqlite3_bind_text(st, 5, myo_job_status_str(r->status), -1, SQLITE_STATIC);
+        sqlite3_bind_double(st, 6, r->created_at);
+        sqlite3_bind_double(st, 7, r->time_limit_s);
+        sqlite3_bind_int64(st, 8, (sqlite3_int64)r->seq_reserved);
+    }
+    if (!run(st) || !insert_events(s, r->id, r->events, r->n_events)) {
+        rollback(s, err, "cannot insert the job");
+        goto done;
+    }
+    if (commit(s, err) == MYO_OK)
+        out = MYO_STORE_INSERTED;
+done:
+    pthread_mutex_unlock(&s->lock);
+    return out;
+}
+
+enum myo_status myo_store_started(struct myo_store *s, const char *id, double started_at,
+                                  int attempts, uint64_t seq_reserved,
+                                  const struct myo_store_event *event, struct myo_error *err)
+{
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!begin(s, err))
+        goto done;
+    sqlite3_stmt *st = prepare(s, "UPDATE jobs SET status='running', started_at=?, attempts=?, "
+                                  "seq_reserved=max(seq_reserved, ?) WHERE id=?");
+    if (st != NULL) {
+        sqlite3_bind_double(st, 1, started_at);
+        sqlite3_bind_int(st, 2, attempts);
+        sqlite3_bind_int64(st, 3, (sqlite3_int64)seq_reserved);
+        sqlite3_bind_text(st, 4, id, -1, SQLITE_STATIC);
+    }
+    if (!run(st) || !insert_events(s, id, event, event != NULL ? 1 : 0)) {
+        rollback(s, err, "cannot record the start");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+/* One UPDATE of a job, in its own transaction. */
+static enum myo_status update1(struct myo_store *s, const char *sql, const char *id, int64_t v,
+                               bool with_v, struct myo_error *err, const char *what)
+{
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    sqlite3_stmt *st = prepare(s, sql);
+    if (st != NULL) {
+        int i = 1;
+        if (with_v)
+            sqlite3_bind_int64(st, i++, (sqlite3_int64)v);
+        sqlite3_bind_text(st, i, id, -1, SQLITE_STATIC);
+    }
+    rc = run(st) ? MYO_OK : db_error(s, err, what);
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+enum myo_status myo_store_reserve(struct myo_store *s, const char *id, uint64_t seq_reserved,
+                                  struct myo_error *err)
+{
+    return update1(s, "UPDATE jobs SET seq_reserved=max(seq_reserved, ?) WHERE id=?", id,
+                   (int64_t)seq_reserved, true, err, "cannot reserve event numbers");
+}
+
+enum myo_status myo_store_requeue(struct myo_store *s, const char *id, struct myo_error *err)
+{
+    return update1(s, "UPDATE jobs SET status='queued' WHERE id=? AND finished_at IS NULL", id, 0,
+                   false, err, "cannot re-queue the job");
+}
+
+enum myo_status myo_store_cancel(struct myo_store *s, const char *id, struct myo_error *err)
+{
+    return update1(s, "UPDATE jobs SET cancel_requested=1 WHERE id=?", id, 0, false, err,
+                   "cannot record the cancel");
+}
+
+enum myo_status myo_store_finish(struct myo_store *s, const struct myo_store_record *r,
+                                 struct myo_error *err)
+{
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!begin(s, err))
+        goto done;
+    sqlite3_stmt *st = prepare(s, "UPDATE jobs SET status=?, reason=?, message=?, finished_at=?, "
+                                  "started_at=coalesce(?, started_at), cancel_requested=?, "
+                                  "iterations=?, progress=?, result=? WHERE id=?");
+    if (st != NULL) {
+        sqlite3_bind_text(st, 1, myo_job_status_str(r->status), -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 2, myo_job_reason_str(r->reason), -1, SQLITE_STATIC);
+        sqlite3_bind_text(st, 3, r->message != NULL ? r->message : "", -1, SQLITE_STATIC);
+        sqlite3_bind_double(st, 4, r->finished_at);
+        bind_time(st, 5, r->started_at);
+        sqlite3_bind_int(st, 6, r->cancel_requested);
+        sqlite3_bind_int64(st, 7, r->iterations);
+        bind_text(st, 8, r->progress, r->progress_len);
+        bind_text(st, 9, r->result, r->result_len);
+        sqlite3_bind_text(st, 10, r->id, -1, SQLITE_STATIC);
+    }
+    bool ok = run(st) && sqlite3_changes(s->db) == 1;
+    if (!ok || !insert_events(s, r->id, r->events, r->n_events)) {
+        if (ok)
+            rollback(s, err, "cannot record the events");
+        else
+            rollback(s, err, "cannot record the final state");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+/* ---- reads ---- */
+
+static char *dup_column(sqlite3_stmt *st, int i, size_t *len)
+{
+    if (sqlite3_column_type(st, i) == SQLITE_NULL) {
+        if (len != NULL)
+            *len = 0;
+        return NULL;
+    }
+    const unsigned char *t = sqlite3_column_text(st, i);
+    size_t n = (size_t)sqlite3_column_bytes(st, i);
+    char *out = malloc(n + 1);
+    if (out != NULL) {
+        memcpy(out, t != NULL ? (const char *)t : "", n);
+        out[n] = '\0';
+    }
+    if (len != NULL)
+        *len = n;
+    return out;
+}
+
+static int parse_status(const char *s)
+{
+    for (int i = 0; i < MYO_JOB_STATUS_COUNT; i++)
+        if (strcmp(myo_job_status_str((enum myo_job_status)i), s) == 0)
+            return i;
+    return -1;
+}
+
+static int parse_reason(const char *s)
+{
+    for (int i = 0; i < MYO_REASON_COUNT; i++)
+        if (strcmp(myo_job_reason_str((enum myo_job_reason)i), s) == 0)
+            return i;
+    return MYO_REASON_INTERNAL;
+}
+
+static int parse_event(const char *s)
+{
+    for (int i = 0; i <= MYO_EVENT_CANCELLED; i++)
+        if (strcmp(myo_event_type_str((enum myo_event_type)i), s) == 0)
+            return i;
+    return -1;
+}
+
+#define JOB_COLUMNS                                                                                \
+    "id, owner, idem_key, request, status, reason, message, attempts, created_at, "                \
+    "coalesce(started_at, 0), coalesce(finished_at, 0), time_limit_s, cancel_requested, "          \
+    "iterations, progress, result, seq_reserved"
+
+void myo_store_record_free(struct myo_store_record *r)
+{
+    if (r == NULL)
+        return;
+    free((char *)r->owner);
+    free((char *)r->idem_key);
+    free((char *)r->request);
+    free((char *)r->message);
+    free((char *)r->progress);
+    free((char *)r->result);
+    for (int i = 0; i < r->n_events; i++)
+        free((char *)r->events[i].json);
+    free((struct myo_store_event *)r->events);
+    free(r);
+}
+
+/* A record from a row of JOB_COLUMNS and its events; NULL when out of memory or corrupt. */
+static struct myo_store_record *read_record(struct myo_store *s, sqlite3_stmt *st)
+{
+    struct myo_store_record *r = calloc(1, sizeof *r);
+    if (r == NULL)
+        return NULL;
+    snprintf(r->id, sizeof r->id, "%s", (const char *)sqlite3_column_text(st, 0));
+    r->owner = dup_column(st, 1, NULL);
+    r->idem_key = dup_column(st, 2, NULL);
+    r->request = dup_column(st, 3, &r->request_len);
+    int status = parse_status((const char *)sqlite3_column_text(st, 4));
+    r->reason = (enum myo_job_reason)parse_reason((const char *)sqlite3_column_text(st, 5));
+    r->message = dup_column(st, 6, NULL);
+    r->attempts = sqlite3_column_int(st, 7);
+    r->created_at = sqlite3_column_double(st, 8);
+    r->started_at = sqlite3_column_double(st, 9);
+    r->finished_at = sqlite3_column_double(st, 10);
+    r->time_limit_s = sqlite3_column_double(st, 11);
+    r->cancel_requested = sqlite3_column_int(st, 12) != 0;
+    r->iterations = (long)sqlite3_column_int64(st, 13);
+    r->progress = dup_column(st, 14, &r->progress_len);
+    r->result = dup_column(st, 15, &r->result_len);
+    r->seq_reserved = (uint64_t)sqlite3_column_int64(st, 16);
+    if (status < 0 || r->owner == NULL || r->request == NULL || r->message == NULL) {
+        myo_store_record_free(r);
+        return NULL;
+    }
+    r->status = (enum myo_job_status)status;
+
+    sqlite3_stmt *es = prepare(s, "SELECT seq, type, json FROM events WHERE job_id=? ORDER BY seq");
+    if (es == NULL) {
+        myo_store_record_free(r);
+        return NULL;
+    }
+    sqlite3_bind_text(es, 1, r->id, -1, SQLITE_STATIC);
+    int cap = 0, rc;
+    struct myo_store_event *ev = NULL;
+    bool ok = true;
+    while (ok && (rc = sqlite3_step(es)) == SQLITE_ROW) {
+        int type = parse_event((const char *)sqlite3_column_text(es, 1));
+        if (type < 0)
+            continue;
+        if (r->n_events == cap) {
+            cap = cap == 0 ? 16 : cap * 2;
+            struct myo_store_event *n = realloc(ev, (size_t)cap * sizeof *n);
+            if (n == NULL) {
+                ok = false;
+                break;
+            }
+            ev = n;
+        }
+        struct myo_store_event *e = &ev[r->n_events];
+        e->seq = (uint64_t)sqlite3_column_int64(es, 0);
+        e->type = (enum myo_event_type)type;
+        e->json = dup_column(es, 2, &e->len);
+        if (e->json == NULL)
+            ok = false;
+        else
+            r->n_events++;
+    }
+    sqlite3_finalize(es);
+    r->events = ev;
+    if (!ok) {
+        myo_store_record_free(r);
+        return NULL;
+    }
+    return r;
+}
+
+enum myo_status myo_store_load_pending(struct myo_store *s,
+                                       void (*fn)(void *user, const struct myo_store_record *rec),
+                                       void *user, struct myo_error *err)
+{
+    enum myo_status rc = MYO_OK;
+    pthread_mutex_lock(&s->lock);
+    sqlite3_stmt *st = prepare(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE finished_at IS NULL "
+                                  "ORDER BY seq");
+    if (st == NULL) {
+        rc = db_error(s, err, "cannot read the pending jobs");
+        goto done;
+    }
+    int step;
+    while ((step = sqlite3_step(st)) == SQLITE_ROW) {
+        struct myo_store_record *r = read_record(s, st);
+        if (r == NULL) {
+            rc = myo_error_set(err, MYO_E_INTERNAL, "", "job store %s: an unreadable job row",
+                               s->path);
+            break;
+        }
+        fn(user, r);
+        myo_store_record_free(r);
+    }
+    if (rc == MYO_OK && step != SQLITE_DONE)
+        rc = db_error(s, err, "cannot read the pending jobs");
+    sqlite3_finalize(st);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+enum myo_status myo_store_get(struct myo_store *s, const char *id, struct myo_store_record **out,
+                              struct myo_error *err)
+{
+    *out = NULL;
+    enum myo_status rc = MYO_OK;
+    pthread_mutex_lock(&s->lock);
+    sqlite3_stmt *st = prepare(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id=?");
+    if (st == NULL) {
+        rc = db_error(s, err, "cannot read a job");
+        goto done;
+    }
+    sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
+    int step = sqlite3_step(st);
+    if (step == SQLITE_ROW) {
+        *out = read_record(s, st);
+        if (*out == NULL)
+            rc = myo_error_set(err, MYO_E_INTERNAL, "", "job store %s: job %s is unreadable",
+                               s->path, id);
+    } else if (step != SQLITE_DONE) {
+        rc = db_error(s, err, "cannot read a job");
+    }
+    sqlite3_finalize(st);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+enum myo_status myo_store_prune(struct myo_store *s, double now, double max_age_s,
+                                long max_finished, void (*fn)(void *user, const char *id),
+                                void *user, long *deleted, struct myo_error *err)
+{
+    *deleted = 0;
+    char(*ids)[MYO_JOB_ID_LEN + 1] = NULL;
+    long n = 0, cap = 0;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!begin(s, err))
+        goto done;
+    sqlite3_stmt *st = prepare(s, "DELETE FROM jobs WHERE finished_at IS NOT NULL AND "
+                                  "(finished_at < ? OR seq NOT IN (SELECT seq FROM jobs WHERE "
+                                  "finished_at IS NOT NULL ORDER BY finished_at DESC, seq DESC "
+                                  "LIMIT ?)) RETURNING id");
+    if (st == NULL) {
+        rollback(s, err, "cannot prune");
+        goto done;
+    }
+    sqlite3_bind_double(st, 1, now - max_age_s);
+    sqlite3_bind_int64(st, 2, max_finished);
+    int step;
+    bool ok = true;
+    while ((step = sqlite3_step(st)) == SQLITE_ROW) {
+        if (n == cap) {
+            cap = cap == 0 ? 64 : cap * 2;
+            void *p = realloc(ids, (size_t)cap * sizeof *ids);
+            if (p == NULL) {
+                ok = false;
+                break;
+            }
+            ids = p;
+        }
+        snprintf(ids[n++], MYO_JOB_ID_LEN + 1, "%s", (const char *)sqlite3_column_text(st, 0));
+    }
+    sqlite3_finalize(st);
+    if (!ok || (step != SQLITE_DONE && step != SQLITE_ROW)) {
+        rollback(s, err, "cannot prune");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    if (rc == MYO_OK) {
+        *deleted = n;
+        for (long i = 0; fn != NULL && i < n; i++)
+            fn(user, ids[i]);
+    }
+    free(ids);
+    return rc;
+}
