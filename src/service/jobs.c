@@ -709,6 +709,8 @@ static struct myo_job *job_from_record(const struct myo_store_record *r)
     }
     /* numbers up to seq_reserved may have reached a client before a crash */
     job->next_seq = (last > r->seq_reserved ? last : r->seq_reserved) + 1;
+    if (is_final(r->status))
+        job->next_seq = last + 1; /* nothing follows: last_event is the final event */
     return job;
 }
 

@@ -149,10 +149,12 @@ def group_daemon_kill(c, exe, cli, root, s):
              f"restart log: {opened and opened[0]}, store before: {counts}")
         # the finished ones are there at once, unchanged, with their event logs
         for j, (doc, ev) in before.items():
-            c.eq(d.job(j), doc, f"finished job {j} served unchanged after the restart")
-            c.eq(events(d, j), ev, f"event log of {j} replayed unchanged after the restart")
+            now = d.job(j)
+            c.ok(now == doc, f"finished job {j} served unchanged after the restart: "
+                 f"{[k for k in doc if now.get(k) != doc[k]]}")
+            c.ok(events(d, j) == ev, f"event log of {j} replayed unchanged after the restart")
             st, _, sse_ev, _ = d.sse(f"/v1/jobs/{j}/events")
-            c.eq([e[2] for e in sse_ev], ev, f"SSE replay of {j} after the restart")
+            c.ok([e[2] for e in sse_ev] == ev, f"SSE replay of {j} after the restart")
         docs = wait_all_final(d, ids)
         check_once(c, d, data, ids, docs, want, "daemon SIGKILL")
         again = [j for j in running if docs[j]]
