@@ -46,7 +46,28 @@ paths:
         Validates the request and queues it. The job runs under the request's
         `solver.time_limit_s` capped by the daemon's `--job-time-limit-s` (the job document
         shows the limit in force). Follow it with `GET /v1/jobs/{id}/events` or poll
-        `GET /v1/jobs/{id}`.
+        `GET /v1/jobs/{id}`. The `202` is sent only once the job is committed to the daemon's
+        job store: an accepted job survives a crash or restart of the daemon (a job that was
+        running is run again, up to `--max-attempts` starts).
+
+        With an `Idempotency-Key`, a retry of the same submission (the same key and the same
+        canonical request) creates nothing and answers `200` with the same `Location` and the
+        job's current document; the same key with another request is `422`. Keys are
+        remembered as long as their job is retained (`--retain-days`, `--retain-jobs`).
+      parameters:
+        - name: Idempotency-Key
+          in: header
+          required: false
+          description: |
+            A client-chosen key for this submission, 1 to 255 printable ASCII characters
+            (space to `~`); anything else is `400` with the pointer `/headers/Idempotency-Key`.
+            Unique per client (owner); enforced by the job store, across restarts.
+          schema:
+            type: string
+            minLength: 1
+            maxLength: 255
+            pattern: '^[ -~]+$'
+          example: order-2026-12-14-0042
       requestBody:
         required: true
         content:
@@ -61,8 +82,20 @@ paths:
                   objective: {kind: fatigue}
                   horizon_s: 20
       responses:
+        '200':
+          description: |
+            An idempotent replay: the `Idempotency-Key` and the request match an earlier
+            submission; nothing was created. The body is that job's current document.
+          headers:
+            Location:
+              description: The job made by the first submission, `/v1/jobs/{id}`.
+              schema: {type: string}
+          content:
+            application/json:
+              schema:
+                $ref: './schemas/service.schema.json#/$defs/job'
         '202':
-          description: Queued.
+          description: Queued (committed to the job store).
           headers:
             Location:
               description: The job, `/v1/jobs/{id}`.
@@ -74,7 +107,14 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/ContentTooLarge'}
-        '422': {$ref: '#/components/responses/Unprocessable'}
+        '422':
+          description: |
+            The request failed validation (one `errors` entry per bad field with its JSON
+            pointer), or the `Idempotency-Key` was used before with another request (pointer
+            `/headers/Idempotency-Key`).
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
 
@@ -332,7 +372,7 @@ components:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
     NotFound:
-      description: No job with this id (it never existed, or was forgotten beyond `--max-jobs`).
+      description: No job with this id (it never existed, or retention deleted it: `--retain-days`, `--retain-jobs`).
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
@@ -344,10 +384,12 @@ components:
     Unavailable:
       description: |
         The queue is full (`--queue-size`): retry after `Retry-After` seconds (an estimate
-        from recent solve times); or the daemon is draining after SIGTERM.
+        from recent solve times); or the daemon is draining after SIGTERM; or the job store
+        could not commit the job (disk full, I/O error: `Retry-After: 5`) — nothing was
+        accepted.
       headers:
         Retry-After:
-          description: Seconds, when the queue is full.
+          description: Seconds, when the queue is full or the store failed.
           schema: {type: integer, minimum: 1}
       content:
         application/problem+json:

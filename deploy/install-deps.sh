@@ -6,8 +6,11 @@
 #   deploy/install-deps.sh --run    only what the built programs need at run time
 set -eu
 
-run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libopenblas0-serial"
-build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev"
+# libsqlite3-0: the daemon's job store; sqlite3 (the shell): online backups of it
+# (docs/operations.md)
+run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libopenblas0-serial libsqlite3-0 sqlite3"
+build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev
+libsqlite3-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
 # valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh).
 # The OpenAPI lint (tests/api/lint.sh) uses @redocly/cli, installed below from the npm registry

@@ -14,12 +14,14 @@
 #include "store.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
 #include <pthread.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -28,6 +30,7 @@
 
 struct myo_store {
     sqlite3 *db;
+    int lock_fd; /* DIR/myoshare.lock, flock()ed: one daemon per data directory */
     pthread_mutex_t lock;
     char path[PATH_MAX];
 };
@@ -228,11 +231,24 @@ enum myo_status myo_store_open(const struct myo_store_config *cfg, struct myo_st
     struct myo_store *s = calloc(1, sizeof *s);
     if (s == NULL)
         return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    s->lock_fd = -1;
     if (snprintf(s->path, sizeof s->path, "%s/myoshare.db", cfg->dir) >= (int)sizeof s->path) {
         free(s);
         return myo_error_set(err, MYO_E_INTERNAL, "", "the data directory path is too long");
     }
     pthread_mutex_init(&s->lock, NULL);
+    /* two daemons on one store would both recover, and run, the same jobs */
+    char lock_path[PATH_MAX];
+    snprintf(lock_path, sizeof lock_path, "%s/myoshare.lock", cfg->dir);
+    s->lock_fd = open(lock_path, O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+    if (s->lock_fd < 0 || flock(s->lock_fd, LOCK_EX | LOCK_NB) != 0) {
+        bool busy = s->lock_fd >= 0 && errno == EWOULDBLOCK;
+        myo_error_set(err, MYO_E_INTERNAL, "", "%s %s: %s",
+                      busy ? "another myoshared uses" : "cannot lock", lock_path,
+                      busy ? "one daemon per data directory" : strerror(errno));
+        myo_store_close(s);
+        return MYO_E_INTERNAL;
+    }
     enum myo_status st = open_db(s, err);
     if (st != MYO_OK) {
         myo_store_close(s);
@@ -248,6 +264,8 @@ void myo_store_close(struct myo_store *s)
         return;
     if (s->db != NULL)
         sqlite3_close(s->db); /* checkpoints the WAL when it is the last connection */
+    if (s->lock_fd >= 0)
+        close(s->lock_fd);
     pthread_mutex_destroy(&s->lock);
     free(s);
 }

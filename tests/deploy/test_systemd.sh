@@ -34,7 +34,8 @@ if systemd-analyze security --help 2>/dev/null | grep -q -- --offline; then
     echo "$sec" | grep "Overall exposure"
 fi
 for key in DynamicUser=yes ProtectSystem=strict NoNewPrivileges=yes KillMode=mixed \
-    PrivateDevices=yes CapabilityBoundingSet= LimitNOFILE= TasksMax= MemoryMax=; do
+    PrivateDevices=yes CapabilityBoundingSet= LimitNOFILE= TasksMax= MemoryMax= \
+    StateDirectory=myoshare; do
     grep -q "^$key" "$unit" || { echo "FAIL: $key missing"; fail=1; }
 done
 # every option the unit passes is one the daemon knows (it parses them and exits on --help)

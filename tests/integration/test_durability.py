@@ -9,8 +9,8 @@ usage: test_durability.py GROUP MYOSHARED MYOSHARE SOURCE_ROOT
                are served unchanged after the restart
   worker_kill  the same with SIGKILL of workers: killed runs are queued again; with
                --max-attempts 1 the job fails with reason attempts_exhausted
-  store_faults read-only, full and unknown-version data directories at start: exit 1 and a
-               clear message; a full disk while running: 503 for a submit, a finished result
+  store_faults read-only, full and unknown-version data directories, and a data directory
+               in use by another daemon, at start: exit 1 and a clear message; a full disk while running: 503 for a submit, a finished result
                kept in memory and written once there is room again (tmpfs: needs root)
   idempotency  Idempotency-Key: same key and body -> the same job (200), another body -> 422,
                bad keys -> 400, concurrent duplicates -> one job; still so after a restart
@@ -306,6 +306,13 @@ def group_store_faults(c, exe, cli, root, s):
     db.execute("PRAGMA user_version=99")
     db.close()
     start_fails(c, exe, newer, "unknown schema version", "schema version 99")
+    # one daemon per data directory
+    d = Daemon(exe, ["--workers", "1"])
+    try:
+        start_fails(c, exe, d.data_dir, "a second daemon on the same store", "another myoshared")
+        c.eq(d.get("/livez").status, 200, "the first daemon is unharmed")
+    finally:
+        c.eq(d.stop(), 0, "exit status of the first daemon")
 
     # read-only: a fresh directory, and an existing store on a read-only file system
     ro = os.path.join(tmp, "ro")
