@@ -372,7 +372,9 @@ components:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
     NotFound:
-      description: No job with this id (it never existed, or retention deleted it: `--retain-days`, `--retain-jobs`).
+      description: |
+        No job with this id: it never existed, or retention deleted it (`--retain-days`,
+        `--retain-jobs`).
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}

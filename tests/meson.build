@@ -66,6 +66,9 @@ if microhttpd_dep.found()
   test_service = executable('test_service', 'unit/test_service.c', dependencies : [service_dep],
     include_directories : inc)
   test('service', test_service, suite : 'unit', timeout : 120)
+  test_store = executable('test_store', 'unit/test_store.c', dependencies : [service_dep],
+    include_directories : inc)
+  test('store', test_store, suite : 'unit', timeout : 120)
   if python3_sys.found()
     service_env = ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'
       + ':print_suppressions=0',

@@ -1139,7 +1139,7 @@ bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *mess
     if (jobs->cfg.store != NULL) {
         struct myo_error err;
         myo_error_clear(&err);
-        if (myo_store_requeue(jobs->cfg.store, job->id, &err) != MYO_OK) {
+        if (myo_store_requeue(jobs->cfg.store, job->id, job->attempts, &err) != MYO_OK) {
             log_store_error("job store: cannot record a re-queue", job->id, &err);
             count_store_error(jobs);
         }
@@ -1156,11 +1156,48 @@ bool myo_jobs_cancel_requested(struct myo_jobs *jobs, struct myo_job *job)
     return c;
 }
 
+bool myo_jobs_suspend(struct myo_jobs *jobs, struct myo_job *job)
+{
+    if (jobs->cfg.store == NULL)
+        return false;
+    pthread_mutex_lock(&jobs->lock);
+    bool running = job->status == MYO_JOB_RUNNING;
+    int attempts = job->attempts > 0 ? job->attempts - 1 : 0;
+    if (running) {
+        /* left for the next start; the table stops serving it with the daemon */
+        jobs->st.by_status[MYO_JOB_RUNNING]--;
+        jobs->st.by_status[MYO_JOB_QUEUED]++;
+        job->status = MYO_JOB_QUEUED;
+        job->attempts = attempts;
+        job->iterations = 0;
+        myo_blob_unref(job->progress);
+        job->progress = NULL;
+        job->queue_next = jobs->queue_head;
+        jobs->queue_head = job;
+        if (jobs->queue_tail == NULL)
+            jobs->queue_tail = job;
+        jobs->queue_len++;
+    }
+    pthread_mutex_unlock(&jobs->lock);
+    if (!running)
+        return true;
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (myo_store_requeue(jobs->cfg.store, job->id, attempts, &err) != MYO_OK) {
+        /* it stays 'running' in the store: the next start queues it again anyway, counting
+         * this run as an attempt */
+        log_store_error("job store: cannot record a suspended job", job->id, &err);
+        count_store_error(jobs);
+    }
+    return true;
+}
+
 void myo_jobs_drain(struct myo_jobs *jobs)
 {
     pthread_mutex_lock(&jobs->lock);
     jobs->draining = true;
-    while (jobs->queue_head != NULL) {
+    /* with a store, queued jobs stay queued there and run after the next start */
+    while (jobs->cfg.store == NULL && jobs->queue_head != NULL) {
         struct myo_job *job = jobs->queue_head;
         unlink_queue(jobs, job);
         finish_locked(jobs, job, MYO_JOB_FAILED, MYO_REASON_SHUTDOWN,
@@ -1280,7 +1317,7 @@ enum myo_status myo_jobs_recover(struct myo_jobs *jobs, long *queued, long *requ
         if (myo_store_reserve(jobs->cfg.store, job->id, job->seq_reserved, &e2) != MYO_OK)
             return myo_error_set(err, MYO_E_INTERNAL, "", "%s", e2.message);
         if (was_running && !job->cancel_requested && job->attempts < jobs->cfg.max_attempts &&
-            myo_store_requeue(jobs->cfg.store, job->id, &e2) != MYO_OK)
+            myo_store_requeue(jobs->cfg.store, job->id, job->attempts, &e2) != MYO_OK)
             return myo_error_set(err, MYO_E_INTERNAL, "", "%s", e2.message);
         pthread_mutex_lock(&jobs->lock);
         link_hash(jobs, job); /* the table takes the record's reference */

@@ -207,9 +207,14 @@ void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_st
  *  the queue, and true returned; after max_attempts starts it fails instead (reason
  *  attempts_exhausted, with message) and false is returned. The caller's reference stays. */
 bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *message);
+/** The daemon stops before a running job finished (the drain's grace ran out): with a store,
+ *  the job is queued again there for the next start, that run not counted as an attempt, and
+ *  true returned; without one false (the caller fails it). The caller's reference stays. */
+bool myo_jobs_suspend(struct myo_jobs *jobs, struct myo_job *job);
 bool myo_jobs_cancel_requested(struct myo_jobs *jobs, struct myo_job *job);
 
-/** Refuses new submissions from now on and fails every queued job (reason shutdown). */
+/** Refuses new submissions from now on. Without a store, fails every queued job (reason
+ *  shutdown); with one, the queued jobs stay queued in the store for the next start. */
 void myo_jobs_drain(struct myo_jobs *jobs);
 /** Wakes every stream waiting for events: they end (-2) once their log is read. */
 void myo_jobs_stop(struct myo_jobs *jobs);

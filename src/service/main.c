@@ -7,9 +7,10 @@
  * store recovered, the worker pool (which re-executes this binary with the hidden --worker
  * flag for each worker process) and the HTTP server. Then it waits in sigtimedwait(), waking
  * every MAINTAIN_INTERVAL_S for retention and for retrying unsaved results. SIGTERM or SIGINT
- * drains: /readyz turns 503, submissions are refused with 503, queued jobs fail (reason shutdown),
- * running jobs get --grace-s to finish (then their workers are killed and the jobs fail), open
- * streams get their final event and end, and the process exits 0. SIGHUP is logged and ignored.
+ * drains: /readyz turns 503, submissions are refused with 503, queued jobs stay queued in the
+ * store, running jobs get --grace-s to finish (then their workers are killed and the jobs are
+ * left queued in the store for the next start), open streams of finished jobs get their final
+ * event and end, and the process exits 0. SIGHUP is logged and ignored.
  * Only main() decides the exit status.
  */
 #include <errno.h>

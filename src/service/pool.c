@@ -339,6 +339,33 @@ static void end_job(struct myo_pool *pool, struct slot *s, enum myo_job_status s
     set_busy_stats(pool, -1);
 }
 
+/* Drops the slot's job without finishing it (the reference goes) and marks the slot idle. */
+static void drop_job(struct myo_pool *pool, struct slot *s)
+{
+    myo_jobs_unref(pool->jobs, s->job);
+    s->job = NULL;
+    s->state = SLOT_IDLE;
+    set_busy_stats(pool, -1);
+}
+
+/* The daemon stops under a running job: left queued in the store for the next start, or,
+ * without a store, failed (reason shutdown). */
+static void stop_job(struct myo_pool *pool, struct slot *s, const char *message)
+{
+    if (s->job == NULL)
+        return;
+    if (!myo_jobs_suspend(pool->jobs, s->job)) {
+        end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_SHUTDOWN, message, NULL, 0);
+        return;
+    }
+    struct myo_log_line l;
+    myo_log_begin(&l, MYO_LOG_WARN, "job left for the next start");
+    myo_log_str(&l, "job", myo_job_id(s->job));
+    myo_log_str(&l, "error", message);
+    myo_log_end(&l);
+    drop_job(pool, s);
+}
+
 static void on_result(struct myo_pool *pool, struct slot *s, const unsigned char *p, size_t n)
 {
     if (n < 1)
@@ -444,8 +471,7 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
         break;
     case KILL_SHUTDOWN:
         rr = MYO_RESTART_SHUTDOWN;
-        end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_SHUTDOWN,
-                "the daemon shut down: the job did not finish within the grace period", NULL, 0);
+        stop_job(pool, s, "the daemon shut down: the job did not finish within the grace period");
         break;
     case KILL_NONE:
         if (s->job != NULL && myo_jobs_cancel_requested(pool->jobs, s->job) && s->cancel_sent) {
@@ -461,10 +487,7 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
             myo_log_str(&l, "job", myo_job_id(s->job));
             myo_log_str(&l, "error", msg);
             myo_log_end(&l);
-            myo_jobs_unref(pool->jobs, s->job);
-            s->job = NULL;
-            s->state = SLOT_IDLE;
-            set_busy_stats(pool, -1);
+            drop_job(pool, s);
         }
         break;
     }
@@ -729,8 +752,7 @@ void myo_pool_stop(struct myo_pool *pool)
             usleep(10000);
         }
         if (s->job != NULL)
-            end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_SHUTDOWN,
-                    "the daemon shut down before the job finished", NULL, 0);
+            stop_job(pool, s, "the daemon shut down before the job finished");
         slot_close(s);
         s->pid = 0;
     }

@@ -49,7 +49,8 @@ void myo_pool_stats(struct myo_pool *pool, struct myo_pool_stats *stats);
 /** Asks the supervisor to look at the job table now (a job was queued, a cancel asked for). */
 void myo_pool_wake(void *pool);
 /** Waits until no worker is busy, at most grace_s; then kills the workers still busy, whose
- *  jobs fail with reason shutdown, and returns once those are reaped. No job is dispatched
+ *  jobs are left queued in the store for the next start (myo_jobs_suspend; without a store
+ *  they fail with reason shutdown), and returns once those are reaped. No job is dispatched
  *  after this is called. */
 void myo_pool_drain(struct myo_pool *pool, double grace_s);
 /** Stops the supervisor, closes the workers' pipes (they exit), reaps them and frees the pool.

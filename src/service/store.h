@@ -12,7 +12,8 @@
  *             sequence numbers (seq_reserved; re-reserved every MYO_STORE_SEQ_BLOCK events),
  *             so that after a crash the job's next events get numbers above any a client may
  *             have seen, even though iteration events are not written one by one;
- *   requeue   a running job back to queued (its worker died: bounded attempts);
+ *   requeue   a running job back to queued (its worker died: bounded attempts; or the
+ *             daemon stopped gracefully before it finished: that run does not count);
  *   cancel    cancel_requested of a running job (a restart then does not run it again);
  *   finish    the final state, the result or error, and the whole (thinned) event log: the
  *             iteration events are written here, once, in the transaction of the final event.
@@ -103,7 +104,9 @@ enum myo_status myo_store_started(struct myo_store *store, const char *id, doubl
                                   const struct myo_store_event *event, struct myo_error *err);
 enum myo_status myo_store_reserve(struct myo_store *store, const char *id, uint64_t seq_reserved,
                                   struct myo_error *err);
-enum myo_status myo_store_requeue(struct myo_store *store, const char *id, struct myo_error *err);
+/** Back to queued, with attempts (the starts that count against the bound). */
+enum myo_status myo_store_requeue(struct myo_store *store, const char *id, int attempts,
+                                  struct myo_error *err);
 enum myo_status myo_store_cancel(struct myo_store *store, const char *id, struct myo_error *err);
 /** Writes the final state of rec (status, reason, message, finished_at, iterations,
  *  progress, result) and all of rec's events (those already there are kept). */

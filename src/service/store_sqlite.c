@@ -385,10 +385,12 @@ enum myo_status myo_store_reserve(struct myo_store *s, const char *id, uint64_t 
                    (int64_t)seq_reserved, true, err, "cannot reserve event numbers");
 }
 
-enum myo_status myo_store_requeue(struct myo_store *s, const char *id, struct myo_error *err)
+enum myo_status myo_store_requeue(struct myo_store *s, const char *id, int attempts,
+                                  struct myo_error *err)
 {
-    return update1(s, "UPDATE jobs SET status='queued' WHERE id=? AND finished_at IS NULL", id, 0,
-                   false, err, "cannot re-queue the job");
+    return update1(s,
+                   "UPDATE jobs SET status='queued', attempts=? WHERE id=? AND finished_at IS NULL",
+                   id, attempts, true, err, "cannot re-queue the job");
 }
 
 enum myo_status myo_store_cancel(struct myo_store *s, const char *id, struct myo_error *err)

@@ -13,7 +13,8 @@ registered as separate meson tests and not run in parallel (they time solves on 
   concurrency  20 jobs at once on 2 workers; two long jobs overlap in time, same results
   faults       SIGKILL of a worker mid-solve, time limits (library and SIGKILL backstop),
                cancel (running and queued), a client leaving mid-stream
-  drain        SIGTERM with jobs running, queued, streaming: 503s, final events, exit 0
+  drain        SIGTERM with jobs running, queued, streaming: 503s, final events, exit 0;
+               queued jobs and jobs cut by the grace run after the next start
 """
 import json
 import os
@@ -615,7 +616,8 @@ def group_faults(c, exe, cli, root, s):
 # ------------------------------------------------------------------ drain
 def group_drain(c, exe, cli, root, s):
     # running jobs finish within the grace; streams get their final event; exit 0
-    d = Daemon(exe, ["--workers", "1", "--grace-s", "60"])
+    data = os.path.join(mkdtemp("myoshared-drain-"), "data")
+    d = Daemon(exe, ["--workers", "1", "--grace-s", "60"], data_dir=data)
     try:
         c.ok(d.wait_ready(), "ready")
         run = d.submit(LONG)
@@ -640,8 +642,7 @@ def group_drain(c, exe, cli, root, s):
         check_problem(c, s, d.post("/v1/solve", SMALL), 503, "solve while draining")
         c.eq(d.get("/livez").status, 200, "livez while draining")
         doc = d.job(queued)
-        c.eq(doc and doc["status"], "failed", "queued job failed at the drain")
-        c.eq(doc and doc["error"]["reason"], "shutdown", "reason shutdown")
+        c.eq(doc and doc["status"], "queued", "a queued job stays queued through the drain")
         t.join(60 * SLOW)
         ev = box.get("events", [])
         ev = [e for e in ev if e.get("type") != "heartbeat"]
@@ -652,9 +653,19 @@ def group_drain(c, exe, cli, root, s):
         d.check_logs(c)
     msgs = [l.get("msg") for l in d.log_lines()]
     c.ok("draining" in msgs and "drained" in msgs and "stopped" in msgs, f"drain logged: {msgs[-6:]}")
+    # ... and runs after the next start on the same job store
+    d = Daemon(exe, ["--workers", "1"], data_dir=data)
+    try:
+        doc = d.wait_final(queued)
+        c.eq(doc and doc["status"], "succeeded", "the queued job ran after the restart")
+        c.eq(doc and doc["attempts"], 1, "once")
+    finally:
+        c.eq(d.stop(), 0, "exit status after the restart")
+        d.check_logs(c)
 
-    # the grace ends before the job: it fails (shutdown), its stream gets that final event
-    d = Daemon(exe, ["--workers", "1", "--grace-s", "0.5"])
+    # the grace ends before the job: its worker is killed, the job is left queued in the store
+    # (that run not counted as an attempt); its stream ends without a final event
+    d = Daemon(exe, ["--workers", "1", "--grace-s", "0.5"], data_dir=data)
     try:
         c.ok(d.wait_ready(), "ready (short grace)")
         run = d.submit(LONG)
@@ -671,10 +682,25 @@ def group_drain(c, exe, cli, root, s):
         c.eq(rc, 0, "exit 0 after a short grace")
         c.ok(dt < 6 * SLOW, f"exits soon after the grace ({dt:.2f} s)")
         ev = [e for e in box.get("ev", []) if e.get("type") != "heartbeat"]
-        check_events(c, s, ev, "stream cut by the grace", final="failed")
-        c.eq(ev and ev[-1]["error"]["reason"], "shutdown", "final event: shutdown")
+        c.ok(ev and ev[0]["type"] == "queued" and all(e["type"] not in FINAL for e in ev),
+             f"stream cut by the grace: no final event {[e['type'] for e in ev][-3:]}")
+        c.ok(any(l.get("msg") == "job left for the next start" and l.get("job") == run
+                 for l in d.log_lines()), "logged: left for the next start")
     finally:
         d.stop()
+        d.check_logs(c)
+    d = Daemon(exe, ["--workers", "1"], data_dir=data)
+    try:
+        last = ev[-1]["seq"] if ev else 0
+        _, _, more = d.ndjson(f"/v1/jobs/{run}/events?after={last}")
+        c.ok(more and more[-1]["type"] == "result" and more[0]["seq"] > last,
+             f"the stream resumed after the restart ends with the result: "
+             f"{[e['type'] for e in more][:3]}")
+        doc = d.wait_final(run)
+        c.eq(doc and doc["status"], "succeeded", "the cut job ran again after the restart")
+        c.eq(doc and doc["attempts"], 1, "the cut run did not count as an attempt")
+    finally:
+        c.eq(d.stop(), 0, "exit status after the second restart")
         d.check_logs(c)
 
 

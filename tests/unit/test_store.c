@@ -1,0 +1,260 @@
+/* tests/unit/test_store.c — the job store (store.h on SQLite) and the job table on top of it,
+ * without HTTP or processes: insert and idempotency, the life of a job, reading back, pending
+ * jobs, retention, the schema version, and a table recovering from a store.
+ */
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "service/jobs.h"
+#include "service/log.h"
+#include "service/store.h"
+
+static char dir[] = "/tmp/myo-test-store-XXXXXX";
+
+static struct myo_store_record queued(const char *id, const char *request, const char *key,
+                                      double created)
+{
+    static struct myo_store_event ev;
+    ev = (struct myo_store_event){1, MYO_EVENT_QUEUED, "{\"seq\":1}", 9};
+    struct myo_store_record r = {.owner = "",
+                                 .idem_key = key,
+                                 .request = request,
+                                 .request_len = strlen(request),
+                                 .status = MYO_JOB_QUEUED,
+                                 .created_at = created,
+                                 .time_limit_s = 60,
+                                 .seq_reserved = MYO_STORE_SEQ_BLOCK,
+                                 .events = &ev,
+                                 .n_events = 1};
+    snprintf(r.id, sizeof r.id, "%s", id);
+    return r;
+}
+
+static const char *id_of(int i)
+{
+    static char ids[8][MYO_JOB_ID_LEN + 1];
+    snprintf(ids[i], sizeof ids[i], "%032x", i + 1);
+    return ids[i];
+}
+
+static int pending_seen;
+static char pending_first[MYO_JOB_ID_LEN + 1];
+static void on_pending(void *user, const struct myo_store_record *r)
+{
+    (void)user;
+    if (pending_seen++ == 0)
+        snprintf(pending_first, sizeof pending_first, "%s", r->id);
+}
+
+static int pruned;
+static void on_pruned(void *user, const char *id)
+{
+    (void)user;
+    (void)id;
+    pruned++;
+}
+
+static void test_store(void)
+{
+    struct myo_store_config cfg = {dir};
+    struct myo_store *s = NULL;
+    struct myo_error err;
+    CHECK(myo_store_open(&cfg, &s, &err) == MYO_OK);
+    if (s == NULL)
+        return;
+    /* one daemon per directory */
+    struct myo_store *s2 = NULL;
+    CHECK(myo_store_open(&cfg, &s2, &err) != MYO_OK && s2 == NULL);
+    CHECK(strstr(err.message, "another myoshared") != NULL);
+
+    char existing[MYO_JOB_ID_LEN + 1];
+    struct myo_store_record r = queued(id_of(0), "{\"a\":1}", "k1", 100);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    r = queued(id_of(1), "{\"a\":1}", "k1", 101);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_SAME);
+    CHECK(strcmp(existing, id_of(0)) == 0);
+    r = queued(id_of(1), "{\"a\":2}", "k1", 101);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_CONFLICT);
+    r.owner = "someone-else"; /* keys are per owner */
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    r = queued(id_of(2), "{\"a\":3}", NULL, 102);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    r = queued(id_of(2), "{\"a\":3}", NULL, 102); /* the same id twice: refused */
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_FAILED);
+
+    /* job 0 runs and succeeds */
+    struct myo_store_event started = {2, MYO_EVENT_STARTED, "{\"seq\":2}", 9};
+    CHECK(myo_store_started(s, id_of(0), 110, 1, 2000, &started, &err) == MYO_OK);
+    struct myo_store_event log[] = {{1, MYO_EVENT_QUEUED, "{\"seq\":1}", 9},
+                                    {2, MYO_EVENT_STARTED, "{\"seq\":2}", 9},
+                                    {3, MYO_EVENT_ITERATION, "{\"seq\":3}", 9},
+                                    {4, MYO_EVENT_RESULT, "{\"seq\":4,\"r\":1}", 15}};
+    struct myo_store_record fin = {.status = MYO_JOB_SUCCEEDED,
+                                   .message = "",
+                                   .started_at = 110,
+                                   .finished_at = 120,
+                                   .iterations = 1,
+                                   .progress = "{\"i\":0}",
+                                   .progress_len = 7,
+                                   .result = "{\"r\":1}",
+                                   .result_len = 7,
+                                   .events = log,
+                                   .n_events = 4};
+    snprintf(fin.id, sizeof fin.id, "%s", id_of(0));
+    CHECK(myo_store_finish(s, &fin, &err) == MYO_OK);
+    struct myo_store_record *got = NULL;
+    CHECK(myo_store_get(s, id_of(0), &got, &err) == MYO_OK && got != NULL);
+    if (got != NULL) {
+        CHECK(got->status == MYO_JOB_SUCCEEDED && got->attempts == 1);
+        CHECK(got->n_events == 4 && got->events[3].type == MYO_EVENT_RESULT);
+        CHECK(strcmp(got->events[3].json, "{\"seq\":4,\"r\":1}") == 0);
+        CHECK(got->result != NULL && strcmp(got->result, "{\"r\":1}") == 0);
+        CHECK(got->seq_reserved == 2000 && got->finished_at == 120);
+        CHECK(strcmp(got->idem_key, "k1") == 0 && strcmp(got->request, "{\"a\":1}") == 0);
+        myo_store_record_free(got);
+    }
+    CHECK(myo_store_get(s, "ffffffffffffffffffffffffffffffff", &got, &err) == MYO_OK &&
+          got == NULL);
+
+    /* job 2 starts, then its worker dies: queued again with its attempts */
+    CHECK(myo_store_started(s, id_of(2), 111, 1, 0, NULL, &err) == MYO_OK);
+    CHECK(myo_store_requeue(s, id_of(2), 1, &err) == MYO_OK);
+    pending_seen = 0;
+    CHECK(myo_store_load_pending(s, on_pending, NULL, &err) == MYO_OK);
+    CHECK(pending_seen == 2 && strcmp(pending_first, id_of(1)) == 0); /* submission order */
+
+    /* retention: only finished jobs, by count then by age */
+    pruned = 0;
+    long n = -1;
+    CHECK(myo_store_prune(s, 1000, 86400, 1, on_pruned, NULL, &n, &err) == MYO_OK);
+    CHECK(n == 0 && pruned == 0); /* one finished job, one allowed */
+    CHECK(myo_store_prune(s, 1000, 100, 10, on_pruned, NULL, &n, &err) == MYO_OK);
+    CHECK(n == 1 && pruned == 1); /* finished at 120 < 1000 - 100 */
+    CHECK(myo_store_get(s, id_of(0), &got, &err) == MYO_OK && got == NULL);
+    /* its key went with it */
+    r = queued(id_of(3), "{\"a\":9}", "k1", 130);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    myo_store_close(s);
+
+    /* an unknown schema version is refused, with both versions in words */
+    char cmd[256];
+    snprintf(cmd, sizeof cmd, "sqlite3 %s/myoshare.db 'PRAGMA user_version=7' 2>/dev/null", dir);
+    if (system(cmd) == 0) {
+        CHECK(myo_store_open(&cfg, &s, &err) != MYO_OK && s == NULL);
+        CHECK(strstr(err.message, "schema version 7") != NULL);
+        snprintf(cmd, sizeof cmd, "sqlite3 %s/myoshare.db 'PRAGMA user_version=1'", dir);
+        CHECK(system(cmd) == 0);
+    }
+}
+
+/* The table on the store: submit commits, idempotency, recovery after a "crash". */
+static void test_table_recovery(void)
+{
+    struct myo_store_config scfg = {dir};
+    struct myo_store *s = NULL;
+    struct myo_error err;
+    CHECK(myo_store_open(&scfg, &s, &err) == MYO_OK);
+    if (s == NULL)
+        return;
+    struct myo_jobs_config cfg = {
+        .queue_size = 8, .max_finished = 1, .max_events = 16, .store = s, .max_attempts = 2};
+    struct myo_jobs *jobs = NULL;
+    CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
+    long q = -1, rq = -1, f = -1;
+    CHECK(myo_jobs_recover(jobs, &q, &rq, &f, &err) == MYO_OK);
+    CHECK(q == 3 && rq == 0 && f == 0); /* ids 1, 2 and 3 of test_store, still queued */
+    struct myo_job *a = NULL, *b = NULL;
+    CHECK(myo_jobs_submit(jobs, "{\"x\":1}", 7, 5, "", "key", &a) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(jobs, "{\"x\":1}", 7, 5, "", "key", &b) == MYO_SUBMIT_EXISTS);
+    CHECK(a != NULL && a == b);
+    myo_jobs_unref(jobs, b);
+    CHECK(myo_jobs_submit(jobs, "{\"x\":2}", 7, 5, "", "key", &b) == MYO_SUBMIT_CONFLICT);
+    CHECK(strcmp(myo_job_owner(a), "") == 0);
+    char aid[MYO_JOB_ID_LEN + 1];
+    snprintf(aid, sizeof aid, "%s", myo_job_id(a));
+    myo_jobs_unref(jobs, a);
+
+    /* take the three in order; the first one's worker dies twice: attempts exhausted */
+    struct myo_blob *req = NULL;
+    double limit;
+    uint64_t serial;
+    struct myo_job *t = myo_jobs_take(jobs, &req, &limit, &serial);
+    CHECK(t != NULL && strcmp(myo_job_id(t), id_of(1)) == 0);
+    myo_blob_unref(req);
+    CHECK(myo_jobs_retry(jobs, t, "killed by signal 9"));
+    struct myo_job *t2 = myo_jobs_take(jobs, &req, &limit, &serial);
+    CHECK(t2 == t); /* first in line again */
+    myo_blob_unref(req);
+    CHECK(!myo_jobs_retry(jobs, t2, "killed by signal 9"));
+    struct myo_job_view v;
+    myo_jobs_view(jobs, t, &v);
+    CHECK(v.status == MYO_JOB_FAILED && v.reason == MYO_REASON_ATTEMPTS_EXHAUSTED &&
+          v.attempts == 2);
+    myo_job_view_deinit(&v);
+    myo_jobs_unref(jobs, t);
+    myo_jobs_unref(jobs, t2);
+    /* the next one is left running: a "crash" of the daemon follows */
+    t = myo_jobs_take(jobs, &req, &limit, &serial);
+    CHECK(t != NULL && strcmp(myo_job_id(t), id_of(2)) == 0);
+    myo_blob_unref(req);
+    myo_jobs_progress(jobs, t, "{\"iteration\":0}", 15);
+    myo_jobs_unref(jobs, t);
+    myo_jobs_free(jobs); /* no drain: as if the process had died */
+    myo_store_close(s);
+
+    CHECK(myo_store_open(&scfg, &s, &err) == MYO_OK);
+    if (s == NULL)
+        return;
+    cfg.store = s;
+    CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
+    CHECK(myo_jobs_recover(jobs, &q, &rq, &f, &err) == MYO_OK);
+    /* id 2 had been started twice (test_store's and this one): the limit, so it fails */
+    CHECK(q == 2 && rq == 0 && f == 1);
+    struct myo_job *j2 = myo_jobs_find(jobs, id_of(2));
+    CHECK(j2 != NULL);
+    if (j2 != NULL) {
+        myo_jobs_view(jobs, j2, &v);
+        CHECK(v.status == MYO_JOB_FAILED && v.reason == MYO_REASON_ATTEMPTS_EXHAUSTED);
+        myo_job_view_deinit(&v);
+        myo_jobs_unref(jobs, j2);
+    }
+    /* the finished first one is read back from the store (max_finished 1 evicted it) */
+    struct myo_job *j1 = myo_jobs_find(jobs, id_of(1));
+    CHECK(j1 != NULL);
+    if (j1 != NULL) {
+        struct myo_event ev;
+        uint64_t after = 0;
+        int finals = 0, rc;
+        while ((rc = myo_jobs_next_event(jobs, j1, after, 0, &ev)) == 1) {
+            finals += ev.final;
+            after = ev.seq;
+            myo_blob_unref(ev.json);
+        }
+        CHECK(rc == -1 && finals == 1);
+        myo_jobs_unref(jobs, j1);
+    }
+    /* the idempotency key survived */
+    CHECK(myo_jobs_submit(jobs, "{\"x\":1}", 7, 5, "", "key", &b) == MYO_SUBMIT_EXISTS);
+    CHECK(b != NULL && strcmp(myo_job_id(b), aid) == 0);
+    myo_jobs_unref(jobs, b);
+    myo_jobs_free(jobs);
+    myo_store_close(s);
+}
+
+int main(void)
+{
+    myo_log_set_level(MYO_LOG_ERROR);
+    if (mkdtemp(dir) == NULL)
+        return 1;
+    test_store();
+    test_table_recovery();
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    CHECK(system(cmd) == 0);
+    CHECK_DONE();
+}
