@@ -42,7 +42,8 @@ start_daemon() {
     local name=$1
     shift
     rm -f "$tmp/$name.port"
-    "$exe" --listen 127.0.0.1:0 --port-file "$tmp/$name.port" --log-level warn --queue-size 1000 \
+    "$exe" --listen 127.0.0.1:0 --port-file "$tmp/$name.port" --data-dir "$tmp/$name.data" \
+        --log-level warn --queue-size 1000 \
         "$@" 2>"$tmp/$name.log" &
     pids+=($!)
     for _ in $(seq 200); do [ -s "$tmp/$name.port" ] && break; sleep 0.05; done
