@@ -460,7 +460,10 @@ int main(int argc, char **argv)
     myo_http_set_draining(http);
     myo_jobs_drain(jobs);
     myo_pool_drain(pool, o.grace_s);
-    /* every job is final now: let the open streams deliver their final events */
+    /* nothing runs now: every job is final, or left queued in the store for the next start.
+     * Streams deliver what their job's log holds, then end: with the final event, or (a job
+     * left for the next start) without one, which a client resumes after the restart. */
+    myo_jobs_stop(jobs);
     double until = myo_log_mono_s() + STREAM_FLUSH_WAIT_S;
     while (myo_http_streams(http) > 0 && myo_log_mono_s() < until)
         usleep(10000);
