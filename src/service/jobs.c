@@ -1103,6 +1103,10 @@ void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_st
     }
     pthread_mutex_unlock(&jobs->lock);
     myo_blob_unref(r);
+}
+
+void myo_jobs_save(struct myo_jobs *jobs)
+{
     flush_saves(jobs, false);
 }
 

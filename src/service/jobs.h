@@ -207,6 +207,10 @@ void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_st
  *  the queue, and true returned; after max_attempts starts it fails instead (reason
  *  attempts_exhausted, with message) and false is returned. The caller's reference stays. */
 bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *message);
+/** Writes the jobs myo_jobs_finish() ended to the store (a commit each). Separate, so that the
+ *  pool can mark its worker idle first; what is not written here is by myo_jobs_maintain()
+ *  or at myo_jobs_free(). */
+void myo_jobs_save(struct myo_jobs *jobs);
 /** The daemon stops before a running job finished (the drain's grace ran out): with a store,
  *  the job is queued again there for the next start, that run not counted as an attempt, and
  *  true returned; without one false (the caller fails it). The caller's reference stays. */

@@ -337,6 +337,7 @@ static void end_job(struct myo_pool *pool, struct slot *s, enum myo_job_status s
     s->job = NULL;
     s->state = SLOT_IDLE;
     set_busy_stats(pool, -1);
+    myo_jobs_save(pool->jobs); /* the commit, once the worker counts as idle */
 }
 
 /* Drops the slot's job without finishing it (the reference goes) and marks the slot idle. */
@@ -447,11 +448,22 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
     else
         snprintf(how, sizeof how, "the worker process exited with status %d", WEXITSTATUS(status));
     bool was_ready = s->state == SLOT_IDLE || s->state == SLOT_BUSY;
-    enum myo_restart_reason rr = MYO_RESTART_CRASH;
+    enum myo_restart_reason rr = s->killed == KILL_TIME_LIMIT ? MYO_RESTART_TIME_LIMIT
+                                 : s->killed == KILL_CANCEL   ? MYO_RESTART_CANCEL
+                                 : s->killed == KILL_PROTOCOL ? MYO_RESTART_PROTOCOL
+                                 : s->killed == KILL_SHUTDOWN ? MYO_RESTART_SHUTDOWN
+                                                              : MYO_RESTART_CRASH;
+    /* the pool's counters first: whoever sees the job end sees the worker gone */
+    pthread_mutex_lock(&pool->lock);
+    pool->stats.alive--;
+    if (was_ready)
+        pool->stats.ready--;
+    if (!pool->stop)
+        pool->stats.restarts_total[rr]++;
+    pthread_mutex_unlock(&pool->lock);
     char msg[256];
     switch (s->killed) {
     case KILL_TIME_LIMIT:
-        rr = MYO_RESTART_TIME_LIMIT;
         snprintf(msg, sizeof msg,
                  "time limit exceeded: the solve overran its time limit of %g s by %g s and its "
                  "worker was killed",
@@ -459,18 +471,15 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
         end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_TIME_LIMIT, msg, NULL, 0);
         break;
     case KILL_CANCEL:
-        rr = MYO_RESTART_CANCEL;
         snprintf(msg, sizeof msg, "cancelled: the worker did not stop within %g s and was killed",
                  pool->cfg.kill_grace_s);
         end_job(pool, s, MYO_JOB_CANCELLED, MYO_REASON_NONE, msg, NULL, 0);
         break;
     case KILL_PROTOCOL:
-        rr = MYO_RESTART_PROTOCOL;
         end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_INTERNAL,
                 "the worker broke the pipe protocol and was killed", NULL, 0);
         break;
     case KILL_SHUTDOWN:
-        rr = MYO_RESTART_SHUTDOWN;
         stop_job(pool, s, "the daemon shut down: the job did not finish within the grace period");
         break;
     case KILL_NONE:
@@ -507,13 +516,6 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
         s->failures++;
     s->respawn_at =
         s->failures > 0 ? now_s() + fmin(BACKOFF_MAX_S, 0.1 * pow(2, s->failures)) : now_s();
-    pthread_mutex_lock(&pool->lock);
-    pool->stats.alive--;
-    if (was_ready)
-        pool->stats.ready--;
-    if (!pool->stop)
-        pool->stats.restarts_total[rr]++;
-    pthread_mutex_unlock(&pool->lock);
 }
 
 /* Reads everything the worker wrote; handles complete frames. */
