@@ -17,6 +17,15 @@
  * a dropped event simply continues with the next kept one.
  * References: the table holds one reference to each job it lists; a job leaves the table when
  * it is forgotten and is freed when its last reference goes.
+ * Durability (store.h, optional): the table is the fast path and the cache; the store is the
+ * truth across restarts. Store calls are made without the table lock, at fixed points: submit
+ * (the insert commits before the job enters the table: submits are serialized by submit_lock,
+ * so an idempotent duplicate always finds its original in the table), take (the start), every
+ * MYO_STORE_SEQ_BLOCK events (a reservation of sequence numbers), a cancel, a re-queue, and
+ * the end: finish_locked() puts the finished job on to_save (with a reference), written by
+ * flush_saves() after the lock is released; one the store refuses waits on save_failed, is
+ * retried by myo_jobs_maintain(), and is never evicted from memory meanwhile. A finished job
+ * evicted from memory is read back from the store by myo_jobs_find().
  */
 #include "jobs.h"
 
