@@ -6,10 +6,12 @@
 #   deploy/install-deps.sh --run    only what the built programs need at run time
 set -eu
 
-# GnuTLS: TLS (through libmicrohttpd) and the SHA-256 of bearer tokens (src/service/auth.c)
-run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-serial"
+# GnuTLS: TLS (through libmicrohttpd) and the SHA-256 of bearer tokens (src/service/auth.c);
+# libsqlite3-0: the daemon's job store; sqlite3 (the shell): online backups of it
+# (docs/operations.md)
+run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-serial libsqlite3-0 sqlite3"
 build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev
-libgnutls28-dev"
+libgnutls28-dev libsqlite3-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
 # valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh),
 # slowhttptest for the slow-client test and openssl for the TLS test (test_access.py).

@@ -66,6 +66,9 @@ if microhttpd_dep.found() and gnutls_dep.found()
   test_service = executable('test_service', 'unit/test_service.c', dependencies : [service_dep],
     include_directories : inc)
   test('service', test_service, suite : 'unit', timeout : 120)
+  test_store = executable('test_store', 'unit/test_store.c', dependencies : [service_dep],
+    include_directories : inc)
+  test('store', test_store, suite : 'unit', timeout : 120)
   if python3_sys.found()
     service_env = ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'
       + ':print_suppressions=0',
@@ -81,6 +84,13 @@ if microhttpd_dep.found() and gnutls_dep.found()
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 600)
     endforeach
+    # issue #4: the job store (crashes, faults, idempotency, retention); store_faults mounts
+    # tmpfs file systems when run as root
+    foreach group : ['daemon_kill', 'worker_kill', 'store_faults', 'idempotency', 'retention']
+      test('durability_' + group, python3_sys, args : [files('integration/test_durability.py'),
+        group, myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+        suite : 'integration', is_parallel : false, timeout : 1200)
+    endforeach
   endif
   test('systemd_unit', bash_prog, args : [files('deploy/test_systemd.sh'), myoshared_exe,
     meson.project_source_root()], suite : 'integration')
@@ -94,11 +104,13 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 
 # issue #4: HTTP request handling under hostile input (tests/fuzz/fuzz_http.c): the real
 # http.c, job table, logs, documents and tokens, with a stub in place of the worker pool. The
-# replay runs the committed corpus through the same checks in every build (suite 'fuzz').
+# replay runs the committed corpus through the same checks in every build (suite 'fuzz'). The
+# job table runs without a store (memory only), but links the store's code.
 if microhttpd_dep.found() and gnutls_dep.found()
   fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/service/http.c', '../src/service/jobs.c',
-    '../src/service/log.c', '../src/service/render.c', '../src/service/auth.c']
-  fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep]
+    '../src/service/log.c', '../src/service/render.c', '../src/service/auth.c',
+    '../src/service/store_sqlite.c']
+  fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep]
   fuzz_http_replay = executable('fuzz_http_replay', fuzz_http_srcs, 'fuzz/replay.c',
     dependencies : fuzz_http_deps + [codec_dep], include_directories : inc)
   test('fuzz_http', fuzz_http_replay,

@@ -2,13 +2,17 @@
  *
  * DESIGN: main() parses the flags, blocks SIGTERM/SIGINT/SIGHUP before any thread exists (so
  * every thread inherits the mask and the signals stay pending for main alone), ignores
- * SIGPIPE, and starts the three parts: the job table, the worker pool (which re-executes this
- * binary with the hidden --worker flag for each worker process) and the HTTP server. Then it
- * waits in sigwait(). SIGTERM or SIGINT drains: /readyz turns 503, submissions are refused with
- * 503, queued jobs fail (reason shutdown), running jobs get --grace-s to finish (then their
- * workers are killed and the jobs fail), open streams get their final event and end, and the
- * process exits 0. SIGHUP reloads the --auth-tokens file (a bad file keeps the old set). Only
- * main() decides the exit status.
+ * SIGPIPE, and starts the parts: the job store (--data-dir; a store it cannot open or write
+ * is a clear error and exit 1, never a half-working daemon), the job table with the jobs the
+ * store recovered, the worker pool (which re-executes this binary with the hidden --worker
+ * flag for each worker process) and the HTTP server. Then it waits in sigtimedwait(), waking
+ * every MAINTAIN_INTERVAL_S for retention and for retrying unsaved results. SIGTERM or SIGINT
+ * drains: /readyz turns 503, submissions are refused with 503, queued jobs stay queued in the
+ * store, running jobs get --grace-s to finish (then their workers are killed and the jobs are
+ * left queued in the store for the next start), open streams of finished jobs get their final
+ * event and end, and the process exits 0. SIGHUP reloads the --auth-tokens file (a bad file
+ * keeps the old set).
+ * Only main() decides the exit status.
  */
 #include <errno.h>
 #include <limits.h>
@@ -19,12 +23,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "http.h"
 #include "jobs.h"
 #include "log.h"
 #include "pool.h"
+#include "store.h"
 #include "worker.h"
 
 #ifndef MYO_VERSION
@@ -32,6 +38,7 @@
 #endif
 
 #define STREAM_FLUSH_WAIT_S 5.0
+#define MAINTAIN_INTERVAL_S 10.0
 
 enum { EXIT_OK = 0, EXIT_FAIL = 1, EXIT_USAGE = 2 };
 
@@ -61,6 +68,11 @@ struct options {
     double rate_limit, rate_burst;
     long max_streams;
     struct myo_limits limits;
+    /* durability */
+    const char *data_dir;
+    long max_attempts;
+    double retain_days;
+    long retain_jobs;
 };
 
 static const char usage[] =
@@ -86,7 +98,8 @@ static const char usage[] =
     "  --heartbeat-s S             heartbeat on an idle event stream every S (default 15;\n"
     "                              at most half the connection timeout)\n"
     "  --grace-s S                 on SIGTERM, time running jobs get to finish (default 30)\n"
-    "  --max-jobs N                finished jobs kept for GET /v1/jobs/{id} (default 1000)\n"
+    "  --max-jobs N                finished jobs cached in memory (default 1000); older ones\n"
+    "                              are read back from the store\n"
     "  --max-events N              iteration events kept per job; beyond, thinned (default "
     "1000)\n"
     "  --worker-nice N             nice value of the worker processes, 0-19 (default 0)\n"
@@ -110,6 +123,13 @@ static const char usage[] =
     "  --max-horizon-s S           horizon_s per job (default 3600)\n"
     "  --max-time-limit-s S        solver.time_limit_s a job may ask for (default 600);\n"
     "                              beyond, 422 (--job-time-limit-s caps what is accepted)\n"
+    "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
+    "                              $STATE_DIRECTORY under systemd, else ./myoshare-data)\n"
+    "  --max-attempts N            starts of a job whose worker or daemon died before it is\n"
+    "                              failed with reason attempts_exhausted (default 3)\n"
+    "  --retain-days D             finished jobs are deleted D days after they finished\n"
+    "                              (default 7)\n"
+    "  --retain-jobs N             finished jobs kept in the store at most (default 10000)\n"
     "  -h, --help                  this help\n"
     "  --version                   print the version\n"
     "\n"
@@ -288,6 +308,10 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--max-intervals",
                                                   "--max-horizon-s",
                                                   "--max-time-limit-s",
+                                                  "--data-dir",
+                                                  "--max-attempts",
+                                                  "--retain-days",
+                                                  "--retain-jobs",
                                                   NULL};
         bool known = false;
         for (int k = 0; takes_value[k] != NULL; k++)
@@ -330,6 +354,14 @@ static int parse_options(int argc, char **argv, struct options *o)
             ok = parse_long(value, 16, 10000000, &o->max_events);
         else if (strcmp(name, "--worker-nice") == 0)
             ok = parse_long(value, 0, 19, &o->worker_nice);
+        else if (strcmp(name, "--data-dir") == 0)
+            ok = *(o->data_dir = value) != '\0';
+        else if (strcmp(name, "--max-attempts") == 0)
+            ok = parse_long(value, 1, 100, &o->max_attempts);
+        else if (strcmp(name, "--retain-days") == 0)
+            ok = parse_double(value, 0.00001, 36500, &o->retain_days);
+        else if (strcmp(name, "--retain-jobs") == 0)
+            ok = parse_long(value, 1, 100000000, &o->retain_jobs);
         else if (strcmp(name, "--log-level") == 0) {
             ok = myo_log_parse_level(value, &o->log_level);
             o->log_level_name = value;
@@ -416,6 +448,12 @@ int main(int argc, char **argv)
         .rate_limit = 20,
         .rate_burst = 40,
         .max_streams = 8,
+        .data_dir = getenv("STATE_DIRECTORY") != NULL && *getenv("STATE_DIRECTORY") != '\0'
+                        ? getenv("STATE_DIRECTORY")
+                        : "./myoshare-data",
+        .max_attempts = 3,
+        .retain_days = 7,
+        .retain_jobs = 10000,
     };
     myo_limits_default(&o.limits);
     int rc = parse_options(argc, argv, &o);
@@ -444,7 +482,7 @@ int main(int argc, char **argv)
     const char *worker_argv[] = {exe,           "--worker",       "--nice", nice_text,
                                  "--log-level", o.log_level_name, NULL};
 
-    struct myo_jobs_config jc = {(int)o.queue_size, (int)o.max_jobs, (int)o.max_events};
+    struct myo_store *store = NULL;
     struct myo_jobs *jobs = NULL;
     struct myo_pool *pool = NULL;
     struct myo_http *http = NULL;
@@ -466,10 +504,36 @@ int main(int argc, char **argv)
         log_error("cannot load the TLS certificate or key", &err);
         goto out;
     }
+    /* ---- durability: the store, then the jobs it holds, before any worker runs ---- */
+    struct myo_store_config sc = {o.data_dir};
+    if (myo_store_open(&sc, &store, &err) != MYO_OK) {
+        log_error("cannot open the job store", &err);
+        fprintf(stderr, "myoshared: %s\n", err.message);
+        goto out;
+    }
+    struct myo_jobs_config jc = {
+        (int)o.queue_size,   (int)o.max_jobs,         (int)o.max_events, store,
+        (int)o.max_attempts, o.retain_days * 86400.0, o.retain_jobs};
     if (myo_jobs_new(&jc, &jobs) != MYO_OK) {
         myo_log(MYO_LOG_ERROR, "out of memory");
         goto out;
     }
+    {
+        long nq = 0, nr = 0, nf = 0;
+        if (myo_jobs_recover(jobs, &nq, &nr, &nf, &err) != MYO_OK) {
+            log_error("cannot recover the jobs of the store", &err);
+            fprintf(stderr, "myoshared: %s\n", err.message);
+            goto out;
+        }
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_INFO, "job store open");
+        myo_log_str(&l, "path", myo_store_location(store));
+        myo_log_int(&l, "queued", nq);
+        myo_log_int(&l, "requeued", nr);
+        myo_log_int(&l, "failed", nf);
+        myo_log_end(&l);
+    }
+    /* ---- end durability ---- */
     struct myo_pool_config pc = {(int)o.workers, o.kill_grace_s, exe, worker_argv};
     if (myo_pool_start(&pc, jobs, &pool, &err) != MYO_OK) {
         log_error("cannot start the worker pool", &err);
@@ -534,9 +598,23 @@ int main(int argc, char **argv)
     }
 
     int sig = 0;
+    double next_maintain = myo_log_mono_s() + MAINTAIN_INTERVAL_S;
     for (;;) {
-        if (sigwait(&set, &sig) != 0)
+        /* durability: retention and the retry of unsaved results, every MAINTAIN_INTERVAL_S */
+        double wait = next_maintain - myo_log_mono_s();
+        struct timespec ts = {0, 0};
+        if (wait > 0) {
+            ts.tv_sec = (time_t)wait;
+            ts.tv_nsec = (long)((wait - (double)ts.tv_sec) * 1e9);
+        }
+        sig = sigtimedwait(&set, NULL, &ts);
+        if (sig < 0) {
+            if (errno == EAGAIN) {
+                myo_jobs_maintain(jobs);
+                next_maintain = myo_log_mono_s() + MAINTAIN_INTERVAL_S;
+            }
             continue;
+        }
         if (sig != SIGHUP)
             break;
         reload_tokens(auth, o.auth_tokens);
@@ -552,7 +630,10 @@ int main(int argc, char **argv)
     myo_http_set_draining(http);
     myo_jobs_drain(jobs);
     myo_pool_drain(pool, o.grace_s);
-    /* every job is final now: let the open streams deliver their final events */
+    /* nothing runs now: every job is final, or left queued in the store for the next start.
+     * Streams deliver what their job's log holds, then end: with the final event, or (a job
+     * left for the next start) without one, which a client resumes after the restart. */
+    myo_jobs_stop(jobs);
     double until = myo_log_mono_s() + STREAM_FLUSH_WAIT_S;
     while (myo_http_streams(http) > 0 && myo_log_mono_s() < until)
         usleep(10000);
@@ -576,6 +657,7 @@ out:
         memset(tls_key, 0, strlen(tls_key));
         free(tls_key);
     }
+    myo_store_close(store);
     if (rc == EXIT_OK)
         myo_log(MYO_LOG_INFO, "stopped");
     return rc;

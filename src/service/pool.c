@@ -15,8 +15,11 @@
  *     own deadline should have ended the solve first), kill_grace_s after an ignored cancel,
  *     and the end of the drain grace;
  *   - reads frames: progress and the final result or error go to the job table; end of file
- *     means the process died, and then it is reaped, its job failed with the reason in words
- *     (the signal, the exit status, or why we killed it) and the slot is refilled.
+ *     means the process died, and then it is reaped, and the slot is refilled. Its job fails
+ *     with the reason in words when we killed it (time limit, ignored cancel, protocol,
+ *     shutdown); a worker that died on its own (a crash, the OOM killer, a SIGKILL from
+ *     outside) puts its job back at the head of the queue, up to the job table's
+ *     max_attempts starts (then it fails with reason attempts_exhausted).
  * Pipes are non-blocking on the daemon's side and the output of a frame is queued per worker,
  * so a stopped or stuck worker can never block the supervisor. Every pipe end is close-on-exec
  * and the child closes everything above fd 3 before the exec, so a worker holds only its own
@@ -334,6 +337,34 @@ static void end_job(struct myo_pool *pool, struct slot *s, enum myo_job_status s
     s->job = NULL;
     s->state = SLOT_IDLE;
     set_busy_stats(pool, -1);
+    myo_jobs_save(pool->jobs); /* the commit, once the worker counts as idle */
+}
+
+/* Drops the slot's job without finishing it (the reference goes) and marks the slot idle. */
+static void drop_job(struct myo_pool *pool, struct slot *s)
+{
+    myo_jobs_unref(pool->jobs, s->job);
+    s->job = NULL;
+    s->state = SLOT_IDLE;
+    set_busy_stats(pool, -1);
+}
+
+/* The daemon stops under a running job: left queued in the store for the next start, or,
+ * without a store, failed (reason shutdown). */
+static void stop_job(struct myo_pool *pool, struct slot *s, const char *message)
+{
+    if (s->job == NULL)
+        return;
+    if (!myo_jobs_suspend(pool->jobs, s->job)) {
+        end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_SHUTDOWN, message, NULL, 0);
+        return;
+    }
+    struct myo_log_line l;
+    myo_log_begin(&l, MYO_LOG_WARN, "job left for the next start");
+    myo_log_str(&l, "job", myo_job_id(s->job));
+    myo_log_str(&l, "error", message);
+    myo_log_end(&l);
+    drop_job(pool, s);
 }
 
 static void on_result(struct myo_pool *pool, struct slot *s, const unsigned char *p, size_t n)
@@ -417,11 +448,22 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
     else
         snprintf(how, sizeof how, "the worker process exited with status %d", WEXITSTATUS(status));
     bool was_ready = s->state == SLOT_IDLE || s->state == SLOT_BUSY;
-    enum myo_restart_reason rr = MYO_RESTART_CRASH;
+    enum myo_restart_reason rr = s->killed == KILL_TIME_LIMIT ? MYO_RESTART_TIME_LIMIT
+                                 : s->killed == KILL_CANCEL   ? MYO_RESTART_CANCEL
+                                 : s->killed == KILL_PROTOCOL ? MYO_RESTART_PROTOCOL
+                                 : s->killed == KILL_SHUTDOWN ? MYO_RESTART_SHUTDOWN
+                                                              : MYO_RESTART_CRASH;
+    /* the pool's counters first: whoever sees the job end sees the worker gone */
+    pthread_mutex_lock(&pool->lock);
+    pool->stats.alive--;
+    if (was_ready)
+        pool->stats.ready--;
+    if (!pool->stop)
+        pool->stats.restarts_total[rr]++;
+    pthread_mutex_unlock(&pool->lock);
     char msg[256];
     switch (s->killed) {
     case KILL_TIME_LIMIT:
-        rr = MYO_RESTART_TIME_LIMIT;
         snprintf(msg, sizeof msg,
                  "time limit exceeded: the solve overran its time limit of %g s by %g s and its "
                  "worker was killed",
@@ -429,28 +471,32 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
         end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_TIME_LIMIT, msg, NULL, 0);
         break;
     case KILL_CANCEL:
-        rr = MYO_RESTART_CANCEL;
         snprintf(msg, sizeof msg, "cancelled: the worker did not stop within %g s and was killed",
                  pool->cfg.kill_grace_s);
         end_job(pool, s, MYO_JOB_CANCELLED, MYO_REASON_NONE, msg, NULL, 0);
         break;
     case KILL_PROTOCOL:
-        rr = MYO_RESTART_PROTOCOL;
         end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_INTERNAL,
                 "the worker broke the pipe protocol and was killed", NULL, 0);
         break;
     case KILL_SHUTDOWN:
-        rr = MYO_RESTART_SHUTDOWN;
-        end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_SHUTDOWN,
-                "the daemon shut down: the job did not finish within the grace period", NULL, 0);
+        stop_job(pool, s, "the daemon shut down: the job did not finish within the grace period");
         break;
     case KILL_NONE:
         if (s->job != NULL && myo_jobs_cancel_requested(pool->jobs, s->job) && s->cancel_sent) {
             snprintf(msg, sizeof msg, "cancelled: %s", how);
             end_job(pool, s, MYO_JOB_CANCELLED, MYO_REASON_NONE, msg, NULL, 0);
-        } else {
+        } else if (s->job != NULL) {
+            /* not the job's fault as far as we know: run it again, a bounded number of times */
             snprintf(msg, sizeof msg, "%s during the solve", how);
-            end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_WORKER_CRASHED, msg, NULL, 0);
+            bool again = myo_jobs_retry(pool->jobs, s->job, msg);
+            struct myo_log_line l;
+            myo_log_begin(&l, MYO_LOG_WARN,
+                          again ? "job re-queued" : "job failed: attempts exhausted");
+            myo_log_str(&l, "job", myo_job_id(s->job));
+            myo_log_str(&l, "error", msg);
+            myo_log_end(&l);
+            drop_job(pool, s);
         }
         break;
     }
@@ -470,13 +516,6 @@ static void reap(struct myo_pool *pool, struct slot *s, int index)
         s->failures++;
     s->respawn_at =
         s->failures > 0 ? now_s() + fmin(BACKOFF_MAX_S, 0.1 * pow(2, s->failures)) : now_s();
-    pthread_mutex_lock(&pool->lock);
-    pool->stats.alive--;
-    if (was_ready)
-        pool->stats.ready--;
-    if (!pool->stop)
-        pool->stats.restarts_total[rr]++;
-    pthread_mutex_unlock(&pool->lock);
 }
 
 /* Reads everything the worker wrote; handles complete frames. */
@@ -715,8 +754,7 @@ void myo_pool_stop(struct myo_pool *pool)
             usleep(10000);
         }
         if (s->job != NULL)
-            end_job(pool, s, MYO_JOB_FAILED, MYO_REASON_SHUTDOWN,
-                    "the daemon shut down before the job finished", NULL, 0);
+            stop_job(pool, s, "the daemon shut down before the job finished");
         slot_close(s);
         s->pid = 0;
     }

@@ -114,7 +114,7 @@ static void start(void)
         die(err.message, NULL, 0);
     unlink(path);
     rmdir(dir);
-    struct myo_jobs_config jc = {16, 64, 64};
+    struct myo_jobs_config jc = {.queue_size = 16, .max_finished = 64, .max_events = 64};
     if (myo_jobs_new(&jc, &jobs) != MYO_OK)
         die("myo_jobs_new", NULL, 0);
     myo_jobs_set_notify(jobs, myo_pool_wake, jobs);
