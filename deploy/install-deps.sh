@@ -9,11 +9,14 @@ set -eu
 run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libopenblas0-serial"
 build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
-# valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh).
+# valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh),
+# numpy + scipy for the benchmark's scipy baseline and its test (tests/bench/scipy_baseline.py,
+# test_baseline.py) and matplotlib for the benchmark's plots (tests/bench/run).
 # The OpenAPI lint (tests/api/lint.sh) uses @redocly/cli, installed below from the npm registry
 # into tools/ of the source tree (ignored by git) when Node.js >= 20.19 with npm is present;
 # without it that one test is skipped. Tests themselves never download anything.
-test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk"
+test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk
+    python3-numpy python3-scipy python3-matplotlib"
 
 case "${1:-}" in
 --run) pkgs="$run_pkgs" ;;

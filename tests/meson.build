@@ -44,11 +44,20 @@ test('cli', bash_prog, args : [files('integration/test_cli.sh'), myoshare_exe,
 test('examples', bash_prog, args : [files('integration/test_examples.sh'), myoshare_exe,
   meson.project_source_root()], suite : 'integration', timeout : 1800, is_parallel : false)
 
-# benchmarks: `meson test -C build --benchmark` (never part of the normal suites)
+# benchmarks: `meson test -C build --benchmark` (never part of the normal suites).
+# 'suite' is tests/bench/run --quick (about 2 minutes; the full run is `tests/bench/run`, see
+# docs/performance.md); bench_solve stays for `bench_solve --table2` (docs/reproduction.md).
 bench_solve = executable('bench_solve', 'bench/bench_solve.c', dependencies : [codec_dep, nlp_dep],
   include_directories : inc)
-benchmark('solve', bench_solve, args : ['--json', meson.current_build_dir() / 'bench_solve.json'],
-  timeout : 3600)
+if python3_sys.found()
+  benchmark('suite', python3_sys, args : [files('bench/run'), '--quick', '--build',
+    meson.project_build_root(), '--out', meson.current_build_dir() / 'bench-quick'],
+    timeout : 900)
+  # the scipy baseline is a fair competitor: same model, same objective definitions (77 without
+  # python3-scipy)
+  test('scipy_baseline', python3_sys, args : [files('bench/test_baseline.py'), myoshare_exe,
+    meson.project_source_root()], suite : 'integration', timeout : 600)
+endif
 if python3_sys.found()
   test('api_doc', python3_sys, args : [files('schema/api_doc.py'), meson.project_source_root(),
     '--check'], suite : 'schema')
