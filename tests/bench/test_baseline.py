@@ -66,18 +66,30 @@ def main():
         return json.loads(out.stdout)
 
     # 1. our answers through the baseline's model code
-    for kind, method, init in (("activation", "fourier", "holding"),
-                               ("fatigue", "fourier", "holding"),
-                               ("fatigue", "fourier", "rest"),
-                               ("fatigue", "collocation", "holding")):
-        req = {"preset": "elbow-flexors", "objective": {"kind": kind}, "horizon_s": 6,
+    # the preset, and a set with reverse recruitment, another curve and fl, fv != 1
+    mixed = [{"name": "N", "f0max_n": 700.0, "moment_arm_m": 0.05},
+             {"name": "R", "f0max_n": 600.0, "moment_arm_m": 0.03, "fibre_length_norm": 1.1,
+              "recruitment": {"order": "reverse", "a": 0.3, "b": 0.7}},
+             {"name": "V", "f0max_n": 300.0, "moment_arm_m": 0.06, "fibre_velocity_norm": -0.05}]
+    for kind, method, init, muscles in (("activation", "fourier", "holding", None),
+                                        ("fatigue", "fourier", "holding", None),
+                                        ("fatigue", "fourier", "rest", None),
+                                        ("fatigue", "collocation", "holding", None),
+                                        ("activation", "fourier", "holding", mixed),
+                                        ("fatigue", "collocation", "rest", mixed)):
+        req = {"objective": {"kind": kind}, "horizon_s": 6,
                "discretization": {"method": method, "order": 3, "intervals": 60},
                "initial_state": {"kind": init}, "output": {"sample_interval_s": 0.0025}}
+        if muscles is None:
+            req["preset"] = "elbow-flexors"
+        else:
+            req["muscles"] = muscles
+            req["load"] = {"weight_n": 118.78, "com_distance_m": 0.279}
         if method == "collocation":
             del req["discretization"]["order"]
         creq = canonical(req)
         res = ours(creq)
-        name = "%s %s %s" % (kind, method, init)
+        name = "%s %s %s%s" % (kind, method, init, "" if muscles is None else " (mixed set)")
         check(res["solver"]["status"] == "optimal", "%s: ours optimal" % name)
         ev = sb.evaluate_result(creq, res)
         own, sim = ev["returned_states"], ev["simulated"]
