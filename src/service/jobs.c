@@ -1119,6 +1119,23 @@ void myo_jobs_save(struct myo_jobs *jobs)
     flush_saves(jobs, false);
 }
 
+/* A running job goes back to the head of the queue (lock held): it was taken before anything
+ * queued now. Its progress is forgotten; the run starts again from the beginning. */
+static void requeue_first_locked(struct myo_jobs *jobs, struct myo_job *job)
+{
+    jobs->st.by_status[MYO_JOB_RUNNING]--;
+    jobs->st.by_status[MYO_JOB_QUEUED]++;
+    job->status = MYO_JOB_QUEUED;
+    job->iterations = 0;
+    myo_blob_unref(job->progress);
+    job->progress = NULL;
+    job->queue_next = jobs->queue_head;
+    jobs->queue_head = job;
+    if (jobs->queue_tail == NULL)
+        jobs->queue_tail = job;
+    jobs->queue_len++;
+}
+
 bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *message)
 {
     pthread_mutex_lock(&jobs->lock);
@@ -1135,19 +1152,8 @@ bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *mess
         flush_saves(jobs, false);
         return false;
     }
-    jobs->st.by_status[MYO_JOB_RUNNING]--;
-    jobs->st.by_status[MYO_JOB_QUEUED]++;
     jobs->st.requeued_total++;
-    job->status = MYO_JOB_QUEUED;
-    job->iterations = 0;
-    myo_blob_unref(job->progress);
-    job->progress = NULL;
-    /* first in line: it was taken before anything queued now */
-    job->queue_next = jobs->queue_head;
-    jobs->queue_head = job;
-    if (jobs->queue_tail == NULL)
-        jobs->queue_tail = job;
-    jobs->queue_len++;
+    requeue_first_locked(jobs, job);
     pthread_mutex_unlock(&jobs->lock);
     if (jobs->cfg.store != NULL) {
         struct myo_error err;
@@ -1178,18 +1184,8 @@ bool myo_jobs_suspend(struct myo_jobs *jobs, struct myo_job *job)
     int attempts = job->attempts > 0 ? job->attempts - 1 : 0;
     if (running) {
         /* left for the next start; the table stops serving it with the daemon */
-        jobs->st.by_status[MYO_JOB_RUNNING]--;
-        jobs->st.by_status[MYO_JOB_QUEUED]++;
-        job->status = MYO_JOB_QUEUED;
         job->attempts = attempts;
-        job->iterations = 0;
-        myo_blob_unref(job->progress);
-        job->progress = NULL;
-        job->queue_next = jobs->queue_head;
-        jobs->queue_head = job;
-        if (jobs->queue_tail == NULL)
-            jobs->queue_tail = job;
-        jobs->queue_len++;
+        requeue_first_locked(jobs, job);
     }
     pthread_mutex_unlock(&jobs->lock);
     if (!running)

@@ -401,6 +401,22 @@ def parse_sse(text):
     return events, comments
 
 
+def check_problem(c, schemas, r, status, what):
+    """r is an RFC 9457 problem document of this status, valid against problem.schema.json;
+    returns it ({} when the body is not JSON)."""
+    c.eq(r.status, status, f"{what}: status")
+    c.eq(r.header("Content-Type"), "application/problem+json", f"{what}: content type")
+    try:
+        doc = r.json()
+    except ValueError:
+        c.ok(False, f"{what}: body is not JSON: {r.body[:200]!r}")
+        return {}
+    c.eq(doc.get("status"), status, f"{what}: problem status member")
+    errs = schemas.errors(doc, "problem.schema.json")
+    c.ok(not errs, f"{what}: problem document fails problem.schema.json: {errs}")
+    return doc
+
+
 def strip_wall_time(result):
     r = json.loads(json.dumps(result))
     r["solver"].pop("wall_time_s", None)

@@ -36,7 +36,7 @@ import time
 
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from service_lib import LONG, SLOW, SMALL, Daemon, main, mkdtemp  # noqa: E402
+from service_lib import LONG, SLOW, SMALL, Daemon, check_problem, main, mkdtemp  # noqa: E402
 
 TOKEN_A = "alpha-7f3c9e1d2b8a4f60"
 TOKEN_B = "bravo-0c5e8d7a6b9f1e23"  # in the file only as sha256:
@@ -53,20 +53,6 @@ def write_tokens(path, lines):
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
     os.chmod(path, 0o600)
-
-
-def check_problem(c, s, r, status, what):
-    c.eq(r.status, status, f"{what}: status")
-    c.eq(r.header("Content-Type"), "application/problem+json", f"{what}: content type")
-    try:
-        doc = r.json()
-    except ValueError:
-        c.ok(False, f"{what}: body is not JSON: {r.body[:200]!r}")
-        return {}
-    c.eq(doc.get("status"), status, f"{what}: problem status member")
-    errs = s.errors(doc, "problem.schema.json")
-    c.ok(not errs, f"{what}: problem document fails problem.schema.json: {errs}")
-    return doc
 
 
 def start_fails(exe, args, timeout=20):

@@ -27,24 +27,10 @@ import time
 
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from service_lib import (LONG, SLOW, SMALL, Daemon, cli_result, close, main,  # noqa: E402
-                         mkdtemp, parallel, strip_wall_time)
+from service_lib import (LONG, SLOW, SMALL, Daemon, check_problem, cli_result, close,  # noqa: E402
+                         main, mkdtemp, parallel, strip_wall_time)
 
 FINAL = ("result", "failed", "cancelled")
-
-
-def check_problem(c, schemas, r, status, what):
-    c.eq(r.status, status, f"{what}: status")
-    c.eq(r.header("Content-Type"), "application/problem+json", f"{what}: content type")
-    try:
-        doc = r.json()
-    except ValueError:
-        c.ok(False, f"{what}: body is not JSON: {r.body[:200]!r}")
-        return None
-    c.eq(doc.get("status"), status, f"{what}: problem status member")
-    errs = schemas.errors(doc, "problem.schema.json")
-    c.ok(not errs, f"{what}: problem document fails problem.schema.json: {errs}")
-    return doc
 
 
 def check_events(c, schemas, events, what, final="result"):
