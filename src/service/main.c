@@ -123,6 +123,8 @@ static const char usage[] =
     "  --max-horizon-s S           horizon_s per job (default 3600)\n"
     "  --max-time-limit-s S        solver.time_limit_s a job may ask for (default 600);\n"
     "                              beyond, 422 (--job-time-limit-s caps what is accepted)\n"
+    "\n"
+    "the job store (docs/operations.md, Job store):\n"
     "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
     "                              $STATE_DIRECTORY under systemd, else ./myoshare-data)\n"
     "  --max-attempts N            starts of a job whose worker or daemon died before it is\n"
