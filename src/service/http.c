@@ -409,13 +409,22 @@ static enum MHD_Result problem1(struct MHD_Connection *c, struct req *r, int sta
     return problem(c, r, status, detail, &errors, 0, NULL);
 }
 
-static enum MHD_Result json(struct MHD_Connection *c, struct req *r, int status, char *body,
-                            size_t len)
+/* A JSON body (taken over: freed by libmicrohttpd), with a Location header unless NULL. */
+static enum MHD_Result json_at(struct MHD_Connection *c, struct req *r, int status, char *body,
+                               size_t len, const char *location)
 {
     struct MHD_Response *resp = heap_response(body, len, CT_JSON);
     if (resp == NULL)
         return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    if (location != NULL)
+        MHD_add_response_header(resp, "Location", location);
     return queue(c, r, status, resp);
+}
+
+static enum MHD_Result json(struct MHD_Connection *c, struct req *r, int status, char *body,
+                            size_t len)
+{
+    return json_at(c, r, status, body, len, NULL);
 }
 
 static enum MHD_Result static_json(struct MHD_Connection *c, struct req *r, int status,
@@ -928,13 +937,7 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
         size_t blen = 0;
         char *doc = myo_render_job(&v, &blen);
         myo_job_view_deinit(&v);
-        struct MHD_Response *resp = heap_response(doc, blen, CT_JSON);
-        if (resp == NULL) {
-            rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
-            goto done;
-        }
-        MHD_add_response_header(resp, "Location", loc);
-        rc = queue(c, r, 200, resp);
+        rc = json_at(c, r, 200, doc, blen, loc);
         goto done;
     }
     /* ---- end durability ---- */
@@ -974,13 +977,7 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     myo_jobs_unref(h->jobs, job);
     size_t len = 0;
     char *body = myo_render_submitted(r->id, &len);
-    struct MHD_Response *resp = heap_response(body, len, CT_JSON);
-    if (resp == NULL) {
-        rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
-        goto done;
-    }
-    MHD_add_response_header(resp, "Location", location);
-    rc = queue(c, r, 202, resp);
+    rc = json_at(c, r, 202, body, len, location);
 done:
     free(pb);
     free(errors);
