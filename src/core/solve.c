@@ -116,8 +116,12 @@ static enum myo_status solve_colloc(const struct myo_problem *problem, struct my
     /* the objective's natural size differs by orders of magnitude between objectives and
      * horizons (int Mf^3 is ~1e-1 and its gradients ~1e-4): scale it to about one */
     settings->obj_scaling = f0 > 1e-12 ? 1.0 / f0 : 1.0;
+    /* the shortfall objective is a weighted mean over the nodes: a shortfall of SHORTFALL_TOL
+     * at one node of N moves it by about 1e-4 / N, below Ipopt's tolerance on fine grids
+     * (measured: 3000 intervals, 24 s, it stopped with 4e-8 left at the last node and the
+     * load declared dropped at 23.99 s); scaled by N, one node's shortfall counts */
     if (shortfall)
-        settings->obj_scaling = 1.0;
+        settings->obj_scaling = (double)traj->intervals;
     rc = myo_nlp_solve(nlp, settings, x, report, err);
     if (rc != MYO_OK)
         goto done;
@@ -160,7 +164,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
     rc = myo_traj_init(&traj, problem->n_muscles, problem->discretization.intervals, err);
     if (rc != MYO_OK)
         return rc;
-    myo_traj_uniform_grid(&traj, problem->horizon_s);
+    myo_traj_problem_grid(&traj, problem);
 
     struct myo_solver_report *sr = &result->solver;
     double endurance = -1.0, capacity = 0.0;

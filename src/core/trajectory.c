@@ -66,6 +66,33 @@ void myo_traj_uniform_grid(struct myo_traj *traj, double horizon_s)
     traj->t[traj->intervals] = horizon_s;
 }
 
+#define RAMP_INTERVALS_MIN 16
+
+void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *problem)
+{
+    int N = traj->intervals;
+    double T = problem->horizon_s, ramp = problem->initial_state.ramp_s;
+    if (problem->initial_state.kind != MYO_INITIAL_REST || N < 2 || !(ramp > 0.0 && ramp < T)) {
+        myo_traj_uniform_grid(traj, T);
+        return;
+    }
+    /* as many intervals on the ramp as a uniform grid would put there, and at least
+     * RAMP_INTERVALS_MIN (up to half the grid): on the ramp every muscle's Ma rises, and with
+     * a held drive the moment sags below the chord between nodes by about 0.2 (h / ramp)^2 of
+     * the demand for the preset (measured: 0.7 % at h = ramp / 5), which the midpoint band
+     * (0.2 %) cannot absorb; 16 intervals keep it under a third of the band */
+    int on_ramp = (int)lround((double)N * ramp / T);
+    if (on_ramp < RAMP_INTERVALS_MIN)
+        on_ramp = RAMP_INTERVALS_MIN < N / 2 ? RAMP_INTERVALS_MIN : N / 2;
+    on_ramp = on_ramp < 1 ? 1 : (on_ramp > N - 1 ? N - 1 : on_ramp);
+    for (int k = 0; k <= on_ramp; k++)
+        traj->t[k] = ramp * (double)k / (double)on_ramp;
+    for (int k = on_ramp + 1; k < N; k++)
+        traj->t[k] = ramp + (T - ramp) * (double)(k - on_ramp) / (double)(N - on_ramp);
+    traj->t[on_ramp] = ramp;
+    traj->t[N] = T;
+}
+
 int myo_traj_segment(const struct myo_traj *traj, double t)
 {
     int lo = 0, hi = traj->intervals - 1;

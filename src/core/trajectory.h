@@ -37,6 +37,11 @@ void myo_traj_deinit(struct myo_traj *traj);
 /** Uniform grid over [0, horizon]. */
 void myo_traj_uniform_grid(struct myo_traj *traj, double horizon_s);
 
+/** The collocation's grid for a problem: uniform, except that from rest the end of the demand
+ * ramp is a node (the demand has a kink there that no held drive can follow inside an
+ * interval), with the intervals uniform on either side of it. */
+void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *problem);
+
 /** Interval k with t in [t_k, t_k+1) (the last interval for t >= t_N). */
 int myo_traj_segment(const struct myo_traj *traj, double t);
 

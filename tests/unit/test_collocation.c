@@ -170,6 +170,47 @@ static void check_pack_roundtrip(void)
     myo_traj_deinit(&back);
 }
 
+/* From rest the end of the demand ramp is a node, with at least 16 intervals on the ramp, and
+ * the grid is uniform on either side of it; holding, and a ramp on a node already, uniform. */
+static void check_problem_grid(void)
+{
+    struct myo_problem p;
+    struct myo_traj t;
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_REST, 300, 60);
+    p.horizon_s = 24.0; /* h = 0.08: the ramp's end (1 s) falls inside an interval */
+    CHECK(myo_traj_init(&t, 3, 300, NULL) == MYO_OK);
+    myo_traj_problem_grid(&t, &p);
+    int at = -1;
+    for (int k = 0; k <= 300; k++)
+        if (t.t[k] == p.initial_state.ramp_s)
+            at = k;
+    CHECK(at == 16);
+    CHECK(t.t[0] == 0.0 && t.t[300] == 24.0);
+    double worst = 0.0;
+    for (int k = 0; k < 300; k++) {
+        double h = t.t[k + 1] - t.t[k];
+        double want = k < at ? 1.0 / at : 23.0 / (300 - at);
+        worst = fmax(worst, fabs(h - want) / want);
+    }
+    CHECK(worst < 1e-12);
+    /* a long ramp keeps the uniform share: 300 * 6 / 24 = 75 intervals */
+    p.initial_state.ramp_s = 6.0;
+    myo_traj_problem_grid(&t, &p);
+    CHECK(t.t[75] == 6.0);
+    /* holding: the uniform grid */
+    p.initial_state.kind = MYO_INITIAL_HOLDING;
+    myo_traj_problem_grid(&t, &p);
+    CHECK(fabs(t.t[16] - 16 * 0.08) < 1e-12 && t.t[300] == 24.0);
+    myo_traj_deinit(&t);
+    /* two intervals: one on the ramp, one after it */
+    p.initial_state.kind = MYO_INITIAL_REST;
+    p.initial_state.ramp_s = 1.0;
+    CHECK(myo_traj_init(&t, 3, 2, NULL) == MYO_OK);
+    myo_traj_problem_grid(&t, &p);
+    CHECK(t.t[0] == 0.0 && t.t[1] == 1.0 && t.t[2] == 24.0);
+    myo_traj_deinit(&t);
+}
+
 int main(void)
 {
     struct myo_problem p;
@@ -188,6 +229,7 @@ int main(void)
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 5, 20);
     check_derivatives(&p, true);
     check_hold_map();
+    check_problem_grid();
     check_static();
     check_pack_roundtrip();
     CHECK_DONE();

@@ -189,6 +189,19 @@ static void test_rest_and_output_grid(void)
     CHECK(r.verification.passed);
     check_invariants(&r, 0);
     myo_result_deinit(&r);
+
+    /* a coarse grid whose uniform nodes miss the ramp's end (h = 0.4 s, ramp 1 s): with a
+     * held drive the moment cannot follow the demand's kink inside an interval, nor rise along
+     * the ramp within the midpoint band in 0.4 s steps; this answered "infeasible" (locally
+     * infeasible in Ipopt) until the ramp got its own nodes (trajectory.c) */
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.initial_state.kind = MYO_INITIAL_REST;
+    p.discretization.intervals = 25;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(r.verification.passed && r.verification.max_relative_moment_error < 0.0025);
+    check_invariants(&r, 1e-6);
+    myo_result_deinit(&r);
 }
 
 /* Ipopt's second-order derivative checker on a small problem; it reports on stdout */
