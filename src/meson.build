@@ -11,6 +11,7 @@ core_dep = declare_dependency(link_with : core_lib, include_directories : inc,
   dependencies : [m_dep])
 
 nlp_lib = static_library('myo_nlp', 'core/nlp.c', 'core/solve.c', 'core/fourier_run.c',
+  'core/host.c',
   include_directories : inc, dependencies : [core_dep, ipopt_dep])
 nlp_dep = declare_dependency(link_with : nlp_lib, dependencies : [core_dep, ipopt_dep])
 

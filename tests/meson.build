@@ -7,6 +7,7 @@ unit_tests = {
   'fourier' : [core_dep],
   'fourier_solve' : [nlp_dep],
   'solve' : [nlp_dep],
+  'host' : [nlp_dep],
 }
 foreach name, deps : unit_tests
   t = executable('test_' + name, 'unit/test_' + name + '.c', dependencies : deps,

@@ -48,6 +48,16 @@ struct myo_solve_hooks {
 enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
                           struct myo_result *result, struct myo_error *err);
 
+/** For programs that run solves, once at start: keeps the memory MUMPS frees and allocates
+ *  again at every factorization in the process's heap instead of returning it to the kernel
+ *  (glibc; a no-op elsewhere). Measured on the largest benchmark job: the factorizations take
+ *  half the time. Changes the whole process, so the library never calls it. */
+void myo_host_tune_allocator(void);
+
+/** Gives the heap's free memory back to the kernel; for long-running processes between solves
+ *  (myoshared's workers call it after every job), after myo_host_tune_allocator(). */
+void myo_host_release_memory(void);
+
 #ifdef __cplusplus
 }
 #endif

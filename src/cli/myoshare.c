@@ -339,6 +339,7 @@ int main(int argc, char **argv)
      * iterates, differ from run to run (measured: 376-424 iterations for the same request).
      * One SCOTCH thread makes every solve reproducible; a value set by the user wins. */
     setenv("SCOTCH_PTHREAD_NUMBER", "1", 0);
+    myo_host_tune_allocator(); /* MUMPS's workspace stays in the heap (myoshare/solve.h) */
     if (argc < 2) {
         fputs(usage_main, stderr);
         return EXIT_USAGE;

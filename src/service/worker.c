@@ -257,6 +257,9 @@ static void run_job(struct worker *w, const unsigned char *payload, size_t len)
 int myo_worker_main(int in_fd, int out_fd)
 {
     struct worker w = {in_fd, out_fd, 0, false, false, false};
+    /* MUMPS's workspace stays in the heap during a solve; given back after each job, so an
+     * idle worker does not hold its last job's peak (myoshare/solve.h) */
+    myo_host_tune_allocator();
     send_frame(&w, MYO_FRAME_HELLO, NULL, 0, NULL, 0);
     int status = 0;
     while (!w.write_failed && !w.parent_gone) {
@@ -273,6 +276,7 @@ int myo_worker_main(int in_fd, int out_fd)
         }
         if (type == MYO_FRAME_JOB && len >= 8) {
             run_job(&w, payload, len);
+            myo_host_release_memory();
         } else if (type != MYO_FRAME_CANCEL) {
             myo_log(MYO_LOG_ERROR, "worker: unexpected frame");
             free(payload);
