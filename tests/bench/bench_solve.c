@@ -131,6 +131,7 @@ int main(int argc, char **argv)
     const char *json_path = NULL;
     int quick = 0;
     setenv("SCOTCH_PTHREAD_NUMBER", "1", 0); /* reproducible orderings (solve.h) */
+    myo_host_tune_allocator();               /* as the programs do (solve.h) */
     for (int a = 1; a < argc; a++) {
         if (strcmp(argv[a], "--json") == 0 && a + 1 < argc)
             json_path = argv[++a];
