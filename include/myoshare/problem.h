@@ -108,6 +108,12 @@ struct myo_solver_settings {
     int max_iterations;    /**< default 3000 */
     double time_limit_s;   /**< wall-clock budget of the whole solve, default 60 */
     bool derivative_check; /**< run Ipopt's second-order derivative checker (tests) */
+    /** Mesh sequencing: from this many collocation intervals on, the fatigue objective is solved
+     *  first on the coarse grids of 30 and 300 intervals that are at least 3x coarser, each
+     *  starting the next (fewer iterations on fine grids, but another local optimum, sometimes
+     *  worse: the measurements are in src/core/solve.c). Default 0, never. Like
+     *  derivative_check, a library setting, not part of the request. */
+    int sequence_min_intervals;
 };
 
 struct myo_problem {

@@ -29,6 +29,36 @@
 #define VERIFY_CHECKS 3
 #define SHORTFALL_TOL 1e-4 /* relative moment shortfall that counts as not held */
 
+/* Mesh sequencing of the fatigue objective (issue #5), off by default. On a fine grid the
+ * optimum is intermittent (the muscles switch on and off in blocks) and Ipopt wanders from the
+ * static strategy for hundreds of iterations. Solved first on 30 and then on 300 intervals, each
+ * grid starting from the previous one's solution (interpolate(), a primal warm start), the fine
+ * grid needs fewer iterations. Measured (elbow-flexors, SCOTCH_PTHREAD_NUMBER=1; iterations cold
+ * -> coarse 30 + coarse 300 + fine; objective cold -> sequenced; docs/performance.md):
+ *   20 s holding, 1000:   344 -> 64 + 145 + 131   0.078530 -> 0.078390
+ *   20 s holding, 2000:   490 -> 64 + 145 + 201   0.078313 -> 0.078291
+ *   20 s holding, 3000:   644 -> 64 + 145 + 225   0.078710 -> 0.078268
+ *   24 s holding, 1000:   307 -> 40 + 136 + 104   0.174024 -> 0.173890 (+95 feasibility)
+ *   24 s holding, 3000:  1360 -> 40 + 136 + 351   0.173730 -> 0.173651 (+120 feasibility)
+ *   20 s from rest, 1000: 285 -> 51 + 191 + 92    0.069664 -> 0.069738 (worse)
+ *   20 s from rest, 2000: 415 -> 51 + 191 + 260   0.069545 -> 0.069654 (worse)
+ *   20 s from rest, 3000: 690 -> 51 + 191 + 391   0.069605 -> 0.069595
+ *   10 s holding, 1000:   300 -> 51 + 182 + 58    0.0043524 -> 0.0043565 (worse)
+ *   10 s holding, 2000:   378 -> 51 + 182 + 316   0.0043515 -> 0.0043462
+ *   6 s holding, 1000:    300 -> 54 + 134 + 249   0.00054477 -> 0.00054489 (worse)
+ * The problem has many local optima (cold, 280-320 intervals end anywhere in 0.0789-0.0795, in
+ * no order of the grid) and the sequenced solve ends in another one: lower in 7 of 11 cases,
+ * up to 0.16 % higher in the others. Until a worse optimum is acceptable the default
+ * (myo_solver_settings.sequence_min_intervals) is 0, never. Tried and worse: mapping the coarse
+ * multipliers onto the fine grid as well (Ipopt's warm_start_init_point): more fine iterations
+ * in 4 of 5 cases at 1000-3000 intervals (1000 from 300: 297 against 148; 3000 from 750: 354
+ * against 251), the adaptive barrier starting at mu ~ 1e-11 far from the central path; one
+ * coarse level only (1000 from 250: 74 fine iterations but 0.4 % worse; from 100: 516); and
+ * below 1000 intervals (300 from 30 or 75: 170-409 iterations in all against 159 cold; from 30
+ * onto 120-300 intervals: 0.1-1.2 % worse optima). */
+#define SEQUENCE_RATIO_MIN 3 /* a level is at least this many times coarser than the next */
+static const int sequence_levels[] = {30, 300};
+
 static void report_set(struct myo_solver_report *r, enum myo_outcome st, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 
@@ -77,6 +107,27 @@ static enum myo_status refine(const struct myo_problem *problem, const struct my
         }
     }
     return MYO_OK;
+}
+
+/* The coarse solution as the initial point on fine's grid: every fine node's state is the
+ * exact state of the coarse trajectory at its time, every fine interval holds the drive of the
+ * coarse interval around its midpoint (so that, where the grids nest, the fine point satisfies
+ * the dynamics exactly). */
+static void interpolate(const struct myo_problem *problem, const struct myo_traj *coarse,
+                        struct myo_traj *fine)
+{
+    int n = fine->n;
+    for (int j = 0; j <= fine->intervals; j++) {
+        int k = myo_traj_segment(coarse, fine->t[j]);
+        for (int i = 0; i < n; i++)
+            myo_traj_state(coarse, problem->muscles, k, fine->t[j], i, &fine->ma[j * n + i],
+                           &fine->mf[j * n + i]);
+        if (j == fine->intervals)
+            break;
+        k = myo_traj_segment(coarse, 0.5 * (fine->t[j] + fine->t[j + 1]));
+        for (int i = 0; i < n; i++)
+            fine->drive[j * n + i] = coarse->drive[k * n + i];
+    }
 }
 
 static int demand_unreachable(const struct myo_problem *problem, double *capacity)
@@ -140,6 +191,68 @@ static enum myo_status solve_colloc(const struct myo_problem *problem, struct my
 done:
     free(x);
     myo_colloc_free(colloc);
+    return rc;
+}
+
+/* Mesh sequencing (see sequence_levels): solves the coarse levels that are at least
+ * SEQUENCE_RATIO_MIN times coarser than traj's grid, the first from the static strategy and each
+ * next from the previous, and on success overwrites traj with the last level's solution
+ * (*sequenced = true). The iterations count in sr. A level that does not converge ends the
+ * sequence: traj keeps its initial point, except that a time limit, a cancellation or the
+ * iteration cap is the outcome of the whole solve (*stop = true, reported in sr). */
+static enum myo_status sequence(const struct myo_problem *problem, struct myo_traj *traj,
+                                struct myo_nlp_settings *settings, struct myo_solver_report *sr,
+                                bool *sequenced, bool *stop, struct myo_error *err)
+{
+    struct myo_traj prev, cur;
+    memset(&prev, 0, sizeof prev);
+    memset(&cur, 0, sizeof cur);
+    enum myo_status rc = MYO_OK;
+    *sequenced = *stop = false;
+    int levels = (int)(sizeof sequence_levels / sizeof sequence_levels[0]);
+    for (int l = 0; l < levels; l++) {
+        int N = sequence_levels[l];
+        if ((long)N * SEQUENCE_RATIO_MIN > traj->intervals)
+            break;
+        rc = myo_traj_init(&cur, problem->n_muscles, N, err);
+        if (rc != MYO_OK)
+            goto done;
+        myo_traj_problem_grid(&cur, problem);
+        if (prev.t == NULL) {
+            double endurance = -1.0;
+            myo_static_strategy(problem, &cur, &endurance);
+        } else {
+            interpolate(problem, &prev, &cur);
+        }
+        struct myo_nlp_report nr;
+        settings->pass = 0;
+        settings->iteration_offset = sr->iterations;
+        settings->warm_start = prev.t != NULL;
+        settings->max_iterations = problem->solver.max_iterations - sr->iterations;
+        rc = solve_colloc(problem, &cur, 0.0, settings, &nr, sr, NULL, err);
+        if (rc != MYO_OK)
+            goto done;
+        sr->iterations += nr.iterations;
+        sr->eval_time_s += nr.eval_time_s;
+        if (nr.outcome == MYO_OUTCOME_TIME_LIMIT || nr.outcome == MYO_OUTCOME_CANCELLED ||
+            nr.outcome == MYO_OUTCOME_ITERATION_LIMIT) {
+            report_set(sr, nr.outcome, "on the %d-interval sequencing grid: %s", N, nr.message);
+            *stop = true;
+            goto done;
+        }
+        if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
+            goto done; /* the fine grid starts from the static strategy, as without */
+        myo_traj_deinit(&prev);
+        prev = cur;
+        memset(&cur, 0, sizeof cur);
+    }
+    if (prev.t != NULL) {
+        interpolate(problem, &prev, traj);
+        *sequenced = true;
+    }
+done:
+    myo_traj_deinit(&prev);
+    myo_traj_deinit(&cur);
     return rc;
 }
 
@@ -223,10 +336,21 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             }
         }
         endurance = -1.0;
+        bool sequenced = false;
+        int seq_min = problem->solver.sequence_min_intervals;
+        if (problem->objective.kind == MYO_OBJECTIVE_FATIGUE && seq_min > 0 &&
+            traj.intervals >= seq_min) {
+            bool stop = false;
+            rc = sequence(problem, &traj, &settings, sr, &sequenced, &stop, err);
+            if (rc != MYO_OK)
+                goto fail;
+            if (stop)
+                goto finished;
+        }
         for (int pass = 0;; pass++) {
             settings.pass = pass;
             settings.iteration_offset = sr->iterations;
-            settings.warm_start = pass > 0;
+            settings.warm_start = pass > 0 || sequenced;
             settings.max_iterations = problem->solver.max_iterations - sr->iterations;
             rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL, err);
             if (rc != MYO_OK)

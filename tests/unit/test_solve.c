@@ -204,6 +204,72 @@ static void test_rest_and_output_grid(void)
     myo_result_deinit(&r);
 }
 
+struct progress_count {
+    int calls, last;
+};
+
+static int count_progress(const struct myo_progress *pr, void *user)
+{
+    struct progress_count *c = user;
+    c->calls++;
+    c->last = pr->iteration;
+    return 0;
+}
+
+/* Mesh sequencing (solve.c): the fatigue objective solved first on 30 and 300 intervals. The
+ * problem has many local optima and the sequenced solve ends in another one; on this case it is
+ * lower than the cold one (measured: 0.078423 against 0.078617), as on most measured fine grids
+ * (not all: the numbers are in solve.c). */
+static void test_mesh_sequencing(void)
+{
+    struct myo_problem p;
+    struct myo_result cold, seq, r;
+    struct progress_count cc = {0, 0}, cs = {0, 0};
+    struct myo_solve_hooks hc = {count_progress, &cc}, hs = {count_progress, &cs};
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
+    p.discretization.intervals = 900;
+    p.solver.sequence_min_intervals = 0;
+    CHECK(myo_solve(&p, &hc, &cold, NULL) == MYO_OK);
+    p.solver.sequence_min_intervals = 900; /* both levels: 300 is 3x coarser than 900 */
+    CHECK(myo_solve(&p, &hs, &seq, NULL) == MYO_OK);
+    printf("sequencing, 900 intervals: cold %d it, %.3f s, int Mf^3 %.6f s; sequenced %d it, "
+           "%.3f s, %.6f s\n",
+           cold.solver.iterations, cold.solver.wall_time_s, cold.solver.objective,
+           seq.solver.iterations, seq.solver.wall_time_s, seq.solver.objective);
+    CHECK(cold.solver.status == MYO_OUTCOME_OPTIMAL && seq.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(cold.verification.passed && seq.verification.passed);
+    CHECK(seq.solver.intervals == 900 && seq.n_samples == 901);
+    CHECK(cold.solver.refinements == 0 && seq.solver.refinements == 0);
+    /* Ipopt reports its iteration 0 too: one solve cold, three sequenced (30, 300 and 900
+     * intervals), and solver.iterations counts the coarse ones */
+    CHECK(cc.calls == cold.solver.iterations + 1 && cc.last == cold.solver.iterations);
+    CHECK(cs.calls == seq.solver.iterations + 3 && cs.last == seq.solver.iterations);
+    CHECK(seq.solver.objective <= cold.solver.objective * (1.0 + 1e-6));
+    check_invariants(&seq, 1e-6);
+    myo_result_deinit(&cold);
+    myo_result_deinit(&seq);
+
+    /* a cancellation on a coarse grid ends the whole solve, with the fine grid's result */
+    int seen = 0;
+    struct myo_solve_hooks hooks = {cancel_at, &seen};
+    CHECK(myo_solve(&p, &hooks, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_CANCELLED);
+    CHECK(seen == 4 && r.solver.iterations == 3);
+    CHECK(strstr(r.solver.message, "30-interval") != NULL);
+    CHECK(r.n_samples == 901);
+    myo_result_deinit(&r);
+
+    /* and the activation objective is never sequenced (it converges in ~11 iterations) */
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
+    p.discretization.intervals = 900;
+    p.solver.sequence_min_intervals = 900;
+    cc.calls = 0;
+    CHECK(myo_solve(&p, &hc, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(cc.calls == r.solver.iterations + 1 + r.solver.refinements);
+    myo_result_deinit(&r);
+}
+
 /* Ipopt's second-order derivative checker on a small problem; it reports on stdout */
 static void test_ipopt_derivative_checker(void)
 {
@@ -249,6 +315,7 @@ int main(void)
     test_static_and_endurance();
     test_cancel_and_limits();
     test_rest_and_output_grid();
+    test_mesh_sequencing();
     test_ipopt_derivative_checker();
     CHECK_DONE();
 }
