@@ -39,6 +39,7 @@
  *   20 s holding, 2000:   490 -> 64 + 145 + 201   0.078313 -> 0.078291
  *   20 s holding, 3000:   644 -> 64 + 145 + 225   0.078710 -> 0.078268
  *   24 s holding, 1000:   307 -> 40 + 136 + 104   0.174024 -> 0.173890 (+95 feasibility)
+ *   24 s holding, 2000:   634 -> 40 + 136 + 363   0.173840 -> 0.173654 (+93 feasibility)
  *   24 s holding, 3000:  1360 -> 40 + 136 + 351   0.173730 -> 0.173651 (+120 feasibility)
  *   20 s from rest, 1000: 285 -> 51 + 191 + 92    0.069664 -> 0.069738 (worse)
  *   20 s from rest, 2000: 415 -> 51 + 191 + 260   0.069545 -> 0.069654 (worse)
@@ -46,8 +47,9 @@
  *   10 s holding, 1000:   300 -> 51 + 182 + 58    0.0043524 -> 0.0043565 (worse)
  *   10 s holding, 2000:   378 -> 51 + 182 + 316   0.0043515 -> 0.0043462
  *   6 s holding, 1000:    300 -> 54 + 134 + 249   0.00054477 -> 0.00054489 (worse)
+ *   6 s holding, 2000:    374 -> 54 + 134 + 373   0.00054475 -> 0.00054444
  * The problem has many local optima (cold, 280-320 intervals end anywhere in 0.0789-0.0795, in
- * no order of the grid) and the sequenced solve ends in another one: lower in 7 of 11 cases,
+ * no order of the grid) and the sequenced solve ends in another one: lower in 9 of 13 cases,
  * up to 0.16 % higher in the others. Until a worse optimum is acceptable the default
  * (myo_solver_settings.sequence_min_intervals) is 0, never. Tried and worse: mapping the coarse
  * multipliers onto the fine grid as well (Ipopt's warm_start_init_point): more fine iterations
