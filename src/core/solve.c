@@ -56,8 +56,8 @@
  * in 4 of 5 cases at 1000-3000 intervals (1000 from 300: 297 against 148; 3000 from 750: 354
  * against 251), the adaptive barrier starting at mu ~ 1e-11 far from the central path; one
  * coarse level only (1000 from 250: 74 fine iterations but 0.4 % worse; from 100: 516); and
- * below 1000 intervals (300 from 30 or 75: 170-409 iterations in all against 159 cold; from 30
- * onto 120-300 intervals: 0.1-1.2 % worse optima). */
+ * below 1000 intervals (300 from 30 or 75: 209 and 260 iterations in all against 159 cold, with
+ * optima 0.19 % lower; from 30 onto 100-200 intervals: optima 0.01-1.2 % higher). */
 #define SEQUENCE_RATIO_MIN 3 /* a level is at least this many times coarser than the next */
 static const int sequence_levels[] = {30, 300};
 

@@ -216,10 +216,11 @@ static int count_progress(const struct myo_progress *pr, void *user)
     return 0;
 }
 
-/* Mesh sequencing (solve.c): the fatigue objective solved first on 30 and 300 intervals. The
- * problem has many local optima and the sequenced solve ends in another one; on this case it is
- * lower than the cold one (measured: 0.078423 against 0.078617), as on most measured fine grids
- * (not all: the numbers are in solve.c). */
+/* Mesh sequencing (solve.c), here of the paper scenario's 300 intervals from 30 (the levels at
+ * least 3x coarser; off by default and, at 300 intervals, not worth its iterations: 209 against
+ * 159). The problem has many local optima and the sequenced solve ends in another one; on this
+ * case it is lower than the cold one (measured: 0.078956 against 0.079107), as on most measured
+ * fine grids (not all: the numbers are in solve.c). Small enough for the sanitizer builds. */
 static void test_mesh_sequencing(void)
 {
     struct myo_problem p;
@@ -227,23 +228,22 @@ static void test_mesh_sequencing(void)
     struct progress_count cc = {0, 0}, cs = {0, 0};
     struct myo_solve_hooks hc = {count_progress, &cc}, hs = {count_progress, &cs};
     paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
-    p.discretization.intervals = 900;
     p.solver.sequence_min_intervals = 0;
     CHECK(myo_solve(&p, &hc, &cold, NULL) == MYO_OK);
-    p.solver.sequence_min_intervals = 900; /* both levels: 300 is 3x coarser than 900 */
+    p.solver.sequence_min_intervals = 300;
     CHECK(myo_solve(&p, &hs, &seq, NULL) == MYO_OK);
-    printf("sequencing, 900 intervals: cold %d it, %.3f s, int Mf^3 %.6f s; sequenced %d it, "
+    printf("sequencing, 300 intervals: cold %d it, %.3f s, int Mf^3 %.6f s; sequenced %d it, "
            "%.3f s, %.6f s\n",
            cold.solver.iterations, cold.solver.wall_time_s, cold.solver.objective,
            seq.solver.iterations, seq.solver.wall_time_s, seq.solver.objective);
     CHECK(cold.solver.status == MYO_OUTCOME_OPTIMAL && seq.solver.status == MYO_OUTCOME_OPTIMAL);
     CHECK(cold.verification.passed && seq.verification.passed);
-    CHECK(seq.solver.intervals == 900 && seq.n_samples == 901);
+    CHECK(seq.solver.intervals == 300 && seq.n_samples == 301);
     CHECK(cold.solver.refinements == 0 && seq.solver.refinements == 0);
-    /* Ipopt reports its iteration 0 too: one solve cold, three sequenced (30, 300 and 900
-     * intervals), and solver.iterations counts the coarse ones */
+    /* Ipopt reports its iteration 0 too: one solve cold, two sequenced (30 and 300 intervals),
+     * and solver.iterations counts the coarse one */
     CHECK(cc.calls == cold.solver.iterations + 1 && cc.last == cold.solver.iterations);
-    CHECK(cs.calls == seq.solver.iterations + 3 && cs.last == seq.solver.iterations);
+    CHECK(cs.calls == seq.solver.iterations + 2 && cs.last == seq.solver.iterations);
     CHECK(seq.solver.objective <= cold.solver.objective * (1.0 + 1e-6));
     check_invariants(&seq, 1e-6);
     myo_result_deinit(&cold);
@@ -256,13 +256,12 @@ static void test_mesh_sequencing(void)
     CHECK(r.solver.status == MYO_OUTCOME_CANCELLED);
     CHECK(seen == 4 && r.solver.iterations == 3);
     CHECK(strstr(r.solver.message, "30-interval") != NULL);
-    CHECK(r.n_samples == 901);
+    CHECK(r.n_samples == 301);
     myo_result_deinit(&r);
 
     /* and the activation objective is never sequenced (it converges in ~11 iterations) */
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
-    p.discretization.intervals = 900;
-    p.solver.sequence_min_intervals = 900;
+    p.solver.sequence_min_intervals = 300;
     cc.calls = 0;
     CHECK(myo_solve(&p, &hc, &r, NULL) == MYO_OK);
     CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
