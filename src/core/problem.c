@@ -68,7 +68,7 @@ void myo_problem_default(struct myo_problem *problem)
     problem->solver.max_iterations = 3000;
     problem->solver.time_limit_s = 60.0;
     problem->solver.derivative_check = false;
-    problem->solver.sequence_min_intervals = 0; /* off: see solve.c */
+    problem->solver.sequence_min_intervals = 1000; /* fatigue from 1000 intervals: solve.c */
 }
 
 void myo_limits_default(struct myo_limits *limits)

@@ -29,7 +29,7 @@
 #define VERIFY_CHECKS 3
 #define SHORTFALL_TOL 1e-4 /* relative moment shortfall that counts as not held */
 
-/* Mesh sequencing of the fatigue objective (issue #5), off by default. On a fine grid the
+/* Mesh sequencing of the fatigue objective (issue #5), from 1000 intervals on. On a fine grid the
  * optimum is intermittent (the muscles switch on and off in blocks) and Ipopt wanders from the
  * static strategy for hundreds of iterations. Solved first on 30 and then on 300 intervals, each
  * grid starting from the previous one's solution (interpolate(), a primal warm start), the fine
@@ -50,8 +50,11 @@
  *   6 s holding, 2000:    374 -> 54 + 134 + 373   0.00054475 -> 0.00054444
  * The problem has many local optima (cold, 280-320 intervals end anywhere in 0.0789-0.0795, in
  * no order of the grid) and the sequenced solve ends in another one: lower in 9 of 13 cases,
- * up to 0.16 % higher in the others. Until a worse optimum is acceptable the default
- * (myo_solver_settings.sequence_min_intervals) is 0, never. Tried and worse: mapping the coarse
+ * up to 0.16 % higher in the others, a spread smaller than the cold solves' own from grid to
+ * grid (0.8 %), for 1.03-3.1x less work in fine-grid iterations (3.4x less wall time at
+ * 3000 intervals, 24 s: the case that did not finish within 120 s cold). So the default
+ * (myo_solver_settings.sequence_min_intervals) is 1000; below it sequencing does not pay (next
+ * sentence). Tried and worse: mapping the coarse
  * multipliers onto the fine grid as well (Ipopt's warm_start_init_point): more fine iterations
  * in 4 of 5 cases at 1000-3000 intervals (1000 from 300: 297 against 148; 3000 from 750: 354
  * against 251), the adaptive barrier starting at mu ~ 1e-11 far from the central path; one

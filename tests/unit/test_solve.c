@@ -217,8 +217,8 @@ static int count_progress(const struct myo_progress *pr, void *user)
 }
 
 /* Mesh sequencing (solve.c), here of the paper scenario's 300 intervals from 30 (the levels at
- * least 3x coarser; off by default and, at 300 intervals, not worth its iterations: 209 against
- * 159). The problem has many local optima and the sequenced solve ends in another one; on this
+ * least 3x coarser; by default only from 1000 intervals on: at 300 intervals it is not worth
+ * its iterations, 209 against 159). The problem has many local optima and the sequenced solve ends in another one; on this
  * case it is lower than the cold one (measured: 0.078956 against 0.079107), as on most measured
  * fine grids (not all: the numbers are in solve.c). Small enough for the sanitizer builds. */
 static void test_mesh_sequencing(void)
