@@ -340,11 +340,18 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                 goto finished;
             }
         }
+        /* activation is sequenced only near the endurance limit, where its optimum turns
+         * intermittent too (measured, 24 s holding: 1000 intervals 691 iterations cold, 629 in
+         * all sequenced, 2.3x less wall time; 3000 intervals past the benchmark's 120 s cold,
+         * optimal in 103 s sequenced on the loaded machine); far from it, it converges in ~11
+         * iterations cold and sequencing costs more (15-26) */
+        bool near_limit = endurance >= 0.0;
         endurance = -1.0;
         bool sequenced = false;
         int seq_min = problem->solver.sequence_min_intervals;
-        if (problem->objective.kind == MYO_OBJECTIVE_FATIGUE && seq_min > 0 &&
-            traj.intervals >= seq_min) {
+        bool sequenced_kind = problem->objective.kind == MYO_OBJECTIVE_FATIGUE ||
+                              (problem->objective.kind == MYO_OBJECTIVE_ACTIVATION && near_limit);
+        if (sequenced_kind && seq_min > 0 && traj.intervals >= seq_min) {
             bool stop = false;
             rc = sequence(problem, &traj, &settings, sr, &sequenced, &stop, err);
             if (rc != MYO_OK)

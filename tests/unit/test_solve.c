@@ -218,9 +218,10 @@ static int count_progress(const struct myo_progress *pr, void *user)
 
 /* Mesh sequencing (solve.c), here of the paper scenario's 300 intervals from 30 (the levels at
  * least 3x coarser; by default only from 1000 intervals on: at 300 intervals it is not worth
- * its iterations, 209 against 159). The problem has many local optima and the sequenced solve ends in another one; on this
- * case it is lower than the cold one (measured: 0.078956 against 0.079107), as on most measured
- * fine grids (not all: the numbers are in solve.c). Small enough for the sanitizer builds. */
+ * its iterations, 209 against 159). The problem has many local optima and the sequenced solve ends
+ * in another one; on this case it is lower than the cold one (measured: 0.078956 against 0.079107),
+ * as on most measured fine grids (not all: the numbers are in solve.c). Small enough for the
+ * sanitizer builds. */
 static void test_mesh_sequencing(void)
 {
     struct myo_problem p;
@@ -259,7 +260,20 @@ static void test_mesh_sequencing(void)
     CHECK(r.n_samples == 301);
     myo_result_deinit(&r);
 
-    /* and the activation objective is never sequenced (it converges in ~11 iterations) */
+    /* activation near the endurance limit (the static strategy fails at 23 s) is sequenced:
+     * the shortfall test, the 30-interval level and the fine grid are three Ipopt solves */
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 24.0);
+    p.discretization.intervals = 100;
+    p.solver.sequence_min_intervals = 90;
+    cc.calls = 0;
+    CHECK(myo_solve(&p, &hc, &r, NULL) == MYO_OK);
+    printf("activation 24 s, 100 intervals, sequenced: %s, %d it, %d progress reports\n",
+           myo_outcome_str(r.solver.status), r.solver.iterations, cc.calls);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+    CHECK(cc.calls == r.solver.iterations + 3 + r.solver.refinements);
+    myo_result_deinit(&r);
+
+    /* and far from the limit activation is never sequenced (it converges in ~11 iterations) */
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
     p.solver.sequence_min_intervals = 300;
     cc.calls = 0;
