@@ -111,7 +111,9 @@ struct myo_solver_settings {
     /** Mesh sequencing: from this many collocation intervals on, the fatigue objective is solved
      *  first on the coarse grids of 30 and 300 intervals that are at least 3x coarser, each
      *  starting the next (fewer iterations on fine grids, but another local optimum, sometimes
-     *  worse: the measurements are in src/core/solve.c). Default 1000; 0 turns it off. Like
+     *  worse: the measurements are in src/core/solve.c); activation only when the static
+     *  strategy fails inside the horizon, and only horizons up to 30 s (coarse intervals of at
+     *  most 1 s). Default 1000; 0 turns it off. Like
      *  derivative_check, a library setting, not part of the request. */
     int sequence_min_intervals;
 };

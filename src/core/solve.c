@@ -62,6 +62,11 @@
  * below 1000 intervals (300 from 30 or 75: 209 and 260 iterations in all against 159 cold, with
  * optima 0.19 % lower; from 30 onto 100-200 intervals: optima 0.01-1.2 % higher). */
 #define SEQUENCE_RATIO_MIN 3 /* a level is at least this many times coarser than the next */
+/* Only where the coarsest level still resolves the dynamics: its intervals at most 1 s, i.e.
+ * horizons up to 30 s (the measurements above are at 6-24 s). Measured beyond: a generated
+ * 3-muscle set, 200 s, 2000 intervals (tests/bench/run, growth): 570 iterations in all
+ * sequenced (30 intervals of 6.7 s first) against 251 cold, objective 0.03 % higher. */
+#define SEQUENCE_COARSE_H_MAX_S 1.0
 static const int sequence_levels[] = {30, 300};
 
 static void report_set(struct myo_solver_report *r, enum myo_outcome st, const char *fmt, ...)
@@ -351,7 +356,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
         int seq_min = problem->solver.sequence_min_intervals;
         bool sequenced_kind = problem->objective.kind == MYO_OBJECTIVE_FATIGUE ||
                               (problem->objective.kind == MYO_OBJECTIVE_ACTIVATION && near_limit);
-        if (sequenced_kind && seq_min > 0 && traj.intervals >= seq_min) {
+        if (sequenced_kind && seq_min > 0 && traj.intervals >= seq_min &&
+            problem->horizon_s <= SEQUENCE_COARSE_H_MAX_S * sequence_levels[0]) {
             bool stop = false;
             rc = sequence(problem, &traj, &settings, sr, &sequenced, &stop, err);
             if (rc != MYO_OK)

@@ -273,6 +273,18 @@ static void test_mesh_sequencing(void)
     CHECK(cc.calls == r.solver.iterations + 3 + r.solver.refinements);
     myo_result_deinit(&r);
 
+    /* horizons beyond 30 s are not sequenced (the 30-interval level would have intervals
+     * longer than 1 s): one Ipopt solve */
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 40.0);
+    p.load.weight_n = 40.0; /* light enough to hold 40 s */
+    p.discretization.intervals = 100;
+    p.solver.sequence_min_intervals = 90;
+    cc.calls = 0;
+    CHECK(myo_solve(&p, &hc, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(cc.calls == r.solver.iterations + 1 + r.solver.refinements);
+    myo_result_deinit(&r);
+
     /* and far from the limit activation is never sequenced (it converges in ~11 iterations) */
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
     p.solver.sequence_min_intervals = 300;
