@@ -216,6 +216,24 @@ static int count_progress(const struct myo_progress *pr, void *user)
     return 0;
 }
 
+/* Solves p, which must end optimal and verified, and counts its Ipopt solves: Ipopt reports its
+ * iteration 0 too, so every solve (and every refinement pass) adds one progress report more
+ * than its iterations. */
+static int ipopt_solves(const struct myo_problem *p)
+{
+    struct progress_count cc = {0, 0};
+    struct myo_solve_hooks hooks = {count_progress, &cc};
+    struct myo_result r;
+    CHECK(myo_solve(p, &hooks, &r, NULL) == MYO_OK);
+    printf("%s, %g s, %d intervals: %s, %d it, %d progress reports\n",
+           myo_objective_kind_str(p->objective.kind), p->horizon_s, p->discretization.intervals,
+           myo_outcome_str(r.solver.status), r.solver.iterations, cc.calls);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+    int solves = cc.calls - r.solver.iterations - r.solver.refinements;
+    myo_result_deinit(&r);
+    return solves;
+}
+
 /* Mesh sequencing (solve.c), here of the paper scenario's 300 intervals from 30 (the levels at
  * least 3x coarser; by default only from 1000 intervals on: at 300 intervals it is not worth
  * its iterations, 209 against 159). The problem has many local optima and the sequenced solve ends
@@ -265,13 +283,7 @@ static void test_mesh_sequencing(void)
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 24.0);
     p.discretization.intervals = 100;
     p.solver.sequence_min_intervals = 90;
-    cc.calls = 0;
-    CHECK(myo_solve(&p, &hc, &r, NULL) == MYO_OK);
-    printf("activation 24 s, 100 intervals, sequenced: %s, %d it, %d progress reports\n",
-           myo_outcome_str(r.solver.status), r.solver.iterations, cc.calls);
-    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
-    CHECK(cc.calls == r.solver.iterations + 3 + r.solver.refinements);
-    myo_result_deinit(&r);
+    CHECK(ipopt_solves(&p) == 3);
 
     /* horizons beyond 30 s are not sequenced (the 30-interval level would have intervals
      * longer than 1 s): one Ipopt solve */
@@ -279,20 +291,12 @@ static void test_mesh_sequencing(void)
     p.load.weight_n = 40.0; /* light enough to hold 40 s */
     p.discretization.intervals = 100;
     p.solver.sequence_min_intervals = 90;
-    cc.calls = 0;
-    CHECK(myo_solve(&p, &hc, &r, NULL) == MYO_OK);
-    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
-    CHECK(cc.calls == r.solver.iterations + 1 + r.solver.refinements);
-    myo_result_deinit(&r);
+    CHECK(ipopt_solves(&p) == 1);
 
     /* and far from the limit activation is never sequenced (it converges in ~11 iterations) */
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
     p.solver.sequence_min_intervals = 300;
-    cc.calls = 0;
-    CHECK(myo_solve(&p, &hc, &r, NULL) == MYO_OK);
-    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
-    CHECK(cc.calls == r.solver.iterations + 1 + r.solver.refinements);
-    myo_result_deinit(&r);
+    CHECK(ipopt_solves(&p) == 1);
 }
 
 /* Ipopt's second-order derivative checker on a small problem; it reports on stdout */
