@@ -12,7 +12,8 @@ unit_tests = {
 foreach name, deps : unit_tests
   t = executable('test_' + name, 'unit/test_' + name + '.c', dependencies : deps,
     include_directories : inc)
-  test(name, t, suite : 'unit', timeout : 120)
+  # the solve tests take 35-70 s under ASan on this machine: room for a loaded one
+  test(name, t, suite : 'unit', timeout : 300)
 endforeach
 
 # codec: schema, fuzz replay, CLI (tests/schema, tests/fuzz, tests/integration)
