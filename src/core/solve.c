@@ -378,6 +378,16 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             sr->objective = nr.objective;
             sr->constraint_violation = nr.constraint_violation;
             report_set(sr, nr.outcome, "%s", nr.message);
+            if (nr.outcome == MYO_OUTCOME_INFEASIBLE && !near_limit && problem->n_muscles >= 2)
+                /* the static strategy holds the load at every node, so what cannot be met is
+                 * the moment between nodes, the midpoint band (10 s from rest on 8 intervals: on
+                 * the ramp the moment sags about 0.2 (h / ramp)^2 = 1.3 % below the chord) */
+                report_set(
+                    sr, nr.outcome,
+                    "on %d intervals the moment between nodes could not be kept within %.2g %% "
+                    "of the demand (the static strategy holds it at the nodes): use more "
+                    "intervals",
+                    traj.intervals, 100.0 * MYO_COLLOC_MID_BAND);
             if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
                 break;
             if (pass >= REFINE_PASSES_MAX || settings.max_iterations <= 0)

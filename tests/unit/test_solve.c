@@ -202,6 +202,17 @@ static void test_rest_and_output_grid(void)
     CHECK(r.verification.passed && r.verification.max_relative_moment_error < 0.0025);
     check_invariants(&r, 1e-6);
     myo_result_deinit(&r);
+
+    /* with 8 intervals (4 on the ramp) the moment cannot follow the ramp between nodes: still
+     * infeasible, but the message says why and what to do */
+    p.discretization.intervals = 8;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE);
+    CHECK(strstr(r.solver.message, "on 8 intervals") != NULL &&
+          strstr(r.solver.message, "use more intervals") != NULL);
+    CHECK(!r.endurance_reached);
+    printf("8 intervals from rest: %s\n", r.solver.message);
+    myo_result_deinit(&r);
 }
 
 struct progress_count {
