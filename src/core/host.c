@@ -1,9 +1,9 @@
 /* src/core/host.c — process settings for programs that run solves (myoshare/solve.h).
  *
- * DESIGN: MUMPS frees its factor workspace after each factorization's successor replaces it
- * and allocates it again at the next one. glibc serves blocks above its mmap threshold (128 KiB
- * to 32 MiB, adaptive) straight from the kernel, so every factorization of a large system
- * page-faults and zeroes its whole workspace afresh. Measured, 30 muscles, 600 s, 6000
+ * DESIGN: MUMPS allocates its factor workspace at every factorization and frees the previous
+ * one. glibc serves blocks above its mmap threshold (128 KiB to 32 MiB, adaptive) straight from
+ * the kernel, so every factorization of a large system page-faults and zeroes its whole
+ * workspace afresh. Measured, 30 muscles, 600 s, 6000
  * intervals, activation (docs/performance.md): 11 factorizations 25.8 s -> 13.0 s, the solve
  * 47.6 s -> 36.7 s, 1.57 M -> 0.33 M page faults, peak RSS 1.29 -> 1.33 GB. The library never
  * calls these itself: they change the whole process.
