@@ -1111,8 +1111,8 @@ static void write_load(struct jw *w, const struct myo_load *l)
 
 /* The canonical request: every member written, in SPEC order, except those the decoder refuses
  * in that context (order and omega0_rad_s without method fourier, ramp_s without kind rest)
- * and derivative_check and sequence_min_intervals, which are not part of the request. So decode(encode(p)) == p for every
- * decoded p (test_codec, fuzz_request). */
+ * and derivative_check and sequence_min_intervals, which are not part of the request. So
+ * decode(encode(p)) == p for every decoded p (test_codec, fuzz_request). */
 char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_error *err)
 {
     struct jw w;
