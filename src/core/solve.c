@@ -51,7 +51,7 @@
  * The problem has many local optima (cold, 280-320 intervals end anywhere in 0.0789-0.0795, in
  * no order of the grid) and the sequenced solve ends in another one: lower in 9 of 13 cases,
  * up to 0.16 % higher in the others, a spread smaller than the cold solves' own from grid to
- * grid (0.8 %), for 1.03-3.1x less work in fine-grid iterations (3.4x less wall time at
+ * grid (0.8 %), for 1.03-3.1x less work in fine-grid iterations (4.3x less wall time at
  * 3000 intervals, 24 s: the case that did not finish within 120 s cold). So the default
  * (myo_solver_settings.sequence_min_intervals) is 1000; below it sequencing does not pay (next
  * sentence). Tried and worse: mapping the coarse
@@ -347,7 +347,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
         }
         /* activation is sequenced only near the endurance limit, where its optimum turns
          * intermittent too (measured, 24 s holding: 1000 intervals 691 iterations cold, 629 in
-         * all sequenced, 2.3x less wall time; 3000 intervals past the benchmark's 120 s cold,
+         * all sequenced, 1.4-2.3x less wall time; 3000 intervals past the benchmark's 120 s cold,
          * optimal in 103 s sequenced on the loaded machine); far from it, it converges in ~11
          * iterations cold and sequencing costs more (15-26) */
         bool near_limit = endurance >= 0.0;

@@ -80,7 +80,7 @@ void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *prob
      * RAMP_INTERVALS_MIN (up to half the grid): on the ramp every muscle's Ma rises, and with
      * a held drive the moment sags below the chord between nodes by about 0.2 (h / ramp)^2 of
      * the demand for the preset (measured: 0.7 % at h = ramp / 5), which the midpoint band
-     * (0.2 %) cannot absorb; 16 intervals keep it under a third of the band */
+     * (0.2 %) cannot absorb; with 16 intervals it is about 0.08 %, under half the band */
     int on_ramp = (int)lround((double)N * ramp / T);
     if (on_ramp < RAMP_INTERVALS_MIN)
         on_ramp = RAMP_INTERVALS_MIN < N / 2 ? RAMP_INTERVALS_MIN : N / 2;
