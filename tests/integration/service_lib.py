@@ -274,6 +274,15 @@ class Daemon:
             out[name] = float(value)
         return out
 
+    def wait_for(self, check, timeout=20):
+        """Polls check() until it is true or the (SLOW-scaled) timeout; returns its last value."""
+        deadline = time.monotonic() + timeout * SLOW
+        got = check()
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.05)
+            got = check()
+        return got
+
     def wait_metric(self, name, want, timeout=20):
         deadline = time.monotonic() + timeout * SLOW
         got = None

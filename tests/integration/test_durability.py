@@ -375,8 +375,12 @@ def group_store_faults(c, exe, cli, root, s):
         doc = d.wait_final(jid, 60)
         c.eq(doc["status"], "succeeded", "the running job finished (result kept in memory)")
         c.eq(d.wait_metric("myoshare_store_unsaved_jobs", 1.0), 1.0, "one unsaved result")
-        c.ok(d.metrics()["myoshare_store_errors_total"] >= 2, "store errors counted")
-        c.ok(any(l.get("level") == "error" and l.get("job") == jid for l in d.log_lines()),
+        # the job counts as unsaved when it finishes; the failed write (counted, logged) comes
+        # just after it, outside the lock: wait for it (seen under ASan: checked too early)
+        c.ok(d.wait_for(lambda: d.metrics().get("myoshare_store_errors_total", 0) >= 2),
+             "store errors counted")
+        c.ok(d.wait_for(lambda: any(l.get("level") == "error" and l.get("job") == jid
+                                    for l in d.log_lines())),
              "the unsaved result is logged as an error")
         for f in ("filler", "filler2"):
             os.unlink(os.path.join(run, f))
