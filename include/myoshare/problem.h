@@ -104,9 +104,15 @@ struct myo_output_settings {
 };
 
 struct myo_solver_settings {
-    double tolerance;      /**< Ipopt tol on the scaled problem, default 1e-8 */
-    int max_iterations;    /**< default 3000 */
-    double time_limit_s;   /**< wall-clock budget of the whole solve, default 60 */
+    double tolerance;    /**< Ipopt tol on the scaled problem, default 1e-8 */
+    int max_iterations;  /**< default 3000 */
+    double time_limit_s; /**< wall-clock budget of the whole solve, default 60 */
+    /** Relative half-width of the band around the demand in which the moment must stay where
+     *  the transcription does not hold it exactly: at every interval midpoint (collocation with
+     *  two or more muscles), at every grid node (fourier). It bounds the continuous-time moment
+     *  error; in [1e-4, 2e-3], default 0.002 (0.2 %): a wider band was measured slower, and
+     *  its error would reach the refinement threshold (0.5 %, solve.c). */
+    double moment_band;
     bool derivative_check; /**< run Ipopt's second-order derivative checker (tests) */
     /** Mesh sequencing: from this many collocation intervals on, the fatigue objective is solved
      *  first on the coarse grids of 30 and 300 intervals that are at least 3x coarser, each

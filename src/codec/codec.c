@@ -700,13 +700,15 @@ static void decode_output(struct dec *d, const cJSON *item, struct myo_output_se
 
 static void decode_solver(struct dec *d, const cJSON *item, struct myo_solver_settings *s)
 {
-    static const char *const keys[] = {"tolerance", "max_iterations", "time_limit_s"};
+    static const char *const keys[] = {"tolerance", "max_iterations", "time_limit_s",
+                                       "moment_band"};
     const cJSON *m[COUNT(keys)];
     if (!get_object(d, item, "/solver", keys, COUNT(keys), m))
         return;
     get_double(d, m[0], "/solver/tolerance", &s->tolerance);
     get_int(d, m[1], "/solver/max_iterations", &s->max_iterations);
     get_double(d, m[2], "/solver/time_limit_s", &s->time_limit_s);
+    get_double(d, m[3], "/solver/moment_band", &s->moment_band);
 }
 
 static void decode_root(struct dec *d, const cJSON *root, struct myo_problem *pb)
@@ -1151,6 +1153,7 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
     jw_number(&w, "tolerance", p->solver.tolerance);
     jw_int(&w, "max_iterations", p->solver.max_iterations);
     jw_number(&w, "time_limit_s", p->solver.time_limit_s);
+    jw_number(&w, "moment_band", p->solver.moment_band);
     jw_end_object(&w);
     jw_end_object(&w);
     return jw_finish(&w, err);

@@ -791,7 +791,7 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     c->t = grid->t;
     c->horizon_s = problem->horizon_s;
     c->use_mid = n >= 2 && !shortfall;
-    c->mid_band = MYO_COLLOC_MID_BAND;
+    c->mid_band = problem->solver.moment_band;
     c->skip_node0 = problem->initial_state.kind == MYO_INITIAL_REST;
     c->h = malloc(sizeof(double) * (size_t)N);
     c->full = malloc(sizeof(struct myo_hold_map) * (size_t)N * (size_t)n);

@@ -9,7 +9,7 @@
  * -Lr/Ld Ma <= s <= 1 - Ma - Mf, enforced at the end of every interval (where they bind: Mr
  * falls while C > 0 and Ma falls while C < 0). The moment balance eq. (14) is an equality at
  * every node; with two or more muscles the moment at every interval midpoint (whose state is
- * again linear in the unknowns) must stay within MYO_COLLOC_MID_BAND of the demand. Between
+ * again linear in the unknowns) must stay within solver.moment_band of the demand. Between
  * nodes the moment is close to a parabola in t, so that band bounds the continuous-time error
  * where the muscles switch; an equality there would be nearly dependent on the node rows
  * (it would force sum_i gain_i a''(Ma_i) C_i^2 = 0) and make the KKT system degenerate.
@@ -20,9 +20,6 @@
  */
 #ifndef MYO_CORE_COLLOCATION_H
 #define MYO_CORE_COLLOCATION_H
-
-/* relative half-width of the band on the midpoint moment */
-#define MYO_COLLOC_MID_BAND 0.002
 
 #include "myoshare/problem.h"
 #include "nlp.h"

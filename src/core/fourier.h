@@ -48,8 +48,8 @@
  * optimizer keeps the moment at the lower edge of the band throughout, which biases both
  * objectives. Measured on the paper scenario (20 s), activation index, exact (collocation)
  * 8.391: band 1% 8.099 without the row, 8.347 with it; band 0.2% 8.333 without, 8.382 with.
- * The band is MYO_FOURIER_BAND = 0.2%, the tolerance the collocation itself guarantees
- * between its nodes (MYO_COLLOC_MID_BAND), so the two methods' indices are comparable; order 5
+ * The band is solver.moment_band (default 0.2%), the same tolerance the collocation keeps
+ * between its nodes, so the two methods' indices are comparable; order 5
  * at 20 s meets even 0.05%, so 0.2% constrains the physics, not the series (the 1% first
  * planned only gave the optimizer room to under-produce the moment). From rest the demand ramps up
  * over ramp_s, which a series whose shortest period is 2 T / n cannot follow (infeasible even at a
@@ -77,9 +77,6 @@
 #include "myoshare/solve.h"
 #include "nlp.h"
 #include "trajectory.h"
-
-/* Relative half-width of the eq. (14) band, in units of the full demand (see DESIGN). */
-#define MYO_FOURIER_BAND 0.002
 
 /** Solves a validated problem whose discretization.method is MYO_METHOD_FOURIER and fills
  *  result (see myo_solve() for the contract). */

@@ -205,7 +205,7 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
                                 const struct myo_solve_hooks *hooks, struct myo_result *result,
                                 struct myo_error *err)
 {
-    double start = myo_nlp_now(), band = MYO_FOURIER_BAND;
+    double start = myo_nlp_now(), band = problem->solver.moment_band;
     int n = problem->n_muscles, N = problem->discretization.intervals;
     int order = problem->discretization.order, q = 2 * order + 1;
     struct myo_traj grid;

@@ -386,8 +386,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                     sr, nr.outcome,
                     "on %d intervals the moment between nodes could not be kept within %.2g %% "
                     "of the demand (the static strategy holds it at the nodes): use more "
-                    "intervals",
-                    traj.intervals, 100.0 * MYO_COLLOC_MID_BAND);
+                    "intervals or a wider solver.moment_band",
+                    traj.intervals, 100.0 * problem->solver.moment_band);
             if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
                 break;
             if (pass >= REFINE_PASSES_MAX || settings.max_iterations <= 0)

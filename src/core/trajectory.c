@@ -76,14 +76,17 @@ void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *prob
         myo_traj_uniform_grid(traj, T);
         return;
     }
-    /* as many intervals on the ramp as a uniform grid would put there, and at least
-     * RAMP_INTERVALS_MIN (up to half the grid): on the ramp every muscle's Ma rises, and with
-     * a held drive the moment sags below the chord between nodes by about 0.2 (h / ramp)^2 of
-     * the demand for the preset (measured: 0.7 % at h = ramp / 5), which the midpoint band
-     * (0.2 %) cannot absorb; with 16 intervals it is about 0.08 %, under half the band */
+    /* as many intervals on the ramp as a uniform grid would put there, and at least enough
+     * (up to half the grid) that the ramp sag stays under half the midpoint band: on the ramp
+     * every muscle's Ma rises, and with a held drive the moment sags below the chord between
+     * nodes by about 0.2 (h / ramp)^2 of the demand for the preset (measured: 0.7 % at
+     * h = ramp / 5). With the default band (0.2 %) that is RAMP_INTERVALS_MIN = 16 intervals,
+     * a sag of about 0.08 %; a band of 0.02 % needs 45. */
+    int need = (int)ceil(sqrt(0.4 / problem->solver.moment_band));
+    need = need > RAMP_INTERVALS_MIN ? need : RAMP_INTERVALS_MIN;
     int on_ramp = (int)lround((double)N * ramp / T);
-    if (on_ramp < RAMP_INTERVALS_MIN)
-        on_ramp = RAMP_INTERVALS_MIN < N / 2 ? RAMP_INTERVALS_MIN : N / 2;
+    if (on_ramp < need)
+        on_ramp = need < N / 2 ? need : N / 2;
     on_ramp = on_ramp < 1 ? 1 : (on_ramp > N - 1 ? N - 1 : on_ramp);
     for (int k = 0; k <= on_ramp; k++)
         traj->t[k] = ramp * (double)k / (double)on_ramp;

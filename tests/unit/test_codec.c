@@ -116,7 +116,8 @@ static void test_decode_valid(void)
        "\"horizon_s\":3600,\"discretization\":{\"method\":\"collocation\",\"intervals\":20000},"
        "\"initial_state\":{\"kind\":\"rest\",\"ramp_s\":3599.5},"
        "\"output\":{\"sample_interval_s\":0.018},"
-       "\"solver\":{\"tolerance\":1e-12,\"max_iterations\":100000,\"time_limit_s\":600}}",
+       "\"solver\":{\"tolerance\":1e-12,\"max_iterations\":100000,\"time_limit_s\":600,"
+       "\"moment_band\":0.0001}}",
        p);
     CHECK(p->n_muscles == 2 && strcmp(p->muscles[0].name, "X.y-z_1") == 0);
     CHECK(p->muscles[0].f0max_n == 1e5 && p->muscles[0].moment_arm_m == 1.0);
@@ -137,7 +138,7 @@ static void test_decode_valid(void)
     CHECK(p->initial_state.kind == MYO_INITIAL_REST && p->initial_state.ramp_s == 3599.5);
     CHECK(p->output.sample_interval_s == 0.018);
     CHECK(p->solver.tolerance == 1e-12 && p->solver.max_iterations == 100000);
-    CHECK(p->solver.time_limit_s == 600);
+    CHECK(p->solver.time_limit_s == 600 && p->solver.moment_band == 1e-4);
 
     /* load with a preset: optional, and the fields given override the preset's */
     OK(PRESET_HEAD "\"horizon_s\":20,\"load\":{\"weight_n\":60}}", p);
@@ -511,6 +512,10 @@ static void test_field_errors(void)
     INVALID(PRESET_HEAD "\"horizon_s\":20,\"solver\":{\"tolerance\":1}}", "/solver/tolerance");
     EXPECT(PRESET_HEAD "\"horizon_s\":20,\"solver\":{\"time_limit_s\":3600}}", MYO_E_LIMIT,
            "/solver/time_limit_s");
+    EXPECT(PRESET_HEAD "\"horizon_s\":20,\"solver\":{\"moment_band\":\"0.1%\"}}", MYO_E_INVALID,
+           "/solver/moment_band");
+    EXPECT(PRESET_HEAD "\"horizon_s\":20,\"solver\":{\"moment_band\":0}}", MYO_E_INVALID,
+           "/solver/moment_band");
     EXPECT("{\"preset\":\"elbow-flexors\",\"objective\":{\"kind\":\"static_activation\"},"
            "\"horizon_s\":20,\"discretization\":{\"method\":\"fourier\"}}",
            MYO_E_UNSUPPORTED, "/discretization/method");
@@ -602,7 +607,7 @@ static void test_round_trip(void)
     CHECK(strstr(s, "\"discretization\":{\"method\":\"collocation\",\"intervals\":300}") != NULL);
     CHECK(strstr(s, "\"initial_state\":{\"kind\":\"holding\"}") != NULL);
     CHECK(strstr(s, "\"solver\":{\"tolerance\":1e-08,\"max_iterations\":3000,"
-                    "\"time_limit_s\":60}") != NULL);
+                    "\"time_limit_s\":60,\"moment_band\":0.002}") != NULL);
     free(s);
 
     /* a problem built in C: every enum and many doubles */

@@ -193,6 +193,15 @@ static void check_problem_grid(void)
         worst = fmax(worst, fabs(h - want) / want);
     }
     CHECK(worst < 1e-12);
+    /* a narrower moment band needs more ramp intervals, ceil(sqrt(0.4 / band)): the sag
+     * 0.2 (h / ramp)^2 stays under half the band */
+    p.solver.moment_band = 2e-4;
+    myo_traj_problem_grid(&t, &p);
+    CHECK(t.t[45] == 1.0 && t.t[44] < 1.0);
+    p.solver.moment_band = 1e-4;
+    myo_traj_problem_grid(&t, &p);
+    CHECK(t.t[64] == 1.0 && t.t[63] < 1.0);
+    p.solver.moment_band = 0.002;
     /* a long ramp keeps the uniform share: 300 * 6 / 24 = 75 intervals */
     p.initial_state.ramp_s = 6.0;
     myo_traj_problem_grid(&t, &p);

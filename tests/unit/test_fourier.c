@@ -241,7 +241,7 @@ static void check_initial_guess(void)
     myo_static_strategy(&p, &grid, &endurance);
     CHECK(endurance < 0.0);
     struct myo_fourier *f = NULL;
-    CHECK(myo_fourier_new(&p, MYO_FOURIER_BAND, true, &f, NULL) == MYO_OK);
+    CHECK(myo_fourier_new(&p, p.solver.moment_band, true, &f, NULL) == MYO_OK);
     const struct myo_nlp *nlp = myo_fourier_nlp(f);
     double *x = calloc(nlp->n, sizeof(double)), *g = malloc(sizeof(double) * nlp->m);
     myo_fourier_initial_guess(f, &grid, x);

@@ -70,6 +70,21 @@ static void check_paper(enum myo_initial_kind init)
     /* the paper's direction (Table 2) */
     CHECK(rf.indices.fatigue_s < ra.indices.fatigue_s);
     CHECK(rf.indices.activation_s > ra.indices.activation_s);
+    if (init == MYO_INITIAL_HOLDING) {
+        /* solver.moment_band is the series' band too: the activation optimum rides the
+         * default 0.2 % (measured 2.0e-3, index 8.3823); at 0.05 % it is held to 0.05 % and the
+         * index rises towards the collocation's exact 8.3909 (measured 8.3895) */
+        struct myo_result rt;
+        CHECK(ra.verification.max_relative_moment_error > 1e-3);
+        paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
+        p.solver.moment_band = 5e-4;
+        CHECK(myo_solve(&p, NULL, &rt, &e) == MYO_OK);
+        check_result(&rt, "activation, band 5e-4");
+        CHECK(rt.verification.max_relative_moment_error <= 5.5e-4);
+        CHECK(rt.indices.activation_s > ra.indices.activation_s);
+        CHECK(rt.indices.activation_s < 8.3909 * (1.0 + 1e-4));
+        myo_result_deinit(&rt);
+    }
     myo_result_deinit(&ra);
     myo_result_deinit(&rf);
 }

@@ -91,6 +91,7 @@ static void test_defaults(void)
     CHECK(p.solver.tolerance == 1e-8);
     CHECK(p.solver.max_iterations == 3000);
     CHECK(p.solver.time_limit_s == 60.0);
+    CHECK(p.solver.moment_band == 0.002);
     CHECK(!p.solver.derivative_check);
     /* paper Table 1 */
     CHECK(p.load.weight_n == 118.78 && p.load.com_distance_m == 0.279);
@@ -312,6 +313,11 @@ static void test_other_rules(void)
     CASE("/solver/time_limit_s", MYO_E_INVALID, p->solver.time_limit_s = 0.0);
     CASE("/solver/time_limit_s", MYO_E_LIMIT, p->solver.time_limit_s = 601.0);
     CASE("/solver/time_limit_s", MYO_E_LIMIT, lim->max_time_limit_s = 30.0);
+    CASE("/solver/moment_band", MYO_E_INVALID, p->solver.moment_band = 9e-5);
+    CASE("/solver/moment_band", MYO_E_INVALID, p->solver.moment_band = 0.0021);
+    CASE("/solver/moment_band", MYO_E_INVALID, p->solver.moment_band = NAN);
+    OK_CASE(p->solver.moment_band = 1e-4);
+    OK_CASE(p->solver.moment_band = 2e-3);
 }
 
 static void test_combinations(void)

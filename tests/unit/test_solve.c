@@ -93,8 +93,25 @@ static void test_paper_direction(void)
     CHECK_CLOSE(sf, rf.indices.fatigue_s, 1e-12, 1e-12);
     CHECK_CLOSE(sa, rf.indices.activation_s, 1e-12, 1e-12);
     CHECK(!ra.endurance_reached && !rf.endurance_reached);
+
+    /* solver.moment_band bounds the continuous-time moment error. The fatigue optimum uses
+     * the whole default band between nodes (measured: 2.0e-3); a band of 1e-4 holds it to
+     * 1e-4, at a higher optimum (measured: 0.0791 -> 0.0818), as a narrower feasible set must
+     * when both solves find the same local optimum. */
+    CHECK(rf.verification.max_relative_moment_error > 0.5 * p.solver.moment_band);
+    struct myo_result rt;
+    p.solver.moment_band = 1e-4;
+    CHECK(myo_solve(&p, NULL, &rt, &e) == MYO_OK);
+    printf("fatigue, band 1e-4: %d it, %.3f s, int Mf^3 %.4f s, moment error %.2e\n",
+           rt.solver.iterations, rt.solver.wall_time_s, rt.indices.fatigue_s,
+           rt.verification.max_relative_moment_error);
+    CHECK(rt.solver.status == MYO_OUTCOME_OPTIMAL && rt.verification.passed);
+    CHECK(rt.verification.max_relative_moment_error <= 1.05e-4);
+    CHECK(rt.indices.fatigue_s > rf.indices.fatigue_s);
+    check_invariants(&rt, 1e-6);
     myo_result_deinit(&ra);
     myo_result_deinit(&rf);
+    myo_result_deinit(&rt);
 }
 
 static void test_static_and_endurance(void)
