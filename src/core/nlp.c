@@ -214,7 +214,11 @@ enum myo_status myo_nlp_solve(const struct myo_nlp *nlp, const struct myo_nlp_se
      * (collocation.c) the adaptive barrier needs the fewest iterations (fatigue, 20 s: 159
      * against 286 for monotone at 300 intervals, 344 against 540 at 1000); SCOTCH ordering and
      * MUMPS without scaling or its 1000 % memory reserve make each factorization 3-4x cheaper */
-    set_str(ip, "mu_strategy", "adaptive");
+    set_str(ip, "mu_strategy", settings->near_optimum ? "monotone" : "adaptive");
+    if (settings->near_optimum)
+        /* measured (docs/performance.md): activation held from the static strategy, far from
+         * the endurance limit, 30 muscles, 600 s: 10 -> 8 iterations; from rest worse */
+        AddIpoptNumOption(ip, "mu_init", 1e-6);
     set_str(ip, "linear_solver", "mumps");
     AddIpoptIntOption(ip, "mumps_mem_percent", 10);
     AddIpoptIntOption(ip, "mumps_scaling", 0);

@@ -43,6 +43,7 @@ struct myo_nlp_settings {
     int iteration_offset; /* added to reported iteration numbers */
     double start_s;       /* solve start, for elapsed_s */
     bool warm_start;      /* x0 holds a good point: use Ipopt's warm-start options */
+    bool near_optimum;    /* x0 is close to the optimum: a monotone barrier from a small mu */
 };
 
 struct myo_nlp_report {

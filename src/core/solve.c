@@ -369,6 +369,14 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             settings.pass = pass;
             settings.iteration_offset = sr->iterations;
             settings.warm_start = pass > 0 || sequenced;
+            /* activation, holding, the static strategy holds the whole horizon: it starts next
+             * to the optimum (the dynamics move it by ~1e-4), so the barrier starts small and
+             * decreases monotonically (measured, docs/performance.md: the growth cases 4-10
+             * -> 4-7 iterations; from rest, where the ramp moves it further, 11 -> 12, 15 -> 18,
+             * so not there) */
+            settings.near_optimum = pass == 0 && !sequenced && !near_limit &&
+                                    problem->objective.kind == MYO_OBJECTIVE_ACTIVATION &&
+                                    problem->initial_state.kind == MYO_INITIAL_HOLDING;
             settings.max_iterations = problem->solver.max_iterations - sr->iterations;
             rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL, err);
             if (rc != MYO_OK)

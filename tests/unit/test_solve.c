@@ -59,6 +59,10 @@ static void test_paper_direction(void)
            ra.solver.wall_time_s, ra.indices.fatigue_s, ra.indices.activation_s);
     printf("fatigue:    %d it, %.3f s, int Mf^3 %.4f s, int a^3 %.3f s\n", rf.solver.iterations,
            rf.solver.wall_time_s, rf.indices.fatigue_s, rf.indices.activation_s);
+    /* activation held, far from the limit, starts the barrier small (nlp.h near_optimum): it
+     * ends where the adaptive barrier did, 8.3908907 (8.3908911 now; 8.3909 on 100 to 3000
+     * intervals in the benchmark) */
+    CHECK_CLOSE(ra.indices.activation_s, 8.3908907, 0, 1e-6);
     /* Table 2's direction: the fatigue objective has less fatigue and more activation */
     CHECK(rf.indices.fatigue_s < ra.indices.fatigue_s);
     CHECK(rf.indices.activation_s > ra.indices.activation_s);
