@@ -370,10 +370,10 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             settings.iteration_offset = sr->iterations;
             settings.warm_start = pass > 0 || sequenced;
             /* activation, holding, the static strategy holds the whole horizon: it starts next
-             * to the optimum (the dynamics move it by ~1e-4), so the barrier starts small and
-             * decreases monotonically (measured, docs/performance.md: the growth cases 4-10
-             * -> 4-7 iterations; from rest, where the ramp moves it further, 11 -> 12, 15 -> 18,
-             * so not there) */
+             * to the optimum (its objective within ~2e-4), so the barrier starts small and
+             * decreases monotonically (measured, docs/performance.md: the growth cases 6-11 ->
+             * 4-8 iterations; from rest, where the ramp moves the optimum further, 11 -> 12 and
+             * 15 -> 18, so not there) */
             settings.near_optimum = pass == 0 && !sequenced && !near_limit &&
                                     problem->objective.kind == MYO_OBJECTIVE_ACTIVATION &&
                                     problem->initial_state.kind == MYO_INITIAL_HOLDING;
