@@ -28,6 +28,7 @@
 
 #include "http.h"
 #include "jobs.h"
+#include "myoshare/codec.h"
 #include "log.h"
 #include "pool.h"
 #include "store.h"
@@ -418,6 +419,25 @@ static void log_error(const char *msg, const struct myo_error *err)
     myo_log_end(&l);
 }
 
+/* A stored request in today's canonical form (store.h, myo_store_rewrite_requests): decoded
+ * and encoded again, which fills in the fields a later version added with their defaults;
+ * NULL (left as it is) when it no longer decodes. */
+static char *canonical_today(void *user, const char *request, size_t len)
+{
+    (void)user;
+    struct myo_problem *pb = malloc(sizeof *pb);
+    struct myo_error_list *errors = malloc(sizeof *errors);
+    char *out = NULL;
+    if (pb != NULL && errors != NULL &&
+        myo_codec_decode_request(request, len, NULL, pb, errors) == MYO_OK) {
+        struct myo_error err;
+        out = myo_codec_encode_request(pb, &err);
+    }
+    free(pb);
+    free(errors);
+    return out;
+}
+
 int main(int argc, char **argv)
 {
     /* MUMPS orders the KKT matrix with SCOTCH, whose threads make the ordering, and so the
@@ -512,6 +532,20 @@ int main(int argc, char **argv)
         log_error("cannot open the job store", &err);
         fprintf(stderr, "myoshared: %s\n", err.message);
         goto out;
+    }
+    {
+        long rewritten = 0;
+        if (myo_store_rewrite_requests(store, canonical_today, NULL, &rewritten, &err) != MYO_OK) {
+            log_error("cannot bring the stored requests to today's canonical form", &err);
+            fprintf(stderr, "myoshared: %s\n", err.message);
+            goto out;
+        }
+        if (rewritten > 0) {
+            struct myo_log_line l;
+            myo_log_begin(&l, MYO_LOG_INFO, "stored requests brought to today's canonical form");
+            myo_log_int(&l, "jobs", rewritten);
+            myo_log_end(&l);
+        }
     }
     struct myo_jobs_config jc = {
         (int)o.queue_size,   (int)o.max_jobs,         (int)o.max_events, store,

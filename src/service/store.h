@@ -129,4 +129,14 @@ enum myo_status myo_store_prune(struct myo_store *store, double now, double max_
                                 long max_finished, void (*fn)(void *user, const char *id),
                                 void *user, long *deleted, struct myo_error *err);
 
+/** Passes the stored request of every job with an idempotency key through fn, which returns
+ *  the request's canonical text today (malloc'd; NULL leaves it as it is), and stores what
+ *  changed, in one transaction. An idempotent retry compares its canonical request with the
+ *  stored one byte for byte; after an upgrade that added a request field with a default, the
+ *  requests stored before it lack that field: the daemon calls this at start so that such a
+ *  retry still finds its job. *rewritten counts the requests changed. */
+enum myo_status myo_store_rewrite_requests(struct myo_store *store,
+                                           char *(*fn)(void *user, const char *request, size_t len),
+                                           void *user, long *rewritten, struct myo_error *err);
+
 #endif

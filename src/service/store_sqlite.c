@@ -679,3 +679,49 @@ done:
     free(ids);
     return rc;
 }
+
+enum myo_status myo_store_rewrite_requests(struct myo_store *s,
+                                           char *(*fn)(void *user, const char *request, size_t len),
+                                           void *user, long *rewritten, struct myo_error *err)
+{
+    *rewritten = 0;
+    long n = 0;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!begin(s, err))
+        goto done;
+    sqlite3_stmt *sel = prepare(s, "SELECT id, request FROM jobs WHERE idem_key IS NOT NULL");
+    if (sel == NULL) {
+        rollback(s, err, "cannot read the stored requests");
+        goto done;
+    }
+    int step = SQLITE_ERROR;
+    bool ok = true;
+    while (ok && (step = sqlite3_step(sel)) == SQLITE_ROW) {
+        const char *req = (const char *)sqlite3_column_blob(sel, 1);
+        size_t len = (size_t)sqlite3_column_bytes(sel, 1);
+        char *now = req != NULL ? fn(user, req, len) : NULL;
+        if (now != NULL && (strlen(now) != len || memcmp(now, req, len) != 0)) {
+            sqlite3_stmt *up = prepare(s, "UPDATE jobs SET request=? WHERE id=?");
+            if (up != NULL) {
+                sqlite3_bind_text(up, 1, now, -1, SQLITE_STATIC);
+                sqlite3_bind_text(up, 2, (const char *)sqlite3_column_text(sel, 0), -1,
+                                  SQLITE_TRANSIENT);
+            }
+            ok = run(up);
+            n++;
+        }
+        free(now);
+    }
+    sqlite3_finalize(sel);
+    if (!ok || step != SQLITE_DONE) {
+        rollback(s, err, "cannot rewrite the stored requests");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    if (rc == MYO_OK)
+        *rewritten = n;
+    return rc;
+}

@@ -447,10 +447,23 @@ def group_idempotency(c, exe, cli, root, s):
         c.eq(d.stop(), 0, "exit status")
         d.check_logs(c)
     rows, _ = store_rows(data)
+    # an upgrade: the requests stored by a version whose canonical form lacked a field that
+    # this one writes with its default (solver.moment_band); the daemon rewrites them at start
+    db = sqlite3.connect(f"{data}/myoshare.db")
+    try:
+        old = db.execute("UPDATE jobs SET request = replace(request, ',\"moment_band\":0.002', '')"
+                         " WHERE idem_key IS NOT NULL").rowcount
+        db.commit()
+    finally:
+        db.close()
+    c.ok(old >= 3, f"requests made old: {old}")
     d = Daemon(exe, ["--workers", "1"], data_dir=data)
     try:
         r = d.post("/v1/jobs", SMALL, h)
-        c.eq(r.status, 200, "after a restart: same key and request still 200")
+        c.eq(r.status, 200, "after a restart and an upgrade: same key and request still 200")
+        c.ok(any(l.get("msg") == "stored requests brought to today's canonical form"
+                 and l.get("jobs") == old for l in d.log_lines()),
+             "the rewrite is logged with its count")
         c.eq(r.json().get("id"), jid, "after a restart: the same job")
         c.eq(r.json().get("status"), "succeeded", "after a restart: its state")
         c.eq(d.post("/v1/jobs", dict(SMALL, horizon_s=6), h).status, 422,

@@ -59,6 +59,23 @@ static void on_pruned(void *user, const char *id)
     pruned++;
 }
 
+/* A "later version" of the canonical form: {"a":9} gains a field with its default. */
+static int rewrite_calls;
+static char *later_canonical(void *user, const char *request, size_t len)
+{
+    rewrite_calls++;
+    if (user != NULL)
+        return NULL; /* leave every request as it is */
+    if (len == 7 && memcmp(request, "{\"a\":9}", 7) == 0)
+        return strdup("{\"a\":9,\"b\":0}");
+    char *same = malloc(len + 1);
+    if (same != NULL) {
+        memcpy(same, request, len);
+        same[len] = '\0';
+    }
+    return same;
+}
+
 static void test_store(void)
 {
     struct myo_store_config cfg = {dir};
@@ -139,6 +156,24 @@ static void test_store(void)
     /* its key went with it */
     r = queued(id_of(3), "{\"a\":9}", "k1", 130);
     CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+
+    /* after an upgrade the stored requests of the keyed jobs (ids 1 and 3, not 2) are brought
+     * to today's canonical form, so that a retry of job 3 is the same request again */
+    r = queued(id_of(4), "{\"a\":9,\"b\":0}", "k1", 131);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_CONFLICT);
+    rewrite_calls = 0;
+    CHECK(myo_store_rewrite_requests(s, later_canonical, NULL, &n, &err) == MYO_OK);
+    CHECK(rewrite_calls == 2 && n == 1);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_SAME);
+    CHECK(strcmp(existing, id_of(3)) == 0);
+    CHECK(myo_store_get(s, id_of(3), &got, &err) == MYO_OK && got != NULL);
+    if (got != NULL) {
+        CHECK(strcmp(got->request, "{\"a\":9,\"b\":0}") == 0);
+        myo_store_record_free(got);
+    }
+    /* already canonical, or left as it is: nothing written */
+    CHECK(myo_store_rewrite_requests(s, later_canonical, NULL, &n, &err) == MYO_OK && n == 0);
+    CHECK(myo_store_rewrite_requests(s, later_canonical, &n, &n, &err) == MYO_OK && n == 0);
     myo_store_close(s);
 
     /* an unknown schema version is refused, with both versions in words */
