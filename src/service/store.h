@@ -20,7 +20,8 @@
  * A crash therefore loses at most the iteration events of the jobs in flight, never an
  * accepted job nor a final result that was committed. Reads: the pending jobs (queued and
  * running, in submission order) at start, one job by id (a finished job the table evicted),
- * and the pruning of finished jobs by age and count (retention).
+ * and the pruning of finished jobs by age and count (retention). At start the daemon also
+ * brings the stored requests of keyed jobs to today's canonical form (rewrite_requests).
  * Everything here is backend-neutral: store_sqlite.c (the only file that includes sqlite3.h)
  * implements it on an embedded SQLite database in WAL mode with synchronous=FULL; a
  * PostgreSQL backend (several daemons sharing jobs) would implement the same functions, with
