@@ -23,6 +23,9 @@ extern "C" {
 #define MYO_MUSCLES_MAX 64
 #define MYO_NAME_MAX 32
 #define MYO_FOURIER_ORDER_MAX 50
+/* solver.moment_band: the range a request may ask for (the default is the widest) */
+#define MYO_MOMENT_BAND_MIN 1e-4
+#define MYO_MOMENT_BAND_MAX 2e-3
 
 /** Three-compartment fatigue model rates (Xia & Frey-Law 2008; paper Table 1), all 1/s. */
 struct myo_fatigue_params {
@@ -110,7 +113,8 @@ struct myo_solver_settings {
     /** Relative half-width of the band around the demand in which the moment must stay where
      *  the transcription does not hold it exactly: at every interval midpoint (collocation with
      *  two or more muscles), at every grid node (fourier). It bounds the continuous-time moment
-     *  error; in [1e-4, 2e-3], default 0.002 (0.2 %): a wider band was measured slower, and
+     *  error; in [MYO_MOMENT_BAND_MIN, MYO_MOMENT_BAND_MAX] = [1e-4, 2e-3], default 0.002
+     *  (0.2 %, the widest): a wider band was measured slower, and
      *  its error would reach the refinement threshold (0.5 %, solve.c). */
     double moment_band;
     bool derivative_check; /**< run Ipopt's second-order derivative checker (tests) */

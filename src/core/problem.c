@@ -67,7 +67,7 @@ void myo_problem_default(struct myo_problem *problem)
     problem->solver.tolerance = 1e-8;
     problem->solver.max_iterations = 3000;
     problem->solver.time_limit_s = 60.0;
-    problem->solver.moment_band = 0.002;
+    problem->solver.moment_band = MYO_MOMENT_BAND_MAX;
     problem->solver.derivative_check = false;
     problem->solver.sequence_min_intervals = 1000; /* fatigue from 1000 intervals: solve.c */
 }
@@ -461,8 +461,8 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
     check_int(&v, "/solver/max_iterations", p->solver.max_iterations, 1, 100000, MYO_E_INVALID);
     check_range(&v, "/solver/time_limit_s", p->solver.time_limit_s, 0.0, lim.max_time_limit_s,
                 OPEN_LO, MYO_E_LIMIT);
-    check_range(&v, "/solver/moment_band", p->solver.moment_band, 1e-4, 2e-3, CLOSED,
-                MYO_E_INVALID);
+    check_range(&v, "/solver/moment_band", p->solver.moment_band, MYO_MOMENT_BAND_MIN,
+                MYO_MOMENT_BAND_MAX, CLOSED, MYO_E_INVALID);
 
     /* combinations */
     if (o->kind == MYO_OBJECTIVE_STATIC && d->method != MYO_METHOD_COLLOCATION)

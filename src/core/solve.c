@@ -374,7 +374,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
              * decreases monotonically (measured, docs/performance.md: the growth cases 6-11 ->
              * 4-8 iterations; from rest, where the ramp moves the optimum further, 11 -> 12 and
              * 15 -> 18, so not there) */
-            settings.near_optimum = pass == 0 && !sequenced && !near_limit &&
+            settings.near_optimum = pass == 0 && !near_limit && /* then not sequenced either */
                                     problem->objective.kind == MYO_OBJECTIVE_ACTIVATION &&
                                     problem->initial_state.kind == MYO_INITIAL_HOLDING;
             settings.max_iterations = problem->solver.max_iterations - sr->iterations;
@@ -392,10 +392,13 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                  * the ramp the moment sags about 0.2 (h / ramp)^2 = 1.3 % below the chord) */
                 report_set(
                     sr, nr.outcome,
-                    "on %d intervals the moment between nodes could not be kept within %.2g %% "
-                    "of the demand (the static strategy holds it at the nodes): use more "
-                    "intervals or a wider solver.moment_band",
-                    traj.intervals, 100.0 * problem->solver.moment_band);
+                    /* at most 154 characters (20000 intervals, 0.01 %): the report holds 159 */
+                    "on %d intervals the moment could not be kept within %.2g %% of the demand "
+                    "between nodes (held at them): use more intervals%s",
+                    traj.intervals, 100.0 * problem->solver.moment_band,
+                    problem->solver.moment_band < MYO_MOMENT_BAND_MAX
+                        ? " or a wider solver.moment_band"
+                        : "");
             if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
                 break;
             if (pass >= REFINE_PASSES_MAX || settings.max_iterations <= 0)

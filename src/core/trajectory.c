@@ -82,7 +82,7 @@ void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *prob
      * nodes by about 0.2 (h / ramp)^2 of the demand for the preset (measured: 0.7 % at
      * h = ramp / 5). With the default band (0.2 %) that is RAMP_INTERVALS_MIN = 16 intervals,
      * a sag of about 0.08 %; a band of 0.02 % needs 45. */
-    int need = (int)ceil(sqrt(0.4 / fmax(problem->solver.moment_band, 1e-4)));
+    int need = (int)ceil(sqrt(0.4 / fmax(problem->solver.moment_band, MYO_MOMENT_BAND_MIN)));
     need = need > RAMP_INTERVALS_MIN ? need : RAMP_INTERVALS_MIN;
     int on_ramp = (int)lround((double)N * ramp / T);
     if (on_ramp < need)

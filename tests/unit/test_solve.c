@@ -231,8 +231,18 @@ static void test_rest_and_output_grid(void)
     CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE);
     CHECK(strstr(r.solver.message, "on 8 intervals") != NULL &&
           strstr(r.solver.message, "use more intervals") != NULL);
+    /* the default band is the widest a request may ask for: no advice to widen it */
+    CHECK(strstr(r.solver.message, "wider") == NULL);
     CHECK(!r.endurance_reached);
     printf("8 intervals from rest: %s\n", r.solver.message);
+    myo_result_deinit(&r);
+    /* a narrower band than the widest: the message offers both ways out */
+    p.solver.moment_band = 5e-4;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    printf("8 intervals from rest, band 5e-4: %s\n", r.solver.message);
+    CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE);
+    CHECK(strstr(r.solver.message, "within 0.05 %") != NULL &&
+          strstr(r.solver.message, "or a wider solver.moment_band") != NULL);
     myo_result_deinit(&r);
 }
 

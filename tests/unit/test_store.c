@@ -173,7 +173,9 @@ static void test_store(void)
     }
     /* already canonical, or left as it is: nothing written */
     CHECK(myo_store_rewrite_requests(s, later_canonical, NULL, &n, &err) == MYO_OK && n == 0);
-    CHECK(myo_store_rewrite_requests(s, later_canonical, &n, &n, &err) == MYO_OK && n == 0);
+    static int leave_as_is;
+    CHECK(myo_store_rewrite_requests(s, later_canonical, &leave_as_is, &n, &err) == MYO_OK &&
+          n == 0);
     myo_store_close(s);
 
     /* an unknown schema version is refused, with both versions in words */
