@@ -20,7 +20,8 @@ struct myo_colloc {
     const struct myo_problem *problem;
     int n, intervals, rows_per_interval;
     bool use_mid, skip_node0, shortfall;
-    int n_base; /* variables before the shortfall block */
+    bool has_band; /* the problem has a midpoint band (use_mid: its rows are in the NLP) */
+    int n_base;    /* variables before the shortfall block */
     double horizon_s;
     double discount_s;
     double mid_band;
@@ -772,8 +773,8 @@ static int outer_hess_values(void *self, const double *y, double sigma, const do
 }
 
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
-                               double shortfall_discount_s, struct myo_colloc **out,
-                               struct myo_error *err)
+                               double shortfall_discount_s, bool midpoint_band,
+                               struct myo_colloc **out, struct myo_error *err)
 {
     bool shortfall = shortfall_discount_s > 0.0;
     int n = problem->n_muscles, N = grid->intervals;
@@ -790,7 +791,8 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     c->discount_s = shortfall_discount_s;
     c->t = grid->t;
     c->horizon_s = problem->horizon_s;
-    c->use_mid = n >= 2 && !shortfall;
+    c->use_mid = n >= 2 && !shortfall && midpoint_band;
+    c->has_band = n >= 2 && !shortfall;
     c->mid_band = problem->solver.moment_band;
     c->skip_node0 = problem->initial_state.kind == MYO_INITIAL_REST;
     c->h = malloc(sizeof(double) * (size_t)N);
@@ -929,6 +931,24 @@ void myo_colloc_fill_shortfall(const struct myo_colloc *c, double *x, const stru
         double gap = c->demand_node[k] - sum;
         x[isig(c, k)] = gap > 0.0 ? gap : 0.0;
     }
+}
+
+double myo_colloc_midpoint_excess(const struct myo_colloc *c, const double *y)
+{
+    if (!c->has_band)
+        return -c->mid_band;
+    double *x = c->xb, d[2], dd[3], worst = 0.0;
+    to_x(c, y, x);
+    for (int k = 0; k < c->intervals; k++) {
+        double sum = 0.0;
+        for (int i = 0; i < c->n; i++) {
+            double ma, mf;
+            mid_state(c, x, k, i, &ma, &mf);
+            sum += moment(c, i, ma, mf, d, dd);
+        }
+        worst = fmax(worst, fabs(sum - c->demand_mid[k]));
+    }
+    return worst - c->mid_band;
 }
 
 double myo_colloc_shortfall(const struct myo_colloc *c, const double *x, int k)

@@ -21,6 +21,8 @@
 #ifndef MYO_CORE_COLLOCATION_H
 #define MYO_CORE_COLLOCATION_H
 
+#include <stdbool.h>
+
 #include "myoshare/problem.h"
 #include "nlp.h"
 #include "trajectory.h"
@@ -32,11 +34,14 @@ struct myo_colloc;
  *  With shortfall_discount_s > 0 the objective is replaced by the discounted moment shortfall:
  *  a slack sigma_k >= 0 (relative to the demand) is added to every node's moment row and
  *  sum_k w_k exp(-t_k / shortfall_discount_s) sigma_k / horizon is minimised. That problem is
- * always feasible; its optimum says how long the load can be held (sigma stays 0 until then) and,
- * when it is 0 throughout, is a feasible starting point for the real objective. */
+ *  always feasible; its optimum says how long the load can be held (sigma stays 0 until then)
+ *  and, when it is 0 throughout, is a feasible starting point for the real objective.
+ *  With midpoint_band false the midpoint band rows are left out: a relaxation, whose solution
+ *  solves the full transcription when every midpoint is inside the band after all
+ *  (myo_colloc_midpoint_excess() <= 0), the left-out rows being inactive there. */
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
-                               double shortfall_discount_s, struct myo_colloc **out,
-                               struct myo_error *err);
+                               double shortfall_discount_s, bool midpoint_band,
+                               struct myo_colloc **out, struct myo_error *err);
 void myo_colloc_free(struct myo_colloc *colloc);
 
 const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *colloc);
@@ -48,6 +53,12 @@ void myo_colloc_unpack(const struct myo_colloc *colloc, const double *x, struct 
 /** Shortfall mode: sets the slacks of x to the moment gap of traj (used by pack). */
 void myo_colloc_fill_shortfall(const struct myo_colloc *colloc, double *x,
                                const struct myo_traj *traj);
+
+/** How far the moment at the interval midpoints of x leaves the midpoint band, relative to the
+ *  demand: max_k |moment - demand| - band, over the midpoints (negative when all are inside;
+ *  -band with fewer than two muscles, where there is no band). Whether or not the rows are in
+ *  the transcription. */
+double myo_colloc_midpoint_excess(const struct myo_colloc *colloc, const double *x);
 
 /** Shortfall mode: the slack at node k (relative to the demand), 0 otherwise. */
 double myo_colloc_shortfall(const struct myo_colloc *colloc, const double *x, int k);

@@ -153,16 +153,19 @@ static int demand_unreachable(const struct myo_problem *problem, double *capacit
 
 /* One NLP solve of the collocation transcription on traj's grid, from traj, into traj. In
  * shortfall mode, *endurance receives the first time at which the optimal shortfall exceeds
- * SHORTFALL_TOL of the demand (negative when it never does). */
+ * SHORTFALL_TOL of the demand (negative when it never does). With mid_excess non-NULL the
+ * midpoint band rows are left out and *mid_excess receives how far the solution's midpoints
+ * are outside the band (myo_colloc_midpoint_excess(); <= 0: it solves the full problem). */
 static enum myo_status solve_colloc(const struct myo_problem *problem, struct myo_traj *traj,
                                     double shortfall_discount_s, struct myo_nlp_settings *settings,
                                     struct myo_nlp_report *report, struct myo_solver_report *sr,
-                                    double *endurance, struct myo_error *err)
+                                    double *endurance, double *mid_excess, struct myo_error *err)
 {
     struct myo_colloc *colloc = NULL;
     double *x = NULL;
     bool shortfall = shortfall_discount_s > 0.0;
-    enum myo_status rc = myo_colloc_new(problem, traj, shortfall_discount_s, &colloc, err);
+    enum myo_status rc =
+        myo_colloc_new(problem, traj, shortfall_discount_s, mid_excess == NULL, &colloc, err);
     if (rc != MYO_OK)
         return rc;
     const struct myo_nlp *nlp = myo_colloc_nlp(colloc);
@@ -187,6 +190,8 @@ static enum myo_status solve_colloc(const struct myo_problem *problem, struct my
     if (rc != MYO_OK)
         goto done;
     myo_colloc_unpack(colloc, x, traj);
+    if (mid_excess != NULL)
+        *mid_excess = myo_colloc_midpoint_excess(colloc, x);
     sr->variables = nlp->n;
     sr->constraints = nlp->m;
     if (endurance != NULL) {
@@ -239,7 +244,7 @@ static enum myo_status sequence(const struct myo_problem *problem, struct myo_tr
         settings->iteration_offset = sr->iterations;
         settings->warm_start = prev.t != NULL;
         settings->max_iterations = problem->solver.max_iterations - sr->iterations;
-        rc = solve_colloc(problem, &cur, 0.0, settings, &nr, sr, NULL, err);
+        rc = solve_colloc(problem, &cur, 0.0, settings, &nr, sr, NULL, NULL, err);
         if (rc != MYO_OK)
             goto done;
         sr->iterations += nr.iterations;
@@ -324,7 +329,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             /* the static strategy fails inside the horizon: before optimizing, find out whether
              * the load can be held at all, with the always-feasible shortfall problem */
             double held = -1.0;
-            rc = solve_colloc(problem, &traj, fmax(endurance, 1.0), &settings, &nr, sr, &held, err);
+            rc = solve_colloc(problem, &traj, fmax(endurance, 1.0), &settings, &nr, sr, &held, NULL,
+                              err);
             if (rc != MYO_OK)
                 goto fail;
             sr->iterations += nr.iterations;
@@ -378,9 +384,30 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                                     problem->objective.kind == MYO_OBJECTIVE_ACTIVATION &&
                                     problem->initial_state.kind == MYO_INITIAL_HOLDING;
             settings.max_iterations = problem->solver.max_iterations - sr->iterations;
-            rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL, err);
+            /* there, too, the optimum keeps the moment between nodes within ~1e-8 of the demand
+             * on fine grids, far inside the band, yet the midpoint rows double the KKT
+             * factorization's flops for many muscles: solved first without them, and again with
+             * them, from that solution, only when a midpoint turns out to be outside the band
+             * (coarse grids: 20 s on 10 intervals at a band of 1e-4). Measured (same optimum,
+             * docs/performance.md): 30 muscles, 600 s, 6000 intervals 22.3 -> 18.1 s, 1.30 ->
+             * 1.12 GB; 3 muscles 1.69 -> 1.48 s */
+            double excess = 0.0;
+            rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL,
+                              settings.near_optimum ? &excess : NULL, err);
             if (rc != MYO_OK)
                 goto fail;
+            if (excess > 0.0 &&
+                (nr.outcome == MYO_OUTCOME_OPTIMAL || nr.outcome == MYO_OUTCOME_ACCEPTABLE)) {
+                sr->iterations += nr.iterations;
+                sr->eval_time_s += nr.eval_time_s;
+                settings.iteration_offset = sr->iterations;
+                settings.warm_start = true;
+                settings.near_optimum = false;
+                settings.max_iterations = problem->solver.max_iterations - sr->iterations;
+                rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL, NULL, err);
+                if (rc != MYO_OK)
+                    goto fail;
+            }
             sr->iterations += nr.iterations;
             sr->eval_time_s += nr.eval_time_s;
             sr->objective = nr.objective;

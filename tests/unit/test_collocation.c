@@ -37,13 +37,13 @@ static void setup(struct myo_problem *p, enum myo_objective_kind kind, enum myo_
 
 /* Compares gradient, Jacobian and Hessian of the Lagrangian with central differences at a
  * random interior point. */
-static void check_derivatives(const struct myo_problem *p, bool shortfall)
+static void check_derivatives(const struct myo_problem *p, bool shortfall, bool midpoint_band)
 {
     struct myo_traj grid;
     CHECK(myo_traj_init(&grid, p->n_muscles, p->discretization.intervals, NULL) == MYO_OK);
     myo_traj_uniform_grid(&grid, p->horizon_s);
     struct myo_colloc *c = NULL;
-    CHECK(myo_colloc_new(p, &grid, shortfall ? 3.0 : 0.0, &c, NULL) == MYO_OK);
+    CHECK(myo_colloc_new(p, &grid, shortfall ? 3.0 : 0.0, midpoint_band, &c, NULL) == MYO_OK);
     const struct myo_nlp *nlp = myo_colloc_nlp(c);
     int n = nlp->n, m = nlp->m;
     double *x = malloc(sizeof(double) * n), *lam = malloc(sizeof(double) * m);
@@ -130,7 +130,7 @@ static void check_pack_roundtrip(void)
     double endurance;
     myo_static_strategy(&p, &t, &endurance);
     struct myo_colloc *c = NULL;
-    CHECK(myo_colloc_new(&p, &t, 0.0, &c, NULL) == MYO_OK);
+    CHECK(myo_colloc_new(&p, &t, 0.0, true, &c, NULL) == MYO_OK);
     const struct myo_nlp *nlp = myo_colloc_nlp(c);
     /* the path rows are bounds now: 2n rows per interval fewer than 4n + 2 */
     CHECK(nlp->m == 40 * (2 * 3 + 2) + 1);
@@ -168,6 +168,67 @@ static void check_pack_roundtrip(void)
     myo_colloc_free(c);
     myo_traj_deinit(&t);
     myo_traj_deinit(&back);
+}
+
+/* Without the midpoint band rows (a relaxation, myo_colloc_new): one row fewer per interval,
+ * the same rows otherwise, and myo_colloc_midpoint_excess() is what the left-out rows measure:
+ * with them, the only ranged rows are the band rows (the path rows are bounds), so the excess
+ * is max |g - centre| - half-width over those. At the static strategy on a coarse grid (20 s on
+ * 4 intervals, the moment between nodes off the demand) and with a narrow band, it is outside. */
+static void check_midpoint_excess(void)
+{
+    struct myo_problem p;
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 4, 60);
+    p.horizon_s = 20.0;
+    p.solver.moment_band = 1e-4;
+    struct myo_traj t;
+    CHECK(myo_traj_init(&t, 3, 4, NULL) == MYO_OK);
+    myo_traj_uniform_grid(&t, p.horizon_s);
+    double endurance;
+    myo_static_strategy(&p, &t, &endurance);
+    struct myo_colloc *full = NULL, *relaxed = NULL;
+    CHECK(myo_colloc_new(&p, &t, 0.0, true, &full, NULL) == MYO_OK);
+    CHECK(myo_colloc_new(&p, &t, 0.0, false, &relaxed, NULL) == MYO_OK);
+    const struct myo_nlp *nf = myo_colloc_nlp(full), *nr = myo_colloc_nlp(relaxed);
+    CHECK(nf->n == nr->n);
+    CHECK(nf->m == nr->m + 4);
+    int mf = nf->m, mr = nr->m;
+    double *y = malloc(sizeof(double) * nf->n), *yl = malloc(sizeof(double) * nf->n),
+           *yu = malloc(sizeof(double) * nf->n), *gl = malloc(sizeof(double) * mf),
+           *gu = malloc(sizeof(double) * mf), *g = malloc(sizeof(double) * mf),
+           *gr = malloc(sizeof(double) * mf), *glr = malloc(sizeof(double) * mf),
+           *gur = malloc(sizeof(double) * mf);
+    myo_colloc_pack(full, &t, y);
+    CHECK(nf->bounds(nf->self, yl, yu, gl, gu) == 0);
+    CHECK(nr->bounds(nr->self, yl, yu, glr, gur) == 0);
+    CHECK(nf->eval_g(nf->self, y, g) == 0);
+    CHECK(nr->eval_g(nr->self, y, gr) == 0);
+    double want = -INFINITY;
+    int ranged = 0, jr = 0, same = 1;
+    for (int j = 0; j < mf; j++) {
+        if (gl[j] < gu[j]) {
+            ranged++;
+            CHECK_CLOSE(0.5 * (gu[j] - gl[j]), 1e-4, 1e-15, 0);
+            want = fmax(want, fabs(g[j] - 0.5 * (gl[j] + gu[j])) - 0.5 * (gu[j] - gl[j]));
+        } else {
+            /* every other row is in the relaxation, in the same order */
+            same &= jr < mr && g[j] == gr[jr] && gl[j] == glr[jr] && gu[j] == gur[jr];
+            jr++;
+        }
+    }
+    CHECK(ranged == 4 && jr == mr && same);
+    double got_full = myo_colloc_midpoint_excess(full, y);
+    double got_relaxed = myo_colloc_midpoint_excess(relaxed, y);
+    printf("midpoint excess at the static strategy, 20 s on 4 intervals, band 1e-4: %.3e (rows "
+           "%.3e)\n",
+           got_relaxed, want);
+    CHECK_CLOSE(got_full, want, 1e-14, 0);
+    CHECK_CLOSE(got_relaxed, want, 1e-14, 0);
+    CHECK(want > 0.0);
+    free(y), free(yl), free(yu), free(gl), free(gu), free(g), free(gr), free(glr), free(gur);
+    myo_colloc_free(full);
+    myo_colloc_free(relaxed);
+    myo_traj_deinit(&t);
 }
 
 /* From rest the end of the demand ramp is a node, with at least 16 intervals on the ramp, and
@@ -224,22 +285,25 @@ int main(void)
 {
     struct myo_problem p;
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 6, 60);
-    check_derivatives(&p, false);
+    check_derivatives(&p, false, true);
     setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 6, 60);
-    check_derivatives(&p, false);
+    check_derivatives(&p, false, true);
     setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_REST, 5, 20);
     p.objective.exponent = 2;
-    check_derivatives(&p, false);
+    check_derivatives(&p, false, true);
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 4, 20);
     p.n_muscles = 1;
-    check_derivatives(&p, false);
+    check_derivatives(&p, false, true);
     setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 5, 60);
-    check_derivatives(&p, true);
+    check_derivatives(&p, true, true);
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 5, 20);
-    check_derivatives(&p, true);
+    check_derivatives(&p, true, true);
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 6, 60);
+    check_derivatives(&p, false, false);
     check_hold_map();
     check_problem_grid();
     check_static();
     check_pack_roundtrip();
+    check_midpoint_excess();
     CHECK_DONE();
 }

@@ -97,6 +97,11 @@ static void test_paper_direction(void)
     CHECK_CLOSE(sf, rf.indices.fatigue_s, 1e-12, 1e-12);
     CHECK_CLOSE(sa, rf.indices.activation_s, 1e-12, 1e-12);
     CHECK(!ra.endurance_reached && !rf.endurance_reached);
+    /* activation held far from the limit is solved without the midpoint band rows (one per
+     * interval; the fatigue solve keeps them), and its moment between nodes is inside the band
+     * anyway (the verification: far inside it) */
+    CHECK(ra.solver.constraints == rf.solver.constraints - 300);
+    CHECK(ra.verification.max_relative_moment_error < 1e-2 * p.solver.moment_band);
 
     /* solver.moment_band bounds the continuous-time moment error. The fatigue optimum uses
      * the whole default band between nodes (measured: 2.0e-3); a band of 1e-4 holds it to
@@ -380,6 +385,26 @@ static void test_ipopt_derivative_checker(void)
     CHECK(clean == 2 && errors == 0);
 }
 
+/* Without the midpoint rows a coarse grid can leave a midpoint outside the band (20 s on 10
+ * intervals, band 1e-4: measured 2.96e-4 off the demand): then the full transcription is solved
+ * from that solution, and the answer holds the band. */
+static void test_midpoint_fallback(void)
+{
+    struct myo_problem p;
+    struct myo_result r;
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 20.0);
+    p.discretization.intervals = 10;
+    p.solver.moment_band = 1e-4;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    printf("activation, 10 intervals, band 1e-4: %d it, moment error %.2e, %d rows\n",
+           r.solver.iterations, r.verification.max_relative_moment_error, r.solver.constraints);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+    CHECK(r.solver.constraints == 10 * (2 * 3 + 2) + 1); /* with the midpoint rows */
+    CHECK(r.verification.max_relative_moment_error <= 1.05e-4);
+    check_invariants(&r, 1e-6);
+    myo_result_deinit(&r);
+}
+
 int main(void)
 {
     test_paper_direction();
@@ -387,6 +412,7 @@ int main(void)
     test_cancel_and_limits();
     test_rest_and_output_grid();
     test_mesh_sequencing();
+    test_midpoint_fallback();
     test_ipopt_derivative_checker();
     CHECK_DONE();
 }
