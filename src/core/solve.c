@@ -413,7 +413,9 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             sr->objective = nr.objective;
             sr->constraint_violation = nr.constraint_violation;
             report_set(sr, nr.outcome, "%s", nr.message);
-            if (nr.outcome == MYO_OUTCOME_INFEASIBLE && !near_limit && problem->n_muscles >= 2)
+            /* near_optimum still set: the last solve was the one without the band rows */
+            if (nr.outcome == MYO_OUTCOME_INFEASIBLE && !near_limit && problem->n_muscles >= 2 &&
+                !settings.near_optimum)
                 /* the static strategy holds the load at every node, so what cannot be met is
                  * the moment between nodes, the midpoint band (10 s from rest on 8 intervals: on
                  * the ramp the moment sags about 0.2 (h / ramp)^2 = 1.3 % below the chord) */
