@@ -391,13 +391,15 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
              * (coarse grids: 20 s on 10 intervals at a band of 1e-4). Measured (same optimum,
              * docs/performance.md): 30 muscles, 600 s, 6000 intervals 22.3 -> 18.1 s, 1.30 ->
              * 1.12 GB; 3 muscles 1.69 -> 1.48 s */
+            bool relaxed = settings.near_optimum; /* the last solve left the band rows out */
             double excess = 0.0;
             rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL,
-                              settings.near_optimum ? &excess : NULL, err);
+                              relaxed ? &excess : NULL, err);
             if (rc != MYO_OK)
                 goto fail;
-            if (excess > 0.0 &&
+            if (relaxed && excess > 0.0 &&
                 (nr.outcome == MYO_OUTCOME_OPTIMAL || nr.outcome == MYO_OUTCOME_ACCEPTABLE)) {
+                relaxed = false;
                 sr->iterations += nr.iterations;
                 sr->eval_time_s += nr.eval_time_s;
                 settings.iteration_offset = sr->iterations;
@@ -413,9 +415,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             sr->objective = nr.objective;
             sr->constraint_violation = nr.constraint_violation;
             report_set(sr, nr.outcome, "%s", nr.message);
-            /* near_optimum still set: the last solve was the one without the band rows */
             if (nr.outcome == MYO_OUTCOME_INFEASIBLE && !near_limit && problem->n_muscles >= 2 &&
-                !settings.near_optimum)
+                !relaxed)
                 /* the static strategy holds the load at every node, so what cannot be met is
                  * the moment between nodes, the midpoint band (10 s from rest on 8 intervals: on
                  * the ramp the moment sags about 0.2 (h / ramp)^2 = 1.3 % below the chord) */
