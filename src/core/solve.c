@@ -151,11 +151,13 @@ static int demand_unreachable(const struct myo_problem *problem, double *capacit
     return cap < myo_model_demand_nm(&problem->load);
 }
 
-/* One NLP solve of the collocation transcription on traj's grid, from traj, into traj. In
- * shortfall mode, *endurance receives the first time at which the optimal shortfall exceeds
- * SHORTFALL_TOL of the demand (negative when it never does). With mid_excess non-NULL the
- * midpoint band rows are left out and *mid_excess receives how far the solution's midpoints
- * are outside the band (myo_colloc_midpoint_excess(); <= 0: it solves the full problem). */
+/* One NLP solve of the collocation transcription on traj's grid, from traj, into traj, with
+ * what is left of the request's iteration budget; its iterations and callback time are added to
+ * sr, and its progress reports continue sr's iteration count. In shortfall mode, *endurance
+ * receives the first time at which the optimal shortfall exceeds SHORTFALL_TOL of the demand
+ * (negative when it never does). With mid_excess non-NULL the midpoint band rows are left out and
+ * *mid_excess receives how far the solution's midpoints are outside the band
+ * (myo_colloc_midpoint_excess(); <= 0: it solves the full problem). */
 static enum myo_status solve_colloc(const struct myo_problem *problem, struct myo_traj *traj,
                                     double shortfall_discount_s, struct myo_nlp_settings *settings,
                                     struct myo_nlp_report *report, struct myo_solver_report *sr,
@@ -186,9 +188,13 @@ static enum myo_status solve_colloc(const struct myo_problem *problem, struct my
      * load declared dropped at 23.99 s); scaled by N, one node's shortfall counts */
     if (shortfall)
         settings->obj_scaling = (double)traj->intervals;
+    settings->iteration_offset = sr->iterations;
+    settings->max_iterations = problem->solver.max_iterations - sr->iterations;
     rc = myo_nlp_solve(nlp, settings, x, report, err);
     if (rc != MYO_OK)
         goto done;
+    sr->iterations += report->iterations;
+    sr->eval_time_s += report->eval_time_s;
     myo_colloc_unpack(colloc, x, traj);
     if (mid_excess != NULL)
         *mid_excess = myo_colloc_midpoint_excess(colloc, x);
@@ -241,14 +247,10 @@ static enum myo_status sequence(const struct myo_problem *problem, struct myo_tr
         }
         struct myo_nlp_report nr;
         settings->pass = 0;
-        settings->iteration_offset = sr->iterations;
         settings->warm_start = prev.t != NULL;
-        settings->max_iterations = problem->solver.max_iterations - sr->iterations;
         rc = solve_colloc(problem, &cur, 0.0, settings, &nr, sr, NULL, NULL, err);
         if (rc != MYO_OK)
             goto done;
-        sr->iterations += nr.iterations;
-        sr->eval_time_s += nr.eval_time_s;
         if (nr.outcome == MYO_OUTCOME_TIME_LIMIT || nr.outcome == MYO_OUTCOME_CANCELLED ||
             nr.outcome == MYO_OUTCOME_ITERATION_LIMIT) {
             report_set(sr, nr.outcome, "on the %d-interval sequencing grid: %s", N, nr.message);
@@ -318,7 +320,6 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
         static_answer = false;
         struct myo_nlp_settings settings = {
             .tolerance = problem->solver.tolerance,
-            .max_iterations = problem->solver.max_iterations,
             .deadline_s = start + problem->solver.time_limit_s,
             .derivative_check = problem->solver.derivative_check,
             .hooks = hooks,
@@ -333,8 +334,6 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                               err);
             if (rc != MYO_OK)
                 goto fail;
-            sr->iterations += nr.iterations;
-            sr->eval_time_s += nr.eval_time_s;
             if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE) {
                 report_set(sr, nr.outcome, "while testing feasibility: %s", nr.message);
                 goto finished;
@@ -373,7 +372,6 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
         }
         for (int pass = 0;; pass++) {
             settings.pass = pass;
-            settings.iteration_offset = sr->iterations;
             settings.warm_start = pass > 0 || sequenced;
             /* activation, holding, the static strategy holds the whole horizon: it starts next
              * to the optimum (its objective within ~2e-4), so the barrier starts small and
@@ -383,7 +381,6 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             settings.near_optimum = pass == 0 && !near_limit && /* then not sequenced either */
                                     problem->objective.kind == MYO_OBJECTIVE_ACTIVATION &&
                                     problem->initial_state.kind == MYO_INITIAL_HOLDING;
-            settings.max_iterations = problem->solver.max_iterations - sr->iterations;
             /* there, too, the optimum keeps the moment between nodes within ~1e-8 of the demand
              * on fine grids, far inside the band, yet the midpoint rows double the KKT
              * factorization's flops for many muscles: solved first without them, and again with
@@ -400,18 +397,12 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             if (relaxed && excess > 0.0 &&
                 (nr.outcome == MYO_OUTCOME_OPTIMAL || nr.outcome == MYO_OUTCOME_ACCEPTABLE)) {
                 relaxed = false;
-                sr->iterations += nr.iterations;
-                sr->eval_time_s += nr.eval_time_s;
-                settings.iteration_offset = sr->iterations;
                 settings.warm_start = true;
                 settings.near_optimum = false;
-                settings.max_iterations = problem->solver.max_iterations - sr->iterations;
                 rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL, NULL, err);
                 if (rc != MYO_OK)
                     goto fail;
             }
-            sr->iterations += nr.iterations;
-            sr->eval_time_s += nr.eval_time_s;
             sr->objective = nr.objective;
             sr->constraint_violation = nr.constraint_violation;
             report_set(sr, nr.outcome, "%s", nr.message);
@@ -431,7 +422,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                         : "");
             if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
                 break;
-            if (pass >= REFINE_PASSES_MAX || settings.max_iterations <= 0)
+            if (pass >= REFINE_PASSES_MAX || sr->iterations >= problem->solver.max_iterations)
                 break;
             free(interval_error);
             interval_error = malloc(sizeof(double) * (size_t)traj.intervals);
