@@ -12,6 +12,7 @@ add_project_arguments(cc.get_supported_arguments(['-Wshadow', '-Wstrict-prototyp
 m_dep = cc.find_library('m')
 ipopt_dep = dependency('ipopt')
 cjson_dep = dependency('libcjson')
+threads_dep = dependency('threads')
 
 inc = include_directories('include', 'src')
 

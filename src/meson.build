@@ -2,18 +2,22 @@
 #   core  — the model, transcriptions, simulation: libm only, no I/O
 #   nlp   — the only place with Ipopt
 #   codec — the only place with cJSON
+# the frontal factorization's dense kernels need -O3 to be vectorized by gcc 12 (at -O2 it
+# vectorizes only loops without a remainder): measured in docs/performance.md
+frontal_lib = static_library('myo_frontal', 'core/frontal.c', c_args : ['-O3'],
+  include_directories : inc, dependencies : [m_dep])
 core_lib = static_library('myo_core',
   'core/status.c', 'core/result.c', 'core/model.c', 'core/problem.c', 'core/simulate.c',
   'core/trajectory.c', 'core/static_opt.c', 'core/collocation.c', 'core/verify.c',
   'core/fourier.c',
-  include_directories : inc, dependencies : [m_dep])
+  link_with : frontal_lib, include_directories : inc, dependencies : [m_dep])
 core_dep = declare_dependency(link_with : core_lib, include_directories : inc,
   dependencies : [m_dep])
 
 nlp_lib = static_library('myo_nlp', 'core/nlp.c', 'core/solve.c', 'core/fourier_run.c',
   'core/host.c',
-  include_directories : inc, dependencies : [core_dep, ipopt_dep])
-nlp_dep = declare_dependency(link_with : nlp_lib, dependencies : [core_dep, ipopt_dep])
+  include_directories : inc, dependencies : [core_dep, ipopt_dep, threads_dep])
+nlp_dep = declare_dependency(link_with : nlp_lib, dependencies : [core_dep, ipopt_dep, threads_dep])
 
 codec_lib = static_library('myo_codec', 'codec/codec.c',
   include_directories : inc, dependencies : [core_dep, cjson_dep])

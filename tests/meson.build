@@ -4,6 +4,7 @@ unit_tests = {
   'model' : [core_dep],
   'simulate' : [core_dep],
   'collocation' : [core_dep],
+  'frontal' : [core_dep],
   'fourier' : [core_dep],
   'fourier_solve' : [nlp_dep],
   'solve' : [nlp_dep],

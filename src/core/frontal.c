@@ -1,0 +1,748 @@
+/* src/core/frontal.c — frontal LDL^T with threshold pivoting (see frontal.h).
+ *
+ * Layout of the arrays between the calls (all offsets in elements):
+ *   keep[0..n)   the order: keep[j] is the variable eliminated j-th without delays
+ *   keep[n..2n)  its inverse, the position of every variable
+ *   keep[2n]     the capacity of the dense front (grown when delayed pivots overflow it)
+ *   iw[0..4)     FACTOR_MAGIC, the number of pivots, the end of the int records, of the doubles
+ *   iw[4..)      one record per pivot: type (1 or 2), rows, p, q (2x2 only), the rows' variables,
+ *                then the record's start in iw and in a (so that the solve can walk back)
+ *   a[0..)       per pivot: 1/d and L's column, or the inverse 2x2 block and L's two columns
+ * During the factorization the input values are first sorted by the step that assembles them
+ * into the top of a (the dense front, column-major, sits below them) and their row indices
+ * into the top of iw, with the front's bookkeeping.
+ */
+#include "frontal.h"
+
+#include <math.h>
+#include <stdbool.h>
+#include <string.h>
+
+enum { FACTOR_MAGIC = 0x6d796f46, HEADER = 4 };
+
+size_t myo_frontal_analyse_work(int n, int nz)
+{
+    /* adjacency pointers and lists; degree, queue, mark, first touch, distance, priority,
+     * status and a second order, per vertex */
+    return (size_t)n + 1 + 2 * (size_t)nz + 8 * (size_t)n;
+}
+
+static int front_capacity(int max_front)
+{
+    int cap = max_front + 16 + max_front / 4;
+    return cap > MYO_FRONTAL_MAX_FRONT ? MYO_FRONTAL_MAX_FRONT : cap;
+}
+
+/* the sizes a factorization needs with front capacity cap and the given factor estimate */
+static void needs(int n, int nz, int cap, size_t entries, size_t pivots,
+                  struct myo_frontal_info *info)
+{
+    /* the records grow from the bottom over the input values, which must not meet the sorted
+     * copy at the top */
+    size_t records = entries + 3 * pivots;
+    info->need_doubles =
+        (size_t)nz + (size_t)cap * (size_t)cap + (records > (size_t)nz ? records : (size_t)nz);
+    info->need_ints =
+        HEADER + entries + 6 * pivots + (size_t)nz + 2 * (size_t)n + 1 + 4 * (size_t)cap;
+}
+
+/* Breadth-first search from root over the unvisited part of the graph; returns the number of
+ * vertices reached, leaves them in queue[0..) in visiting order (neighbours by increasing
+ * degree when sort is set) and the depth of the last level in *depth. Marks with stamp. */
+static int bfs(int root, const int *ptr, const int *adj, const int *deg, int *mark, int stamp,
+               int *queue, bool sort, int *depth, int *last_level)
+{
+    int head = 0, tail = 0, level_start = 0, level_end = 1, d = 0;
+    queue[tail++] = root;
+    mark[root] = stamp;
+    while (head < tail) {
+        int v = queue[head++];
+        int first = tail;
+        for (int k = ptr[v]; k < ptr[v + 1]; k++) {
+            int w = adj[k];
+            if (mark[w] != stamp && mark[w] >= 0) {
+                mark[w] = stamp;
+                queue[tail++] = w;
+            }
+        }
+        if (sort) /* insertion sort of the new neighbours by degree: lists are short */
+            for (int i = first + 1; i < tail; i++) {
+                int w = queue[i], j = i;
+                while (j > first && deg[queue[j - 1]] > deg[w]) {
+                    queue[j] = queue[j - 1];
+                    j--;
+                }
+                queue[j] = w;
+            }
+        if (head == level_end && head < tail) {
+            d++;
+            level_start = level_end;
+            level_end = tail;
+        }
+    }
+    *depth = d;
+    *last_level = level_start;
+    return tail;
+}
+
+/* Sloan's ordering of one connected component (S. W. Sloan, "An algorithm for profile and
+ * wavefront reduction of sparse matrices", IJNME 23, 1986), from start to the far end: the
+ * next vertex is the candidate of highest priority W1 dist(v, end) - W2 (its degree into the
+ * unnumbered part + 1), which keeps the front (the vertices touched, not yet numbered) small.
+ * dist holds the distances to end; status 0 inactive, 1 touched, 2 adjacent to the front's
+ * numbered part (active), 3 numbered. Returns the count appended to order. */
+static int sloan(int start, const int *ptr, const int *adj, const int *deg, const int *dist,
+                 int *prio, int *status, int *cand, int *order)
+{
+    enum { W1 = 2, W2 = 1 };
+    int ncand = 0, count = 0;
+    /* every vertex of the component is reached from start: initialize as they are touched */
+    prio[start] = W1 * dist[start] - W2 * (deg[start] + 1);
+    status[start] = 1;
+    cand[ncand++] = start;
+    while (ncand > 0) {
+        int best = 0;
+        for (int c = 1; c < ncand; c++)
+            if (prio[cand[c]] > prio[cand[best]])
+                best = c;
+        int v = cand[best];
+        cand[best] = cand[--ncand];
+        if (status[v] == 1)
+            for (int k = ptr[v]; k < ptr[v + 1]; k++) {
+                int w = adj[k];
+                if (status[w] == 0) {
+                    prio[w] = W1 * dist[w] - W2 * (deg[w] + 1);
+                    status[w] = 1;
+                    cand[ncand++] = w;
+                }
+                prio[w] += W2;
+            }
+        status[v] = 3;
+        order[count++] = v;
+        for (int k = ptr[v]; k < ptr[v + 1]; k++) {
+            int w = adj[k];
+            if (status[w] != 1)
+                continue;
+            status[w] = 2;
+            prio[w] += W2;
+            for (int m = ptr[w]; m < ptr[w + 1]; m++) {
+                int x = adj[m];
+                if (status[x] == 3)
+                    continue;
+                if (status[x] == 0) {
+                    prio[x] = W1 * dist[x] - W2 * (deg[x] + 1);
+                    status[x] = 1;
+                    cand[ncand++] = x;
+                }
+                prio[x] += W2;
+            }
+        }
+    }
+    return count;
+}
+
+/* The front of an order without delays: a variable is in it from the first step that touches
+ * it, min(its position, its neighbours'), to its own step. Returns the work, sum of the
+ * squared fronts; the largest front and the factor's entries in *max_front and *entries. */
+static double profile(int n, const int *ptr, const int *adj, const int *pos, int *first, int *delta,
+                      int *max_front, size_t *entries)
+{
+    for (int v = 0; v < n; v++) {
+        first[v] = pos[v];
+        for (int k = ptr[v]; k < ptr[v + 1]; k++)
+            if (pos[adj[k]] < first[v])
+                first[v] = pos[adj[k]];
+    }
+    for (int j = 0; j < n; j++)
+        delta[j] = 0;
+    for (int v = 0; v < n; v++)
+        delta[first[v]]++;
+    int front = 0;
+    double work = 0.0;
+    *max_front = 0;
+    *entries = 0;
+    for (int j = 0; j < n; j++) {
+        front += delta[j];
+        if (front > *max_front)
+            *max_front = front;
+        *entries += (size_t)(front - 1);
+        work += (double)front * (double)front;
+        front--; /* the variable of step j leaves */
+    }
+    return work;
+}
+
+void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *keep, int *work,
+                         struct myo_frontal_info *info)
+{
+    memset(info, 0, sizeof *info);
+    int *ptr = work, *adj = ptr + n + 1, *deg = adj + 2 * (size_t)nz, *queue = deg + n;
+    int *mark = queue + n, *first = mark + n, *dist = first + n, *prio = dist + n;
+    int *status = prio + n, *order2 = status + n;
+    for (int v = 0; v < n; v++)
+        deg[v] = 0;
+    for (int k = 0; k < nz; k++) {
+        int i = irn[k] - 1, j = icn[k] - 1;
+        if (i < 0 || i >= n || j < 0 || j >= n) {
+            info->status = MYO_FRONTAL_BAD_INDEX;
+            return;
+        }
+        if (i != j) {
+            deg[i]++;
+            deg[j]++;
+        }
+    }
+    ptr[0] = 0;
+    for (int v = 0; v < n; v++)
+        ptr[v + 1] = ptr[v] + deg[v];
+    for (int v = 0; v < n; v++)
+        first[v] = ptr[v]; /* fill cursor */
+    for (int k = 0; k < nz; k++) {
+        int i = irn[k] - 1, j = icn[k] - 1;
+        if (i != j) {
+            adj[first[i]++] = j;
+            adj[first[j]++] = i;
+        }
+    }
+
+    /* reverse Cuthill-McKee, one connected component at a time, each from a pseudo-peripheral
+     * vertex (George and Liu: repeat the search from a vertex of least degree in the last
+     * level while the depth grows). mark: -1 ordered, else the stamp of the last search. */
+    for (int v = 0; v < n; v++)
+        mark[v] = 0;
+    int ordered = 0, stamp = 0;
+    for (int start = 0; start < n; start++) {
+        if (mark[start] < 0)
+            continue;
+        int root = start, depth = -1, last;
+        for (int tries = 0; tries < 8; tries++) {
+            int d, reached = bfs(root, ptr, adj, deg, mark, ++stamp, queue, false, &d, &last);
+            if (d <= depth)
+                break;
+            depth = d;
+            int best = queue[last]; /* the vertex of least degree in the last level */
+            for (int i = last + 1; i < reached; i++)
+                if (deg[queue[i]] < deg[best])
+                    best = queue[i];
+            root = best;
+        }
+        /* Sloan from the far end of the last search (the root is its pseudo-peripheral
+         * partner): distances to the root by one more search */
+        int d, reached = bfs(root, ptr, adj, deg, mark, ++stamp, queue, false, &d, &last);
+        int far = queue[last];
+        for (int i = last + 1; i < reached; i++)
+            if (deg[queue[i]] < deg[far])
+                far = queue[i];
+        /* the distances to root, in the search's order */
+        for (int i = 0; i < reached; i++) {
+            dist[queue[i]] = -1;
+            status[queue[i]] = 0;
+        }
+        dist[root] = 0;
+        for (int i = 0; i < reached; i++) {
+            int v = queue[i];
+            for (int k = ptr[v]; k < ptr[v + 1]; k++)
+                if (dist[adj[k]] < 0)
+                    dist[adj[k]] = dist[v] + 1;
+        }
+        sloan(far, ptr, adj, deg, dist, prio, status, first, order2 + ordered);
+        reached = bfs(root, ptr, adj, deg, mark, ++stamp, queue, true, &d, &last);
+        for (int i = 0; i < reached; i++) {
+            int w = queue[i];
+            mark[w] = -1;
+            keep[n - 1 - (ordered + i)] = w; /* reversed */
+        }
+        ordered += reached;
+    }
+
+    /* keep the order with the smaller work: Sloan's on chains, but reverse Cuthill-McKee is
+     * the safer one on graphs Sloan's priorities were not made for */
+    int *pos = keep + n, *pos2 = mark, max_front, max2;
+    size_t entries, entries2;
+    for (int j = 0; j < n; j++) {
+        pos[keep[j]] = j;
+        pos2[order2[j]] = j;
+    }
+    double w1 = profile(n, ptr, adj, pos, first, queue, &max_front, &entries);
+    double w2 = profile(n, ptr, adj, pos2, first, queue, &max2, &entries2);
+    if (w2 < w1) {
+        for (int j = 0; j < n; j++) {
+            keep[j] = order2[j];
+            pos[order2[j]] = j;
+        }
+        max_front = max2;
+        entries = entries2;
+    }
+    int cap = front_capacity(max_front);
+    keep[2 * (size_t)n] = cap;
+    info->max_front = max_front;
+    info->factor_size = entries;
+    if (max_front > MYO_FRONTAL_MAX_FRONT) {
+        info->status = MYO_FRONTAL_FRONT_TOO_BIG;
+        return;
+    }
+    /* a quarter more for delayed pivots */
+    needs(n, nz, cap, entries + entries / 4, (size_t)n, info);
+    info->status = MYO_FRONTAL_OK;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+
+struct front {
+    double *f; /* cap x cap, column-major */
+    int cap, size;
+    int *var;    /* the variable in every slot */
+    int *summed; /* 1 when the slot's variable is fully summed */
+    int *cand;   /* the fully summed slots, ns of them */
+    int ns;
+    int *rows; /* scratch: the rows of a pivot's nonzero column */
+    int *slot; /* the slot of every variable, -1 when not in the front */
+    /* the factor being written */
+    int *iw;
+    double *a;
+    size_t iw_end, iw_cap, a_end, a_cap;
+    bool overflow;
+    int pivots;
+    size_t entries;
+    int negative, two_by_two;
+};
+
+#define F(fr, i, k) ((fr)->f[(size_t)(k) * (size_t)(fr)->cap + (size_t)(i)])
+
+static int add_slot(struct front *fr, int v)
+{
+    int s = fr->size++;
+    for (int i = 0; i <= s; i++) {
+        F(fr, i, s) = 0.0;
+        F(fr, s, i) = 0.0;
+    }
+    fr->var[s] = v;
+    fr->summed[s] = 0;
+    fr->slot[v] = s;
+    return s;
+}
+
+static void drop_slot(struct front *fr, int p)
+{
+    int last = --fr->size;
+    fr->slot[fr->var[p]] = -1;
+    for (int c = 0; c < fr->ns; c++)
+        if (fr->cand[c] == p) {
+            fr->cand[c] = fr->cand[--fr->ns];
+            break;
+        }
+    if (p != last) {
+        for (int c = 0; c < fr->ns; c++)
+            if (fr->cand[c] == last)
+                fr->cand[c] = p;
+        for (int i = 0; i <= last; i++)
+            F(fr, i, p) = F(fr, i, last);
+        for (int k = 0; k <= last; k++)
+            F(fr, p, k) = F(fr, last, k);
+        fr->var[p] = fr->var[last];
+        fr->summed[p] = fr->summed[last];
+        fr->slot[fr->var[p]] = p;
+    }
+}
+
+/* max |F[i][p]| over the rows but p and skip (the branch-free form vectorizes) */
+static double column_max(struct front *fr, int p, int skip)
+{
+    double *c = &fr->f[(size_t)p * (size_t)fr->cap];
+    double keep_p = c[p], keep_skip = skip >= 0 ? c[skip] : 0.0;
+    c[p] = 0.0;
+    if (skip >= 0)
+        c[skip] = 0.0;
+    double m = 0.0;
+    for (int i = 0; i < fr->size; i++) {
+        double v = fabs(c[i]);
+        m = v > m ? v : m;
+    }
+    c[p] = keep_p;
+    if (skip >= 0)
+        c[skip] = keep_skip;
+    return m;
+}
+
+/* reserves a record of rows rows and the given number of doubles; NULL pointers on overflow
+ * (the sizes are still counted) */
+static void reserve(struct front *fr, int type, int rows, int **ints, double **vals)
+{
+    size_t ni = (size_t)(type == 1 ? 3 : 4) + (size_t)rows + 2;
+    size_t na = (size_t)(type == 1 ? 1 : 3) + (size_t)type * (size_t)rows;
+    *ints = NULL;
+    *vals = NULL;
+    if (!fr->overflow && fr->iw_end + ni <= fr->iw_cap && fr->a_end + na <= fr->a_cap) {
+        *ints = fr->iw + fr->iw_end;
+        *vals = fr->a + fr->a_end;
+        (*ints)[ni - 2] = (int)fr->iw_end;
+        (*ints)[ni - 1] = (int)fr->a_end;
+    } else {
+        fr->overflow = true;
+    }
+    fr->iw_end += ni;
+    fr->a_end += na;
+    fr->pivots++;
+    fr->entries += (size_t)type * (size_t)rows;
+}
+
+/* The rows of the front where column p (or p or q) is nonzero, but p and q: the factor's
+ * column and the Schur update are restricted to them (about half the front in a KKT chain). */
+static int nonzero_rows(const struct front *fr, int p, int q)
+{
+    const double *cp = &fr->f[(size_t)p * (size_t)fr->cap];
+    const double *cq = q >= 0 ? &fr->f[(size_t)q * (size_t)fr->cap] : cp;
+    int count = 0;
+    for (int i = 0; i < fr->size; i++)
+        if (i != p && i != q && (cp[i] != 0.0 || cq[i] != 0.0))
+            fr->rows[count++] = i;
+    return count;
+}
+
+static void eliminate_1x1(struct front *fr, int p)
+{
+    int cap = fr->cap;
+    double d = F(fr, p, p), dinv = 1.0 / d;
+    if (d < 0)
+        fr->negative++;
+    const int *z = fr->rows;
+    int nr = nonzero_rows(fr, p, -1);
+    int *ints;
+    double *vals;
+    reserve(fr, 1, nr, &ints, &vals);
+    const double *col = &fr->f[(size_t)p * (size_t)cap];
+    if (ints != NULL) {
+        ints[0] = 1;
+        ints[1] = nr;
+        ints[2] = fr->var[p];
+        vals[0] = dinv;
+        for (int r = 0; r < nr; r++) {
+            ints[3 + r] = fr->var[z[r]];
+            vals[1 + r] = col[z[r]] * dinv;
+        }
+    }
+    /* F[i][k] -= l_i F[p][k] for i, k in z; with the symmetric F[p][k] = F[k][p] = col[k] */
+    for (int c = 0; c < nr; c++) {
+        int k = z[c];
+        double *fk = &fr->f[(size_t)k * (size_t)cap];
+        double s = col[k] * dinv;
+        for (int r = 0; r < nr; r++)
+            fk[z[r]] -= s * col[z[r]];
+    }
+    drop_slot(fr, p);
+}
+
+static void eliminate_2x2(struct front *fr, int p, int q)
+{
+    int cap = fr->cap;
+    double a = F(fr, p, p), b = F(fr, q, p), c = F(fr, q, q);
+    double det = a * c - b * b;
+    double e11 = c / det, e12 = -b / det, e22 = a / det;
+    if (det < 0)
+        fr->negative++;
+    else if (a < 0)
+        fr->negative += 2;
+    fr->two_by_two++;
+    const int *z = fr->rows;
+    int nr = nonzero_rows(fr, p, q);
+    int *ints;
+    double *vals;
+    reserve(fr, 2, nr, &ints, &vals);
+    const double *cp = &fr->f[(size_t)p * (size_t)cap], *cq = &fr->f[(size_t)q * (size_t)cap];
+    if (ints != NULL) {
+        ints[0] = 2;
+        ints[1] = nr;
+        ints[2] = fr->var[p];
+        ints[3] = fr->var[q];
+        vals[0] = e11;
+        vals[1] = e12;
+        vals[2] = e22;
+        for (int r = 0; r < nr; r++) {
+            int i = z[r];
+            ints[4 + r] = fr->var[i];
+            vals[3 + r] = cp[i] * e11 + cq[i] * e12;
+            vals[3 + nr + r] = cp[i] * e12 + cq[i] * e22;
+        }
+    }
+    /* F[i][k] -= l_ip F[p][k] + l_iq F[q][k], l_i = (F_ip, F_iq) P^-1 */
+    for (int cc = 0; cc < nr; cc++) {
+        int k = z[cc];
+        double xp = cp[k], xq = cq[k];
+        double sp = xp * e11 + xq * e12, sq = xp * e12 + xq * e22;
+        double *fk = &fr->f[(size_t)k * (size_t)cap];
+        for (int r = 0; r < nr; r++)
+            fk[z[r]] -= sp * cp[z[r]] + sq * cq[z[r]];
+    }
+    /* drop the higher slot first so that the lower one keeps its place */
+    if (p > q) {
+        drop_slot(fr, p);
+        drop_slot(fr, q);
+    } else {
+        drop_slot(fr, q);
+        drop_slot(fr, p);
+    }
+}
+
+/* Eliminates fully summed variables while one passes the threshold test. With last set every
+ * variable is fully summed and one must go: the largest pivot is then taken. Returns false on
+ * a zero pivot. */
+static bool eliminate(struct front *fr, double u, bool last)
+{
+    for (;;) {
+        int found = -1, partner = -1;
+        for (int c = 0; c < fr->ns && found < 0; c++) {
+            int p = fr->cand[c];
+            double d = fabs(F(fr, p, p));
+            if (d > 0.0 && d >= u * column_max(fr, p, -1))
+                found = p;
+        }
+        for (int ci = 0; ci < fr->ns && found < 0; ci++) {
+            int p = fr->cand[ci];
+            /* 2x2 with the fully summed partner of largest coupling */
+            int q = -1;
+            double big = 0.0;
+            for (int cj = 0; cj < fr->ns; cj++) {
+                int i = fr->cand[cj];
+                if (i != p && fabs(F(fr, i, p)) > big) {
+                    big = fabs(F(fr, i, p));
+                    q = i;
+                }
+            }
+            if (q < 0)
+                continue;
+            double a = F(fr, p, p), b = F(fr, q, p), c = F(fr, q, q);
+            double det = a * c - b * b;
+            if (det == 0.0)
+                continue;
+            double mp = column_max(fr, p, q), mq = column_max(fr, q, p);
+            /* |P^-1| (mp, mq) <= 1/u, as MA27 */
+            double ad = fabs(det);
+            if (u * (fabs(c) * mp + fabs(b) * mq) <= ad &&
+                u * (fabs(b) * mp + fabs(a) * mq) <= ad) {
+                found = p;
+                partner = q;
+            }
+        }
+        if (found < 0 && last && fr->size > 0) {
+            /* nothing passes the test: the largest 1x1, or the largest 2x2 determinant */
+            double best = 0.0, best_det = 0.0;
+            int bq = -1, bp = -1;
+            for (int p = 0; p < fr->size; p++)
+                if (fabs(F(fr, p, p)) > best) {
+                    best = fabs(F(fr, p, p));
+                    found = p;
+                }
+            for (int p = 0; p < fr->size; p++)
+                for (int q = p + 1; q < fr->size; q++) {
+                    double det = F(fr, p, p) * F(fr, q, q) - F(fr, q, p) * F(fr, q, p);
+                    if (fabs(det) > best_det) {
+                        best_det = fabs(det);
+                        bp = p;
+                        bq = q;
+                    }
+                }
+            if (found < 0 || (bp >= 0 && best_det > best * best)) {
+                found = bp;
+                partner = bq;
+            }
+            if (found < 0)
+                return false; /* the remaining block is zero */
+        }
+        if (found < 0)
+            return true;
+        if (partner >= 0)
+            eliminate_2x2(fr, found, partner);
+        else
+            eliminate_1x1(fr, found);
+    }
+}
+
+void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a, size_t la,
+                        int *iw, size_t liw, int *keep, double pivot_tolerance,
+                        struct myo_frontal_info *info)
+{
+    memset(info, 0, sizeof *info);
+    const int *order = keep, *pos = keep + n;
+    int cap = keep[2 * (size_t)n];
+    double u = pivot_tolerance > 0.5 ? 0.5 : pivot_tolerance;
+    if (!(u >= 0.0))
+        u = 0.0;
+
+    /* the fixed parts: sorted values and the front in a, sorted rows and bookkeeping in iw */
+    size_t fixed_a = (size_t)nz + (size_t)cap * (size_t)cap;
+    size_t fixed_i = (size_t)nz + 2 * (size_t)n + 1 + 4 * (size_t)cap;
+    if (la < fixed_a + (size_t)nz || liw < fixed_i + HEADER) {
+        needs(n, nz, cap, (size_t)nz, (size_t)n, info);
+        info->status = la < fixed_a + (size_t)nz ? MYO_FRONTAL_NEED_DOUBLES : MYO_FRONTAL_NEED_INTS;
+        return;
+    }
+    double *sorted = a + la - nz, *fbuf = sorted - (size_t)cap * (size_t)cap;
+    int *start = iw + liw - fixed_i; /* n + 1 */
+    int *rows = start + n + 1;       /* nz */
+    int *slot = rows + nz;           /* n */
+    int *var = slot + n;             /* cap */
+    int *summed = var + cap;         /* cap */
+    int *cand = summed + cap;        /* cap */
+    int *nzrows = cand + cap;        /* cap */
+
+    /* sort the entries by the step that assembles them, min(pos i, pos j) */
+    for (int j = 0; j <= n; j++)
+        start[j] = 0;
+    for (int k = 0; k < nz; k++) {
+        int i = irn[k] - 1, j = icn[k] - 1;
+        int s = pos[i] < pos[j] ? pos[i] : pos[j];
+        start[s + 1]++;
+        if (!isfinite(a[k])) {
+            info->status = MYO_FRONTAL_NOT_FINITE;
+            return;
+        }
+    }
+    for (int j = 0; j < n; j++)
+        start[j + 1] += start[j];
+    for (int k = 0; k < nz; k++) {
+        int i = irn[k] - 1, j = icn[k] - 1;
+        int s = pos[i] < pos[j] ? pos[i] : pos[j];
+        int other = pos[i] < pos[j] ? j : i;
+        int at = start[s]++;
+        sorted[at] = a[k];
+        rows[at] = other;
+    }
+    for (int j = n; j > 0; j--) /* back to the starts */
+        start[j] = start[j - 1];
+    start[0] = 0;
+
+    for (int v = 0; v < n; v++)
+        slot[v] = -1;
+    struct front fr = {.f = fbuf,
+                       .cap = cap,
+                       .var = var,
+                       .summed = summed,
+                       .cand = cand,
+                       .rows = nzrows,
+                       .slot = slot,
+                       .iw = iw,
+                       .a = a,
+                       .iw_end = HEADER,
+                       .iw_cap = liw - fixed_i,
+                       .a_end = 0,
+                       .a_cap = (size_t)(fbuf - a)};
+    int max_front = 0;
+    bool singular = false;
+    for (int j = 0; j < n && !singular; j++) {
+        int v = order[j];
+        int sv = slot[v];
+        /* room for v and its new neighbours */
+        int need = fr.size + 1 + (start[j + 1] - start[j]);
+        if (need > cap) {
+            int grown = 0;
+            for (int k = start[j]; k < start[j + 1]; k++)
+                grown += slot[rows[k]] < 0 && rows[k] != v;
+            need = fr.size + (sv < 0) + grown;
+        }
+        if (need > cap) {
+            int bigger = cap * 2 > MYO_FRONTAL_MAX_FRONT ? MYO_FRONTAL_MAX_FRONT : cap * 2;
+            if (bigger <= cap) {
+                info->status = MYO_FRONTAL_FRONT_TOO_BIG;
+                return;
+            }
+            keep[2 * (size_t)n] = bigger;
+            needs(n, nz, bigger, fr.entries * 2 + (size_t)nz, (size_t)n, info);
+            info->status = MYO_FRONTAL_NEED_DOUBLES;
+            return;
+        }
+        if (sv < 0)
+            sv = add_slot(&fr, v);
+        for (int k = start[j]; k < start[j + 1]; k++) {
+            int w = rows[k];
+            int sw = slot[w] < 0 ? add_slot(&fr, w) : slot[w];
+            F(&fr, sw, sv) += sorted[k];
+            if (sw != sv)
+                F(&fr, sv, sw) += sorted[k];
+        }
+        fr.summed[sv] = 1;
+        fr.cand[fr.ns++] = sv;
+        if (fr.size > max_front)
+            max_front = fr.size;
+        singular = !eliminate(&fr, u, j == n - 1);
+        if (fr.ns > 0)
+            info->delayed++; /* a step after which a fully summed variable waits */
+    }
+    info->max_front = max_front;
+    info->negative_eigenvalues = fr.negative;
+    info->two_by_two = fr.two_by_two;
+    info->factor_size = fr.entries;
+    if (fr.overflow) {
+        needs(n, nz, cap, 0, 0, info);
+        info->need_doubles += fr.a_end;
+        info->need_ints += fr.iw_end;
+        info->status = fr.a_end > fr.a_cap ? MYO_FRONTAL_NEED_DOUBLES : MYO_FRONTAL_NEED_INTS;
+        return;
+    }
+    iw[0] = FACTOR_MAGIC;
+    iw[1] = fr.pivots;
+    iw[2] = (int)fr.iw_end;
+    iw[3] = (int)fr.a_end;
+    info->status = singular ? MYO_FRONTAL_SINGULAR : MYO_FRONTAL_OK;
+}
+
+void myo_frontal_solve(int n, const double *a, const int *iw, double *rhs)
+{
+    (void)n;
+    if (iw[0] != FACTOR_MAGIC)
+        return;
+    int pivots = iw[1];
+    size_t ip = HEADER, ap = 0;
+    for (int s = 0; s < pivots; s++) {
+        const int *rec = iw + ip;
+        int type = rec[0], rows = rec[1];
+        const double *v = a + ap;
+        if (type == 1) {
+            int p = rec[2];
+            const int *r = rec + 3;
+            double x = rhs[p];
+            const double *l = v + 1;
+            for (int i = 0; i < rows; i++)
+                rhs[r[i]] -= l[i] * x;
+            rhs[p] = x * v[0];
+            ip += 3 + (size_t)rows + 2;
+            ap += 1 + (size_t)rows;
+        } else {
+            int p = rec[2], q = rec[3];
+            const int *r = rec + 4;
+            double xp = rhs[p], xq = rhs[q];
+            const double *lp = v + 3, *lq = lp + rows;
+            for (int i = 0; i < rows; i++)
+                rhs[r[i]] -= lp[i] * xp + lq[i] * xq;
+            rhs[p] = v[0] * xp + v[1] * xq;
+            rhs[q] = v[1] * xp + v[2] * xq;
+            ip += 4 + (size_t)rows + 2;
+            ap += 3 + 2 * (size_t)rows;
+        }
+    }
+    size_t end = (size_t)iw[2];
+    while (end > HEADER) {
+        size_t rs = (size_t)iw[end - 2];
+        const int *rec = iw + rs;
+        const double *v = a + iw[end - 1];
+        int type = rec[0], rows = rec[1];
+        if (type == 1) {
+            const int *r = rec + 3;
+            const double *l = v + 1;
+            double s = 0.0;
+            for (int i = 0; i < rows; i++)
+                s += l[i] * rhs[r[i]];
+            rhs[rec[2]] -= s;
+        } else {
+            const int *r = rec + 4;
+            const double *lp = v + 3, *lq = lp + rows;
+            double sp = 0.0, sq = 0.0;
+            for (int i = 0; i < rows; i++) {
+                sp += lp[i] * rhs[r[i]];
+                sq += lq[i] * rhs[r[i]];
+            }
+            rhs[rec[2]] -= sp;
+            rhs[rec[3]] -= sq;
+        }
+        end = rs;
+    }
+}

@@ -1,0 +1,74 @@
+/* src/core/frontal.h — a frontal LDL^T factorization of sparse symmetric indefinite matrices.
+ *
+ * DESIGN: the KKT systems of the collocation transcription are chains: the unknowns of one node
+ * couple only to those of the next. Ordered along the chain (reverse Cuthill-McKee), such a
+ * matrix is factorized by one small dense front that slides down the band (Irons' frontal
+ * method): each variable enters the front when its row is assembled and leaves it as a 1x1 or
+ * 2x2 pivot once it is fully summed and passes the threshold test |pivot| >= u |column|;
+ * a variable that fails it is delayed in the front until it passes. The factor is
+ * L D L^T with D block diagonal, so its inertia (the number of negative eigenvalues, which
+ * Ipopt needs) is exact by Sylvester's law. With three muscles the front holds a few dozen
+ * rows: the work is the same as MUMPS's multifrontal method but without its per-front overhead
+ * (docs/performance.md). It does not suit matrices with dense rows (the Fourier
+ * transcription) or wide nodes (many muscles): myo_frontal_analyse() reports the front.
+ *
+ * The interface follows HSL MA27 (analyse, factor, solve, all state in caller-owned arrays),
+ * so that nlp.c can hand it to Ipopt's MA27 slot. No allocation, no I/O, no global state:
+ * safe to call from several threads on different arrays.
+ */
+#ifndef MYO_CORE_FRONTAL_H
+#define MYO_CORE_FRONTAL_H
+
+#include <stddef.h>
+
+enum myo_frontal_status {
+    MYO_FRONTAL_OK = 0,
+    MYO_FRONTAL_SINGULAR = 1,       /* a zero pivot: the matrix is singular */
+    MYO_FRONTAL_BAD_INDEX = -1,     /* an entry outside 1..n */
+    MYO_FRONTAL_NOT_FINITE = -2,    /* a NaN or infinite value */
+    MYO_FRONTAL_NEED_INTS = -3,     /* the int array is too small: see need_ints */
+    MYO_FRONTAL_NEED_DOUBLES = -4,  /* the double array is too small: see need_doubles */
+    MYO_FRONTAL_FRONT_TOO_BIG = -5, /* the front would exceed MYO_FRONTAL_MAX_FRONT */
+};
+
+/** The largest front the factorization accepts (its dense front is this squared). */
+#define MYO_FRONTAL_MAX_FRONT 4096
+
+struct myo_frontal_info {
+    enum myo_frontal_status status;
+    int negative_eigenvalues;
+    int max_front;       /* the largest front (after analysis: without delayed pivots) */
+    int delayed;         /* steps after which a fully summed variable had to wait */
+    int two_by_two;      /* 2x2 pivots */
+    size_t factor_size;  /* entries of L */
+    size_t need_ints;    /* the length of the int array a factorization needs */
+    size_t need_doubles; /* the length of the double array a factorization needs */
+};
+
+/** The length of keep: 3 n ints. */
+#define MYO_FRONTAL_KEEP(n) (3 * (size_t)(n))
+
+/** The length of the analysis workspace, in ints. */
+size_t myo_frontal_analyse_work(int n, int nz);
+
+/** Orders the n x n matrix with nz entries (irn[k], icn[k]), 1-based, in either triangle,
+ *  duplicates allowed, and computes its front without delays. keep (MYO_FRONTAL_KEEP(n)) is
+ *  written and must be handed unchanged to the factorization; work has
+ *  myo_frontal_analyse_work(n, nz) ints. Sets info->status, max_front, factor_size and
+ *  need_ints/need_doubles for the first factorization. */
+void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *keep, int *work,
+                         struct myo_frontal_info *info);
+
+/** Factorizes the matrix with the structure given to myo_frontal_analyse() and the values
+ *  a[0..nz); a (la doubles) and iw (liw ints) then hold the factor. pivot_tolerance is u
+ *  (at most 0.5). keep may be updated (it remembers a front grown by delayed pivots). On
+ *  MYO_FRONTAL_NEED_* need_ints and need_doubles say how much is needed; the values are then
+ *  lost and must be given again (as with MA27). */
+void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a, size_t la,
+                        int *iw, size_t liw, int *keep, double pivot_tolerance,
+                        struct myo_frontal_info *info);
+
+/** Solves A x = rhs in place with the factor in a and iw. */
+void myo_frontal_solve(int n, const double *a, const int *iw, double *rhs);
+
+#endif
