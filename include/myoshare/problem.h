@@ -106,6 +106,17 @@ struct myo_output_settings {
     double sample_interval_s;
 };
 
+/** solver.linear_solver: what factorizes the optimizer's KKT systems. */
+enum myo_linear_solver {
+    MYO_LINEAR_AUTO,    /**< frontal for collocation with up to MYO_FRONTAL_MUSCLES_MAX muscles,
+                             else MUMPS (measured: docs/performance.md) */
+    MYO_LINEAR_FRONTAL, /**< our frontal LDL^T (src/core/frontal.c); collocation only */
+    MYO_LINEAR_MUMPS,   /**< MUMPS, Ipopt's sparse multifrontal solver */
+};
+
+/** The most muscles for which `auto` chooses the frontal factorization. */
+#define MYO_FRONTAL_MUSCLES_MAX 3
+
 struct myo_solver_settings {
     double tolerance;    /**< Ipopt tol on the scaled problem, default 1e-8 */
     int max_iterations;  /**< default 3000 */
@@ -117,6 +128,7 @@ struct myo_solver_settings {
      *  (0.2 %, the widest): a wider band was measured slower, and
      *  its error would reach the refinement threshold (0.5 %, solve.c). */
     double moment_band;
+    enum myo_linear_solver linear_solver; /**< default MYO_LINEAR_AUTO */
     bool derivative_check; /**< run Ipopt's second-order derivative checker (tests) */
     /** Mesh sequencing: from this many collocation intervals on, the fatigue objective is solved
      *  first on the coarse grids of 30 and 300 intervals that are at least 3x coarser, each
@@ -189,6 +201,7 @@ const char *myo_objective_kind_str(enum myo_objective_kind kind);
 const char *myo_method_str(enum myo_method method);
 const char *myo_initial_kind_str(enum myo_initial_kind kind);
 const char *myo_recruitment_order_str(enum myo_recruitment_order order);
+const char *myo_linear_solver_str(enum myo_linear_solver solver);
 
 #ifdef __cplusplus
 }

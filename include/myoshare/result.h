@@ -65,6 +65,9 @@ struct myo_solver_report {
     int refinements;             /**< mesh refinement passes done */
     int variables;
     int constraints;
+    /** static string: the factorization of the last solve, "frontal" or "mumps"; NULL
+     *  (written "none") when no optimizer ran (static_activation) */
+    const char *linear_solver;
 };
 
 /** The returned excitations re-simulated with the exact piecewise model (paper eq. 4-7) by an

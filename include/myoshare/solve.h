@@ -5,6 +5,9 @@
  *
  * The solve is synchronous and single-threaded. Ipopt 3.11.9's sequential MUMPS is not
  * thread-safe: never run two solves at once in one process (use processes, as myoshared does).
+ * The first solve with the frontal factorization (solver.linear_solver) installs it as
+ * Ipopt's MA27 for the whole process: a program that also calls Ipopt with HSL's MA27 should
+ * set solver.linear_solver to MYO_LINEAR_MUMPS.
  *
  * Reproducibility: MUMPS orders its matrices with SCOTCH, which runs threads whose scheduling
  * changes the ordering and so, on hard problems, the iterates (measured: 376-424 iterations and

@@ -525,6 +525,7 @@ static const char *const objective_names[] = {"activation", "fatigue", "static_a
 static const char *const method_names[] = {"collocation", "fourier"};
 static const char *const initial_names[] = {"holding", "rest"};
 static const char *const order_names[] = {"normal", "reverse"};
+static const char *const linear_solver_names[] = {"auto", "frontal", "mumps"};
 #define COUNT(a) ((int)(sizeof(a) / sizeof((a)[0])))
 
 /* ================================ 3. the request ================================ */
@@ -700,8 +701,8 @@ static void decode_output(struct dec *d, const cJSON *item, struct myo_output_se
 
 static void decode_solver(struct dec *d, const cJSON *item, struct myo_solver_settings *s)
 {
-    static const char *const keys[] = {"tolerance", "max_iterations", "time_limit_s",
-                                       "moment_band"};
+    static const char *const keys[] = {"tolerance", "max_iterations", "time_limit_s", "moment_band",
+                                       "linear_solver"};
     const cJSON *m[COUNT(keys)];
     if (!get_object(d, item, "/solver", keys, COUNT(keys), m))
         return;
@@ -709,6 +710,10 @@ static void decode_solver(struct dec *d, const cJSON *item, struct myo_solver_se
     get_int(d, m[1], "/solver/max_iterations", &s->max_iterations);
     get_double(d, m[2], "/solver/time_limit_s", &s->time_limit_s);
     get_double(d, m[3], "/solver/moment_band", &s->moment_band);
+    int solver = (int)s->linear_solver;
+    get_enum(d, m[4], "/solver/linear_solver", linear_solver_names, COUNT(linear_solver_names),
+             &solver);
+    s->linear_solver = (enum myo_linear_solver)solver;
 }
 
 static void decode_root(struct dec *d, const cJSON *root, struct myo_problem *pb)
@@ -1154,6 +1159,7 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
     jw_int(&w, "max_iterations", p->solver.max_iterations);
     jw_number(&w, "time_limit_s", p->solver.time_limit_s);
     jw_number(&w, "moment_band", p->solver.moment_band);
+    jw_string(&w, "linear_solver", myo_linear_solver_str(p->solver.linear_solver), SIZE_MAX);
     jw_end_object(&w);
     jw_end_object(&w);
     return jw_finish(&w, err);
@@ -1202,6 +1208,7 @@ char *myo_codec_encode_result(const struct myo_result *result, struct myo_error 
     jw_int(&w, "refinements", s->refinements);
     jw_int(&w, "variables", s->variables);
     jw_int(&w, "constraints", s->constraints);
+    jw_string(&w, "linear_solver", s->linear_solver != NULL ? s->linear_solver : "none", SIZE_MAX);
     jw_end_object(&w);
 
     jw_numbers(&w, "time_s", r->time_s, ns);

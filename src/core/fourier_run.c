@@ -258,6 +258,7 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
     sr->eval_time_s = nr.eval_time_s;
     sr->constraint_violation = nr.constraint_violation;
     sr->method = "fourier";
+    sr->linear_solver = "mumps"; /* the series couples every node: not a chain (frontal.h) */
     sr->intervals = N;
     sr->refinements = 0;
     sr->variables = nlp->n;

@@ -8,13 +8,22 @@
 #define _GNU_SOURCE /* RTLD_DEFAULT */
 #include "nlp.h"
 
+/* HSLLoader.h declares its LSL_is*available() functions without (void) */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wstrict-prototypes"
+#include <HSLLoader.h>
+#pragma GCC diagnostic pop
 #include <IpStdCInterface.h>
 #include <dlfcn.h>
+#include <limits.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+#include "frontal.h"
 
 struct adapter {
     const struct myo_nlp *nlp;
@@ -134,6 +143,92 @@ static void reset_ordering_seed(void)
         reset();
 }
 
+/* Our frontal factorization (frontal.h) in Ipopt's slot for HSL MA27: Ipopt 3.11 loads MA27
+ * at run time and takes the four routines from LSL_setMA27() (HSLLoader.h). Ipopt keeps ikeep
+ * from the analysis and a, iw from the factorization, which is all the state frontal.c has.
+ * The MA27 conventions Ipopt reads (IpMa27TSolverInterface.cpp): INFO(1) 0, -3 / -4 with the
+ * length needed in INFO(2), 3 for a singular matrix; INFO(5), INFO(6) the lengths of a and iw
+ * recommended by the analysis; INFO(15) the negative eigenvalues; CNTL(1) the pivot tolerance. */
+enum { MA27_FAILED = -7 }; /* not an MA27 code: Ipopt ends the solve with an error */
+
+/* a length Ipopt can hold: it multiplies the lengths we ask for by ma27_meminc_factor (2) in
+ * int arithmetic */
+static bool fits(size_t v)
+{
+    return v <= (size_t)INT_MAX / 4;
+}
+
+static void ma27_init(ipfint *icntl, double *cntl)
+{
+    memset(icntl, 0, 30 * sizeof *icntl);
+    memset(cntl, 0, 5 * sizeof *cntl);
+    cntl[0] = 0.1;
+}
+
+static void ma27_analyse(ipfint *n, ipfint *nz, const ipfint *irn, const ipfint *icn, ipfint *iw,
+                         ipfint *liw, ipfint *ikeep, ipfint *iw1, ipfint *nsteps, ipfint *iflag,
+                         ipfint *icntl, double *cntl, ipfint *info, double *ops)
+{
+    memset(info, 0, 20 * sizeof *info);
+    *nsteps = 1; /* Ipopt sizes the solve's workspaces by nsteps and maxfrt: we need none */
+    *ops = 0.0;
+    size_t work = myo_frontal_analyse_work(*n, *nz);
+    if ((size_t)*liw < work) {
+        info[0] = fits(work) ? -3 : MA27_FAILED;
+        info[1] = fits(work) ? (int)work : 0;
+        return;
+    }
+    struct myo_frontal_info fi;
+    myo_frontal_analyse(*n, *nz, irn, icn, ikeep, iw, &fi);
+    if (fi.status != MYO_FRONTAL_OK || !fits(fi.need_doubles) || !fits(fi.need_ints)) {
+        info[0] = fi.status == MYO_FRONTAL_BAD_INDEX ? 1 : MA27_FAILED;
+        return;
+    }
+    info[4] = (int)fi.need_doubles;
+    info[5] = (int)fi.need_ints;
+}
+
+static void ma27_factor(ipfint *n, ipfint *nz, const ipfint *irn, const ipfint *icn, double *a,
+                        ipfint *la, ipfint *iw, ipfint *liw, ipfint *ikeep, ipfint *nsteps,
+                        ipfint *maxfrt, ipfint *iw1, ipfint *icntl, double *cntl, ipfint *info)
+{
+    memset(info, 0, 20 * sizeof *info);
+    *maxfrt = 1;
+    struct myo_frontal_info fi;
+    myo_frontal_factor(*n, *nz, irn, icn, a, (size_t)*la, iw, (size_t)*liw, ikeep, cntl[0], &fi);
+    switch (fi.status) {
+    case MYO_FRONTAL_OK:
+        break;
+    case MYO_FRONTAL_SINGULAR:
+        info[0] = 3;
+        break;
+    case MYO_FRONTAL_NEED_INTS:
+        info[0] = fits(fi.need_ints) ? -3 : MA27_FAILED;
+        info[1] = fits(fi.need_ints) ? (int)fi.need_ints : 0;
+        break;
+    case MYO_FRONTAL_NEED_DOUBLES:
+        info[0] = fits(fi.need_doubles) ? -4 : MA27_FAILED;
+        info[1] = fits(fi.need_doubles) ? (int)fi.need_doubles : 0;
+        break;
+    default: /* a NaN, a bad index, a front too wide */
+        info[0] = MA27_FAILED;
+        break;
+    }
+    info[14] = fi.negative_eigenvalues;
+}
+
+static void ma27_solve(ipfint *n, double *a, ipfint *la, ipfint *iw, ipfint *liw, double *w,
+                       ipfint *maxfrt, double *rhs, ipfint *iw1, ipfint *nsteps, ipfint *icntl,
+                       double *cntl)
+{
+    myo_frontal_solve(*n, a, iw, rhs);
+}
+
+static void register_frontal(void)
+{
+    LSL_setMA27(ma27_analyse, ma27_factor, ma27_solve, ma27_init);
+}
+
 static void set_str(IpoptProblem p, const char *key, const char *val)
 {
     /* the 3.11 C interface takes char *, it does not modify them */
@@ -219,11 +314,21 @@ enum myo_status myo_nlp_solve(const struct myo_nlp *nlp, const struct myo_nlp_se
         /* measured (docs/performance.md): activation held from the static strategy, far from
          * the endurance limit, 30 muscles, 600 s: 10 -> 8 iterations; from rest worse */
         AddIpoptNumOption(ip, "mu_init", 1e-6);
-    set_str(ip, "linear_solver", "mumps");
-    AddIpoptIntOption(ip, "mumps_mem_percent", 10);
-    AddIpoptIntOption(ip, "mumps_scaling", 0);
-    AddIpoptIntOption(ip, "mumps_permuting_scaling", 0);
-    AddIpoptIntOption(ip, "mumps_pivot_order", 3);
+    if (settings->frontal) {
+        static pthread_once_t once = PTHREAD_ONCE_INIT;
+        pthread_once(&once, register_frontal);
+        set_str(ip, "linear_solver", "ma27");
+        set_str(ip, "linear_system_scaling", "none");
+        AddIpoptNumOption(ip, "ma27_liw_init_factor", 1.0);
+        AddIpoptNumOption(ip, "ma27_la_init_factor", 1.0);
+        AddIpoptNumOption(ip, "ma27_meminc_factor", 2.0);
+    } else {
+        set_str(ip, "linear_solver", "mumps");
+        AddIpoptIntOption(ip, "mumps_mem_percent", 10);
+        AddIpoptIntOption(ip, "mumps_scaling", 0);
+        AddIpoptIntOption(ip, "mumps_permuting_scaling", 0);
+        AddIpoptIntOption(ip, "mumps_pivot_order", 3);
+    }
     set_str(ip, "hessian_approximation", "exact");
     AddIpoptNumOption(ip, "bound_relax_factor", 0.0);
     if (settings->warm_start) {

@@ -44,6 +44,7 @@ struct myo_nlp_settings {
     double start_s;       /* solve start, for elapsed_s */
     bool warm_start;      /* x0 holds a good point: use Ipopt's warm-start options */
     bool near_optimum;    /* x0 is close to the optimum: a monotone barrier from a small mu */
+    bool frontal;         /* factorize with frontal.c instead of MUMPS (a chain-like KKT) */
 };
 
 struct myo_nlp_report {

@@ -68,6 +68,7 @@ void myo_problem_default(struct myo_problem *problem)
     problem->solver.max_iterations = 3000;
     problem->solver.time_limit_s = 60.0;
     problem->solver.moment_band = MYO_MOMENT_BAND_MAX;
+    problem->solver.linear_solver = MYO_LINEAR_AUTO;
     problem->solver.derivative_check = false;
     problem->solver.sequence_min_intervals = 1000; /* fatigue from 1000 intervals: solve.c */
 }
@@ -193,6 +194,19 @@ const char *myo_recruitment_order_str(enum myo_recruitment_order order)
         return "normal";
     case MYO_RECRUIT_REVERSE:
         return "reverse";
+    }
+    return "unknown";
+}
+
+const char *myo_linear_solver_str(enum myo_linear_solver solver)
+{
+    switch (solver) {
+    case MYO_LINEAR_AUTO:
+        return "auto";
+    case MYO_LINEAR_FRONTAL:
+        return "frontal";
+    case MYO_LINEAR_MUMPS:
+        return "mumps";
     }
     return "unknown";
 }
@@ -464,7 +478,16 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
     check_range(&v, "/solver/moment_band", p->solver.moment_band, MYO_MOMENT_BAND_MIN,
                 MYO_MOMENT_BAND_MAX, CLOSED, MYO_E_INVALID);
 
+    if (p->solver.linear_solver != MYO_LINEAR_AUTO &&
+        p->solver.linear_solver != MYO_LINEAR_FRONTAL &&
+        p->solver.linear_solver != MYO_LINEAR_MUMPS)
+        fail(&v, MYO_E_INVALID, "/solver/linear_solver", "unknown linear solver");
+
     /* combinations */
+    if (p->solver.linear_solver == MYO_LINEAR_FRONTAL && d->method != MYO_METHOD_COLLOCATION)
+        fail(&v, MYO_E_UNSUPPORTED, "/solver/linear_solver",
+             "the frontal factorization is for the collocation's chain-structured systems; the "
+             "fourier series couples every node (use \"auto\" or \"mumps\")");
     if (o->kind == MYO_OBJECTIVE_STATIC && d->method != MYO_METHOD_COLLOCATION)
         fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
              "objective \"static_activation\" is solved instant by instant on the collocation "

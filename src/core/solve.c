@@ -195,6 +195,7 @@ static enum myo_status solve_colloc(const struct myo_problem *problem, struct my
         goto done;
     sr->iterations += report->iterations;
     sr->eval_time_s += report->eval_time_s;
+    sr->linear_solver = settings->frontal ? "frontal" : "mumps";
     myo_colloc_unpack(colloc, x, traj);
     if (mid_excess != NULL)
         *mid_excess = myo_colloc_midpoint_excess(colloc, x);
@@ -221,6 +222,17 @@ done:
  * (*sequenced = true). The iterations count in sr. A level that does not converge ends the
  * sequence: traj keeps its initial point, except that a time limit, a cancellation or the
  * iteration cap is the outcome of the whole solve (*stop = true, reported in sr). */
+/* solver.linear_solver "auto": the frontal factorization (frontal.h) where it was measured
+ * faster than MUMPS, few muscles (docs/performance.md: 3 muscles 2.1x less time for fatigue at
+ * 300 intervals; 10 muscles fatigue 1.25x more, 30 muscles 2x more: their wide nodes make the
+ * front wide, where MUMPS's multifrontal tree keeps the muscles apart) */
+static bool uses_frontal(const struct myo_problem *problem)
+{
+    if (problem->solver.linear_solver == MYO_LINEAR_AUTO)
+        return problem->n_muscles <= MYO_FRONTAL_MUSCLES_MAX;
+    return problem->solver.linear_solver == MYO_LINEAR_FRONTAL;
+}
+
 static enum myo_status sequence(const struct myo_problem *problem, struct myo_traj *traj,
                                 struct myo_nlp_settings *settings, struct myo_solver_report *sr,
                                 bool *sequenced, bool *stop, struct myo_error *err)
@@ -324,6 +336,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
             .derivative_check = problem->solver.derivative_check,
             .hooks = hooks,
             .start_s = start,
+            .frontal = uses_frontal(problem),
         };
         struct myo_nlp_report nr;
         if (endurance >= 0.0) {

@@ -26,9 +26,9 @@ except ImportError:  # pragma: no cover - Debian's python3 has it
 
 SMALL = {"preset": "elbow-flexors", "objective": {"kind": "activation"}, "horizon_s": 5,
          "discretization": {"intervals": 50}}
-# ~2-3 s on this machine (186 iterations): a "long job"
+# ~3 s on this machine (381 iterations, frontal factorization): a "long job"
 LONG = {"preset": "elbow-flexors", "objective": {"kind": "fatigue"}, "horizon_s": 20,
-        "discretization": {"intervals": 300}}
+        "discretization": {"intervals": 1000}}
 
 # Under ASan+UBSan everything is slower; the timeouts below scale with this.
 SLOW = float(os.environ.get("MYO_TEST_SLOW", "1"))

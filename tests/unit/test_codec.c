@@ -117,7 +117,7 @@ static void test_decode_valid(void)
        "\"initial_state\":{\"kind\":\"rest\",\"ramp_s\":3599.5},"
        "\"output\":{\"sample_interval_s\":0.018},"
        "\"solver\":{\"tolerance\":1e-12,\"max_iterations\":100000,\"time_limit_s\":600,"
-       "\"moment_band\":0.0001}}",
+       "\"moment_band\":0.0001,\"linear_solver\":\"mumps\"}}",
        p);
     CHECK(p->n_muscles == 2 && strcmp(p->muscles[0].name, "X.y-z_1") == 0);
     CHECK(p->muscles[0].f0max_n == 1e5 && p->muscles[0].moment_arm_m == 1.0);
@@ -139,6 +139,7 @@ static void test_decode_valid(void)
     CHECK(p->output.sample_interval_s == 0.018);
     CHECK(p->solver.tolerance == 1e-12 && p->solver.max_iterations == 100000);
     CHECK(p->solver.time_limit_s == 600 && p->solver.moment_band == 1e-4);
+    CHECK(p->solver.linear_solver == MYO_LINEAR_MUMPS);
 
     /* load with a preset: optional, and the fields given override the preset's */
     OK(PRESET_HEAD "\"horizon_s\":20,\"load\":{\"weight_n\":60}}", p);
@@ -516,6 +517,13 @@ static void test_field_errors(void)
            "/solver/moment_band");
     EXPECT(PRESET_HEAD "\"horizon_s\":20,\"solver\":{\"moment_band\":0}}", MYO_E_INVALID,
            "/solver/moment_band");
+    EXPECT(PRESET_HEAD "\"horizon_s\":20,\"solver\":{\"linear_solver\":\"ma27\"}}", MYO_E_INVALID,
+           "/solver/linear_solver");
+    EXPECT(PRESET_HEAD "\"horizon_s\":20,\"solver\":{\"linear_solver\":1}}", MYO_E_INVALID,
+           "/solver/linear_solver");
+    EXPECT(PRESET_HEAD "\"horizon_s\":20,\"discretization\":{\"method\":\"fourier\"},"
+                       "\"solver\":{\"linear_solver\":\"frontal\"}}",
+           MYO_E_UNSUPPORTED, "/solver/linear_solver");
     EXPECT("{\"preset\":\"elbow-flexors\",\"objective\":{\"kind\":\"static_activation\"},"
            "\"horizon_s\":20,\"discretization\":{\"method\":\"fourier\"}}",
            MYO_E_UNSUPPORTED, "/discretization/method");
@@ -606,8 +614,9 @@ static void test_round_trip(void)
     CHECK(strstr(s, "\"regularization\":1e-06}") != NULL);
     CHECK(strstr(s, "\"discretization\":{\"method\":\"collocation\",\"intervals\":300}") != NULL);
     CHECK(strstr(s, "\"initial_state\":{\"kind\":\"holding\"}") != NULL);
-    CHECK(strstr(s, "\"solver\":{\"tolerance\":1e-08,\"max_iterations\":3000,"
-                    "\"time_limit_s\":60,\"moment_band\":0.002}") != NULL);
+    CHECK(strstr(s,
+                 "\"solver\":{\"tolerance\":1e-08,\"max_iterations\":3000,"
+                 "\"time_limit_s\":60,\"moment_band\":0.002,\"linear_solver\":\"auto\"}") != NULL);
     free(s);
 
     /* a problem built in C: every enum and many doubles */
@@ -619,6 +628,8 @@ static void test_round_trip(void)
             p.discretization.method = (enum myo_method)method;
             p.initial_state.kind = method ? MYO_INITIAL_REST : MYO_INITIAL_HOLDING;
             p.muscles[1].recruitment.order = MYO_RECRUIT_REVERSE;
+            /* frontal is for collocation only */
+            p.solver.linear_solver = (enum myo_linear_solver)(method ? 2 * (kind % 2) : kind);
             p.horizon_s = 1.0 / 3.0 + kind;
             p.muscles[0].f0max_n = 0.1 + 0.2;
             if (method)

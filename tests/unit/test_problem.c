@@ -92,6 +92,7 @@ static void test_defaults(void)
     CHECK(p.solver.max_iterations == 3000);
     CHECK(p.solver.time_limit_s == 60.0);
     CHECK(p.solver.moment_band == 0.002);
+    CHECK(p.solver.linear_solver == MYO_LINEAR_AUTO);
     CHECK(!p.solver.derivative_check);
     /* paper Table 1 */
     CHECK(p.load.weight_n == 118.78 && p.load.com_distance_m == 0.279);
@@ -176,6 +177,9 @@ static void test_strings(void)
     CHECK(strcmp(myo_recruitment_order_str(MYO_RECRUIT_NORMAL), "normal") == 0);
     CHECK(strcmp(myo_recruitment_order_str(MYO_RECRUIT_REVERSE), "reverse") == 0);
     CHECK(strcmp(myo_method_str((enum myo_method)42), "unknown") == 0);
+    CHECK(strcmp(myo_linear_solver_str(MYO_LINEAR_AUTO), "auto") == 0);
+    CHECK(strcmp(myo_linear_solver_str(MYO_LINEAR_FRONTAL), "frontal") == 0);
+    CHECK(strcmp(myo_linear_solver_str(MYO_LINEAR_MUMPS), "mumps") == 0);
 }
 
 static void test_muscle_rules(void)
@@ -318,10 +322,18 @@ static void test_other_rules(void)
     CASE("/solver/moment_band", MYO_E_INVALID, p->solver.moment_band = NAN);
     OK_CASE(p->solver.moment_band = 1e-4);
     OK_CASE(p->solver.moment_band = 2e-3);
+    CASE("/solver/linear_solver", MYO_E_INVALID,
+         p->solver.linear_solver = (enum myo_linear_solver)7);
+    OK_CASE(p->solver.linear_solver = MYO_LINEAR_FRONTAL);
+    OK_CASE(p->solver.linear_solver = MYO_LINEAR_MUMPS);
 }
 
 static void test_combinations(void)
 {
+    CASE("/solver/linear_solver", MYO_E_UNSUPPORTED, p->solver.linear_solver = MYO_LINEAR_FRONTAL;
+         p->discretization.method = MYO_METHOD_FOURIER);
+    OK_CASE(p->solver.linear_solver = MYO_LINEAR_MUMPS;
+            p->discretization.method = MYO_METHOD_FOURIER);
     CASE("/discretization/method", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_STATIC;
          p->discretization.method = MYO_METHOD_FOURIER);
     OK_CASE(p->objective.kind = MYO_OBJECTIVE_STATIC);

@@ -133,6 +133,7 @@ static void test_static_and_endurance(void)
     CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE);
     CHECK(r.endurance_reached);
     CHECK_CLOSE(r.endurance_s, 23.0, 0.1, 0);
+    CHECK(r.solver.linear_solver == NULL); /* no optimizer ran */
     check_invariants(&r, 0);
     myo_result_deinit(&r);
 
@@ -385,6 +386,50 @@ static void test_ipopt_derivative_checker(void)
     CHECK(clean == 2 && errors == 0);
 }
 
+/* The two factorizations of the KKT systems (solver.linear_solver): the frontal one
+ * (src/core/frontal.c, tests/unit/test_frontal.c) and MUMPS solve the same problems. activation
+ * has one optimum: both reach it to the tolerance; fatigue has several local optima, and the
+ * two paths may end in different ones (measured: 0.0791435 and 0.0791070 at 300 intervals).
+ * "auto" takes the frontal one for up to three muscles. */
+static void test_linear_solvers(void)
+{
+    struct myo_problem p;
+    struct myo_result r[2];
+    const enum myo_linear_solver which[2] = {MYO_LINEAR_FRONTAL, MYO_LINEAR_MUMPS};
+    for (int kind = 0; kind < 2; kind++) {
+        for (int k = 0; k < 2; k++) {
+            paper(&p, kind ? MYO_OBJECTIVE_FATIGUE : MYO_OBJECTIVE_ACTIVATION, 20.0);
+            p.initial_state.kind = MYO_INITIAL_REST; /* from rest: the adaptive barrier */
+            p.solver.linear_solver = which[k];
+            CHECK(myo_solve(&p, NULL, &r[k], NULL) == MYO_OK);
+            CHECK(r[k].solver.status == MYO_OUTCOME_OPTIMAL && r[k].verification.passed);
+            CHECK(strcmp(r[k].solver.linear_solver, myo_linear_solver_str(which[k])) == 0);
+            check_invariants(&r[k], 1e-6);
+        }
+        printf("%s from rest: frontal %d it, %.3f s, %.7f; mumps %d it, %.3f s, %.7f\n",
+               kind ? "fatigue" : "activation", r[0].solver.iterations, r[0].solver.wall_time_s,
+               r[0].solver.objective, r[1].solver.iterations, r[1].solver.wall_time_s,
+               r[1].solver.objective);
+        CHECK_CLOSE(r[0].solver.objective, r[1].solver.objective, 0, kind ? 0.02 : 1e-7);
+        myo_result_deinit(&r[0]);
+        myo_result_deinit(&r[1]);
+    }
+    /* auto: frontal for the three flexors, MUMPS from four muscles on */
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.discretization.intervals = 50;
+    CHECK(myo_solve(&p, NULL, &r[0], NULL) == MYO_OK);
+    CHECK(strcmp(r[0].solver.linear_solver, "frontal") == 0);
+    p.muscles[3] = p.muscles[0];
+    snprintf(p.muscles[3].name, sizeof p.muscles[3].name, "BIC2");
+    p.n_muscles = 4;
+    CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
+    CHECK(myo_solve(&p, NULL, &r[1], NULL) == MYO_OK);
+    CHECK(r[1].solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(strcmp(r[1].solver.linear_solver, "mumps") == 0);
+    myo_result_deinit(&r[0]);
+    myo_result_deinit(&r[1]);
+}
+
 /* Without the midpoint rows a coarse grid can leave a midpoint outside the band (20 s on 10
  * intervals, band 1e-4: measured 2.96e-4 off the demand): then the full transcription is solved
  * from that solution, and the answer holds the band. */
@@ -413,6 +458,7 @@ int main(void)
     test_rest_and_output_grid();
     test_mesh_sequencing();
     test_midpoint_fallback();
+    test_linear_solvers();
     test_ipopt_derivative_checker();
     CHECK_DONE();
 }
