@@ -9,8 +9,9 @@
  *                then the record's start in iw and in a (so that the solve can walk back)
  *   a[0..)       per pivot: 1/d and L's column, or the inverse 2x2 block and L's two columns
  * During the factorization the input values are first sorted by the step that assembles them
- * into the top of a (the dense front, column-major, sits below them) and their row indices
- * into the top of iw, with the front's bookkeeping.
+ * into the top of a (below them the dense front, column-major, its lower triangle only, and
+ * two gathered columns) and their row indices into the top of iw, with the front's
+ * bookkeeping.
  */
 #include "frontal.h"
 
@@ -40,8 +41,8 @@ static void needs(int n, int nz, int cap, size_t entries, size_t pivots,
     /* the records grow from the bottom over the input values, which must not meet the sorted
      * copy at the top */
     size_t records = entries + 3 * pivots;
-    info->need_doubles =
-        (size_t)nz + (size_t)cap * (size_t)cap + (records > (size_t)nz ? records : (size_t)nz);
+    info->need_doubles = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap +
+                         (records > (size_t)nz ? records : (size_t)nz);
     info->need_ints =
         HEADER + entries + 6 * pivots + (size_t)nz + 2 * (size_t)n + 1 + 4 * (size_t)cap;
 }
@@ -289,14 +290,15 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
 /* ---------------------------------------------------------------------------------------- */
 
 struct front {
-    double *f; /* cap x cap, column-major */
+    double *f; /* cap x cap, column-major; only the lower triangle (row >= column) is kept */
     int cap, size;
     int *var;    /* the variable in every slot */
     int *summed; /* 1 when the slot's variable is fully summed */
     int *cand;   /* the fully summed slots, ns of them */
     int ns;
-    int *rows; /* scratch: the rows of a pivot's nonzero column */
-    int *slot; /* the slot of every variable, -1 when not in the front */
+    int *rows;     /* scratch: the rows of a pivot's nonzero columns */
+    double *g, *h; /* scratch: a pivot's columns, gathered */
+    int *slot;     /* the slot of every variable, -1 when not in the front */
     /* the factor being written */
     int *iw;
     double *a;
@@ -307,21 +309,42 @@ struct front {
     int negative, two_by_two;
 };
 
-#define F(fr, i, k) ((fr)->f[(size_t)(k) * (size_t)(fr)->cap + (size_t)(i)])
+/* the place of entry (i, k), either triangle */
+static inline double *at(struct front *fr, int i, int k)
+{
+    int r = i > k ? i : k, c = i > k ? k : i;
+    return &fr->f[(size_t)c * (size_t)fr->cap + (size_t)r];
+}
+
+static inline double diag(const struct front *fr, int p)
+{
+    return fr->f[(size_t)p * (size_t)fr->cap + (size_t)p];
+}
+
+/* column p of the symmetric front into g: the stored column below the diagonal, row p (with
+ * stride cap) above it */
+static void gather(const struct front *fr, int p, double *g)
+{
+    size_t cap = (size_t)fr->cap;
+    for (int i = 0; i < p; i++)
+        g[i] = fr->f[(size_t)i * cap + (size_t)p];
+    const double *col = &fr->f[(size_t)p * cap];
+    for (int i = p; i < fr->size; i++)
+        g[i] = col[i];
+}
 
 static int add_slot(struct front *fr, int v)
 {
     int s = fr->size++;
-    for (int i = 0; i <= s; i++) {
-        F(fr, i, s) = 0.0;
-        F(fr, s, i) = 0.0;
-    }
+    for (int i = 0; i <= s; i++) /* row s */
+        fr->f[(size_t)i * (size_t)fr->cap + (size_t)s] = 0.0;
     fr->var[s] = v;
     fr->summed[s] = 0;
     fr->slot[v] = s;
     return s;
 }
 
+/* removes slot p; the last slot takes its place */
 static void drop_slot(struct front *fr, int p)
 {
     int last = --fr->size;
@@ -331,36 +354,37 @@ static void drop_slot(struct front *fr, int p)
             fr->cand[c] = fr->cand[--fr->ns];
             break;
         }
-    if (p != last) {
-        for (int c = 0; c < fr->ns; c++)
-            if (fr->cand[c] == last)
-                fr->cand[c] = p;
-        for (int i = 0; i <= last; i++)
-            F(fr, i, p) = F(fr, i, last);
-        for (int k = 0; k <= last; k++)
-            F(fr, p, k) = F(fr, last, k);
-        fr->var[p] = fr->var[last];
-        fr->summed[p] = fr->summed[last];
-        fr->slot[fr->var[p]] = p;
-    }
+    if (p == last)
+        return;
+    for (int c = 0; c < fr->ns; c++)
+        if (fr->cand[c] == last)
+            fr->cand[c] = p;
+    size_t cap = (size_t)fr->cap;
+    /* new (p, i) = old (last, i), which is stored in row last; rows p and i are not row last */
+    for (int i = 0; i < last; i++)
+        if (i != p)
+            *at(fr, p, i) = fr->f[(size_t)i * cap + (size_t)last];
+    fr->f[(size_t)p * cap + (size_t)p] = fr->f[(size_t)last * cap + (size_t)last];
+    fr->var[p] = fr->var[last];
+    fr->summed[p] = fr->summed[last];
+    fr->slot[fr->var[p]] = p;
 }
 
-/* max |F[i][p]| over the rows but p and skip (the branch-free form vectorizes) */
-static double column_max(struct front *fr, int p, int skip)
+/* max |g[i]| over the rows but p and skip (the branch-free form vectorizes) */
+static double column_max(const struct front *fr, double *g, int p, int skip)
 {
-    double *c = &fr->f[(size_t)p * (size_t)fr->cap];
-    double keep_p = c[p], keep_skip = skip >= 0 ? c[skip] : 0.0;
-    c[p] = 0.0;
+    double keep_p = g[p], keep_skip = skip >= 0 ? g[skip] : 0.0;
+    g[p] = 0.0;
     if (skip >= 0)
-        c[skip] = 0.0;
+        g[skip] = 0.0;
     double m = 0.0;
     for (int i = 0; i < fr->size; i++) {
-        double v = fabs(c[i]);
+        double v = fabs(g[i]);
         m = v > m ? v : m;
     }
-    c[p] = keep_p;
+    g[p] = keep_p;
     if (skip >= 0)
-        c[skip] = keep_skip;
+        g[skip] = keep_skip;
     return m;
 }
 
@@ -386,31 +410,30 @@ static void reserve(struct front *fr, int type, int rows, int **ints, double **v
     fr->entries += (size_t)type * (size_t)rows;
 }
 
-/* The rows of the front where column p (or p or q) is nonzero, but p and q: the factor's
- * column and the Schur update are restricted to them (about half the front in a KKT chain). */
-static int nonzero_rows(const struct front *fr, int p, int q)
+/* The rows where g (or g or h) is nonzero, but p and q, in increasing order: the factor's
+ * columns and the Schur update are restricted to them (about half the front in a KKT chain). */
+static int nonzero_rows(const struct front *fr, const double *g, const double *h, int p, int q)
 {
-    const double *cp = &fr->f[(size_t)p * (size_t)fr->cap];
-    const double *cq = q >= 0 ? &fr->f[(size_t)q * (size_t)fr->cap] : cp;
     int count = 0;
     for (int i = 0; i < fr->size; i++)
-        if (i != p && i != q && (cp[i] != 0.0 || cq[i] != 0.0))
+        if (i != p && i != q && (g[i] != 0.0 || (h != NULL && h[i] != 0.0)))
             fr->rows[count++] = i;
     return count;
 }
 
+/* eliminates slot p, whose column is gathered in fr->g */
 static void eliminate_1x1(struct front *fr, int p)
 {
-    int cap = fr->cap;
-    double d = F(fr, p, p), dinv = 1.0 / d;
+    size_t cap = (size_t)fr->cap;
+    double *g = fr->g;
+    double d = g[p], dinv = 1.0 / d;
     if (d < 0)
         fr->negative++;
     const int *z = fr->rows;
-    int nr = nonzero_rows(fr, p, -1);
+    int nr = nonzero_rows(fr, g, NULL, p, -1);
     int *ints;
     double *vals;
     reserve(fr, 1, nr, &ints, &vals);
-    const double *col = &fr->f[(size_t)p * (size_t)cap];
     if (ints != NULL) {
         ints[0] = 1;
         ints[1] = nr;
@@ -418,24 +441,27 @@ static void eliminate_1x1(struct front *fr, int p)
         vals[0] = dinv;
         for (int r = 0; r < nr; r++) {
             ints[3 + r] = fr->var[z[r]];
-            vals[1 + r] = col[z[r]] * dinv;
+            vals[1 + r] = g[z[r]] * dinv;
         }
     }
-    /* F[i][k] -= l_i F[p][k] for i, k in z; with the symmetric F[p][k] = F[k][p] = col[k] */
+    /* F[i][k] -= g_i g_k / d for i >= k in z (z increases, so i = z[r] with r >= c) */
     for (int c = 0; c < nr; c++) {
         int k = z[c];
-        double *fk = &fr->f[(size_t)k * (size_t)cap];
-        double s = col[k] * dinv;
-        for (int r = 0; r < nr; r++)
-            fk[z[r]] -= s * col[z[r]];
+        double *fk = &fr->f[(size_t)k * cap];
+        double s = g[k] * dinv;
+        for (int r = c; r < nr; r++)
+            fk[z[r]] -= s * g[z[r]];
     }
     drop_slot(fr, p);
 }
 
 static void eliminate_2x2(struct front *fr, int p, int q)
 {
-    int cap = fr->cap;
-    double a = F(fr, p, p), b = F(fr, q, p), c = F(fr, q, q);
+    size_t cap = (size_t)fr->cap;
+    double *gp = fr->g, *gq = fr->h;
+    gather(fr, p, gp);
+    gather(fr, q, gq);
+    double a = gp[p], b = gp[q], c = gq[q];
     double det = a * c - b * b;
     double e11 = c / det, e12 = -b / det, e22 = a / det;
     if (det < 0)
@@ -444,11 +470,10 @@ static void eliminate_2x2(struct front *fr, int p, int q)
         fr->negative += 2;
     fr->two_by_two++;
     const int *z = fr->rows;
-    int nr = nonzero_rows(fr, p, q);
+    int nr = nonzero_rows(fr, gp, gq, p, q);
     int *ints;
     double *vals;
     reserve(fr, 2, nr, &ints, &vals);
-    const double *cp = &fr->f[(size_t)p * (size_t)cap], *cq = &fr->f[(size_t)q * (size_t)cap];
     if (ints != NULL) {
         ints[0] = 2;
         ints[1] = nr;
@@ -460,18 +485,18 @@ static void eliminate_2x2(struct front *fr, int p, int q)
         for (int r = 0; r < nr; r++) {
             int i = z[r];
             ints[4 + r] = fr->var[i];
-            vals[3 + r] = cp[i] * e11 + cq[i] * e12;
-            vals[3 + nr + r] = cp[i] * e12 + cq[i] * e22;
+            vals[3 + r] = gp[i] * e11 + gq[i] * e12;
+            vals[3 + nr + r] = gp[i] * e12 + gq[i] * e22;
         }
     }
-    /* F[i][k] -= l_ip F[p][k] + l_iq F[q][k], l_i = (F_ip, F_iq) P^-1 */
+    /* F[i][k] -= l_ip F[p][k] + l_iq F[q][k], l_i = (F_ip, F_iq) P^-1, for i >= k in z */
     for (int cc = 0; cc < nr; cc++) {
         int k = z[cc];
-        double xp = cp[k], xq = cq[k];
+        double xp = gp[k], xq = gq[k];
         double sp = xp * e11 + xq * e12, sq = xp * e12 + xq * e22;
-        double *fk = &fr->f[(size_t)k * (size_t)cap];
-        for (int r = 0; r < nr; r++)
-            fk[z[r]] -= sp * cp[z[r]] + sq * cq[z[r]];
+        double *fk = &fr->f[(size_t)k * cap];
+        for (int r = cc; r < nr; r++)
+            fk[z[r]] -= sp * gp[z[r]] + sq * gq[z[r]];
     }
     /* drop the higher slot first so that the lower one keeps its place */
     if (p > q) {
@@ -488,12 +513,17 @@ static void eliminate_2x2(struct front *fr, int p, int q)
  * a zero pivot. */
 static bool eliminate(struct front *fr, double u, bool last)
 {
+    double *g = fr->g, *h = fr->h;
     for (;;) {
-        int found = -1, partner = -1;
+        int found = -1, partner = -1, last_gathered = -1; /* the column in g */
         for (int c = 0; c < fr->ns && found < 0; c++) {
             int p = fr->cand[c];
-            double d = fabs(F(fr, p, p));
-            if (d > 0.0 && d >= u * column_max(fr, p, -1))
+            double d = fabs(diag(fr, p));
+            if (d == 0.0)
+                continue;
+            gather(fr, p, g);
+            last_gathered = p;
+            if (d >= u * column_max(fr, g, p, -1))
                 found = p;
         }
         for (int ci = 0; ci < fr->ns && found < 0; ci++) {
@@ -503,18 +533,21 @@ static bool eliminate(struct front *fr, double u, bool last)
             double big = 0.0;
             for (int cj = 0; cj < fr->ns; cj++) {
                 int i = fr->cand[cj];
-                if (i != p && fabs(F(fr, i, p)) > big) {
-                    big = fabs(F(fr, i, p));
+                if (i != p && fabs(*at(fr, i, p)) > big) {
+                    big = fabs(*at(fr, i, p));
                     q = i;
                 }
             }
             if (q < 0)
                 continue;
-            double a = F(fr, p, p), b = F(fr, q, p), c = F(fr, q, q);
+            double a = diag(fr, p), b = *at(fr, q, p), c = diag(fr, q);
             double det = a * c - b * b;
             if (det == 0.0)
                 continue;
-            double mp = column_max(fr, p, q), mq = column_max(fr, q, p);
+            gather(fr, p, g);
+            gather(fr, q, h);
+            last_gathered = -1;
+            double mp = column_max(fr, g, p, q), mq = column_max(fr, h, q, p);
             /* |P^-1| (mp, mq) <= 1/u, as MA27 */
             double ad = fabs(det);
             if (u * (fabs(c) * mp + fabs(b) * mq) <= ad &&
@@ -528,13 +561,14 @@ static bool eliminate(struct front *fr, double u, bool last)
             double best = 0.0, best_det = 0.0;
             int bq = -1, bp = -1;
             for (int p = 0; p < fr->size; p++)
-                if (fabs(F(fr, p, p)) > best) {
-                    best = fabs(F(fr, p, p));
+                if (fabs(diag(fr, p)) > best) {
+                    best = fabs(diag(fr, p));
                     found = p;
                 }
             for (int p = 0; p < fr->size; p++)
                 for (int q = p + 1; q < fr->size; q++) {
-                    double det = F(fr, p, p) * F(fr, q, q) - F(fr, q, p) * F(fr, q, p);
+                    double b = *at(fr, q, p);
+                    double det = diag(fr, p) * diag(fr, q) - b * b;
                     if (fabs(det) > best_det) {
                         best_det = fabs(det);
                         bp = p;
@@ -550,10 +584,13 @@ static bool eliminate(struct front *fr, double u, bool last)
         }
         if (found < 0)
             return true;
-        if (partner >= 0)
+        if (partner >= 0) {
             eliminate_2x2(fr, found, partner);
-        else
+        } else {
+            if (last_gathered != found)
+                gather(fr, found, g);
             eliminate_1x1(fr, found);
+        }
     }
 }
 
@@ -569,7 +606,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
         u = 0.0;
 
     /* the fixed parts: sorted values and the front in a, sorted rows and bookkeeping in iw */
-    size_t fixed_a = (size_t)nz + (size_t)cap * (size_t)cap;
+    size_t fixed_a = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap;
     size_t fixed_i = (size_t)nz + 2 * (size_t)n + 1 + 4 * (size_t)cap;
     if (la < fixed_a + (size_t)nz || liw < fixed_i + HEADER) {
         needs(n, nz, cap, (size_t)nz, (size_t)n, info);
@@ -577,13 +614,14 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
         return;
     }
     double *sorted = a + la - nz, *fbuf = sorted - (size_t)cap * (size_t)cap;
-    int *start = iw + liw - fixed_i; /* n + 1 */
-    int *rows = start + n + 1;       /* nz */
-    int *slot = rows + nz;           /* n */
-    int *var = slot + n;             /* cap */
-    int *summed = var + cap;         /* cap */
-    int *cand = summed + cap;        /* cap */
-    int *nzrows = cand + cap;        /* cap */
+    double *gbuf = fbuf - 2 * (size_t)cap; /* two gathered columns */
+    int *start = iw + liw - fixed_i;       /* n + 1 */
+    int *rows = start + n + 1;             /* nz */
+    int *slot = rows + nz;                 /* n */
+    int *var = slot + n;                   /* cap */
+    int *summed = var + cap;               /* cap */
+    int *cand = summed + cap;              /* cap */
+    int *nzrows = cand + cap;              /* cap */
 
     /* sort the entries by the step that assembles them, min(pos i, pos j) */
     for (int j = 0; j <= n; j++)
@@ -619,13 +657,15 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
                        .summed = summed,
                        .cand = cand,
                        .rows = nzrows,
+                       .g = gbuf,
+                       .h = gbuf + cap,
                        .slot = slot,
                        .iw = iw,
                        .a = a,
                        .iw_end = HEADER,
                        .iw_cap = liw - fixed_i,
                        .a_end = 0,
-                       .a_cap = (size_t)(fbuf - a)};
+                       .a_cap = (size_t)(gbuf - a)};
     int max_front = 0;
     bool singular = false;
     for (int j = 0; j < n && !singular; j++) {
@@ -655,9 +695,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
         for (int k = start[j]; k < start[j + 1]; k++) {
             int w = rows[k];
             int sw = slot[w] < 0 ? add_slot(&fr, w) : slot[w];
-            F(&fr, sw, sv) += sorted[k];
-            if (sw != sv)
-                F(&fr, sv, sw) += sorted[k];
+            *at(&fr, sw, sv) += sorted[k];
         }
         fr.summed[sv] = 1;
         fr.cand[fr.ns++] = sv;

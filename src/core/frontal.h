@@ -1,16 +1,17 @@
 /* src/core/frontal.h — a frontal LDL^T factorization of sparse symmetric indefinite matrices.
  *
  * DESIGN: the KKT systems of the collocation transcription are chains: the unknowns of one node
- * couple only to those of the next. Ordered along the chain (reverse Cuthill-McKee), such a
- * matrix is factorized by one small dense front that slides down the band (Irons' frontal
- * method): each variable enters the front when its row is assembled and leaves it as a 1x1 or
- * 2x2 pivot once it is fully summed and passes the threshold test |pivot| >= u |column|;
- * a variable that fails it is delayed in the front until it passes. The factor is
- * L D L^T with D block diagonal, so its inertia (the number of negative eigenvalues, which
- * Ipopt needs) is exact by Sylvester's law. With three muscles the front holds a few dozen
- * rows: the work is the same as MUMPS's multifrontal method but without its per-front overhead
- * (docs/performance.md). It does not suit matrices with dense rows (the Fourier
- * transcription) or wide nodes (many muscles): myo_frontal_analyse() reports the front.
+ * couple only to those of the next. Ordered along the chain (Sloan's wavefront order, or
+ * reverse Cuthill-McKee when that promises less work), such a matrix is factorized by one
+ * small dense front that slides down the chain (Irons' frontal method): each variable enters
+ * the front when its row is assembled and leaves it as a 1x1 or 2x2 pivot once it is fully
+ * summed and passes the threshold test |pivot| >= u |column|; a variable that fails it waits
+ * in the front until it passes. The factor is L D L^T with D block diagonal, so its inertia (the
+ * number of negative eigenvalues, which Ipopt needs) is exact by Sylvester's law. With three
+ * muscles the front holds 13-19 rows: the work is that of MUMPS's multifrontal method without its
+ * per-front overhead, 3x less time per factorization (docs/performance.md). It does not suit
+ * matrices with dense rows (the Fourier transcription) or wide nodes (from about 15 muscles):
+ * myo_frontal_analyse() reports the front.
  *
  * The interface follows HSL MA27 (analyse, factor, solve, all state in caller-owned arrays),
  * so that nlp.c can hand it to Ipopt's MA27 slot. No allocation, no I/O, no global state:

@@ -172,14 +172,16 @@ static void ma27_analyse(ipfint *n, ipfint *nz, const ipfint *irn, const ipfint 
     memset(info, 0, 20 * sizeof *info);
     *nsteps = 1; /* Ipopt sizes the solve's workspaces by nsteps and maxfrt: we need none */
     *ops = 0.0;
-    size_t work = myo_frontal_analyse_work(*n, *nz);
-    if ((size_t)*liw < work) {
-        info[0] = fits(work) ? -3 : MA27_FAILED;
-        info[1] = fits(work) ? (int)work : 0;
+    /* the analysis runs once per Ipopt solve: its workspace is ours, not Ipopt's iw (which
+     * MA27 sizes from the entries alone) */
+    int *work = malloc(sizeof(int) * myo_frontal_analyse_work(*n, *nz));
+    if (work == NULL) {
+        info[0] = MA27_FAILED;
         return;
     }
     struct myo_frontal_info fi;
-    myo_frontal_analyse(*n, *nz, irn, icn, ikeep, iw, &fi);
+    myo_frontal_analyse(*n, *nz, irn, icn, ikeep, work, &fi);
+    free(work);
     if (fi.status != MYO_FRONTAL_OK || !fits(fi.need_doubles) || !fits(fi.need_ints)) {
         info[0] = fi.status == MYO_FRONTAL_BAD_INDEX ? 1 : MA27_FAILED;
         return;

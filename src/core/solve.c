@@ -223,9 +223,11 @@ done:
  * sequence: traj keeps its initial point, except that a time limit, a cancellation or the
  * iteration cap is the outcome of the whole solve (*stop = true, reported in sr). */
 /* solver.linear_solver "auto": the frontal factorization (frontal.h) where it was measured
- * faster than MUMPS, few muscles (docs/performance.md: 3 muscles 2.1x less time for fatigue at
- * 300 intervals; 10 muscles fatigue 1.25x more, 30 muscles 2x more: their wide nodes make the
- * front wide, where MUMPS's multifrontal tree keeps the muscles apart) */
+ * faster than MUMPS, up to 10 muscles (docs/performance.md, myoshare solve on a quiet machine,
+ * MUMPS -> frontal: 3 muscles fatigue 20 s / 300 intervals 1.46 -> 0.68 s; 10 muscles
+ * activation 600 s 5.28 -> 3.05 s, fatigue 20 s 8.43 -> 7.56 s; but 15 muscles fatigue 15.9 ->
+ * 26.0 s and 20 muscles activation 60 s 0.78 -> 0.93 s: wide nodes make a wide front, where
+ * MUMPS's elimination tree keeps the muscles apart) */
 static bool uses_frontal(const struct myo_problem *problem)
 {
     if (problem->solver.linear_solver == MYO_LINEAR_AUTO)

@@ -390,7 +390,7 @@ static void test_ipopt_derivative_checker(void)
  * (src/core/frontal.c, tests/unit/test_frontal.c) and MUMPS solve the same problems. activation
  * has one optimum: both reach it to the tolerance; fatigue has several local optima, and the
  * two paths may end in different ones (measured: 0.0791435 and 0.0791070 at 300 intervals).
- * "auto" takes the frontal one for up to three muscles. */
+ * "auto" takes the frontal one for up to MYO_FRONTAL_MUSCLES_MAX (10) muscles. */
 static void test_linear_solvers(void)
 {
     struct myo_problem p;
@@ -414,14 +414,21 @@ static void test_linear_solvers(void)
         myo_result_deinit(&r[0]);
         myo_result_deinit(&r[1]);
     }
-    /* auto: frontal for the three flexors, MUMPS from four muscles on */
+    /* auto: frontal for up to 10 muscles, MUMPS from 11 on (the three flexors, copied: more
+     * capacity for the same load) */
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
     p.discretization.intervals = 50;
+    CHECK(MYO_FRONTAL_MUSCLES_MAX == 10);
+    for (int i = 3; i < 11; i++) {
+        p.muscles[i] = p.muscles[i % 3];
+        snprintf(p.muscles[i].name, sizeof p.muscles[i].name, "%s%d", p.muscles[i % 3].name, i);
+    }
+    p.n_muscles = 10;
+    CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
     CHECK(myo_solve(&p, NULL, &r[0], NULL) == MYO_OK);
+    CHECK(r[0].solver.status == MYO_OUTCOME_OPTIMAL);
     CHECK(strcmp(r[0].solver.linear_solver, "frontal") == 0);
-    p.muscles[3] = p.muscles[0];
-    snprintf(p.muscles[3].name, sizeof p.muscles[3].name, "BIC2");
-    p.n_muscles = 4;
+    p.n_muscles = 11;
     CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
     CHECK(myo_solve(&p, NULL, &r[1], NULL) == MYO_OK);
     CHECK(r[1].solver.status == MYO_OUTCOME_OPTIMAL);
