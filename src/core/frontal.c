@@ -388,19 +388,27 @@ static double column_max(const struct front *fr, double *g, int p, int skip)
     return m;
 }
 
-/* reserves a record of rows rows and the given number of doubles; NULL pointers on overflow
- * (the sizes are still counted) */
-static void reserve(struct front *fr, int type, int rows, int **ints, double **vals)
+/* Reserves the record of a pivot on slot p (and q, for a 2x2) with rows rows and writes its
+ * head; *ints points to the rows' variables, *vals to the pivot's inverse, then L's columns.
+ * NULL pointers on overflow (the sizes are still counted). */
+static void reserve(struct front *fr, int type, int rows, int p, int q, int **ints, double **vals)
 {
-    size_t ni = (size_t)(type == 1 ? 3 : 4) + (size_t)rows + 2;
+    size_t head = (size_t)(type == 1 ? 3 : 4);
+    size_t ni = head + (size_t)rows + 2;
     size_t na = (size_t)(type == 1 ? 1 : 3) + (size_t)type * (size_t)rows;
     *ints = NULL;
     *vals = NULL;
     if (!fr->overflow && fr->iw_end + ni <= fr->iw_cap && fr->a_end + na <= fr->a_cap) {
-        *ints = fr->iw + fr->iw_end;
+        int *rec = fr->iw + fr->iw_end;
+        rec[0] = type;
+        rec[1] = rows;
+        rec[2] = fr->var[p];
+        if (type == 2)
+            rec[3] = fr->var[q];
+        rec[ni - 2] = (int)fr->iw_end;
+        rec[ni - 1] = (int)fr->a_end;
+        *ints = rec + head;
         *vals = fr->a + fr->a_end;
-        (*ints)[ni - 2] = (int)fr->iw_end;
-        (*ints)[ni - 1] = (int)fr->a_end;
     } else {
         fr->overflow = true;
     }
@@ -433,14 +441,11 @@ static void eliminate_1x1(struct front *fr, int p)
     int nr = nonzero_rows(fr, g, NULL, p, -1);
     int *ints;
     double *vals;
-    reserve(fr, 1, nr, &ints, &vals);
+    reserve(fr, 1, nr, p, -1, &ints, &vals);
     if (ints != NULL) {
-        ints[0] = 1;
-        ints[1] = nr;
-        ints[2] = fr->var[p];
         vals[0] = dinv;
         for (int r = 0; r < nr; r++) {
-            ints[3 + r] = fr->var[z[r]];
+            ints[r] = fr->var[z[r]];
             vals[1 + r] = g[z[r]] * dinv;
         }
     }
@@ -473,18 +478,14 @@ static void eliminate_2x2(struct front *fr, int p, int q)
     int nr = nonzero_rows(fr, gp, gq, p, q);
     int *ints;
     double *vals;
-    reserve(fr, 2, nr, &ints, &vals);
+    reserve(fr, 2, nr, p, q, &ints, &vals);
     if (ints != NULL) {
-        ints[0] = 2;
-        ints[1] = nr;
-        ints[2] = fr->var[p];
-        ints[3] = fr->var[q];
         vals[0] = e11;
         vals[1] = e12;
         vals[2] = e22;
         for (int r = 0; r < nr; r++) {
             int i = z[r];
-            ints[4 + r] = fr->var[i];
+            ints[r] = fr->var[i];
             vals[3 + r] = gp[i] * e11 + gq[i] * e12;
             vals[3 + nr + r] = gp[i] * e12 + gq[i] * e22;
         }
