@@ -421,7 +421,7 @@ static void test_linear_solvers(void)
     CHECK(MYO_FRONTAL_MUSCLES_MAX == 10);
     for (int i = 3; i < 11; i++) {
         p.muscles[i] = p.muscles[i % 3];
-        snprintf(p.muscles[i].name, sizeof p.muscles[i].name, "%s%d", p.muscles[i % 3].name, i);
+        snprintf(p.muscles[i].name, sizeof p.muscles[i].name, "copy%d", i);
     }
     p.n_muscles = 10;
     CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
