@@ -44,7 +44,7 @@ static void needs(int n, int nz, int cap, size_t entries, size_t pivots,
     info->need_doubles = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap +
                          (records > (size_t)nz ? records : (size_t)nz);
     info->need_ints =
-        HEADER + entries + 6 * pivots + (size_t)nz + 2 * (size_t)n + 1 + 4 * (size_t)cap;
+        HEADER + entries + 6 * pivots + (size_t)nz + 2 * (size_t)n + 1 + 3 * (size_t)cap;
 }
 
 /* Breadth-first search from root over the unvisited part of the graph; returns the number of
@@ -292,9 +292,8 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
 struct front {
     double *f; /* cap x cap, column-major; only the lower triangle (row >= column) is kept */
     int cap, size;
-    int *var;    /* the variable in every slot */
-    int *summed; /* 1 when the slot's variable is fully summed */
-    int *cand;   /* the fully summed slots, ns of them */
+    int *var;  /* the variable in every slot */
+    int *cand; /* the fully summed slots, ns of them */
     int ns;
     int *rows;     /* scratch: the rows of a pivot's nonzero columns */
     double *g, *h; /* scratch: a pivot's columns, gathered */
@@ -339,7 +338,6 @@ static int add_slot(struct front *fr, int v)
     for (int i = 0; i <= s; i++) /* row s */
         fr->f[(size_t)i * (size_t)fr->cap + (size_t)s] = 0.0;
     fr->var[s] = v;
-    fr->summed[s] = 0;
     fr->slot[v] = s;
     return s;
 }
@@ -366,7 +364,6 @@ static void drop_slot(struct front *fr, int p)
             *at(fr, p, i) = fr->f[(size_t)i * cap + (size_t)last];
     fr->f[(size_t)p * cap + (size_t)p] = fr->f[(size_t)last * cap + (size_t)last];
     fr->var[p] = fr->var[last];
-    fr->summed[p] = fr->summed[last];
     fr->slot[fr->var[p]] = p;
 }
 
@@ -608,7 +605,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
 
     /* the fixed parts: sorted values and the front in a, sorted rows and bookkeeping in iw */
     size_t fixed_a = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap;
-    size_t fixed_i = (size_t)nz + 2 * (size_t)n + 1 + 4 * (size_t)cap;
+    size_t fixed_i = (size_t)nz + 2 * (size_t)n + 1 + 3 * (size_t)cap;
     if (la < fixed_a + (size_t)nz || liw < fixed_i + HEADER) {
         needs(n, nz, cap, (size_t)nz, (size_t)n, info);
         info->status = la < fixed_a + (size_t)nz ? MYO_FRONTAL_NEED_DOUBLES : MYO_FRONTAL_NEED_INTS;
@@ -620,8 +617,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     int *rows = start + n + 1;             /* nz */
     int *slot = rows + nz;                 /* n */
     int *var = slot + n;                   /* cap */
-    int *summed = var + cap;               /* cap */
-    int *cand = summed + cap;              /* cap */
+    int *cand = var + cap;                 /* cap */
     int *nzrows = cand + cap;              /* cap */
 
     /* sort the entries by the step that assembles them, min(pos i, pos j) */
@@ -655,7 +651,6 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     struct front fr = {.f = fbuf,
                        .cap = cap,
                        .var = var,
-                       .summed = summed,
                        .cand = cand,
                        .rows = nzrows,
                        .g = gbuf,
@@ -698,7 +693,6 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
             int sw = slot[w] < 0 ? add_slot(&fr, w) : slot[w];
             *at(&fr, sw, sv) += sorted[k];
         }
-        fr.summed[sv] = 1;
         fr.cand[fr.ns++] = sv;
         if (fr.size > max_front)
             max_front = fr.size;

@@ -216,12 +216,6 @@ done:
     return rc;
 }
 
-/* Mesh sequencing (see sequence_levels): solves the coarse levels that are at least
- * SEQUENCE_RATIO_MIN times coarser than traj's grid, the first from the static strategy and each
- * next from the previous, and on success overwrites traj with the last level's solution
- * (*sequenced = true). The iterations count in sr. A level that does not converge ends the
- * sequence: traj keeps its initial point, except that a time limit, a cancellation or the
- * iteration cap is the outcome of the whole solve (*stop = true, reported in sr). */
 /* solver.linear_solver "auto": the frontal factorization (frontal.h) where it was measured
  * faster than MUMPS, up to 10 muscles (docs/performance.md, myoshare solve on a quiet machine,
  * MUMPS -> frontal: 3 muscles fatigue 20 s / 300 intervals 1.46 -> 0.68 s; 10 muscles
@@ -235,6 +229,12 @@ static bool uses_frontal(const struct myo_problem *problem)
     return problem->solver.linear_solver == MYO_LINEAR_FRONTAL;
 }
 
+/* Mesh sequencing (see sequence_levels): solves the coarse levels that are at least
+ * SEQUENCE_RATIO_MIN times coarser than traj's grid, the first from the static strategy and each
+ * next from the previous, and on success overwrites traj with the last level's solution
+ * (*sequenced = true). The iterations count in sr. A level that does not converge ends the
+ * sequence: traj keeps its initial point, except that a time limit, a cancellation or the
+ * iteration cap is the outcome of the whole solve (*stop = true, reported in sr). */
 static enum myo_status sequence(const struct myo_problem *problem, struct myo_traj *traj,
                                 struct myo_nlp_settings *settings, struct myo_solver_report *sr,
                                 bool *sequenced, bool *stop, struct myo_error *err)

@@ -414,21 +414,20 @@ static void test_linear_solvers(void)
         myo_result_deinit(&r[0]);
         myo_result_deinit(&r[1]);
     }
-    /* auto: frontal for up to 10 muscles, MUMPS from 11 on (the three flexors, copied: more
-     * capacity for the same load) */
+    /* auto: frontal for up to MYO_FRONTAL_MUSCLES_MAX muscles, MUMPS from one more on (the three
+     * flexors, copied: more capacity for the same load) */
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
     p.discretization.intervals = 50;
-    CHECK(MYO_FRONTAL_MUSCLES_MAX == 10);
-    for (int i = 3; i < 11; i++) {
+    for (int i = 3; i <= MYO_FRONTAL_MUSCLES_MAX; i++) {
         p.muscles[i] = p.muscles[i % 3];
         snprintf(p.muscles[i].name, sizeof p.muscles[i].name, "copy%d", i);
     }
-    p.n_muscles = 10;
+    p.n_muscles = MYO_FRONTAL_MUSCLES_MAX;
     CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
     CHECK(myo_solve(&p, NULL, &r[0], NULL) == MYO_OK);
     CHECK(r[0].solver.status == MYO_OUTCOME_OPTIMAL);
     CHECK(strcmp(r[0].solver.linear_solver, "frontal") == 0);
-    p.n_muscles = 11;
+    p.n_muscles = MYO_FRONTAL_MUSCLES_MAX + 1;
     CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
     CHECK(myo_solve(&p, NULL, &r[1], NULL) == MYO_OK);
     CHECK(r[1].solver.status == MYO_OUTCOME_OPTIMAL);
