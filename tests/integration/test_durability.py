@@ -36,9 +36,10 @@ FINAL = ("result", "failed", "cancelled")
 
 
 def request(i):
-    """Twenty small, distinct jobs of about a second each."""
+    """Twenty small, distinct jobs of about half a second each (0.56-0.64 s measured with the
+    frontal factorization; on 100 intervals they took 0.2 s, too short for a kill to land)."""
     return {"preset": "elbow-flexors", "objective": {"kind": "fatigue"},
-            "horizon_s": 6 + 0.25 * i, "discretization": {"intervals": 100}}
+            "horizon_s": 6 + 0.25 * i, "discretization": {"intervals": 300}}
 
 
 def events(d, jid):
@@ -363,7 +364,9 @@ def group_store_faults(c, exe, cli, root, s):
         c.ok(d.wait_ready(), "ready on the tmpfs")
         first = d.submit(SMALL)
         c.eq(d.wait_final(first)["status"], "succeeded", "a job before the disk fills")
-        long_job = dict(request(10), discretization={"intervals": 200})
+        # about 1.5 s (1000 intervals), with a result small enough for the 2 MB tmpfs
+        long_job = dict(request(10), discretization={"intervals": 1000},
+                        output={"sample_interval_s": 0.1})
         jid = d.submit(long_job)
         d.wait_status(jid, ("running",))
         fill(run)
