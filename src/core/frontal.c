@@ -1,7 +1,8 @@
 /* src/core/frontal.c — frontal LDL^T with threshold pivoting (see frontal.h).
  *
  * Layout of the arrays between the calls (all offsets in elements):
- *   keep[0..n)   the order: keep[j] is the variable eliminated j-th without delays
+ *   keep[0..n)   the order: keep[j] is the variable assembled j-th, eliminated then unless it
+ *                must wait; the analysis's, then the pivot order of the last factorization
  *   keep[n..2n)  its inverse, the position of every variable
  *   keep[2n]     the capacity of the dense front (grown when delayed pivots overflow it)
  *   iw[0..4)     FACTOR_MAGIC, the number of pivots, the end of the int records, of the doubles
@@ -44,7 +45,7 @@ static void needs(int n, int nz, int cap, size_t entries, size_t pivots,
     info->need_doubles = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap +
                          (records > (size_t)nz ? records : (size_t)nz);
     info->need_ints =
-        HEADER + entries + 6 * pivots + (size_t)nz + 2 * (size_t)n + 1 + 3 * (size_t)cap;
+        HEADER + entries + 6 * pivots + (size_t)nz + 3 * (size_t)n + 1 + 3 * (size_t)cap;
 }
 
 /* Breadth-first search from root over the unvisited part of the graph; returns the number of
@@ -298,6 +299,8 @@ struct front {
     int *rows;     /* scratch: the rows of a pivot's nonzero columns */
     double *g, *h; /* scratch: a pivot's columns, gathered */
     int *slot;     /* the slot of every variable, -1 when not in the front */
+    int *pivoted;  /* the variables in the order they were eliminated, npivoted of them */
+    int npivoted;
     /* the factor being written */
     int *iw;
     double *a;
@@ -412,6 +415,9 @@ static void reserve(struct front *fr, int type, int rows, int p, int q, int **in
     fr->iw_end += ni;
     fr->a_end += na;
     fr->pivots++;
+    fr->pivoted[fr->npivoted++] = fr->var[p];
+    if (type == 2)
+        fr->pivoted[fr->npivoted++] = fr->var[q];
     fr->entries += (size_t)type * (size_t)rows;
 }
 
@@ -605,7 +611,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
 
     /* the fixed parts: sorted values and the front in a, sorted rows and bookkeeping in iw */
     size_t fixed_a = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap;
-    size_t fixed_i = (size_t)nz + 2 * (size_t)n + 1 + 3 * (size_t)cap;
+    size_t fixed_i = (size_t)nz + 3 * (size_t)n + 1 + 3 * (size_t)cap;
     if (la < fixed_a + (size_t)nz || liw < fixed_i + HEADER) {
         needs(n, nz, cap, (size_t)nz, (size_t)n, info);
         info->status = la < fixed_a + (size_t)nz ? MYO_FRONTAL_NEED_DOUBLES : MYO_FRONTAL_NEED_INTS;
@@ -619,6 +625,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     int *var = slot + n;                   /* cap */
     int *cand = var + cap;                 /* cap */
     int *nzrows = cand + cap;              /* cap */
+    int *pivoted = nzrows + cap;           /* n */
 
     /* sort the entries by the step that assembles them, min(pos i, pos j) */
     for (int j = 0; j <= n; j++)
@@ -656,6 +663,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
                        .g = gbuf,
                        .h = gbuf + cap,
                        .slot = slot,
+                       .pivoted = pivoted,
                        .iw = iw,
                        .a = a,
                        .iw_end = HEADER,
@@ -716,6 +724,14 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     iw[2] = (int)fr.iw_end;
     iw[3] = (int)fr.a_end;
     info->status = singular ? MYO_FRONTAL_SINGULAR : MYO_FRONTAL_OK;
+    /* the next factorization follows the order the pivots were taken in: no variable waits
+     * whose wait was structural, and the front is no wider (at every step it holds a subset
+     * of this one's); measured in docs/performance.md */
+    if (!singular && fr.npivoted == n)
+        for (int j = 0; j < n; j++) {
+            keep[j] = pivoted[j];
+            keep[n + pivoted[j]] = j;
+        }
 }
 
 void myo_frontal_solve(int n, const double *a, const int *iw, double *rhs)

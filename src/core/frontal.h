@@ -62,7 +62,10 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
 
 /** Factorizes the matrix with the structure given to myo_frontal_analyse() and the values
  *  a[0..nz); a (la doubles) and iw (liw ints) then hold the factor. pivot_tolerance is u
- *  (at most 0.5). keep may be updated (it remembers a front grown by delayed pivots). On
+ *  (at most 0.5). keep is updated: it remembers a front grown by delayed pivots, and after a
+ *  factorization that ends MYO_FRONTAL_OK the order its pivots were taken in, which the next
+ *  factorization follows (a KKT system's constraint rows, whose diagonal is zero until a
+ *  coupled variable is eliminated, then come after it and do not wait again). On
  *  MYO_FRONTAL_NEED_* need_ints and need_doubles say how much is needed; the values are then
  *  lost and must be given again (as with MA27). */
 void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a, size_t la,

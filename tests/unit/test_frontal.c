@@ -3,7 +3,9 @@
  * iteration, the solution against the residual of the original matrix, on KKT chains like the
  * collocation's (zero diagonal on the constraint rows, so pivots must wait or pair), random
  * indefinite band matrices, and the edge cases of the MA27-style protocol: arrays too small,
- * a front grown by delayed pivots, singular matrices, bad indices, NaN. */
+ * a front grown by delayed pivots, singular matrices, bad indices, NaN. Every matrix that
+ * factorizes is factorized a second time in the pivot order the first took (as Ipopt's next
+ * factorization does). */
 #include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
@@ -109,10 +111,56 @@ static void jacobi_inertia(const struct triplets *t, int *negative, int *zero)
 
 struct run {
     struct myo_frontal_info info;
-    int retries;  /* factorizations that asked for more room */
-    int grown;    /* of those, the ones whose front capacity grew */
-    double resid; /* max |A x - b| / (|A| |x| + |b|) */
+    struct myo_frontal_info again; /* a second factorization, in the order the first took */
+    int retries;                   /* factorizations that asked for more room */
+    int grown;                     /* of those, the ones whose front capacity grew */
+    double resid; /* max |A x - b| / (|A| |x| + |b|), the worse of the two factorizations */
 };
+
+/* max |A x - b| / (|A| |x| + |b|) for the factor in a, iw and a fixed random b */
+static double residual(const struct triplets *t, const double *a, const int *iw)
+{
+    int n = t->n;
+    double *b = malloc(sizeof(double) * (size_t)n), *x = malloc(sizeof(double) * (size_t)n);
+    unsigned seed = 99;
+    for (int i = 0; i < n; i++)
+        x[i] = b[i] = rnd(&seed);
+    myo_frontal_solve(n, a, iw, x);
+    double *ax = calloc((size_t)n, sizeof(double));
+    double amax = 0.0, xmax = 0.0, bmax = 0.0;
+    for (int k = 0; k < t->nz; k++) {
+        int i = t->irn[k] - 1, j = t->icn[k] - 1;
+        ax[i] += t->val[k] * x[j];
+        if (i != j)
+            ax[j] += t->val[k] * x[i];
+        amax = fmax(amax, fabs(t->val[k]));
+    }
+    double rmax = 0.0;
+    for (int i = 0; i < n; i++) {
+        rmax = fmax(rmax, fabs(ax[i] - b[i]));
+        xmax = fmax(xmax, fabs(x[i]));
+        bmax = fmax(bmax, fabs(b[i]));
+    }
+    free(b);
+    free(x);
+    free(ax);
+    return rmax / (amax * xmax + bmax);
+}
+
+/* keep's order is a permutation of 0..n-1 and its second part the inverse */
+static bool is_order(const int *keep, int n)
+{
+    char *seen = calloc((size_t)n, 1);
+    bool ok = true;
+    for (int j = 0; j < n && ok; j++) {
+        int v = keep[j];
+        ok = v >= 0 && v < n && !seen[v] && keep[n + v] == j;
+        if (ok)
+            seen[v] = 1;
+    }
+    free(seen);
+    return ok;
+}
 
 /* analyse, then factorize with arrays of the given fraction of what the analysis asked for,
  * growing them as the factorization asks (as Ipopt does), then solve A x = b */
@@ -151,30 +199,20 @@ static struct run factor_and_solve_cap(const struct triplets *t, double u, doubl
         liw = r.info.need_ints > liw ? r.info.need_ints : liw;
     }
     if (r.info.status == MYO_FRONTAL_OK) {
-        double *b = malloc(sizeof(double) * (size_t)n), *x = malloc(sizeof(double) * (size_t)n);
-        unsigned seed = 99;
-        for (int i = 0; i < n; i++)
-            x[i] = b[i] = rnd(&seed);
-        myo_frontal_solve(n, a, iw, x);
-        double *ax = calloc((size_t)n, sizeof(double));
-        double amax = 0.0, xmax = 0.0, bmax = 0.0;
-        for (int k = 0; k < nz; k++) {
-            int i = t->irn[k] - 1, j = t->icn[k] - 1;
-            ax[i] += t->val[k] * x[j];
-            if (i != j)
-                ax[j] += t->val[k] * x[i];
-            amax = fmax(amax, fabs(t->val[k]));
+        r.resid = residual(t, a, iw);
+        /* again, in the order this factorization took its pivots in (kept in keep): the same
+         * inertia, a front no wider, and only the waits that a 2x2 pivot's first column
+         * makes (it fails alone again) */
+        CHECK(is_order(keep, n));
+        memcpy(a, t->val, sizeof(double) * (size_t)nz);
+        myo_frontal_factor(n, nz, t->irn, t->icn, a, la, iw, liw, keep, u, &r.again);
+        CHECK(r.again.status == MYO_FRONTAL_OK);
+        if (r.again.status == MYO_FRONTAL_OK) {
+            CHECK(r.again.negative_eigenvalues == r.info.negative_eigenvalues);
+            CHECK(r.again.max_front <= r.info.max_front);
+            double again = residual(t, a, iw);
+            r.resid = again > r.resid ? again : r.resid;
         }
-        double rmax = 0.0;
-        for (int i = 0; i < n; i++) {
-            rmax = fmax(rmax, fabs(ax[i] - b[i]));
-            xmax = fmax(xmax, fabs(x[i]));
-            bmax = fmax(bmax, fabs(b[i]));
-        }
-        r.resid = rmax / (amax * xmax + bmax);
-        free(b);
-        free(x);
-        free(ax);
     }
     free(a);
     free(iw);
@@ -254,7 +292,7 @@ static int check_against_jacobi(const struct triplets *t, double u, double room,
 
 static void test_kkt_chains(void)
 {
-    int with_2x2 = 0, with_delays = 0;
+    int with_2x2 = 0, with_delays = 0, waits_again = 0, twos = 0;
     for (int trial = 0; trial < 24; trial++) {
         struct triplets t;
         int nodes = 3 + trial % 7, nx = 2 + trial % 4, nc = 1 + trial % 3;
@@ -270,8 +308,15 @@ static void test_kkt_chains(void)
         struct run r = factor_and_solve(&t, u, 1.0);
         with_2x2 += r.info.two_by_two > 0;
         with_delays += r.info.delayed > 0;
+        waits_again += r.again.delayed;
+        twos += r.info.two_by_two;
         release(&t);
     }
+    /* what waited once does not wait again, but for the first columns of 2x2 pivots */
+    printf("kkt chains: %d with waiting pivots, %d waits in the second factorizations, %d 2x2 "
+           "pivots\n",
+           with_delays, waits_again, twos);
+    CHECK(waits_again <= twos);
     /* the tests above went through both kinds of pivot and through waiting */
     CHECK(with_2x2 > 0);
     CHECK(with_delays > 0);
@@ -395,14 +440,7 @@ static void test_front_stays_narrow(void)
         myo_frontal_analyse(t.n, t.nz, t.irn, t.icn, keep, work, &info);
         CHECK(info.status == MYO_FRONTAL_OK);
         fronts[k] = info.max_front;
-        /* the order is a permutation */
-        char *seen = calloc((size_t)t.n, 1);
-        for (int j = 0; j < t.n; j++) {
-            CHECK(keep[j] >= 0 && keep[j] < t.n && !seen[keep[j]]);
-            seen[keep[j]] = 1;
-            CHECK(keep[t.n + keep[j]] == j);
-        }
-        free(seen);
+        CHECK(is_order(keep, t.n));
         free(keep);
         free(work);
         release(&t);
