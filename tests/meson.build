@@ -52,6 +52,10 @@ test('examples', bash_prog, args : [files('integration/test_examples.sh'), myosh
 # docs/performance.md); bench_solve stays for `bench_solve --table2` (docs/reproduction.md).
 bench_solve = executable('bench_solve', 'bench/bench_solve.c', dependencies : [codec_dep, nlp_dep],
   include_directories : inc)
+# the frontal factorization on the collocation's KKT matrices (docs/performance.md)
+bench_frontal = executable('bench_frontal', 'bench/bench_frontal.c', dependencies : [core_dep],
+  include_directories : inc)
+benchmark('frontal', bench_frontal, timeout : 300)
 if python3_sys.found()
   benchmark('suite', python3_sys, args : [files('bench/run'), '--quick', '--build',
     meson.project_build_root(), '--out', meson.current_build_dir() / 'bench-quick'],
