@@ -35,6 +35,19 @@ static int front_capacity(int max_front)
     return cap > MYO_FRONTAL_MAX_FRONT ? MYO_FRONTAL_MAX_FRONT : cap;
 }
 
+/* the fixed parts of a factorization's arrays, at their top: in a the sorted values, the
+ * dense front and two gathered columns; in iw the sorted rows, the steps' starts, the slots,
+ * the pivot order, and per slot its variable, the candidates and a scratch row list */
+static size_t fixed_doubles(int nz, int cap)
+{
+    return (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap;
+}
+
+static size_t fixed_ints(int n, int nz, int cap)
+{
+    return (size_t)nz + 3 * (size_t)n + 1 + 3 * (size_t)cap;
+}
+
 /* the sizes a factorization needs with front capacity cap and the given factor estimate */
 static void needs(int n, int nz, int cap, size_t entries, size_t pivots,
                   struct myo_frontal_info *info)
@@ -42,10 +55,8 @@ static void needs(int n, int nz, int cap, size_t entries, size_t pivots,
     /* the records grow from the bottom over the input values, which must not meet the sorted
      * copy at the top */
     size_t records = entries + 3 * pivots;
-    info->need_doubles = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap +
-                         (records > (size_t)nz ? records : (size_t)nz);
-    info->need_ints =
-        HEADER + entries + 6 * pivots + (size_t)nz + 3 * (size_t)n + 1 + 3 * (size_t)cap;
+    info->need_doubles = fixed_doubles(nz, cap) + (records > (size_t)nz ? records : (size_t)nz);
+    info->need_ints = HEADER + entries + 6 * pivots + fixed_ints(n, nz, cap);
 }
 
 /* Breadth-first search from root over the unvisited part of the graph; returns the number of
@@ -609,9 +620,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     if (!(u >= 0.0))
         u = 0.0;
 
-    /* the fixed parts: sorted values and the front in a, sorted rows and bookkeeping in iw */
-    size_t fixed_a = (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap;
-    size_t fixed_i = (size_t)nz + 3 * (size_t)n + 1 + 3 * (size_t)cap;
+    size_t fixed_a = fixed_doubles(nz, cap), fixed_i = fixed_ints(n, nz, cap);
     if (la < fixed_a + (size_t)nz || liw < fixed_i + HEADER) {
         needs(n, nz, cap, (size_t)nz, (size_t)n, info);
         info->status = la < fixed_a + (size_t)nz ? MYO_FRONTAL_NEED_DOUBLES : MYO_FRONTAL_NEED_INTS;
