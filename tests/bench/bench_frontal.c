@@ -201,7 +201,9 @@ static void run(const char *name, const struct myo_problem *p, int reps)
                 liw = info.need_ints > liw ? 2 * info.need_ints : liw;
                 a = realloc(a, sizeof(double) * la);
                 iw = realloc(iw, sizeof(int) * liw);
-                memcpy(keep, keep0, sizeof(int) * MYO_FRONTAL_KEEP(n));
+                /* the order is unchanged, the front's capacity may have grown: keep it for
+                 * the factorizations in the analysis's order too */
+                keep0[2 * n] = keep[2 * n];
             }
             if (info.status != MYO_FRONTAL_OK)
                 break;
