@@ -401,7 +401,8 @@ static double column_max(const struct front *fr, double *g, int p, int skip)
 
 /* Reserves the record of a pivot on slot p (and q, for a 2x2) with rows rows and writes its
  * head; *ints points to the rows' variables, *vals to the pivot's inverse, then L's columns.
- * NULL pointers on overflow (the sizes are still counted). */
+ * NULL pointers on overflow (the sizes are still counted). Every pivot passes here, so the
+ * pivot order (fr->pivoted) is appended here too. */
 static void reserve(struct front *fr, int type, int rows, int p, int q, int **ints, double **vals)
 {
     size_t head = (size_t)(type == 1 ? 3 : 4);
