@@ -372,11 +372,14 @@ static void drop_slot(struct front *fr, int p)
         if (fr->cand[c] == last)
             fr->cand[c] = p;
     size_t cap = (size_t)fr->cap;
-    /* new (p, i) = old (last, i), which is stored in row last; rows p and i are not row last */
-    for (int i = 0; i < last; i++)
-        if (i != p)
-            *at(fr, p, i) = fr->f[(size_t)i * cap + (size_t)last];
-    fr->f[(size_t)p * cap + (size_t)p] = fr->f[(size_t)last * cap + (size_t)last];
+    double *f = fr->f;
+    /* new (p, i) = old (last, i), which is stored in row last (i < last); below the diagonal
+     * that is row p of column i for i < p, and column p for i > p */
+    for (int i = 0; i < p; i++)
+        f[(size_t)i * cap + (size_t)p] = f[(size_t)i * cap + (size_t)last];
+    for (int i = p + 1; i < last; i++)
+        f[(size_t)p * cap + (size_t)i] = f[(size_t)i * cap + (size_t)last];
+    f[(size_t)p * cap + (size_t)p] = f[(size_t)last * cap + (size_t)last];
     fr->var[p] = fr->var[last];
     fr->slot[fr->var[p]] = p;
 }
@@ -464,13 +467,16 @@ static void eliminate_1x1(struct front *fr, int p)
             vals[1 + r] = g[z[r]] * dinv;
         }
     }
-    /* F[i][k] -= g_i g_k / d for i >= k in z (z increases, so i = z[r] with r >= c) */
+    /* F[i][k] -= g_i g_k / d for i >= k, over the columns k in z; down each column densely
+     * (g is 0 outside z, so those rows do not change, and row p is dropped): contiguous, so
+     * it vectorizes, which pays more than skipping the zero rows */
+    int size = fr->size;
     for (int c = 0; c < nr; c++) {
         int k = z[c];
         double *fk = &fr->f[(size_t)k * cap];
         double s = g[k] * dinv;
-        for (int r = c; r < nr; r++)
-            fk[z[r]] -= s * g[z[r]];
+        for (int i = k; i < size; i++)
+            fk[i] -= s * g[i];
     }
     drop_slot(fr, p);
 }
@@ -505,14 +511,15 @@ static void eliminate_2x2(struct front *fr, int p, int q)
             vals[3 + nr + r] = gp[i] * e12 + gq[i] * e22;
         }
     }
-    /* F[i][k] -= l_ip F[p][k] + l_iq F[q][k], l_i = (F_ip, F_iq) P^-1, for i >= k in z */
+    /* F[i][k] -= l_ip F[p][k] + l_iq F[q][k], l_i = (F_ip, F_iq) P^-1, for i >= k */
+    int size = fr->size;
     for (int cc = 0; cc < nr; cc++) {
         int k = z[cc];
         double xp = gp[k], xq = gq[k];
         double sp = xp * e11 + xq * e12, sq = xp * e12 + xq * e22;
         double *fk = &fr->f[(size_t)k * cap];
-        for (int r = cc; r < nr; r++)
-            fk[z[r]] -= sp * gp[z[r]] + sq * gq[z[r]];
+        for (int i = k; i < size; i++) /* densely, as in eliminate_1x1 */
+            fk[i] -= sp * gp[i] + sq * gq[i];
     }
     /* drop the higher slot first so that the lower one keeps its place */
     if (p > q) {
