@@ -115,7 +115,7 @@ enum myo_linear_solver {
 };
 
 /** The most muscles for which `auto` chooses the frontal factorization. */
-#define MYO_FRONTAL_MUSCLES_MAX 10
+#define MYO_FRONTAL_MUSCLES_MAX 15
 
 struct myo_solver_settings {
     double tolerance;    /**< Ipopt tol on the scaled problem, default 1e-8 */

@@ -217,11 +217,12 @@ done:
 }
 
 /* solver.linear_solver "auto": the frontal factorization (frontal.h) where it was measured
- * faster than MUMPS, up to 10 muscles (docs/performance.md, myoshare solve on a quiet machine,
- * MUMPS -> frontal: 3 muscles fatigue 20 s / 300 intervals 1.46 -> 0.68 s; 10 muscles
- * activation 600 s 5.28 -> 3.05 s, fatigue 20 s 8.43 -> 7.56 s; but 15 muscles fatigue 15.9 ->
- * 26.0 s and 20 muscles activation 60 s 0.78 -> 0.93 s: wide nodes make a wide front, where
- * MUMPS's elimination tree keeps the muscles apart) */
+ * faster than MUMPS, up to 15 muscles (docs/performance.md, myoshare solve, MUMPS -> frontal:
+ * 3 muscles fatigue 20 s / 300 intervals 1.46 -> 0.68 s; with the dense Schur update, 60
+ * fatigue iterations at 20 s, 13 / 15 / 17 muscles 1.71 -> 1.21, 1.75 -> 1.59, 2.18 -> 2.06 s,
+ * activation 60 s 0.54 -> 0.37, 0.60 -> 0.43, 0.69 -> 0.57 s; but 20 muscles fatigue 2.62 ->
+ * 2.90 s: wide nodes make a wide front, where MUMPS's elimination tree keeps the muscles
+ * apart) */
 static bool uses_frontal(const struct myo_problem *problem)
 {
     if (problem->solver.linear_solver == MYO_LINEAR_AUTO)

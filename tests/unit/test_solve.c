@@ -390,7 +390,7 @@ static void test_ipopt_derivative_checker(void)
  * (src/core/frontal.c, tests/unit/test_frontal.c) and MUMPS solve the same problems. activation
  * has one optimum: both reach it to the tolerance; fatigue has several local optima, and the
  * two paths may end in different ones (measured: 0.0791435 and 0.0791070 at 300 intervals).
- * "auto" takes the frontal one for up to MYO_FRONTAL_MUSCLES_MAX (10) muscles. */
+ * "auto" takes the frontal one for up to MYO_FRONTAL_MUSCLES_MAX (15) muscles. */
 static void test_linear_solvers(void)
 {
     struct myo_problem p;
