@@ -436,8 +436,9 @@ static void reserve(struct front *fr, int type, int rows, int p, int q, int **in
     fr->entries += (size_t)type * (size_t)rows;
 }
 
-/* The rows where g (or g or h) is nonzero, but p and q, in increasing order: the factor's
- * columns and the Schur update are restricted to them (about half the front in a KKT chain). */
+/* The rows where g (or g or h) is nonzero, but p and q, in increasing order (about half the
+ * front in a KKT chain): the factor keeps only these rows of the pivot's columns, and the Schur
+ * update only these columns of the front. */
 static int nonzero_rows(const struct front *fr, const double *g, const double *h, int p, int q)
 {
     int count = 0;
