@@ -70,18 +70,27 @@ struct myo_solver_report {
     const char *linear_solver;
 };
 
+#define MYO_VERIFICATION_MESSAGE_MAX 256
+
 /** The returned excitations re-simulated with the exact piecewise model (paper eq. 4-7) by an
- *  adaptive integrator that locates the regime switches of the drive C. */
+ *  adaptive integrator that locates the regime switches of the drive C. Its moment residual is
+ *  the re-simulation's; myo_result.moment_residual_nm is the returned trajectory's own. */
 struct myo_verification {
     double max_state_error;           /**< max over muscles and samples of |x_sim - x_returned| */
-    double max_moment_residual_nm;    /**< max |sum F R - w d sin(theta)| after settle_s */
+    double max_moment_residual_nm;    /**< max |sum F R - w d sin(theta)| of the re-simulation
+                                           after settle_s */
     double max_relative_moment_error; /**< the same divided by the demand */
+    double moment_error_threshold;    /**< passed needs max_relative_moment_error <= this: 1 %
+                                           (collocation), the band + 0.5 % (Fourier); not the
+                                           solver's band, which the optimizer keeps at its
+                                           grid points */
+    double state_error_threshold;     /**< passed needs max_state_error <= this (1e-3) */
     double settle_s;                  /**< residuals before this time are not counted (1 s) */
     double max_partition_error;       /**< max |Ma + Mr + Mf - 1| of the simulation */
     int steps;                        /**< integrator steps */
     int regime_switches;              /**< located switches of C */
-    bool passed;                      /**< relative moment error <= 1% and states agree to 1e-3 */
-    char message[MYO_ERROR_MESSAGE_MAX];
+    bool passed;                      /**< both errors within their thresholds */
+    char message[MYO_VERIFICATION_MESSAGE_MAX]; /**< the verdict in words, thresholds named */
 };
 
 struct myo_result {
@@ -90,7 +99,8 @@ struct myo_result {
     double *time_s;
     int n_muscles;
     struct myo_muscle_series muscles[MYO_MUSCLES_MAX];
-    double *moment_residual_nm; /**< sum F R - demand at each sample (returned trajectory) */
+    double *moment_residual_nm; /**< sum F R - demand at each sample of the returned trajectory
+                                     (not re-simulated: see verification) */
     double demand_nm;
     int exponent;
     struct myo_indices indices; /**< sums over muscles */

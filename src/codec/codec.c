@@ -1255,6 +1255,8 @@ char *myo_codec_encode_result(const struct myo_result *result, struct myo_error 
     jw_number(&w, "max_state_error", v->max_state_error);
     jw_number(&w, "max_moment_residual_nm", v->max_moment_residual_nm);
     jw_number(&w, "max_relative_moment_error", v->max_relative_moment_error);
+    jw_number(&w, "moment_error_threshold", v->moment_error_threshold);
+    jw_number(&w, "state_error_threshold", v->state_error_threshold);
     jw_number(&w, "settle_s", v->settle_s);
     jw_number(&w, "max_partition_error", v->max_partition_error);
     jw_int(&w, "steps", v->steps);

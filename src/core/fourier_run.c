@@ -22,6 +22,7 @@
 #include "simulate.h"
 #include "static_opt.h"
 #include "trajectory.h"
+#include "verify.h"
 
 #define SUB 8     /* simulated samples per interval for the indices and the moment check */
 #define CHUNK 256 /* intervals per simulation call */
@@ -314,13 +315,9 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
     vf->max_partition_error = sum.max_partition_error;
     vf->steps = (int)sum.steps;
     vf->regime_switches = (int)sum.switches;
-    vf->passed =
-        vf->max_relative_moment_error <= band + MOMENT_SLACK && vf->max_state_error <= STATE_TOL;
-    snprintf(vf->message, sizeof vf->message,
-             "%s: Fourier order %d: eq. 14 holds to %.3g%% of the demand in continuous time "
-             "after %g s (band %g%%); node states within %.2g",
-             vf->passed ? "passed" : "FAILED", order, 100.0 * vf->max_relative_moment_error,
-             vf->settle_s, 100.0 * band, vf->max_state_error);
+    char what[48];
+    snprintf(what, sizeof what, "Fourier order %d, continuous time: ", order);
+    myo_verification_judge(vf, what, band + MOMENT_SLACK, STATE_TOL, band);
     sr->wall_time_s = myo_nlp_now() - start;
     rc = MYO_OK;
     goto done;

@@ -15,6 +15,34 @@
 #include "model.h"
 #include "simulate.h"
 
+/* the pass thresholds of a collocation or static answer (docs/model.md, verification) */
+#define MOMENT_THRESHOLD 0.01
+#define STATE_THRESHOLD 1e-3
+
+void myo_verification_judge(struct myo_verification *v, const char *what, double threshold,
+                            double state_threshold, double band)
+{
+    bool moment_ok = v->max_relative_moment_error <= threshold;
+    bool states_ok = v->max_state_error <= state_threshold;
+    v->moment_error_threshold = threshold;
+    v->state_error_threshold = state_threshold;
+    v->passed = moment_ok && states_ok;
+    char states[96];
+    if (states_ok)
+        snprintf(states, sizeof states, "states agree to %.2g", v->max_state_error);
+    else
+        snprintf(states, sizeof states, "states differ by %.2g, more than the %.2g allowed",
+                 v->max_state_error, state_threshold);
+    /* sized for the longest verdict; a longer `what` is cut, never overrun */
+    if (snprintf(v->message, sizeof v->message,
+                 "%s: %sthe re-simulated moment misses the demand by at most %.3g%% after %g s, %s "
+                 "the %.3g%% pass threshold (the solver's band at its grid points: %.3g%%); %s",
+                 v->passed ? "passed" : "failed", what, 100.0 * v->max_relative_moment_error,
+                 v->settle_s, moment_ok ? "within" : "more than", 100.0 * threshold, 100.0 * band,
+                 states) < 0)
+        v->message[0] = '\0';
+}
+
 struct excitation_ctx {
     const struct myo_traj *traj;
     const struct myo_muscle *muscles;
@@ -89,11 +117,7 @@ enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_t
             out->max_moment_residual_nm = res;
     }
     out->max_relative_moment_error = out->max_moment_residual_nm / dfull;
-    out->passed = out->max_relative_moment_error <= 0.01 && out->max_state_error <= 1e-3;
-    snprintf(out->message, sizeof out->message,
-             "%s: re-simulated moment within %.3g%% of the demand after %g s, states within %.2g",
-             out->passed ? "passed" : "FAILED", 100.0 * out->max_relative_moment_error,
-             out->settle_s, out->max_state_error);
+    myo_verification_judge(out, "", MOMENT_THRESHOLD, STATE_THRESHOLD, problem->solver.moment_band);
 done:
     free(out_t);
     free(out_x);

@@ -14,4 +14,11 @@ enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_t
                            int checks_per_interval, struct myo_verification *out,
                            double *interval_error, struct myo_error *err);
 
+/** Judges a filled verification against its thresholds: sets moment_error_threshold,
+ *  state_error_threshold, passed and a message that names the measured errors, both thresholds
+ *  and the solver's band (a different number: the optimizer keeps band at its grid points).
+ *  what ("" or e.g. "Fourier order 5, ") is put before the message's measurement. */
+void myo_verification_judge(struct myo_verification *v, const char *what, double threshold,
+                            double state_threshold, double band);
+
 #endif

@@ -14,6 +14,7 @@
 #include "check.h"
 #include "core/model.h"
 #include "core/simulate.h"
+#include "core/verify.h"
 
 /* ---- closed forms ---------------------------------------------------------------------- */
 
@@ -691,8 +692,40 @@ static void test_performance(void)
     free(wv.a);
 }
 
+/* The verdict reads as what it is: a failure says "failed" and by how much the moment misses,
+ * and the pass threshold and the solver's band are two different numbers, both named. */
+static void test_verdict(void)
+{
+    struct myo_verification v;
+    memset(&v, 0, sizeof v);
+    v.max_relative_moment_error = 0.975;
+    v.max_state_error = 2e-9;
+    myo_verification_judge(&v, "", 0.01, 1e-3, 0.002);
+    printf("%s\n", v.message);
+    CHECK(!v.passed && v.moment_error_threshold == 0.01 && v.state_error_threshold == 1e-3);
+    CHECK(strncmp(v.message, "failed: ", 8) == 0);
+    CHECK(strstr(v.message, "misses the demand by at most 97.5% after 0 s, more than the 1% pass "
+                            "threshold (the solver's band at its grid points: 0.2%)") != NULL);
+    CHECK(strstr(v.message, "within") == NULL);
+
+    v.max_relative_moment_error = 0.002;
+    v.settle_s = 1.0;
+    myo_verification_judge(&v, "Fourier order 5, continuous time: ", 0.007, 1e-3, 0.002);
+    printf("%s\n", v.message);
+    CHECK(v.passed && strncmp(v.message, "passed: Fourier order 5, continuous time: ", 42) == 0);
+    CHECK(strstr(v.message, "0.2% after 1 s, within the 0.7% pass threshold") != NULL);
+
+    /* the moment holds but the states do not agree: still a failure, and it says which */
+    v.max_state_error = 0.02;
+    myo_verification_judge(&v, "", 0.01, 1e-3, 0.002);
+    printf("%s\n", v.message);
+    CHECK(!v.passed && strncmp(v.message, "failed: ", 8) == 0);
+    CHECK(strstr(v.message, "states differ by 0.02, more than the 0.001 allowed") != NULL);
+}
+
 int main(void)
 {
+    test_verdict();
     test_closed_form_recruit();
     test_relax_recruit_saturate();
     test_saturated();
