@@ -24,7 +24,8 @@ test_env = ['SCOTCH_PTHREAD_NUMBER=1']
 add_test_setup('plain', env : test_env, is_default : true)
 valgrind = find_program('valgrind', required : false)
 if valgrind.found()
-  add_test_setup('valgrind', env : test_env,
+  # MYO_TEST_VALGRIND: tests/unit/test_fourier_solve.c leaves out its one long solve
+  add_test_setup('valgrind', env : test_env + ['MYO_TEST_VALGRIND=1'],
     exe_wrapper : [valgrind, '--error-exitcode=1', '--leak-check=full', '--errors-for-leak-kinds=definite',
       '--track-origins=yes', '--suppressions=' + meson.project_source_root() / 'tests/valgrind.supp'],
     timeout_multiplier : 40)

@@ -10,10 +10,12 @@ problem and measures it the same way. Checked here, on short small cases:
    states equal our reported indices; (b) its integrator, driven by our excitation samples
    from our initial state, reproduces our states, our indices and our continuous-time moment
    error. (a) also for a collocation result.
-2. Its own answers are measured honestly: on a short case it converges, its reported moment
-   error (from its tight re-simulation) agrees with an independent re-simulation done here by
-   a different integrator (Radau), its optimizer's own objective agrees with the re-simulated
-   one, and the error stays within the band it was asked to keep.
+2. Its own answers are measured honestly, wherever SLSQP stops (its path depends on the
+   machine's BLAS, so convergence is reported, not required): its reported moment error (from
+   its tight re-simulation) agrees with an independent re-simulation done here by a different
+   integrator (Radau), its optimizer's own objective agrees with the re-simulated one, the
+   constraint values it gives the optimizer are the moment band and u in [0, 1] of that
+   trajectory, and, when it does converge, the error stays within the band.
 
 Usage: test_baseline.py MYOSHARE_EXE SOURCE_ROOT   (exit 77 without numpy/scipy)
 """
@@ -113,20 +115,27 @@ def main():
               "%s: moment error %.3e by the baseline vs %.3e by our verification"
               % (name, sim["max_relative_moment_error"], ours_err))
 
-    # 2. the baseline's own answer, re-measured here
+    # 2. the baseline's own answer, re-measured here. SLSQP's path depends on the machine's
+    # BLAS (the libblas.so.3 alternative changes its iterates), so nothing below asks it to
+    # converge or to stop at a given iteration: every check holds at whatever point it stops,
+    # and each compares the baseline's own measurement with an independent one.
     creq = canonical({"preset": "elbow-flexors", "objective": {"kind": "activation"},
                       "horizon_s": 4, "initial_state": {"kind": "holding"}})
-    band = 0.002
-    out = sb.solve(creq, order=3, time_limit=120, maxiter=100, band=band, rtol=1e-6,
-                   n_points=41, ftol=1e-7)
-    check(out["converged"], "baseline converges on activation, 4 s, order 3 (%s, %d iterations)"
-          % (out["message"], out["iterations"]))
+    band, order, n_points, rtol = 0.002, 3, 41, 1e-6
+    # no time limit (a loaded machine must not change the outcome): maxiter bounds it
+    out = sb.solve(creq, order=order, time_limit=float("inf"), maxiter=100, band=band,
+                   rtol=rtol, n_points=n_points, ftol=1e-7)
+    print("info  baseline on activation, 4 s, order 3: %s after %d iterations (%s)"
+          % (out["status"], out["iterations"], out["message"]))
+    check(out["status"] in ("converged", "not_converged"),
+          "baseline ran to an answer (no integrator failure): %s" % out["status"])
     err = out["max_relative_moment_error"]
-    check(err <= 1.5 * band, "baseline's moment error %.3e within its band %g (between the "
-          "constraint points it may exceed it a little)" % (err, band))
+    if out["converged"]:
+        check(err <= 1.5 * band, "converged, so its moment error %.3e is within its band %g "
+              "(between the constraint points it may exceed it a little)" % (err, band))
     model = sb.Model(creq)
     coeffs = np.array(out["coefficients"])
-    basis = sb.Fourier(3, model.T)
+    basis = sb.Fourier(order, model.T)
     t = np.linspace(0.0, model.T, 4001)
 
     def u_of_t(tt):
@@ -144,6 +153,30 @@ def main():
     check(rel(out["objective_optimizer"], out["objective"]) < 1e-4,
           "its optimizer's own quadrature %.8g agrees with the re-simulation %.8g"
           % (out["objective_optimizer"], out["objective"]))
+    # what the optimizer was given as constraints is the band on eq. 14 and u in [0, 1]: its
+    # constraint values at the final point, against the Radau trajectory at its points
+    bl = sb.Baseline(model, order, band, rtol, n_points, float("inf"))
+    x = coeffs.ravel()
+    bl.evaluate(x)
+    tc = bl.tc
+    ic = np.rint(tc / (t[1] - t[0])).astype(int)
+    check(np.max(np.abs(t[ic] - tc)) < 1e-12, "the constraint points lie on the Radau grid")
+    relm = (model.moment(ma[ic, 0], mf[ic, 0]) - model.demand_at(tc)) / model.demand
+    nc = len(tc)
+    g = bl.g
+    uc = basis.basis(tc) @ coeffs.T  # (nc, n)
+    check(np.max(np.abs(g[:nc] - (band - relm))) < 1e-5 and
+          np.max(np.abs(g[nc:2 * nc] - (band + relm))) < 1e-5,
+          "its moment-band rows are band -+ the relative moment error at its %d points "
+          "(largest difference %.2e)" % (nc, max(np.max(np.abs(g[:nc] - (band - relm))),
+                                              np.max(np.abs(g[nc:2 * nc] - (band + relm))))))
+    check(np.allclose(g[2 * nc:2 * nc + uc.size], uc.ravel(), atol=1e-12) and
+          np.allclose(g[2 * nc + uc.size:], 1.0 - uc.ravel(), atol=1e-12),
+          "its excitation rows are u and 1 - u at its points")
+    feasible = bool(np.min(g) >= -1e-6)
+    check(feasible == (np.max(np.abs(relm)) <= band + 1e-6 and np.min(uc) >= -1e-6 and
+                       np.max(uc) <= 1.0 + 1e-6),
+          "its feasibility verdict (%s) is the independent one" % feasible)
     print("%d failed" % failures)
     return 1 if failures else 0
 

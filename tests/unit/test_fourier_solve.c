@@ -3,7 +3,14 @@
  * objectives, checked on the re-simulated result (u in [0, 1], Ma + Mr + Mf = 1, eq. 14 in
  * continuous time) and for the paper's direction (Table 2: minimising fatigue gives less
  * fatigue and more activation than minimising activation); the same from rest; and a horizon
- * past the endurance limit (~24.5 s for the preset), which must come back infeasible. */
+ * past the endurance limit (~24.5 s for the preset), which must come back infeasible.
+ *
+ * No outcome here depends on the machine's speed: every solve has the largest time limit
+ * (600 s, 100-1000x what it takes in the plain and ASan builds, with the machine loaded or
+ * not). Under valgrind (the test setup sets MYO_TEST_VALGRIND) the infeasible case is left out:
+ * Ipopt needs about 120 iterations to give up on it, which valgrind makes 600 s and more, and
+ * the code paths it runs are those of the other cases (the ASan build runs it whole). */
+#include <stdlib.h>
 #include <string.h>
 
 #include "check.h"
@@ -157,7 +164,10 @@ int main(void)
     check_paper(MYO_INITIAL_HOLDING);
     check_paper(MYO_INITIAL_REST);
     check_sampling();
-    check_infeasible();
+    if (getenv("MYO_TEST_VALGRIND") == NULL)
+        check_infeasible();
+    else
+        printf("fatigue, 26 s: left out under valgrind (see the top of this file)\n");
     check_cancel();
     CHECK_DONE();
 }
