@@ -45,8 +45,9 @@ static const char usage_main[] =
     "  --version      print the version\n"
     "\n"
     "exit status: 0 success (for solve: a result was produced, whatever its solver status),\n"
-    "             2 invalid input or usage (an RFC 9457 problem document on stderr),\n"
-    "             1 any other failure\n";
+    "             2 invalid input (an RFC 9457 problem document on stderr) or a usage error\n"
+    "               (what is wrong, then the usage, on stderr; nothing on stdout),\n"
+    "             1 any other failure (a message on stderr)\n";
 
 static const char usage_solve[] =
     "usage: myoshare solve FILE|- [--progress]\n"
@@ -340,10 +341,8 @@ int main(int argc, char **argv)
      * One SCOTCH thread makes every solve reproducible; a value set by the user wins. */
     setenv("SCOTCH_PTHREAD_NUMBER", "1", 0);
     myo_host_tune_allocator(); /* MUMPS's workspace stays in the heap (myoshare/solve.h) */
-    if (argc < 2) {
-        fputs(usage_main, stderr);
-        return EXIT_USAGE;
-    }
+    if (argc < 2)
+        return usage_error(usage_main, "no command given", NULL);
     const char *cmd = argv[1];
     int rc;
     if (is_help(cmd)) {

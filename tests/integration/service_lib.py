@@ -26,9 +26,11 @@ except ImportError:  # pragma: no cover - Debian's python3 has it
 
 SMALL = {"preset": "elbow-flexors", "objective": {"kind": "activation"}, "horizon_s": 5,
          "discretization": {"intervals": 50}}
-# ~3 s on this machine (381 iterations, frontal factorization): a "long job"
+# ~3 s on this machine (381 iterations, frontal factorization): a "long job". Under ASan on a
+# loaded machine it took more than the default 60 s time limit and failed: it gets the largest
+# limit, so that only the tests that set their own (dict(LONG, solver=...)) see a time limit.
 LONG = {"preset": "elbow-flexors", "objective": {"kind": "fatigue"}, "horizon_s": 20,
-        "discretization": {"intervals": 1000}}
+        "discretization": {"intervals": 1000}, "solver": {"time_limit_s": 600}}
 
 # Under ASan+UBSan everything is slower; the timeouts below scale with this.
 SLOW = float(os.environ.get("MYO_TEST_SLOW", "1"))

@@ -102,7 +102,6 @@ rm -f "$tmp/huge.json"
 run "presets" 0 "$myoshare" presets &&
     { "$py" -c 'import json,sys; d=json.load(open(sys.argv[1])); p=[x for x in d["presets"] if x["name"]=="elbow-flexors"][0]; assert len(p["muscles"])==3' "$tmp/out" &&
         ok || bad "presets output is not JSON with elbow-flexors"; }
-run "presets extra argument" 2 "$myoshare" presets extra
 
 # help, version, usage errors
 run "--help" 0 "$myoshare" --help && { grep -q 'usage: myoshare' "$tmp/out" && ok || bad "--help prints no usage"; }
@@ -111,13 +110,26 @@ run "solve --help" 0 "$myoshare" solve --help && { grep -q 'usage: myoshare solv
 run "validate -h" 0 "$myoshare" validate -h
 run "presets --help" 0 "$myoshare" presets --help
 run "--version" 0 "$myoshare" --version && { grep -q '^myoshare [0-9]' "$tmp/out" && ok || bad "--version"; }
-run "no arguments" 2 "$myoshare"
-run "unknown command" 2 "$myoshare" frobnicate && { grep -q 'usage:' "$tmp/err" && ok || bad "no usage on stderr"; }
-run "unknown option" 2 "$myoshare" --frobnicate
-run "solve unknown option" 2 "$myoshare" solve --fast "$root/api/examples/paper-activation.json"
-run "solve no file" 2 "$myoshare" solve
-run "solve two files" 2 "$myoshare" solve a.json b.json
-run "validate no file" 2 "$myoshare" validate
+# what --help says of exit 2 for a usage error: what is wrong, then the usage, on stderr, and
+# nothing on stdout
+usage_error() { # NAME ARGS...
+    local name=$1
+    shift
+    run "$name" 2 "$myoshare" "$@" || return
+    [ ! -s "$tmp/out" ] && head -1 "$tmp/err" | grep -q '^myoshare: ' && grep -q '^usage: myoshare' "$tmp/err" &&
+        ok || { bad "$name: not 'myoshare: WHAT' and the usage on stderr, nothing on stdout"; sed 's/^/    /' "$tmp/err" | head -3; }
+}
+
+"$myoshare" --help | tr -s ' \n' ' ' | grep -qF 'or a usage error (what is wrong, then the usage, on stderr; nothing on stdout)' &&
+    ok || bad "--help no longer says what a usage error does"
+usage_error "no arguments"
+usage_error "unknown command" frobnicate
+usage_error "unknown option" --frobnicate
+usage_error "solve unknown option" solve --fast "$root/api/examples/paper-activation.json"
+usage_error "solve no file" solve
+usage_error "solve two files" solve a.json b.json
+usage_error "validate no file" validate
+usage_error "presets extra argument" presets extra
 
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
