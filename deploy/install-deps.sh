@@ -13,7 +13,8 @@ run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-
 build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev
 libgnutls28-dev libsqlite3-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
-# valgrind, curl for the service tests, wrk for its load benchmark (tests/bench/service.sh),
+# valgrind, curl for the service tests (curl and jq: also the README's walk-through, which
+# tests/integration/test_readme.py runs), wrk for its load benchmark (tests/bench/service.sh),
 # slowhttptest for the slow-client test and openssl for the TLS test (test_access.py).
 # numpy + scipy for the benchmark's scipy baseline and its test (tests/bench/scipy_baseline.py,
 # test_baseline.py) and matplotlib for the benchmark's plots (tests/bench/run).
@@ -21,7 +22,7 @@ libgnutls28-dev libsqlite3-dev"
 # into tools/ of the source tree (ignored by git) when Node.js >= 20.19 with npm is present;
 # without it that one test is skipped. Tests themselves never download anything.
 test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk
-slowhttptest openssl python3-numpy python3-scipy python3-matplotlib"
+slowhttptest openssl python3-numpy python3-scipy python3-matplotlib jq"
 
 case "${1:-}" in
 --run) pkgs="$run_pkgs" ;;

@@ -3,7 +3,8 @@
 
 Usage:
   validate.py SOURCE_ROOT               the schemas are valid 2020-12 schemas, every
-                                        api/examples/*.json passes request.schema.json and every
+                                        api/examples/*.json and api/examples/cancel/*.json
+                                        pass request.schema.json and every
                                         api/examples/invalid/*.json (but cases.json) fails it
   validate.py --instance SCHEMA FILE    validate one JSON file (or - for stdin) against one
                                         schema (used by the shell tests)
@@ -64,7 +65,10 @@ def check_all(root):
         schemas[name] = schema
 
     edir = os.path.join(root, "api", "examples")
+    # api/examples/*.json, and the ones too long to solve in the suite (api/examples/cancel/)
     examples = sorted(f for f in os.listdir(edir) if f.endswith(".json"))
+    examples += sorted("cancel/" + f for f in os.listdir(os.path.join(edir, "cancel"))
+                       if f.endswith(".json"))
     if not examples:
         print("FAIL no examples")
         failures += 1
