@@ -26,14 +26,19 @@ except ImportError:  # pragma: no cover - Debian's python3 has it
 
 SMALL = {"preset": "elbow-flexors", "objective": {"kind": "activation"}, "horizon_s": 5,
          "discretization": {"intervals": 50}}
-# ~3 s on this machine (381 iterations, frontal factorization): a "long job". Under ASan on a
-# loaded machine it took more than the default 60 s time limit and failed: it gets the largest
-# limit, so that only the tests that set their own (dict(LONG, solver=...)) see a time limit.
-LONG = {"preset": "elbow-flexors", "objective": {"kind": "fatigue"}, "horizon_s": 20,
-        "discretization": {"intervals": 1000}, "solver": {"time_limit_s": 600}}
-
 # Under ASan+UBSan everything is slower; the timeouts below scale with this.
 SLOW = float(os.environ.get("MYO_TEST_SLOW", "1"))
+
+# A "long job": one that runs for seconds, so that a test can see it queued and running, stream
+# it, cancel it or kill its worker. In the plain build 1000 intervals take ~5 s (712
+# iterations; docs/performance.md); under ASan (SLOW > 1) the same job took 30-60 s and the
+# tests waited for it many times over, so there it has 300 intervals (175 iterations, 7-9x
+# cheaper), about as long in wall time as the plain build's. It has the largest time limit, so that only the tests that set
+# their own (dict(LONG, solver=...)) see one: under ASan on a loaded machine the default 60 s
+# was reached.
+LONG = {"preset": "elbow-flexors", "objective": {"kind": "fatigue"}, "horizon_s": 20,
+        "discretization": {"intervals": 1000 if SLOW == 1 else 300},
+        "solver": {"time_limit_s": 600}}
 
 _tmpdirs = []
 
