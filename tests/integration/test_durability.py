@@ -37,9 +37,12 @@ FINAL = ("result", "failed", "cancelled")
 
 def request(i):
     """Twenty small, distinct jobs of about half a second each (0.56-0.64 s measured with the
-    frontal factorization; on 100 intervals they took 0.2 s, too short for a kill to land)."""
+    frontal factorization; on 100 intervals they took 0.2 s, too short for a kill to land).
+    Under ASan (SLOW > 1) 100 intervals take about what 300 take in the plain build, and the
+    group runs 40 of them and more."""
     return {"preset": "elbow-flexors", "objective": {"kind": "fatigue"},
-            "horizon_s": 6 + 0.25 * i, "discretization": {"intervals": 300}}
+            "horizon_s": 6 + 0.25 * i,
+            "discretization": {"intervals": 300 if SLOW == 1 else 100}}
 
 
 def events(d, jid):
@@ -364,9 +367,11 @@ def group_store_faults(c, exe, cli, root, s):
         c.ok(d.wait_ready(), "ready on the tmpfs")
         first = d.submit(SMALL)
         c.eq(d.wait_final(first)["status"], "succeeded", "a job before the disk fills")
-        # about 1.5 s (1000 intervals), with a result small enough for the 2 MB tmpfs
-        long_job = dict(request(10), discretization={"intervals": 1000},
-                        output={"sample_interval_s": 0.1})
+        # about 1.5 s (1000 intervals; under ASan 300), with a result small enough for the
+        # 2 MB tmpfs, and no time limit that a loaded machine could reach (under ASan the
+        # default 60 s was)
+        long_job = dict(request(10), discretization={"intervals": 1000 if SLOW == 1 else 300},
+                        output={"sample_interval_s": 0.1}, solver={"time_limit_s": 600})
         jid = d.submit(long_job)
         d.wait_status(jid, ("running",))
         fill(run)
