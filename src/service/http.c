@@ -11,11 +11,12 @@
  * heartbeat. (Suspended connections would not notice a client leaving at all.)
  * Each request gets a small context (route, timing, status, body) created on its first
  * callback and freed in the completion callback, which writes the access log line and counts
- * the status for /metrics. Request bodies (POST /v1/jobs, /v1/solve) need a Content-Length
- * within max_body_bytes, checked before any byte is read; they are decoded and validated by
- * the codec in the connection's thread, capped to job_time_limit_s, re-encoded canonically
- * and handed to the job table; numerics happen only in the workers. Every 4xx and 5xx body is
- * an RFC 9457 problem document from myo_codec_encode_problem(). The counters are atomics.
+ * the status for /metrics. Request bodies (POST /v1/jobs, /v1/solve) need to be JSON by their
+ * Content-Type (415) and a Content-Length within max_body_bytes, both checked before any byte
+ * is read; they are decoded and validated by the codec in the connection's thread, capped to
+ * job_time_limit_s, re-encoded canonically and handed to the job table; numerics happen only
+ * in the workers. Every 4xx and 5xx body is an RFC 9457 problem document from
+ * myo_codec_encode_problem(). The counters are atomics.
  *
  * Access control and limits against abuse (issue #4, docs/security.md) are decided on the
  * headers, in authorize(), before anything else: with tokens (auth.c) a request without a
@@ -370,6 +371,8 @@ static const char *reason_phrase(int status)
         return "Length Required";
     case 413:
         return "Content Too Large";
+    case 415:
+        return "Unsupported Media Type";
     case 422:
         return "Unprocessable Content";
     case 503:
@@ -804,12 +807,51 @@ static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct
     return start_stream(c, r, h, job, sse, false, after, 200, NULL);
 }
 
+/* Whether a body declared with this Content-Type is read: application/json, in any case and
+ * with any parameters (RFC 8259 defines none; a charset changes nothing, the body must be
+ * UTF-8), or no Content-Type at all (RFC 9110 §8.3 lets the recipient examine the data: it is
+ * parsed as JSON). Not the +json types: application/merge-patch+json and the like name other
+ * formats than a job. */
+static bool json_media_type(const char *ct)
+{
+    if (ct == NULL)
+        return true;
+    while (*ct == ' ' || *ct == '\t')
+        ct++;
+    size_t n = strcspn(ct, "; \t");
+    const char *rest = ct + n;
+    while (*rest == ' ' || *rest == '\t')
+        rest++;
+    return n == strlen(CT_JSON) && strncasecmp(ct, CT_JSON, n) == 0 &&
+           (*rest == '\0' || *rest == ';');
+}
+
+/* 415 for a body of another media type, with Accept-Post naming the one that is read. The
+ * client's value is not echoed: a header can carry anything, a token included. */
+static enum MHD_Result unsupported_media_type(struct MHD_Connection *c, struct req *r)
+{
+    struct myo_error_list errors;
+    memset(&errors, 0, sizeof errors);
+    myo_error_list_add(&errors, MYO_E_INVALID, "/headers/Content-Type", "%s",
+                       "send the request as application/json (curl --json, or -H "
+                       "'Content-Type: application/json')");
+    char *doc = myo_codec_encode_problem(415, reason_phrase(415),
+                                         "the request body must be application/json", &errors);
+    struct MHD_Response *resp = heap_response(doc, doc != NULL ? strlen(doc) : 0, CT_PROBLEM);
+    if (resp == NULL)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Accept-Post", CT_JSON);
+    return queue(c, r, 415, resp);
+}
+
 /* The checks made on a POST's headers, before reading its body. MHD_YES with r->responded
  * false means: go on and read the body. */
 static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struct myo_http *h)
 {
     if (r->deny != 0)
         return deny(c, r, h);
+    if (!json_media_type(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Type")))
+        return unsupported_media_type(c, r);
     const char *te = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Transfer-Encoding");
     if (te != NULL) {
         if (streq_ci(te, "chunked"))

@@ -58,7 +58,7 @@ start_daemon() {
 }
 stop_daemon() { kill "${pids[-1]}" 2>/dev/null; wait "${pids[-1]}" 2>/dev/null; unset 'pids[-1]'; }
 
-submit() { curl -sf -X POST --data-binary "$1" "http://127.0.0.1:$port/v1/jobs" | sed 's/.*"id":"\([0-9a-f]*\)".*/\1/'; }
+submit() { curl -sf -X POST -H "Content-Type: application/json" --data-binary "$1" "http://127.0.0.1:$port/v1/jobs" | sed 's/.*"id":"\([0-9a-f]*\)".*/\1/'; }
 
 # wrk_run LABEL URL [CONNECTIONS] : prints one result line, records it in $tmp/summary
 wrk_run() {
@@ -159,7 +159,7 @@ done | median)
 start_daemon paper --workers 1
 svc_t=$(for _ in 1 2 3; do
     s=$(date +%s.%N)
-    curl -sf -N -X POST --data-binary @"$paper" "http://127.0.0.1:$port/v1/solve" | tail -1 | grep -q '"type":"result"' || echo "paper job failed" >&2
+    curl -sf -N -X POST -H "Content-Type: application/json" --data-binary @"$paper" "http://127.0.0.1:$port/v1/solve" | tail -1 | grep -q '"type":"result"' || echo "paper job failed" >&2
     e=$(date +%s.%N)
     "$py" -c "print($e - $s)"
 done | median)

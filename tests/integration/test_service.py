@@ -306,6 +306,32 @@ def group_errors(c, exe, cli, root, s):
         c.ok(doc and doc.get("errors") and "4096" in doc["errors"][0]["message"],
              "413 names the limit")
         check_problem(c, s, d.post("/v1/solve", big), 413, "solve: body over the limit")
+        # 415: a body declared as anything but application/json is refused before it is read,
+        # with Accept-Post; nothing is accepted. curl --data sends form-urlencoded; a +json
+        # type names another format (merge-patch is not a job).
+        submitted = d.metrics().get("myoshare_jobs_submitted_total")
+        for path in ("/v1/jobs", "/v1/solve"):
+            for ctype in ("text/plain", "application/xml", "application/x-www-form-urlencoded",
+                          "application/merge-patch+json", "application/jsonx", ""):
+                r = d.post(path, SMALL, {"Content-Type": ctype})
+                what = f"{path} as {ctype or 'an empty Content-Type'}"
+                doc = check_problem(c, s, r, 415, what)
+                c.eq(r.header("Accept-Post"), "application/json", f"{what}: Accept-Post")
+                c.ok(doc and [e["pointer"] for e in doc.get("errors", [])]
+                     == ["/headers/Content-Type"], f"{what}: pointer /headers/Content-Type")
+        c.eq(d.metrics().get("myoshare_jobs_submitted_total"), submitted,
+             "no job accepted from a 415")
+        # application/json in any case and with parameters, or no Content-Type at all (read
+        # as JSON), is taken
+        for ctype in ("application/json; charset=utf-8", "Application/JSON", None):
+            r = d.post("/v1/jobs", SMALL, {"Content-Type": ctype} if ctype else {})
+            c.eq(r.status, 202, f"submit as {ctype}")
+            if r.status == 202:
+                d.wait_final(r.json()["id"])
+        st, _, items = d.ndjson("/v1/solve", method="POST", body=SMALL,
+                                headers={"Content-Type": "application/json;charset=UTF-8"})
+        c.ok(st == 200 and items and items[-1]["type"] == "result",
+             f"solve as application/json;charset=UTF-8: {st}")
         # 411 and 400 for the framing, on raw sockets
         st, body = d.raw(b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
         c.eq(st, 411, "no Content-Length")
