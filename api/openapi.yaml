@@ -5,20 +5,34 @@ info:
   summary: Muscle force-sharing with a fatigue model, solved as a service.
   description: |
     `myoshared` takes JSON jobs — a muscle set (or a preset), a load, an objective and a
-    horizon — queues them, solves them with Ipopt in a pool of worker processes and streams
-    the progress and the result back.
+    horizon — stores and queues them, solves them with Ipopt in a pool of worker processes
+    and streams the progress and the result back.
 
     * Every request and response body is JSON, except `/metrics` (Prometheus text) and the
       event streams (NDJSON or Server-Sent Events).
-    * Every 4xx and 5xx answer is an RFC 9457 problem document
+    * Every 4xx and 5xx answer of the daemon is an RFC 9457 problem document
       (`application/problem+json`, `problem.schema.json`); validation failures list one
-      `{pointer, message}` per bad field, the pointer being the RFC 6901 path in the request.
-    * A method a path does not support is answered `405` with an `Allow` header; an unknown
-      path `404`.
-    * Bodies of `POST` requests need a `Content-Length` (at most `--max-body-bytes`); chunked
-      uploads are answered `411`.
-    * Jobs live in memory: a finished job can be read until more than `--max-jobs` finished
-      jobs are kept, then the oldest is forgotten (`404`).
+      `{pointer, message}` per bad field, the pointer being the RFC 6901 path in the request
+      (`/headers/NAME` for a header). The exceptions are the refusals of the HTTP library
+      itself, with its own small HTML body: `400` for a malformed request head, `431`
+      (below) and `505` for an HTTP version other than 1.0 and 1.1.
+    * Every `GET` is answered to `HEAD` as well: the same status and headers, no body (but
+      for the event stream, whose `HEAD` takes no stream slot and is never `204`).
+    * A method a path does not support is answered `405` with an `Allow` header listing
+      those it does. It is declared below (tag `not-allowed`) for the method each path is
+      most likely to be sent by mistake; every other method is answered the same way. An
+      unknown path is `404`.
+    * `POST` bodies must be `application/json` (in any case, with any parameters such as
+      `; charset=utf-8`; a body without `Content-Type` is read as JSON). Any other media
+      type — `curl -d`'s `application/x-www-form-urlencoded`, and the `+json` types, which
+      name other formats — is `415` with `Accept-Post: application/json`. They need a
+      `Content-Length` of at most `--max-body-bytes` (`413` beyond); chunked uploads are
+      `411`. All three are checked before the body is read.
+    * Jobs are stored durably: the `202` is sent once the job is committed to the daemon's
+      SQLite job store (`--data-dir`), and an accepted job survives a crash or restart of the
+      daemon with its id, document and event log. `Idempotency-Key` makes a retried submission
+      safe. A finished job can be read until retention deletes it (`--retain-days`, default
+      7; `--retain-jobs`, default 10000 finished jobs); then it is `404`.
     * Access control (docs/security.md): a daemon started with `--auth-tokens` needs
       `Authorization: Bearer TOKEN` on every endpoint but `/livez` (`401` with
       `WWW-Authenticate: Bearer realm="myoshare"` otherwise, plus `error="invalid_token"`
@@ -29,10 +43,14 @@ info:
     * Limits against abuse: per client (token, or address without tokens) at most
       `--rate-limit` requests a second with bursts of `--rate-burst`, and
       `--max-streams-per-client` open event streams, beyond which the answer is `429` with
-      `Retry-After`; per job `--max-muscles`, `--max-intervals`, `--max-horizon-s`,
-      `--max-time-limit-s` (`422` with the pointer of the field); a request head larger than
-      `--max-header-bytes` is answered `431` by the HTTP library itself (not a problem
-      document); a request must arrive whole within `--connection-timeout-s`.
+      `Retry-After` (`/livez` and `401` answers count against nothing); per job
+      `--max-muscles`, `--max-intervals`, `--max-horizon-s`, `--max-time-limit-s` (`422`
+      with the pointer of the field); a request head larger than `--max-header-bytes` is
+      answered `431` by the HTTP library itself (not a problem document); a request must
+      arrive whole within `--connection-timeout-s`.
+    * A submission the daemon cannot take is `503`, and nothing was accepted: the queue is
+      full (`--queue-size`; `Retry-After` estimated from recent solve times), the daemon is
+      draining after SIGTERM, or the job store cannot commit (`Retry-After: 5`).
 
     Operations (flags, limits, signals, logs, metrics): docs/operations.md.
   license:
@@ -52,6 +70,11 @@ tags:
     description: What the service knows without a job.
   - name: operations
     description: Health and metrics, for load balancers and monitoring.
+  - name: not-allowed
+    description: |
+      Methods a path does not support, answered `405` with `Allow`. Declared so that tools
+      know the answer: one method per path, the one most likely sent by mistake; any other
+      method the path does not list in `Allow` is answered the same way.
 
 paths:
   /v1/jobs:
@@ -86,18 +109,7 @@ paths:
             pattern: '^[ -~]+$'
           example: order-2026-12-14-0042
       requestBody:
-        required: true
-        content:
-          application/json:
-            schema:
-              $ref: './schemas/request.schema.json'
-            examples:
-              fatigue:
-                summary: The paper's fatigue scenario
-                value:
-                  preset: elbow-flexors
-                  objective: {kind: fatigue}
-                  horizon_s: 20
+        $ref: '#/components/requestBodies/Job'
       responses:
         '200':
           description: |
@@ -105,8 +117,7 @@ paths:
             submission; nothing was created. The body is that job's current document.
           headers:
             Location:
-              description: The job made by the first submission, `/v1/jobs/{id}`.
-              schema: {type: string}
+              $ref: '#/components/headers/Location'
           content:
             application/json:
               schema:
@@ -115,15 +126,24 @@ paths:
           description: Queued (committed to the job store).
           headers:
             Location:
-              description: The job, `/v1/jobs/{id}`.
-              schema: {type: string}
+              $ref: '#/components/headers/Location'
           content:
             application/json:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/submitted'
-        '400': {$ref: '#/components/responses/BadRequest'}
+        '400':
+          description: |
+            The body is not well-formed JSON (`type` urn:myoshare:problem:parse, the message
+            gives the byte offset), the Content-Length is invalid, the transfer encoding is
+            not supported, or the `Idempotency-Key` is not 1 to 255 printable ASCII
+            characters (pointer `/headers/Idempotency-Key`).
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/ContentTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
         '422':
           description: |
             The request failed validation (one `errors` entry per bad field with its JSON
@@ -132,8 +152,18 @@ paths:
           content:
             application/problem+json:
               schema: {$ref: '#/components/schemas/Problem'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
+    get:
+      tags: [not-allowed]
+      operationId: listJobsNotAllowed
+      summary: No job listing
+      description: |
+        There is no list of jobs: keep the ids from the `202` answers (or the `queued`
+        events). `405`, `Allow: POST`.
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
 
@@ -146,8 +176,7 @@ paths:
       summary: Read a job
       description: |
         Status, timestamps, the latest progress record and, once the solve produced one, the
-        result (`result.schema.json`); `error` says why a failed job failed. `HEAD` gives the
-        same headers without the body.
+        result (`result.schema.json`); `error` says why a failed job failed.
       responses:
         '200':
           description: The job.
@@ -155,9 +184,20 @@ paths:
             application/json:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/job'
-        '404': {$ref: '#/components/responses/NotFound'}
         '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
+        '500': {$ref: '#/components/responses/Internal'}
+    head:
+      tags: [jobs]
+      operationId: headJob
+      summary: Whether a job exists
+      description: '`GET /v1/jobs/{id}` without the body: the status and headers only.'
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+        '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '404': {$ref: '#/components/responses/HeadProblem'}
+        '429': {$ref: '#/components/responses/HeadTooManyRequests'}
     delete:
       tags: [jobs]
       operationId: cancelJob
@@ -181,6 +221,7 @@ paths:
             application/json:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/job'
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
         '409':
           description: The job has already succeeded or failed.
@@ -188,6 +229,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+        '500': {$ref: '#/components/responses/Internal'}
+    put:
+      tags: [not-allowed]
+      operationId: replaceJobNotAllowed
+      summary: A job cannot be changed
+      description: |
+        A job is immutable once submitted: submit another one (and cancel this one with
+        `DELETE`). `405`, `Allow: GET, HEAD, DELETE`.
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
 
@@ -204,8 +256,9 @@ paths:
         response. Events: `queued`, `started`, one `iteration` per solver iteration, then one
         of `result`, `failed`, `cancelled`. Every event carries its sequence number `seq`.
 
-        * NDJSON (the default): one event object per line; while nothing happens for
-          `--heartbeat-s`, a `{"type":"heartbeat"}` line (not an event: no `seq`).
+        * NDJSON (the default): one event object per line
+          (`service.schema.json#/$defs/event`); while nothing happens for `--heartbeat-s`, a
+          `{"type":"heartbeat"}` line (`#/$defs/heartbeat`; not an event: no `seq`).
         * Server-Sent Events (`Accept: text/event-stream`): `id:` is `seq`, `event:` is the
           type, `data:` the event object on one line; heartbeats are comment lines. A
           reconnecting EventSource sends `Last-Event-ID` and resumes; once the job is
@@ -214,40 +267,49 @@ paths:
         Beyond `--max-events` iteration events per job, the log keeps every 2nd, then 4th,
         ... iteration (so it still spans the whole solve); a client following live sees them
         all. The queued, started and final events are never dropped. Leaving the stream does
-        not affect the job.
+        not affect the job. A stream takes one of the client's `--max-streams-per-client`
+        slots while it is open.
       parameters:
-        - name: after
-          in: query
-          description: Resume after this sequence number (only events with a larger `seq`).
-          schema: {type: integer, minimum: 0}
-        - name: Last-Event-ID
-          in: header
-          description: SSE resume, the same as `after` (`after` wins when both are given).
-          schema: {type: string, pattern: '^[0-9]+$'}
-        - name: Accept
-          in: header
-          description: '`text/event-stream` for SSE; anything else gives NDJSON.'
-          schema: {type: string}
+        - $ref: '#/components/parameters/After'
+        - $ref: '#/components/parameters/LastEventId'
+        - $ref: '#/components/parameters/StreamAccept'
       responses:
         '200':
-          description: The stream. Each NDJSON line (or SSE data) is one event.
-          content:
-            application/x-ndjson:
-              schema:
-                $ref: './schemas/service.schema.json#/$defs/event'
-            text/event-stream:
-              schema:
-                type: string
-                description: 'Blocks of `id: SEQ`, `event: TYPE`, `data: EVENT-JSON`, a blank line.'
+          $ref: '#/components/responses/Events'
         '204':
           description: SSE only, the job is finished and no event follows `Last-Event-ID`/`after`.
         '400':
-          description: '`after` or `Last-Event-ID` is not a non-negative integer.'
-          content:
-            application/problem+json:
-              schema:
-                $ref: '#/components/schemas/Problem'
+          $ref: '#/components/responses/BadResume'
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+        '500': {$ref: '#/components/responses/Internal'}
+    head:
+      tags: [jobs]
+      operationId: headJobEvents
+      summary: Whether a job's events can be streamed
+      description: |
+        The headers `GET` would send (`Content-Type` by `Accept`), with no body and without
+        taking a stream slot; `200` even where an SSE `GET` would be `204`.
+      parameters:
+        - $ref: '#/components/parameters/After'
+        - $ref: '#/components/parameters/LastEventId'
+        - $ref: '#/components/parameters/StreamAccept'
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+        '400': {$ref: '#/components/responses/HeadProblem'}
+        '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '404': {$ref: '#/components/responses/HeadProblem'}
+        '429': {$ref: '#/components/responses/HeadTooManyRequests'}
+    delete:
+      tags: [not-allowed]
+      operationId: deleteJobEventsNotAllowed
+      summary: The event log cannot be deleted
+      description: |
+        Leaving a stream does not need a request, and cancelling the job is
+        `DELETE /v1/jobs/{id}`. `405`, `Allow: GET, HEAD`.
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
 
@@ -265,31 +327,41 @@ paths:
         `Accept: text/event-stream`); the first event (`queued`) names the job, which can
         also be read later at the `Location`. The job's outcome is in the final event, not
         in the HTTP status. A client that leaves before the final event cancels the job.
+        `Idempotency-Key` is not read here. The stream takes one of the client's
+        `--max-streams-per-client` slots.
+      parameters:
+        - $ref: '#/components/parameters/StreamAccept'
       requestBody:
-        required: true
-        content:
-          application/json:
-            schema:
-              $ref: './schemas/request.schema.json'
+        $ref: '#/components/requestBodies/Job'
       responses:
         '200':
           description: The job's events, as for `GET /v1/jobs/{id}/events`.
           headers:
             Location:
-              description: The job, `/v1/jobs/{id}`.
-              schema: {type: string}
+              $ref: '#/components/headers/Location'
           content:
             application/x-ndjson:
               schema:
-                $ref: './schemas/service.schema.json#/$defs/event'
+                $ref: '#/components/schemas/EventLines'
             text/event-stream:
-              schema: {type: string}
+              schema:
+                $ref: '#/components/schemas/EventBlocks'
         '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/ContentTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
         '422': {$ref: '#/components/responses/Unprocessable'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
+    get:
+      tags: [not-allowed]
+      operationId: getSolveNotAllowed
+      summary: A solve needs a request body
+      description: '`POST` the request. `405`, `Allow: POST`.'
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
 
@@ -306,6 +378,25 @@ paths:
             application/json:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/presets'
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+    head:
+      tags: [reference]
+      operationId: headPresets
+      summary: The presets' headers
+      description: '`GET /v1/presets` without the body.'
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+        '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '429': {$ref: '#/components/responses/HeadTooManyRequests'}
+    post:
+      tags: [not-allowed]
+      operationId: postPresetsNotAllowed
+      summary: Presets are built in
+      description: |
+        A muscle set of one's own goes in the request (`muscles`). `405`, `Allow: GET, HEAD`.
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
 
@@ -325,6 +416,22 @@ paths:
             application/json:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/livez'
+    head:
+      tags: [operations]
+      operationId: headLivez
+      summary: Liveness, headers only
+      description: '`GET /livez` without the body.'
+      security: []
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+    post:
+      tags: [not-allowed]
+      operationId: postLivezNotAllowed
+      summary: Liveness is read only
+      description: '`405`, `Allow: GET, HEAD`. Needs no token, as `GET /livez`.'
+      security: []
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
 
   /readyz:
     get:
@@ -333,7 +440,8 @@ paths:
       summary: Readiness
       description: |
         `200` when at least one worker process is ready and the daemon is not draining;
-        `503` while starting (no worker has said hello yet) and after SIGTERM.
+        `503` while starting (no worker has said hello yet; `Retry-After: 1`) and after
+        SIGTERM.
       responses:
         '200':
           description: Ready to take jobs.
@@ -341,12 +449,27 @@ paths:
             application/json:
               schema:
                 $ref: './schemas/service.schema.json#/$defs/readyz'
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
         '503':
-          description: Starting or draining.
-          content:
-            application/problem+json:
-              schema:
-                $ref: '#/components/schemas/Problem'
+          $ref: '#/components/responses/NotReady'
+    head:
+      tags: [operations]
+      operationId: headReadyz
+      summary: Readiness, headers only
+      description: '`GET /readyz` without the body: `200` or `503`.'
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+        '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '429': {$ref: '#/components/responses/HeadTooManyRequests'}
+        '503': {$ref: '#/components/responses/HeadProblem'}
+    post:
+      tags: [not-allowed]
+      operationId: postReadyzNotAllowed
+      summary: Readiness is read only
+      description: '`405`, `Allow: GET, HEAD`.'
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
 
@@ -368,6 +491,26 @@ paths:
               schema: {type: string}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
+        '500': {$ref: '#/components/responses/Internal'}
+    head:
+      tags: [operations]
+      operationId: headMetrics
+      summary: Metrics, headers only
+      description: '`GET /metrics` without the body.'
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+        '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '429': {$ref: '#/components/responses/HeadTooManyRequests'}
+        '500': {$ref: '#/components/responses/HeadProblem'}
+    post:
+      tags: [not-allowed]
+      operationId: postMetricsNotAllowed
+      summary: Metrics are read only
+      description: '`405`, `Allow: GET, HEAD`.'
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
 
 components:
   securitySchemes:
@@ -383,13 +526,130 @@ components:
       name: id
       in: path
       required: true
-      description: The job's id (from the `202` answer or the `queued` event).
+      description: |
+        The job's id (from the `202` answer or the `queued` event): 128 random bits as 32
+        lowercase hex digits. Anything else in its place is an unknown path (`404`).
       schema:
         $ref: './schemas/service.schema.json#/$defs/job_id'
+      example: 3f9c2a7e5b1d4c8e9a0b6d2f7e1c5a93
+    After:
+      name: after
+      in: query
+      description: Resume after this sequence number (only events with a larger `seq`).
+      schema: {type: integer, minimum: 0}
+      example: 42
+    LastEventId:
+      name: Last-Event-ID
+      in: header
+      description: SSE resume, the same as `after` (`after` wins when both are given).
+      schema: {type: string, pattern: '^[0-9]+$'}
+      example: '42'
+    StreamAccept:
+      name: Accept
+      in: header
+      description: |
+        `text/event-stream` for SSE (unless with `q=0`); anything else, or none, gives
+        NDJSON.
+      schema: {type: string}
+      example: text/event-stream
+  requestBodies:
+    Job:
+      required: true
+      description: |
+        A job request (`request.schema.json`; every field and default in docs/api.md), as
+        `application/json` (see the `415` answer for other media types).
+      content:
+        application/json:
+          schema:
+            $ref: './schemas/request.schema.json'
+          examples:
+            preset:
+              summary: The paper's fatigue scenario,, by its preset
+              value:
+                preset: elbow-flexors
+                objective: {kind: fatigue}
+                horizon_s: 20
+            quick:
+              summary: A short activation hold on a coarse grid
+              value:
+                preset: elbow-flexors
+                objective: {kind: activation}
+                horizon_s: 5
+                discretization: {intervals: 50}
+            paper-fatigue:
+              summary: The paper's fatigue simulation with every field given (api/examples/paper-fatigue.json)
+              value:
+                muscles:
+                  - name: BIC
+                    f0max_n: 849.29
+                    moment_arm_m: 0.0483
+                    fibre_length_norm: 1
+                    fibre_velocity_norm: 0
+                    fatigue: {kf: 0.016, kr: 0.0024, ld: 60, lr: 60}
+                    recruitment: {order: normal, a: 0.5, b: 0.5}
+                  - name: BRA
+                    f0max_n: 583.76
+                    moment_arm_m: 0.0303
+                    fibre_length_norm: 1
+                    fibre_velocity_norm: 0
+                    fatigue: {kf: 0.016, kr: 0.0024, ld: 60, lr: 60}
+                    recruitment: {order: normal, a: 0.5, b: 0.5}
+                  - name: BRD
+                    f0max_n: 101.56
+                    moment_arm_m: 0.0687
+                    fibre_length_norm: 1
+                    fibre_velocity_norm: 0
+                    fatigue: {kf: 0.016, kr: 0.0024, ld: 60, lr: 60}
+                    recruitment: {order: normal, a: 0.5, b: 0.5}
+                load: {weight_n: 118.78, com_distance_m: 0.279, inertia_kgm2: 1.052, elbow_angle_deg: 90}
+                objective: {kind: fatigue, exponent: 3}
+                horizon_s: 20
+                discretization: {method: collocation, intervals: 300}
+                initial_state: {kind: holding}
+  headers:
+    Location:
+      description: The job, `/v1/jobs/{id}`.
+      schema:
+        type: string
+        pattern: '^/v1/jobs/[0-9a-f]{32}$'
+      example: /v1/jobs/3f9c2a7e5b1d4c8e9a0b6d2f7e1c5a93
+    RetryAfter:
+      description: Seconds until the next request would be taken.
+      schema: {type: integer, minimum: 1}
+    WWWAuthenticate:
+      description: '`Bearer realm="myoshare"`, with `, error="invalid_token"` when a token was sent.'
+      schema: {type: string}
   schemas:
     Problem:
       $ref: './schemas/problem.schema.json'
+    EventLines:
+      type: string
+      description: |
+        NDJSON: one JSON object a line, each an event (`service.schema.json#/$defs/event`)
+        or a heartbeat (`#/$defs/heartbeat`). OpenAPI 3.1 cannot give a schema per line; the
+        test suite checks every line against those schemas.
+    EventBlocks:
+      type: string
+      description: |
+        Server-Sent Events: blocks of `id: SEQ`, `event: TYPE`, `data: EVENT-JSON` (an
+        event of `service.schema.json#/$defs/event`) and a blank line; heartbeats are
+        comment lines (`:`).
   responses:
+    Events:
+      description: The stream. Each NDJSON line (or SSE data) is one event.
+      content:
+        application/x-ndjson:
+          schema:
+            $ref: '#/components/schemas/EventLines'
+        text/event-stream:
+          schema:
+            $ref: '#/components/schemas/EventBlocks'
+    BadResume:
+      description: '`after` or `Last-Event-ID` is not a non-negative integer.'
+      content:
+        application/problem+json:
+          schema:
+            $ref: '#/components/schemas/Problem'
     BadRequest:
       description: |
         The body is not well-formed JSON (`type` urn:myoshare:problem:parse, the message
@@ -408,6 +668,21 @@ components:
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
+    UnsupportedMediaType:
+      description: |
+        The body's `Content-Type` is not `application/json` (pointer
+        `/headers/Content-Type`); refused before it is read, nothing is accepted.
+        `; charset=utf-8` and other parameters are fine, and a body without `Content-Type`
+        is read as JSON; `application/x-www-form-urlencoded` (what `curl -d` sends: use
+        `curl --json`), `text/plain`, `application/xml` and the `+json` types
+        (`application/merge-patch+json`, ...) are not.
+      headers:
+        Accept-Post:
+          description: The media type a `POST` here takes, `application/json`.
+          schema: {type: string, const: application/json}
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
     Unprocessable:
       description: |
         The request failed validation: one `errors` entry per bad field with its JSON
@@ -423,14 +698,25 @@ components:
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
+    MethodNotAllowed:
+      description: This path does not take this method.
+      headers:
+        Allow:
+          description: The methods the path takes, `POST` or `GET, HEAD` or `GET, HEAD, DELETE`.
+          required: true
+          schema:
+            type: string
+            enum: ['POST', 'GET, HEAD', 'GET, HEAD, DELETE']
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
     Unauthorized:
       description: |
         No `Authorization: Bearer` token, another scheme, or a token that is not in the
         daemon's `--auth-tokens` file (only when the daemon runs with one).
       headers:
         WWW-Authenticate:
-          description: '`Bearer realm="myoshare"`, with `, error="invalid_token"` when a token was sent.'
-          schema: {type: string}
+          $ref: '#/components/headers/WWWAuthenticate'
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
@@ -441,8 +727,7 @@ components:
         has `--max-streams-per-client` streams open already.
       headers:
         Retry-After:
-          description: Seconds until the next request would be taken.
-          schema: {type: integer, minimum: 1}
+          $ref: '#/components/headers/RetryAfter'
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
@@ -464,3 +749,32 @@ components:
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
+    NotReady:
+      description: 'Starting (with `Retry-After: 1`) or draining.'
+      headers:
+        Retry-After:
+          description: While starting, 1.
+          schema: {type: integer, minimum: 1}
+      content:
+        application/problem+json:
+          schema:
+            $ref: '#/components/schemas/Problem'
+    # HEAD: the headers of the GET answer, never a body
+    HeadOk:
+      description: |
+        What `GET` would answer, without the body: its `Content-Type` and, for a document,
+        its `Content-Length`.
+    HeadProblem:
+      description: |
+        The status `GET` would have (see there), with the problem document's headers and no
+        body.
+    HeadUnauthorized:
+      description: As `401` for `GET`, without the body.
+      headers:
+        WWW-Authenticate:
+          $ref: '#/components/headers/WWWAuthenticate'
+    HeadTooManyRequests:
+      description: As `429` for `GET`, without the body.
+      headers:
+        Retry-After:
+          $ref: '#/components/headers/RetryAfter'

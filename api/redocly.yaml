@@ -2,9 +2,6 @@
 extends:
   - recommended
 rules:
-  # the daemon has no authentication of its own: it listens on loopback behind a TLS proxy
-  # (deploy/nginx/), and `security: []` says so explicitly
-  security-defined: off
   # 127.0.0.1 is the real default address, not a placeholder
   no-server-example.com: off
   # request.schema.json states requirements inside if/then/else branches without repeating
@@ -12,3 +9,12 @@ rules:
   no-required-schema-properties-undefined: off
   # presets, health and metrics have no client error: they take no input
   operation-4xx-response: off
+  # the operations tagged not-allowed declare a 405 and nothing else: they have no success by
+  # design. Each is listed in .redocly.lint-ignore.yaml, so the rule holds for every other one.
+  # the request examples are part of the contract (example-driven clients send them): one the
+  # schema refuses is an error. allowAdditionalProperties: the rule's default forbids in every
+  # subschema the properties it does not list, which refuses valid requests in
+  # request.schema.json's if/then/else (its top level forbids unknown keys by itself)
+  no-invalid-media-type-examples:
+    severity: error
+    allowAdditionalProperties: true

@@ -13,5 +13,7 @@ if ! "$redocly" --version 2>/dev/null | grep -qx "$version"; then
     echo "@redocly/cli $version is not in $root/tools (deploy/install-deps.sh installs it): skipping"
     exit 77
 fi
+# nothing leaves the machine: no usage telemetry, no update check (both are on by default)
+export REDOCLY_TELEMETRY=off REDOCLY_SUPPRESS_UPDATE_NOTICE=true
 cd "$root/api" || exit 99
 "$redocly" lint --config redocly.yaml --format stylish openapi.yaml
