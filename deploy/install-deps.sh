@@ -1,6 +1,7 @@
 #!/bin/sh
 # deploy/install-deps.sh — installs what myoshare needs to build, run and test, from Debian 12's
-# packages, and the OpenAPI linter from the npm registry. Idempotent; run as root.
+# packages, and the OpenAPI linter and contract checker from the npm registry. Idempotent; run as
+# root.
 #
 #   deploy/install-deps.sh          build + run + test dependencies
 #   deploy/install-deps.sh --run    only what the built programs need at run time
@@ -17,11 +18,13 @@ libgnutls28-dev libsqlite3-dev"
 # slowhttptest for the slow-client test and openssl for the TLS test (test_access.py).
 # numpy + scipy for the benchmark's scipy baseline and its test (tests/bench/scipy_baseline.py,
 # test_baseline.py) and matplotlib for the benchmark's plots (tests/bench/run).
-# The OpenAPI lint (tests/api/lint.sh) uses @redocly/cli, installed below from the npm registry
-# into tools/ of the source tree (ignored by git) when Node.js >= 20.19 with npm is present;
-# without it that one test is skipped. Tests themselves never download anything.
-test_pkgs="python3 python3-jsonschema valgrind clang libclang-rt-14-dev curl clang-format wrk
-slowhttptest openssl python3-numpy python3-scipy python3-matplotlib"
+# The OpenAPI lint (tests/api/lint.sh) uses @redocly/cli, and the contract test
+# (tests/api/test_prism.py, which reads the description with python3-yaml) Stoplight Prism
+# (@stoplight/prism-cli), both installed below from the npm registry into tools/ of the source
+# tree (ignored by git) when Node.js >= 20.19 with npm is present; without them those two tests
+# are skipped. Tests themselves never download anything.
+test_pkgs="python3 python3-jsonschema python3-yaml valgrind clang libclang-rt-14-dev curl
+clang-format wrk slowhttptest openssl python3-numpy python3-scipy python3-matplotlib"
 
 case "${1:-}" in
 --run) pkgs="$run_pkgs" ;;
@@ -48,11 +51,18 @@ if [ -z "${1:-}" ] && command -v npm >/dev/null 2>&1 && command -v node >/dev/nu
     node -e 'const [a, b] = process.versions.node.split(".").map(Number);
              process.exit(a > 20 || (a === 20 && b >= 19) ? 0 : 1)'; then
     tools=$(cd "$(dirname "$0")/.." && pwd)/tools
-    if ! "$tools/node_modules/.bin/redocly" --version 2>/dev/null | grep -qx 2.77.0; then
-        echo "installing @redocly/cli 2.77.0 into $tools" >&2
+    # One npm install for both: a --no-save install removes what an earlier one put there.
+    # Prism 5.16.0 declares node >= 24.18 but runs on Node.js 20 (its test passes on 20.20;
+    # npm only warns). --ignore-scripts and SCARF_ANALYTICS=false: the one install script in either
+    # tree is @scarf/scarf's, which reports the installation to scarf.sh.
+    if ! "$tools/node_modules/.bin/redocly" --version 2>/dev/null | grep -qx 2.77.0 ||
+        ! "$tools/node_modules/.bin/prism" --version 2>/dev/null | grep -qx 5.16.0; then
+        echo "installing @redocly/cli 2.77.0 and @stoplight/prism-cli 5.16.0 into $tools" >&2
         mkdir -p "$tools"
-        npm install --prefix "$tools" --no-audit --no-fund --no-save --loglevel=error \
-            @redocly/cli@2.77.0 >&2 || echo "warning: @redocly/cli not installed; the OpenAPI lint will be skipped" >&2
+        SCARF_ANALYTICS=false npm install --prefix "$tools" --no-audit --no-fund --no-save \
+            --no-update-notifier --ignore-scripts --loglevel=error \
+            @redocly/cli@2.77.0 @stoplight/prism-cli@5.16.0 >&2 ||
+            echo "warning: @redocly/cli and Prism not installed; the OpenAPI lint and contract tests will be skipped" >&2
     fi
 fi
 echo "dependencies present" >&2

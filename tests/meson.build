@@ -107,6 +107,12 @@ if microhttpd_dep.found() and gnutls_dep.found()
         group, myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 1200)
     endforeach
+    # issue #15: api/openapi.yaml against the real daemon, through Stoplight Prism as a
+    # validating proxy (tests/api/test_prism.py; deploy/install-deps.sh puts Prism in tools/;
+    # 77 without it). About 25 s.
+    test('openapi_prism', python3_sys, args : [files('api/test_prism.py'), 'prism',
+      myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+      suite : 'schema', is_parallel : false, timeout : 600)
   endif
   test('systemd_unit', bash_prog, args : [files('deploy/test_systemd.sh'), myoshared_exe,
     meson.project_source_root()], suite : 'integration')
