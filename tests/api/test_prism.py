@@ -236,7 +236,8 @@ class Run:
         c = self.c
         c.eq(r.status, status, f"{what}: status")
         resp = self.contract.response(method, template, r.status)
-        if not c.ok(resp is not None, f"{what}: {r.status} is not declared for {method} {template}"):
+        declared = resp is not None
+        if not c.ok(declared, f"{what}: {r.status} is not declared for {method} {template}"):
             return r
         for name, h in self.contract.headers(resp).items():
             if h.get("required") or name in ("WWW-Authenticate", "Allow"):
@@ -332,7 +333,9 @@ def open_daemon(run, d, strict, lax, examples):
             c.eq(r.header("Location"), f"/v1/jobs/{ids[name]}", f"example {name}: Location")
             c.eq((d.wait_final(ids[name]) or {}).get("status"), "succeeded",
                  f"example {name} succeeded")
-    job = ids.get("quick", UNKNOWN)
+    if not c.ok("quick" in ids, "no job to go on with: the open daemon's other checks skipped"):
+        return
+    job = ids["quick"]
 
     via(strict, "GET", JOB, fill(JOB, job), 200)
     events = run.ndjson(via(strict, "GET", EVENTS, fill(EVENTS, job), 200), "events NDJSON")
@@ -447,8 +450,11 @@ def drain(run, d, strict):
 def auth_daemon(run, d, strict):
     via, c = run.via, run.c
     c.ok(d.wait_ready_auth(ALICE), "auth daemon ready")
-    r = via(strict, "POST", JOBS, JOBS, 202, body=SMALL, headers=bearer(ALICE), what="alice submits")
-    job = r.json()["id"] if r.status == 202 else UNKNOWN
+    r = via(strict, "POST", JOBS, JOBS, 202, body=SMALL, headers=bearer(ALICE),
+            what="alice submits")
+    if r.status != 202:
+        return
+    job = r.json()["id"]
     c.eq((d.wait_final_auth(job, ALICE) or {}).get("status"), "succeeded", "alice's job")
     via(strict, "GET", JOB, fill(JOB, job), 200, headers=bearer(ALICE), what="alice reads it")
     run.ndjson(via(strict, "GET", EVENTS, fill(EVENTS, job), 200, headers=bearer(ALICE),
