@@ -38,8 +38,9 @@ info:
       `WWW-Authenticate: Bearer realm="myoshare"` otherwise, plus `error="invalid_token"`
       when the token is not known). A job belongs to the token that created it: any other
       token gets `404` for it, exactly as for a job that does not exist (not `403`: job ids
-      cannot be probed). Without `--auth-tokens` the daemon listens on loopback only and
-      asks for nothing. TLS: `--tls-cert`/`--tls-key`, or a proxy in front.
+      cannot be probed). Without `--auth-tokens` the daemon listens on loopback only (unless
+      given `--insecure-no-auth`) and asks for nothing. TLS: `--tls-cert`/`--tls-key`, or a
+      proxy in front.
     * Limits against abuse: per client (token, or address without tokens) at most
       `--rate-limit` requests a second with bursts of `--rate-burst`, and
       `--max-streams-per-client` open event streams, beyond which the answer is `429` with
@@ -614,7 +615,9 @@ components:
         pattern: '^/v1/jobs/[0-9a-f]{32}$'
       example: /v1/jobs/3f9c2a7e5b1d4c8e9a0b6d2f7e1c5a93
     RetryAfter:
-      description: Seconds until the next request would be taken.
+      description: |
+        Seconds until the next request would be taken; 1 for a stream beyond
+        `--max-streams-per-client`.
       schema: {type: integer, minimum: 1}
     WWWAuthenticate:
       description: '`Bearer realm="myoshare"`, with `, error="invalid_token"` when a token was sent.'
