@@ -53,6 +53,9 @@ PRISM_VERSION = "5.16.0"
 FINAL = ("result", "failed", "cancelled")
 ALICE, BOB = "alice-0123456789abcdef", "bob-fedcba9876543210"
 UNKNOWN = "0123456789abcdef0123456789abcdef"  # a well-formed id that no job has
+# a solve of a minute (it reaches its time limit): it keeps the one worker busy while the queue
+# is full and while the daemon drains, however fast the machine; cancelled or cut by --grace-s
+BUSY = dict(LONG, discretization={"intervals": 6000})
 JOBS, SOLVE, JOB, EVENTS = "/v1/jobs", "/v1/solve", "/v1/jobs/{id}", "/v1/jobs/{id}/events"
 
 
@@ -418,7 +421,7 @@ def open_daemon(run, d, strict, lax, examples):
                what=f"POST {path} without Content-Length")
 
     # a full queue (1 worker busy, 1 queued): 503 with Retry-After; cancel queued and running
-    running = d.submit(LONG)
+    running = d.submit(BUSY)
     c.eq((d.wait_status(running, ("running",)) or {}).get("status"), "running", "long job runs")
     queued = d.submit(SMALL)
     via(strict, "GET", JOB, fill(JOB, running), 200, what="a running job")
@@ -433,9 +436,9 @@ def open_daemon(run, d, strict, lax, examples):
 
 
 def drain(run, d, strict):
-    """SIGTERM with a job solving (a minute's solve; --grace-s 2 then stops its worker):
-    /readyz and submissions are 503 meanwhile."""
-    running = d.submit(dict(LONG, discretization={"intervals": 6000}))
+    """SIGTERM with a job solving (BUSY; --grace-s 2 then stops its worker): /readyz and
+    submissions are 503 meanwhile."""
+    running = d.submit(BUSY)
     run.c.ok(d.wait_for(lambda: (d.job(running) or {}).get("iterations", 0) > 0, 60),
              "the job for the drain is solving")
     d.signal(signal.SIGTERM)
