@@ -9,8 +9,9 @@ rules:
   no-required-schema-properties-undefined: off
   # presets, health and metrics have no client error: they take no input
   operation-4xx-response: off
-  # the operations tagged not-allowed declare a 405 and nothing else: they have no success by
-  # design. Each is listed in .redocly.lint-ignore.yaml, so the rule holds for every other one.
+  # operation-2xx-response stays on: the operations tagged not-allowed, which declare a 405 and
+  # nothing else by design, are listed in .redocly.lint-ignore.yaml
+  #
   # the request examples are part of the contract (example-driven clients send them): one the
   # schema refuses is an error. allowAdditionalProperties: the rule's default forbids in every
   # subschema the properties it does not list, which refuses valid requests in

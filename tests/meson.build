@@ -109,7 +109,7 @@ if microhttpd_dep.found() and gnutls_dep.found()
     endforeach
     # issue #15: api/openapi.yaml against the real daemon, through Stoplight Prism as a
     # validating proxy (tests/api/test_prism.py; deploy/install-deps.sh puts Prism in tools/;
-    # 77 without it). About 25 s.
+    # 77 without it). 25 s on a quiet machine, 40 s on a busy one.
     test('openapi_prism', python3_sys, args : [files('api/test_prism.py'), 'prism',
       myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
       suite : 'schema', is_parallel : false, timeout : 600)
