@@ -405,7 +405,16 @@ def group_errors(c, exe, cli, root, s):
         dt = time.monotonic() - t0
         c.ok(data == b"" and dt < 5 * SLOW, f"half a header is dropped by the timeout ({dt:.1f} s)")
         sk.close()
-        # per-address limit: the 4th simultaneous connection is closed at once
+    finally:
+        c.eq(d.stop(), 0, "exit status (timeouts)")
+        d.check_logs(c)
+    # per-address limit: the 4th simultaneous connection is closed at once. A daemon of its own
+    # with a connection timeout no loaded machine reaches: with 1 s the three idle connections
+    # were sometimes closed before the 4th arrived, and the 4th was served
+    d = Daemon(exe, ["--workers", "1", "--connection-timeout-s", "60",
+                     "--max-connections-per-ip", "3"])
+    try:
+        c.ok(d.wait_ready(), "ready (per-address limit)")
         socks = [socket.create_connection(("127.0.0.1", d.port), timeout=5) for _ in range(3)]
         time.sleep(0.2)
         extra = socket.create_connection(("127.0.0.1", d.port), timeout=5)
@@ -418,10 +427,15 @@ def group_errors(c, exe, cli, root, s):
         extra.close()
         for k in socks:
             k.close()
-        time.sleep(0.3)
-        c.eq(d.get("/livez").status, 200, "serving again once they are gone")
+        def livez():
+            try:
+                return d.get("/livez").status == 200
+            except OSError:  # closed by the limit: the daemon has not seen the closes yet
+                return False
+
+        c.ok(d.wait_for(livez), "serving again once they are gone")
     finally:
-        c.eq(d.stop(), 0, "exit status (timeouts)")
+        c.eq(d.stop(), 0, "exit status (per-address limit)")
         d.check_logs(c)
 
 
