@@ -130,7 +130,7 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 if microhttpd_dep.found() and gnutls_dep.found()
   fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/service/http.c', '../src/service/jobs.c',
     '../src/service/log.c', '../src/service/render.c', '../src/service/auth.c',
-    '../src/service/store_sqlite.c']
+    '../src/service/job.c', '../src/service/store_sqlite.c']
   fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep]
   fuzz_http_replay = executable('fuzz_http_replay', fuzz_http_srcs, 'fuzz/replay.c',
     dependencies : fuzz_http_deps + [codec_dep], include_directories : inc)

@@ -51,28 +51,6 @@
 const double myo_solve_bucket_le[MYO_SOLVE_BUCKETS] = {0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1,
                                                        2.5,  5,     10,   30,  60,   120, 600};
 
-static const char *const status_names[] = {"queued", "running", "succeeded", "failed", "cancelled"};
-static const char *const reason_names[] = {
-    "none",     "time_limit", "solver_error",      "worker_crashed",
-    "shutdown", "internal",   "attempts_exhausted"};
-static const char *const event_names[] = {"queued", "started", "iteration",
-                                          "result", "failed",  "cancelled"};
-
-const char *myo_job_status_str(enum myo_job_status s)
-{
-    return (unsigned)s < MYO_JOB_STATUS_COUNT ? status_names[s] : "unknown";
-}
-
-const char *myo_job_reason_str(enum myo_job_reason r)
-{
-    return (unsigned)r < MYO_REASON_COUNT ? reason_names[r] : "unknown";
-}
-
-const char *myo_event_type_str(enum myo_event_type t)
-{
-    return (unsigned)t <= MYO_EVENT_CANCELLED ? event_names[t] : "unknown";
-}
-
 struct myo_blob *myo_blob_new(const char *text, size_t len)
 {
     struct myo_blob *b = malloc(sizeof *b + len + 1);
@@ -164,17 +142,6 @@ static unsigned hash_id(const char *id)
     for (const char *p = id; *p != '\0'; p++)
         h = (h ^ (unsigned char)*p) * 16777619u;
     return h % HASH_BUCKETS;
-}
-
-bool myo_job_id_valid(const char *s)
-{
-    size_t n = 0;
-    for (; s[n] != '\0'; n++) {
-        char c = s[n];
-        if (n >= MYO_JOB_ID_LEN || !((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f')))
-            return false;
-    }
-    return n == MYO_JOB_ID_LEN;
 }
 
 static bool random_bytes(unsigned char *buf, size_t n)

@@ -15,42 +15,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "job.h"
 #include "myoshare/status.h"
-
-#define MYO_JOB_ID_LEN 32 /* lowercase hex of 128 random bits */
-
-enum myo_job_status {
-    MYO_JOB_QUEUED = 0,
-    MYO_JOB_RUNNING,
-    MYO_JOB_SUCCEEDED,
-    MYO_JOB_FAILED,
-    MYO_JOB_CANCELLED,
-};
-#define MYO_JOB_STATUS_COUNT 5
-const char *myo_job_status_str(enum myo_job_status status);
-
-/** Why a job failed. */
-enum myo_job_reason {
-    MYO_REASON_NONE = 0,
-    MYO_REASON_TIME_LIMIT,         /* the solve ran out of its time limit (or was killed past it) */
-    MYO_REASON_SOLVER_ERROR,       /* the optimizer failed (solver.status "error") or no result */
-    MYO_REASON_WORKER_CRASHED,     /* the worker process died during the job */
-    MYO_REASON_SHUTDOWN,           /* the daemon stopped before the job could finish */
-    MYO_REASON_INTERNAL,           /* a fault of the daemon (out of memory, a broken pipe) */
-    MYO_REASON_ATTEMPTS_EXHAUSTED, /* started max_attempts times, each ended by a crash */
-};
-#define MYO_REASON_COUNT (MYO_REASON_ATTEMPTS_EXHAUSTED + 1)
-const char *myo_job_reason_str(enum myo_job_reason reason);
-
-enum myo_event_type {
-    MYO_EVENT_QUEUED = 0,
-    MYO_EVENT_STARTED,
-    MYO_EVENT_ITERATION,
-    MYO_EVENT_RESULT,
-    MYO_EVENT_FAILED,
-    MYO_EVENT_CANCELLED,
-};
-const char *myo_event_type_str(enum myo_event_type type);
 
 struct myo_blob {
     atomic_int refs;
@@ -225,8 +191,5 @@ void myo_jobs_stop(struct myo_jobs *jobs);
 bool myo_jobs_draining(struct myo_jobs *jobs);
 
 void myo_jobs_stats(struct myo_jobs *jobs, struct myo_jobs_stats *stats);
-
-/** Whether text is a well-formed job id (MYO_JOB_ID_LEN lowercase hex digits). */
-bool myo_job_id_valid(const char *text);
 
 #endif

@@ -36,7 +36,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "jobs.h"
+#include "job.h"
 #include "myoshare/status.h"
 
 #define MYO_STORE_SCHEMA_VERSION 1
