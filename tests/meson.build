@@ -1,14 +1,14 @@
 unit_tests = {
-  'problem' : [core_dep],
+  'problem' : [model_dep],
   'codec' : [codec_dep, cjson_dep],
-  'model' : [core_dep],
-  'simulate' : [core_dep],
-  'collocation' : [core_dep],
-  'frontal' : [core_dep],
-  'fourier' : [core_dep],
-  'fourier_solve' : [nlp_dep],
-  'solve' : [nlp_dep],
-  'host' : [nlp_dep],
+  'model' : [model_dep],
+  'simulate' : [verify_dep],
+  'collocation' : [transcribe_dep],
+  'frontal' : [linalg_dep],
+  'fourier' : [transcribe_dep],
+  'fourier_solve' : [optimize_dep],
+  'solve' : [optimize_dep],
+  'host' : [optimize_dep],
 }
 foreach name, deps : unit_tests
   t = executable('test_' + name, 'unit/test_' + name + '.c', dependencies : deps,
@@ -35,8 +35,8 @@ if get_option('fuzz').enabled()
   endif
   # the library sources compiled again, instrumented for coverage
   executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
-    '../src/core/problem.c', '../src/core/model.c', '../src/core/status.c',
-    '../src/core/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
+    '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
+    '../src/model/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
 endif
@@ -50,10 +50,12 @@ test('examples', bash_prog, args : [files('integration/test_examples.sh'), myosh
 # benchmarks: `meson test -C build --benchmark` (never part of the normal suites).
 # 'suite' is tests/bench/run --quick (about 2 minutes; the full run is `tests/bench/run`, see
 # docs/performance.md); bench_solve stays for `bench_solve --table2` (docs/reproduction.md).
-bench_solve = executable('bench_solve', 'bench/bench_solve.c', dependencies : [codec_dep, nlp_dep],
+bench_solve = executable('bench_solve', 'bench/bench_solve.c',
+  dependencies : [codec_dep, optimize_dep],
   include_directories : inc)
 # the frontal factorization on the collocation's KKT matrices (docs/performance.md)
-bench_frontal = executable('bench_frontal', 'bench/bench_frontal.c', dependencies : [core_dep],
+bench_frontal = executable('bench_frontal', 'bench/bench_frontal.c',
+  dependencies : [linalg_dep, transcribe_dep],
   include_directories : inc)
 benchmark('frontal', bench_frontal, timeout : 300)
 if python3_sys.found()
@@ -72,7 +74,7 @@ endif
 
 # issue #2 robustness: generated muscle sets, horizons up to and past the endurance limit
 # (plain build only: ~30 s)
-test_robust = executable('test_robust', 'unit/test_robust.c', dependencies : [nlp_dep],
+test_robust = executable('test_robust', 'unit/test_robust.c', dependencies : [optimize_dep],
   include_directories : inc)
 test('robust', test_robust, suite : 'robustness', timeout : 600, is_parallel : false)
 
@@ -139,8 +141,8 @@ if microhttpd_dep.found() and gnutls_dep.found()
     env : ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'],
     timeout : 300)
   if get_option('fuzz').enabled()
-    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/core/problem.c',
-      '../src/core/model.c', '../src/core/status.c', '../src/core/result.c',
+    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/model/problem.c',
+      '../src/model/model.c', '../src/model/status.c', '../src/model/result.c',
       dependencies : fuzz_http_deps, include_directories : inc,
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'])

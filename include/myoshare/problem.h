@@ -110,7 +110,7 @@ struct myo_output_settings {
 enum myo_linear_solver {
     MYO_LINEAR_AUTO,    /**< frontal for collocation with up to MYO_FRONTAL_MUSCLES_MAX muscles,
                              else MUMPS (measured: docs/performance.md) */
-    MYO_LINEAR_FRONTAL, /**< our frontal LDL^T (src/core/frontal.c); collocation only */
+    MYO_LINEAR_FRONTAL, /**< our frontal LDL^T (src/linalg/frontal.c); collocation only */
     MYO_LINEAR_MUMPS,   /**< MUMPS, Ipopt's sparse multifrontal solver */
 };
 
@@ -133,7 +133,7 @@ struct myo_solver_settings {
     /** Mesh sequencing: from this many collocation intervals on, the fatigue objective is solved
      *  first on the coarse grids of 30 and 300 intervals that are at least 3x coarser, each
      *  starting the next (fewer iterations on fine grids, but another local optimum, sometimes
-     *  worse: the measurements are in src/core/solve.c); activation only when the static
+     *  worse: the measurements are in src/optimize/solve.c); activation only when the static
      *  strategy fails inside the horizon, and only horizons up to 30 s (coarse intervals of at
      *  most 1 s). Default 1000; 0 turns it off. Like
      *  derivative_check, a library setting, not part of the request. */

@@ -13,13 +13,13 @@ sqlite_dep = dependency('sqlite3', required : microhttpd_dep.found())
 if microhttpd_dep.found() and gnutls_dep.found()
   service_lib = static_library('myo_service', 'jobs.c', 'pool.c', 'worker.c', 'log.c',
     'render.c', 'auth.c', include_directories : inc,
-    dependencies : [codec_dep, nlp_dep, threads_dep, gnutls_dep])
+    dependencies : [codec_dep, optimize_dep, threads_dep, gnutls_dep])
   # the job store and the job vocabulary (job.c) it shares with the job table: SQLite is given
   # to store_sqlite.c alone
   store_lib = static_library('myo_store', 'job.c', 'store_sqlite.c', include_directories : inc,
     dependencies : [codec_dep, threads_dep, sqlite_dep])
   service_dep = declare_dependency(link_with : [service_lib, store_lib],
-    dependencies : [codec_dep, nlp_dep, threads_dep, m_dep, gnutls_dep, sqlite_dep])
+    dependencies : [codec_dep, optimize_dep, threads_dep, m_dep, gnutls_dep, sqlite_dep])
 
   http_lib = static_library('myo_http', 'http.c', include_directories : inc,
     dependencies : [service_dep, microhttpd_dep])

@@ -1,4 +1,4 @@
-/* tests/bench/bench_frontal.c — the frontal factorization (src/core/frontal.c) on the KKT
+/* tests/bench/bench_frontal.c — the frontal factorization (src/linalg/frontal.c) on the KKT
  * matrices of the collocation, for people to read.
  *
  * Each case builds the transcription at its static-strategy starting point and the KKT matrix
@@ -25,11 +25,11 @@
 #include <string.h>
 #include <time.h>
 
-#include "core/collocation.h"
-#include "core/frontal.h"
-#include "core/static_opt.h"
-#include "core/trajectory.h"
+#include "linalg/frontal.h"
+#include "model/trajectory.h"
 #include "myoshare/problem.h"
+#include "transcribe/collocation.h"
+#include "transcribe/static_opt.h"
 
 enum { MAX_MUSCLES = 10 };
 static const double MU = 1e-3, MULTIPLIER = 0.01;

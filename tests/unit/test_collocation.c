@@ -9,10 +9,10 @@
 
 #include "check.h"
 #include "nlp_check.h"
-#include "core/collocation.h"
-#include "core/model.h"
-#include "core/static_opt.h"
-#include "core/trajectory.h"
+#include "model/model.h"
+#include "model/trajectory.h"
+#include "transcribe/collocation.h"
+#include "transcribe/static_opt.h"
 
 static double rnd(unsigned *s)
 {

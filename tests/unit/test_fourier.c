@@ -8,10 +8,10 @@
 
 #include "check.h"
 #include "nlp_check.h"
-#include "core/fourier.h"
-#include "core/model.h"
-#include "core/static_opt.h"
-#include "core/trajectory.h"
+#include "model/model.h"
+#include "model/trajectory.h"
+#include "transcribe/fourier.h"
+#include "transcribe/static_opt.h"
 
 static double rnd(unsigned *s)
 {

@@ -1,4 +1,4 @@
-/* tests/unit/test_frontal.c — the frontal LDL^T factorization (src/core/frontal.c) against an
+/* tests/unit/test_frontal.c — the frontal LDL^T factorization (src/linalg/frontal.c) against an
  * independent dense reference: the inertia against the eigenvalues of a cyclic Jacobi
  * iteration, the solution against the residual of the original matrix, on KKT chains like the
  * collocation's (zero diagonal on the constraint rows, so pivots must wait or pair), random
@@ -13,7 +13,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "core/frontal.h"
+#include "linalg/frontal.h"
 
 static double rnd(unsigned *s)
 {

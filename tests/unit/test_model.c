@@ -1,6 +1,6 @@
 /* tests/unit/test_model.c — the physiological model against closed forms and finite differences. */
 #include "check.h"
-#include "core/model.h"
+#include "model/model.h"
 
 static void test_activation(void)
 {

@@ -12,9 +12,9 @@
 #include <time.h>
 
 #include "check.h"
-#include "core/model.h"
-#include "core/simulate.h"
-#include "core/verify.h"
+#include "model/model.h"
+#include "verify/simulate.h"
+#include "verify/verify.h"
 
 /* ---- closed forms ---------------------------------------------------------------------- */
 

@@ -387,7 +387,7 @@ static void test_ipopt_derivative_checker(void)
 }
 
 /* The two factorizations of the KKT systems (solver.linear_solver): the frontal one
- * (src/core/frontal.c, tests/unit/test_frontal.c) and MUMPS solve the same problems. activation
+ * (src/linalg/frontal.c, tests/unit/test_frontal.c) and MUMPS solve the same problems. activation
  * has one optimum: both reach it to the tolerance; fatigue has several local optima, and the
  * two paths may end in different ones (measured: 0.0791435 and 0.0791070 at 300 intervals).
  * "auto" takes the frontal one for up to MYO_FRONTAL_MUSCLES_MAX (15) muscles. */

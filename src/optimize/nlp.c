@@ -1,4 +1,4 @@
-/* src/core/nlp.c — the Ipopt adapter: the only file that includes Ipopt (see nlp.h).
+/* src/optimize/nlp.c — the Ipopt adapter: the only file that includes Ipopt (see nlp.h).
  *
  * DESIGN: owns one IpoptProblem for the duration of myo_nlp_solve() and nothing after it. The
  * options are fixed here so that no ./ipopt.opt or environment can change a solve: no option
@@ -23,7 +23,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "frontal.h"
+#include "linalg/frontal.h"
 
 struct adapter {
     const struct myo_nlp *nlp;

@@ -1,4 +1,4 @@
-/* src/core/simulate.h — verification integrator: re-simulates excitations with the exact model.
+/* src/verify/simulate.h — verification integrator: re-simulates excitations with the exact model.
  *
  * DESIGN: myo_simulate() integrates, for every muscle, the three fibre fractions (Ma, Mr, Mf) of
  * paper eqs. (4)-(6) under the exact piecewise drive C of eq. (7) (Xia & Frey-Law 2008), for a
@@ -33,8 +33,8 @@
  * rows of out_x for outputs already passed may have been written and the rest are untouched;
  * stats is filled (with what was done up to the failure) whatever the return.
  */
-#ifndef MYO_CORE_SIMULATE_H
-#define MYO_CORE_SIMULATE_H
+#ifndef MYO_VERIFY_SIMULATE_H
+#define MYO_VERIFY_SIMULATE_H
 
 #include "myoshare/problem.h"
 #include "myoshare/status.h"

@@ -1,4 +1,4 @@
-/* src/core/fourier.c — the Fourier-series transcription of paper eq. (12) (see fourier.h).
+/* src/transcribe/fourier.c — the Fourier-series transcription of paper eq. (12) (see fourier.h).
  *
  * DESIGN: owns the transcription's tables (grid, basis at the nodes, quadrature weights,
  * scaled demand, one step map per muscle), sized once in myo_fourier_new(). The NLP callbacks
@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "model.h"
+#include "model/model.h"
 
 /* Largest entry of R^-1, the map from the orthonormal weights (RMS-1 columns) to the
  * coefficients of eq. (12). u(t) between the nodes is evaluated from alpha, beta, whose

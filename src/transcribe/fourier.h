@@ -1,4 +1,4 @@
-/* src/core/fourier.h — the paper's transcription: excitations as Fourier series (eq. 12).
+/* src/transcribe/fourier.h — the paper's transcription: excitations as Fourier series (eq. 12).
  *
  * DESIGN: every excitation is u_i(t) = alpha0 + sum_{j=1..n} alpha_j sin(j w0 t) +
  * beta_j cos(j w0 t) (paper eq. 12, n = discretization.order), on a uniform grid of N
@@ -70,13 +70,13 @@
  * do not couple). Built once (myo_fourier_new); the NLP callbacks never allocate. No I/O and
  * no Ipopt here: fourier_run.c drives the solve.
  */
-#ifndef MYO_CORE_FOURIER_H
-#define MYO_CORE_FOURIER_H
+#ifndef MYO_TRANSCRIBE_FOURIER_H
+#define MYO_TRANSCRIBE_FOURIER_H
 
+#include "model/trajectory.h"
 #include "myoshare/result.h"
 #include "myoshare/solve.h"
-#include "nlp.h"
-#include "trajectory.h"
+#include "optimize/nlp.h"
 
 /** Solves a validated problem whose discretization.method is MYO_METHOD_FOURIER and fills
  *  result (see myo_solve() for the contract). */

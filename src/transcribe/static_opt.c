@@ -1,10 +1,10 @@
-/* src/core/static_opt.c — the static-optimization strategy (see static_opt.h). */
+/* src/transcribe/static_opt.c — the static-optimization strategy (see static_opt.h). */
 #include "static_opt.h"
 
 #include <math.h>
 #include <stddef.h>
 
-#include "model.h"
+#include "model/model.h"
 
 double myo_static_allocate(const struct myo_problem *problem, const double *mf, double demand,
                            double *ma)

@@ -1,4 +1,4 @@
-/* src/core/simulate.c — Dormand-Prince 5(4) with switch location on the exact fatigue model.
+/* src/verify/simulate.c — Dormand-Prince 5(4) with switch location on the exact fatigue model.
  *
  * DESIGN: see simulate.h. One call owns one workspace (two mallocs, freed before return) and
  * walks the segments in order; inside a segment it takes adaptive steps with every muscle's
@@ -14,7 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "model.h"
+#include "model/model.h"
 
 /* Dormand & Prince 1980, RK5(4)7M (FSAL); error weights and dense output (contd5) as in Hairer,
  * Norsett & Wanner, Solving Ordinary Differential Equations I, sec. II.5/II.6, and dopri5.f. */

@@ -1,4 +1,4 @@
-/* src/core/fourier_run.c — myo_fourier_run(): the paper's method, solved and re-simulated.
+/* src/optimize/fourier_run.c — myo_fourier_run(): the paper's method, solved and re-simulated.
  *
  * DESIGN: called by myo_solve() for a validated problem with discretization.method fourier; it
  * owns the solve's temporaries (static guess, transcription, NLP vector, simulation chunks),
@@ -16,13 +16,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "fourier.h"
-#include "model.h"
+#include "model/model.h"
+#include "model/trajectory.h"
 #include "nlp.h"
-#include "simulate.h"
-#include "static_opt.h"
-#include "trajectory.h"
-#include "verify.h"
+#include "transcribe/fourier.h"
+#include "transcribe/static_opt.h"
+#include "verify/simulate.h"
+#include "verify/verify.h"
 
 #define SUB 8     /* simulated samples per interval for the indices and the moment check */
 #define CHUNK 256 /* intervals per simulation call */

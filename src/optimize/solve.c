@@ -1,4 +1,4 @@
-/* src/core/solve.c — myo_solve(): validate, transcribe, optimize, verify, refine.
+/* src/optimize/solve.c — myo_solve(): validate, transcribe, optimize, verify, refine.
  *
  * DESIGN: the orchestration of one solve and the owner of its temporaries (trajectories,
  * transcription, NLP vectors), all freed before returning. The order is always: validate; the
@@ -16,13 +16,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "collocation.h"
-#include "fourier.h"
-#include "model.h"
+#include "model/model.h"
+#include "model/trajectory.h"
 #include "nlp.h"
-#include "static_opt.h"
-#include "trajectory.h"
-#include "verify.h"
+#include "transcribe/collocation.h"
+#include "transcribe/fourier.h"
+#include "transcribe/static_opt.h"
+#include "verify/verify.h"
 
 #define REFINE_THRESHOLD 0.005 /* relative moment error that makes an interval split */
 #define REFINE_PASSES_MAX 3

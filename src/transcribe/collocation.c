@@ -1,11 +1,11 @@
-/* src/core/collocation.c — exact hold discretization (see collocation.h). */
+/* src/transcribe/collocation.c — exact hold discretization (see collocation.h). */
 #include "collocation.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "model.h"
+#include "model/model.h"
 
 /* One term of the sparse map from the solver's variables y to the transcription's x, or of a
  * derivative pulled back through it: out[o] += coef * in[i]. */

@@ -1,11 +1,11 @@
-/* src/core/static_opt.h — the classical instant-by-instant strategy (paper eq. 9), simulated
+/* src/transcribe/static_opt.h — the classical instant-by-instant strategy (paper eq. 9), simulated
  * forward through the fatigue model on a grid. It is the `static_activation` objective, the
  * initial guess of the dynamic ones, and a lower bound on how long the load can be held. */
-#ifndef MYO_CORE_STATIC_OPT_H
-#define MYO_CORE_STATIC_OPT_H
+#ifndef MYO_TRANSCRIBE_STATIC_OPT_H
+#define MYO_TRANSCRIBE_STATIC_OPT_H
 
+#include "model/trajectory.h"
 #include "myoshare/problem.h"
-#include "trajectory.h"
 
 /** Static allocation at one instant: minimises sum a_i^p subject to
  *  sum_i gain_i (1 - Mf_i) a_i = demand and 0 <= Ma_i <= 1 - Mf_i. Writes the Ma_i that realise

@@ -1,4 +1,4 @@
-/* src/core/verify.c — the exact re-simulation check (see verify.h).
+/* src/verify/verify.c — the exact re-simulation check (see verify.h).
  *
  * DESIGN: independent of the transcription on purpose. The only things taken from the solution
  * are the excitation signals u_i(t) (as a clinician would apply them) and the initial state;
@@ -12,7 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "model.h"
+#include "model/model.h"
 #include "simulate.h"
 
 /* the pass thresholds of a collocation or static answer (docs/model.md, verification) */

@@ -1,4 +1,4 @@
-/* src/core/collocation.h — the default transcription: exact hold discretization.
+/* src/transcribe/collocation.h — the default transcription: exact hold discretization.
  *
  * DESIGN: the unknowns are the fibre states (Ma, Mf) of every muscle at every node and the
  * drive C of eq. (7) of every muscle over every interval, scaled as s = C / Ld. With C held,
@@ -18,14 +18,14 @@
  * myo_colloc_nlp() and pack/unpack work in those variables. Built once per grid; evaluation
  * callbacks do not allocate.
  */
-#ifndef MYO_CORE_COLLOCATION_H
-#define MYO_CORE_COLLOCATION_H
+#ifndef MYO_TRANSCRIBE_COLLOCATION_H
+#define MYO_TRANSCRIBE_COLLOCATION_H
 
 #include <stdbool.h>
 
+#include "model/trajectory.h"
 #include "myoshare/problem.h"
-#include "nlp.h"
-#include "trajectory.h"
+#include "optimize/nlp.h"
 
 struct myo_colloc;
 

@@ -1,10 +1,10 @@
-/* src/core/model.h — the physiological model: fatigue dynamics, recruitment, Hill force, limb.
+/* src/model/model.h — the physiological model: fatigue dynamics, recruitment, Hill force, limb.
  *
  * Pure functions of their arguments: no state, no I/O, no allocation. Every formula names its
  * source beside it; docs/model.md lists them all.
  */
-#ifndef MYO_CORE_MODEL_H
-#define MYO_CORE_MODEL_H
+#ifndef MYO_MODEL_MODEL_H
+#define MYO_MODEL_MODEL_H
 
 #include "myoshare/problem.h"
 

@@ -1,4 +1,4 @@
-/* src/core/frontal.h — a frontal LDL^T factorization of sparse symmetric indefinite matrices.
+/* src/linalg/frontal.h — a frontal LDL^T factorization of sparse symmetric indefinite matrices.
  *
  * DESIGN: the KKT systems of the collocation transcription are chains: the unknowns of one node
  * couple only to those of the next. Ordered along the chain (Sloan's wavefront order, or
@@ -17,8 +17,8 @@
  * so that nlp.c can hand it to Ipopt's MA27 slot. No allocation, no I/O, no global state:
  * safe to call from several threads on different arrays.
  */
-#ifndef MYO_CORE_FRONTAL_H
-#define MYO_CORE_FRONTAL_H
+#ifndef MYO_LINALG_FRONTAL_H
+#define MYO_LINALG_FRONTAL_H
 
 #include <stddef.h>
 

@@ -1,4 +1,4 @@
-/* src/core/nlp.h — a transcription as a plain NLP, and the one adapter that hands it to Ipopt.
+/* src/optimize/nlp.h — a transcription as a plain NLP, and the one adapter that hands it to Ipopt.
  *
  * DESIGN: a transcription (collocation.c, fourier.c) fills a struct myo_nlp with its dimensions
  * and callbacks; it knows nothing of Ipopt. nlp.c is the only file that includes Ipopt's
@@ -7,8 +7,8 @@
  * SUNDIALS convention (0 ok, > 0 recoverable, < 0 fatal) and must not allocate: everything they
  * need is sized when the transcription is built. One solve per process at a time (MUMPS).
  */
-#ifndef MYO_CORE_NLP_H
-#define MYO_CORE_NLP_H
+#ifndef MYO_OPTIMIZE_NLP_H
+#define MYO_OPTIMIZE_NLP_H
 
 #include <stdbool.h>
 

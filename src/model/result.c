@@ -1,4 +1,4 @@
-/* src/core/result.c — result lifetime and outcome strings (see myoshare/result.h). */
+/* src/model/result.c — result lifetime and outcome strings (see myoshare/result.h). */
 #include "myoshare/result.h"
 
 #include <stdlib.h>

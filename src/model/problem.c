@@ -1,4 +1,4 @@
-/* src/core/problem.c — problem defaults, validation and the muscle presets (see
+/* src/model/problem.c — problem defaults, validation and the muscle presets (see
  * myoshare/problem.h).
  *
  * DESIGN: stateless. The presets are const tables; everything else works on caller storage.
@@ -16,7 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/model.h"
+#include "model.h"
 
 /* Table 1 of the paper (Xia & Frey-Law 2008 rates; 95 kg male holding 10 kg at 90 deg). */
 #define TABLE1_KF 0.016

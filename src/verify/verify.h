@@ -1,9 +1,9 @@
-/* src/core/verify.h — re-simulation of a returned strategy with the exact model. */
-#ifndef MYO_CORE_VERIFY_H
-#define MYO_CORE_VERIFY_H
+/* src/verify/verify.h — re-simulation of a returned strategy with the exact model. */
+#ifndef MYO_VERIFY_VERIFY_H
+#define MYO_VERIFY_VERIFY_H
 
+#include "model/trajectory.h"
 #include "myoshare/result.h"
-#include "trajectory.h"
 
 /** Re-simulates the excitations of traj with the exact piecewise model of eqs. (4)-(7)
  *  (simulate.c: adaptive, regime switches located) from traj's initial state, and compares

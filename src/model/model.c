@@ -1,4 +1,4 @@
-/* src/core/model.c — the physiological model (see model.h). */
+/* src/model/model.c — the physiological model (see model.h). */
 #include "model.h"
 
 #include <math.h>

@@ -1,4 +1,4 @@
-/* src/core/frontal.c — frontal LDL^T with threshold pivoting (see frontal.h).
+/* src/linalg/frontal.c — frontal LDL^T with threshold pivoting (see frontal.h).
  *
  * Layout of the arrays between the calls (all offsets in elements):
  *   keep[0..n)   the order: keep[j] is the variable assembled j-th, eliminated then unless it

@@ -1,4 +1,4 @@
-/* src/core/host.c — process settings for programs that run solves (myoshare/solve.h).
+/* src/optimize/host.c — process settings for programs that run solves (myoshare/solve.h).
  *
  * DESIGN: MUMPS allocates its factor workspace at every factorization and frees the previous
  * one. glibc serves blocks above its mmap threshold (128 KiB to 32 MiB, adaptive) straight from

@@ -1,4 +1,4 @@
-/* src/core/status.c — status strings and error helpers (see myoshare/status.h). */
+/* src/model/status.c — status strings and error helpers (see myoshare/status.h). */
 #include "myoshare/status.h"
 
 #include <stdarg.h>

@@ -1,4 +1,4 @@
-/* src/core/trajectory.h — the solution as a continuous-time signal, and its exact dynamics.
+/* src/model/trajectory.h — the solution as a continuous-time signal, and its exact dynamics.
  *
  * DESIGN: every strategy (optimized or static) is represented the same way: a grid t_0..t_N,
  * the fibre states (Ma, Mf) of each muscle at the nodes, and the drive C of eq. (7) held
@@ -8,8 +8,8 @@
  * when C < 0 (eq. 7 solved for u). This module samples that signal onto the output grid and
  * computes the Table 2 indices; it owns the arrays of a struct myo_traj and nothing else.
  */
-#ifndef MYO_CORE_TRAJECTORY_H
-#define MYO_CORE_TRAJECTORY_H
+#ifndef MYO_MODEL_TRAJECTORY_H
+#define MYO_MODEL_TRAJECTORY_H
 
 #include "myoshare/problem.h"
 #include "myoshare/result.h"

@@ -1,4 +1,4 @@
-/* src/core/trajectory.c — exact hold dynamics, sampling and indices (see trajectory.h). */
+/* src/model/trajectory.c — exact hold dynamics, sampling and indices (see trajectory.h). */
 #include "trajectory.h"
 
 #include <math.h>
