@@ -11,6 +11,8 @@
  * The simulation runs in chunks of CHUNK intervals, each restarted from the state the previous
  * one ended in, so that its sample buffer stays bounded on long grids.
  */
+#include "fourier_run.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -1,11 +1,10 @@
-/* src/optimize/nlp.h — a transcription as a plain NLP, and the one adapter that hands it to Ipopt.
+/* src/optimize/nlp.h — the one adapter that hands a transcription's NLP (transcribe/nlp.h) to
+ * Ipopt.
  *
- * DESIGN: a transcription (collocation.c, fourier.c) fills a struct myo_nlp with its dimensions
- * and callbacks; it knows nothing of Ipopt. nlp.c is the only file that includes Ipopt's
- * header: it maps the callbacks, runs IpoptSolve, enforces the deadline and the progress/cancel
- * hook in Ipopt's intermediate callback, and reports how the solve ended. Callbacks follow the
- * SUNDIALS convention (0 ok, > 0 recoverable, < 0 fatal) and must not allocate: everything they
- * need is sized when the transcription is built. One solve per process at a time (MUMPS).
+ * DESIGN: nlp.c is the only file that includes Ipopt's header: it maps the callbacks of a
+ * struct myo_nlp, runs IpoptSolve, enforces the deadline and the progress/cancel hook in
+ * Ipopt's intermediate callback, and reports how the solve ended. One solve per process at a
+ * time (MUMPS).
  */
 #ifndef MYO_OPTIMIZE_NLP_H
 #define MYO_OPTIMIZE_NLP_H
@@ -14,23 +13,7 @@
 
 #include "myoshare/result.h"
 #include "myoshare/solve.h"
-
-struct myo_nlp {
-    int n;        /* variables */
-    int m;        /* constraints */
-    int nnz_jac;  /* constraint Jacobian nonzeros */
-    int nnz_hess; /* lower-triangle Hessian-of-the-Lagrangian nonzeros */
-    void *self;
-    int (*bounds)(void *self, double *x_l, double *x_u, double *g_l, double *g_u);
-    int (*eval_f)(void *self, const double *x, double *f);
-    int (*eval_grad_f)(void *self, const double *x, double *grad);
-    int (*eval_g)(void *self, const double *x, double *g);
-    int (*jac_structure)(void *self, int *row, int *col);
-    int (*jac_values)(void *self, const double *x, double *values);
-    int (*hess_structure)(void *self, int *row, int *col);
-    int (*hess_values)(void *self, const double *x, double obj_factor, const double *lambda,
-                       double *values);
-};
+#include "transcribe/nlp.h"
 
 struct myo_nlp_settings {
     double tolerance;

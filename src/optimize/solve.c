@@ -16,11 +16,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "fourier_run.h"
 #include "model/model.h"
 #include "model/trajectory.h"
 #include "nlp.h"
 #include "transcribe/collocation.h"
-#include "transcribe/fourier.h"
 #include "transcribe/static_opt.h"
 #include "verify/verify.h"
 

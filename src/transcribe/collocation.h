@@ -25,7 +25,7 @@
 
 #include "model/trajectory.h"
 #include "myoshare/problem.h"
-#include "optimize/nlp.h"
+#include "nlp.h"
 
 struct myo_colloc;
 

@@ -76,13 +76,7 @@
 #include "model/trajectory.h"
 #include "myoshare/result.h"
 #include "myoshare/solve.h"
-#include "optimize/nlp.h"
-
-/** Solves a validated problem whose discretization.method is MYO_METHOD_FOURIER and fills
- *  result (see myo_solve() for the contract). */
-enum myo_status myo_fourier_run(const struct myo_problem *problem,
-                                const struct myo_solve_hooks *hooks, struct myo_result *result,
-                                struct myo_error *err);
+#include "nlp.h"
 
 /** Exact step map of Ma' = L u - (L + kf) Ma, Mf' = kf Ma - kr Mf over a step h with u linear
  *  from u0 to u1 (first-order hold):

@@ -7,7 +7,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "optimize/nlp.h"
+#include "transcribe/nlp.h"
 
 /* At x (n values) with multipliers lam (m values) and objective factor sigma: the gradient
  * against differences of f, the Jacobian (structure in range, values) against differences of
