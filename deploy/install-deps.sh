@@ -6,7 +6,7 @@
 #   deploy/install-deps.sh --run    only what the built programs need at run time
 set -eu
 
-# GnuTLS: TLS (through libmicrohttpd) and the SHA-256 of bearer tokens (src/service/auth.c);
+# GnuTLS: TLS (through libmicrohttpd) and the SHA-256 of bearer tokens (src/http/auth.c);
 # libsqlite3-0: the daemon's job store; sqlite3 (the shell): online backups of it
 # (docs/operations.md)
 run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-serial libsqlite3-0 sqlite3"

@@ -6,8 +6,12 @@
 #   verify      the exact re-simulation of a solution
 #   optimize    myo_solve() and the Ipopt adapter (the only place with Ipopt)
 #   codec       JSON <-> structs (the only place with cJSON)
-#   cli         myoshare
-# and, with libmicrohttpd (-Dservice), the daemon's (src/service/meson.build)
+#   log         JSON-lines logs                                          \
+#   store       the job vocabulary and the durable job store (SQLite)     | the daemon's,
+#   jobs        the job table, the worker pool and the worker process     | with libmicrohttpd
+#   http        the HTTP API, access control, documents (libmicrohttpd)   | (-Dservice)
+#   service     myoshared, the daemon                                    /
+#   cli         myoshare, the command line
 subdir('linalg')
 subdir('model')
 subdir('transcribe')
@@ -21,5 +25,18 @@ myoshare_exe = executable('myoshare', cli_sources,
   c_args : ['-DMYO_VERSION="@0@"'.format(meson.project_version())],
   include_directories : inc, dependencies : cli_deps, install : true)
 
-# the daemon (src/service/meson.build): only when libmicrohttpd is there (-Dservice)
-subdir('service')
+# the daemon: only when libmicrohttpd is there (-Dservice=auto) or required (-Dservice=enabled)
+microhttpd_dep = dependency('libmicrohttpd', version : '>= 0.9.71',
+  required : get_option('service'))
+# SHA-256 of bearer tokens (src/http/auth.c): GnuTLS, which libmicrohttpd links already
+gnutls_dep = dependency('gnutls', required : get_option('service'))
+sqlite_dep = dependency('sqlite3', required : microhttpd_dep.found())
+if microhttpd_dep.found() and gnutls_dep.found()
+  subdir('log')
+  subdir('store')
+  subdir('jobs')
+  subdir('http')
+  subdir('service')
+else
+  myoshared_exe = disabler()
+endif

@@ -78,13 +78,14 @@ test_robust = executable('test_robust', 'unit/test_robust.c', dependencies : [op
   include_directories : inc)
 test('robust', test_robust, suite : 'robustness', timeout : 600, is_parallel : false)
 
-# the daemon (src/service): its modules without processes or HTTP (unit), then the HTTP suite:
-# each group starts its own daemons on 127.0.0.1 port 0; not in parallel (they time solves)
+# the daemon (src/log, store, jobs, http, service): its modules without processes or HTTP
+# (unit), then the HTTP suite: each group starts its own daemons on 127.0.0.1 port 0; not in
+# parallel (they time solves)
 if microhttpd_dep.found() and gnutls_dep.found()
-  test_service = executable('test_service', 'unit/test_service.c', dependencies : [service_dep],
+  test_service = executable('test_service', 'unit/test_service.c', dependencies : [http_dep],
     include_directories : inc)
   test('service', test_service, suite : 'unit', timeout : 120)
-  test_store = executable('test_store', 'unit/test_store.c', dependencies : [service_dep],
+  test_store = executable('test_store', 'unit/test_store.c', dependencies : [jobs_dep],
     include_directories : inc)
   test('store', test_store, suite : 'unit', timeout : 120)
   if python3_sys.found()
@@ -130,9 +131,9 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 # replay runs the committed corpus through the same checks in every build (suite 'fuzz'). The
 # job table runs without a store (memory only), but links the store's code.
 if microhttpd_dep.found() and gnutls_dep.found()
-  fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/service/http.c', '../src/service/jobs.c',
-    '../src/service/log.c', '../src/service/render.c', '../src/service/auth.c',
-    '../src/service/job.c', '../src/service/store_sqlite.c']
+  fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/http/http.c', '../src/jobs/jobs.c',
+    '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c',
+    '../src/store/job.c', '../src/store/store_sqlite.c']
   fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep]
   fuzz_http_replay = executable('fuzz_http_replay', fuzz_http_srcs, 'fuzz/replay.c',
     dependencies : fuzz_http_deps + [codec_dep], include_directories : inc)

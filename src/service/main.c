@@ -26,13 +26,13 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "http.h"
-#include "jobs.h"
+#include "http/http.h"
+#include "jobs/jobs.h"
+#include "jobs/pool.h"
+#include "jobs/worker.h"
+#include "log/log.h"
 #include "myoshare/codec.h"
-#include "log.h"
-#include "pool.h"
-#include "store.h"
-#include "worker.h"
+#include "store/store.h"
 
 #ifndef MYO_VERSION
 #define MYO_VERSION "0.1.0"

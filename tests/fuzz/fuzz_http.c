@@ -1,6 +1,6 @@
 /* tests/fuzz/fuzz_http.c — libFuzzer target: myoshared's HTTP request handling, for real.
  *
- * On the first input the real HTTP server of src/service/http.c starts on 127.0.0.1 port 0,
+ * On the first input the real HTTP server of src/http/http.c starts on 127.0.0.1 port 0,
  * with bearer tokens (FUZZ_TOKEN and a hashed one), per-client rate and stream limits and
  * small per-job limits, over the real job table. There is no worker pool: a stub runs every
  * queued job at once (one progress record, then failed, or cancelled when asked), so streams
@@ -31,11 +31,11 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "service/auth.h"
-#include "service/http.h"
-#include "service/jobs.h"
-#include "service/log.h"
-#include "service/pool.h"
+#include "http/auth.h"
+#include "http/http.h"
+#include "jobs/jobs.h"
+#include "jobs/pool.h"
+#include "log/log.h"
 
 #define FUZZ_TOKEN "fuzz-token-0123456789"
 #define FUZZ_TOKEN2 "second-token"

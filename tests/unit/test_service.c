@@ -7,11 +7,11 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "service/auth.h"
-#include "service/jobs.h"
-#include "service/log.h"
-#include "service/render.h"
-#include "service/worker.h"
+#include "http/auth.h"
+#include "http/render.h"
+#include "jobs/jobs.h"
+#include "jobs/worker.h"
+#include "log/log.h"
 
 static void test_frames(void)
 {

@@ -10,9 +10,9 @@
 #include <unistd.h>
 
 #include "check.h"
-#include "service/jobs.h"
-#include "service/log.h"
-#include "service/store.h"
+#include "jobs/jobs.h"
+#include "log/log.h"
+#include "store/store.h"
 
 static char dir[] = "/tmp/myo-test-store-XXXXXX";
 

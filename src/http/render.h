@@ -1,4 +1,4 @@
-/* src/service/render.h — the service's documents: job status, submit answer, metrics text and
+/* src/http/render.h — the service's documents: job status, submit answer, metrics text and
  * the framing of events as NDJSON or Server-Sent Events.
  *
  * Ownership: functions returning char * hand out a NUL-terminated heap string (length in
@@ -7,14 +7,14 @@
  * JSON here is assembled around what the codec produced (the result, progress records) and
  * quoted by it (myo_codec_encode_string); no JSON library is used outside src/codec.
  */
-#ifndef MYO_SERVICE_RENDER_H
-#define MYO_SERVICE_RENDER_H
+#ifndef MYO_HTTP_RENDER_H
+#define MYO_HTTP_RENDER_H
 
 #include <stdbool.h>
 #include <stddef.h>
 
-#include "jobs.h"
-#include "pool.h"
+#include "jobs/jobs.h"
+#include "jobs/pool.h"
 
 /** A growing string; every append is a no-op after an allocation failed (oom). */
 struct myo_buf {

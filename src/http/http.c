@@ -1,4 +1,4 @@
-/* src/service/http.c — the HTTP API of myoshared on libmicrohttpd (see http.h).
+/* src/http/http.c — the HTTP API of myoshared on libmicrohttpd (see http.h).
  *
  * DESIGN: the only file that includes microhttpd.h. libmicrohttpd runs one thread per
  * connection (MHD_USE_THREAD_PER_CONNECTION) plus its listening thread, with every limit set
@@ -46,7 +46,7 @@
 #include <sys/socket.h>
 #include <time.h>
 
-#include "log.h"
+#include "log/log.h"
 #include "myoshare/codec.h"
 #include "render.h"
 

@@ -1,4 +1,4 @@
-/* src/service/render.c — documents of the service (see render.h). Stateless. */
+/* src/http/render.c — documents of the service (see render.h). Stateless. */
 #include "render.h"
 
 #include <math.h>
@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "log.h"
+#include "log/log.h"
 #include "myoshare/codec.h"
 
 static bool grow(struct myo_buf *b, size_t more)

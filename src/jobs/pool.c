@@ -1,4 +1,4 @@
-/* src/service/pool.c — the worker pool and its supervisor thread (see pool.h).
+/* src/jobs/pool.c — the worker pool and its supervisor thread (see pool.h).
  *
  * DESIGN: one supervisor thread owns every worker process and both ends of its pipes; no
  * other thread touches them. It loops on poll() over a wake-up pipe (written by
@@ -44,7 +44,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "log.h"
+#include "log/log.h"
 #include "myoshare/result.h"
 #include "worker.h"
 

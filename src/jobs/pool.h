@@ -1,11 +1,11 @@
-/* src/service/pool.h — the worker pool: N worker processes and the thread that supervises them.
+/* src/jobs/pool.h — the worker pool: N worker processes and the thread that supervises them.
  *
  * Ownership: the pool borrows the job table (which must outlive it) and owns its worker
  * processes, their pipes and its supervisor thread; myo_pool_stop() ends and reaps them all.
  * The configuration is copied. Every function is thread-safe.
  */
-#ifndef MYO_SERVICE_POOL_H
-#define MYO_SERVICE_POOL_H
+#ifndef MYO_JOBS_POOL_H
+#define MYO_JOBS_POOL_H
 
 #include "jobs.h"
 #include "myoshare/status.h"

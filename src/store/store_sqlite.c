@@ -1,4 +1,4 @@
-/* src/service/store_sqlite.c — the job store on SQLite (see store.h).
+/* src/store/store_sqlite.c — the job store on SQLite (see store.h).
  *
  * DESIGN: the only file that includes sqlite3.h. One database file, DIR/myoshare.db, in WAL
  * mode with synchronous=FULL: a commit returns once the WAL is on disk, so a job answered 202

@@ -1,4 +1,4 @@
-/* src/service/auth.c — bearer tokens and per-client limits (see auth.h).
+/* src/http/auth.c — bearer tokens and per-client limits (see auth.h).
  *
  * DESIGN: the token set is an array of SHA-256 digests behind a mutex; a reload builds a new
  * array and swaps it in, so a bad file never leaves a half-read set. A presented token is

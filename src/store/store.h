@@ -1,4 +1,4 @@
-/* src/service/store.h — the durable job store: one small interface, one backend per file.
+/* src/store/store.h — the durable job store: one small interface, one backend per file.
  *
  * DESIGN: the job table (jobs.c) stays the fast path: live state, the queue, the event log
  * that streams wait on, all in memory under one lock. The store is the source of truth on
@@ -29,8 +29,8 @@
  * backend serializes on one connection and one mutex: a commit is a few milliseconds). On a
  * failure a function returns a negative myo_status and fills err with words for the log.
  */
-#ifndef MYO_SERVICE_STORE_H
-#define MYO_SERVICE_STORE_H
+#ifndef MYO_STORE_STORE_H
+#define MYO_STORE_STORE_H
 
 #include <stdbool.h>
 #include <stddef.h>

@@ -1,4 +1,4 @@
-/* src/service/log.h — JSON-lines logs on stderr, one object per line.
+/* src/log/log.h — JSON-lines logs on stderr, one object per line.
  *
  * Ownership: a struct myo_log_line is caller storage (usually on the stack) filled between
  * myo_log_begin() and myo_log_end(); keys must be static strings; values are copied.
@@ -8,8 +8,8 @@
  * bytes, so lines from the daemon's threads and its worker processes never interleave; a field
  * that does not fit is dropped and "truncated":true is added. Request bodies are never logged.
  */
-#ifndef MYO_SERVICE_LOG_H
-#define MYO_SERVICE_LOG_H
+#ifndef MYO_LOG_LOG_H
+#define MYO_LOG_LOG_H
 
 #include <stdbool.h>
 #include <stddef.h>

@@ -1,4 +1,4 @@
-/* src/service/jobs.c — the job table (see jobs.h).
+/* src/jobs/jobs.c — the job table (see jobs.h).
  *
  * DESIGN: one mutex guards the whole table: a hash of jobs by id, the FIFO queue of queued
  * jobs, the FIFO of finished jobs (the oldest is forgotten once more than max_finished are
@@ -41,9 +41,9 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "log.h"
+#include "log/log.h"
 #include "myoshare/codec.h"
-#include "store.h"
+#include "store/store.h"
 
 #define HASH_BUCKETS 4096
 #define RECENT_SOLVES 64

@@ -1,4 +1,4 @@
-/* src/service/log.c — JSON-lines logs on stderr (see log.h).
+/* src/log/log.c — JSON-lines logs on stderr (see log.h).
  *
  * DESIGN: the only state is the level threshold, written once by main() before any thread or
  * worker starts and read without a lock afterwards. Each line is assembled in caller storage

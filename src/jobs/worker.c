@@ -1,4 +1,4 @@
-/* src/service/worker.c — the worker process: one solve at a time, driven over two pipes.
+/* src/jobs/worker.c — the worker process: one solve at a time, driven over two pipes.
  *
  * DESIGN: myoshared re-executes itself with --worker for every pool slot (pool.c), so a worker
  * starts with a fresh address space: no libmicrohttpd thread, no lock and no job table is
@@ -13,7 +13,7 @@
  * A write that fails (the daemon is gone) ends the process. Never writes to stdout: the daemon
  * points fd 1 at /dev/null so that nothing a library prints can corrupt a frame.
  * Reproducibility: a worker solves many jobs in one process, unlike `myoshare solve`; the
- * library resets SCOTCH's random generator before every Ipopt solve (src/core/nlp.c), and with
+ * library resets SCOTCH's random generator before every Ipopt solve (src/optimize/nlp.c), and with
  * SCOTCH_PTHREAD_NUMBER=1 (set by main) every job gives the result of `myoshare solve` on the
  * same request, bit for bit.
  */
@@ -27,7 +27,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "log.h"
+#include "log/log.h"
 #include "myoshare/codec.h"
 #include "myoshare/solve.h"
 

@@ -1,21 +1,21 @@
-/* src/service/http.h — the HTTP API of myoshared (the only place with libmicrohttpd).
+/* src/http/http.h — the HTTP API of myoshared (the only place with libmicrohttpd).
  *
  * Ownership: the server borrows the job table, the pool and the token set (all must outlive
  * it) and owns its listening socket, connection threads, the deadline watchdog thread, the
  * per-client table and the cached presets document. The configuration (and the TLS PEM
  * texts) is copied.
  */
-#ifndef MYO_SERVICE_HTTP_H
-#define MYO_SERVICE_HTTP_H
+#ifndef MYO_HTTP_HTTP_H
+#define MYO_HTTP_HTTP_H
 
 #include <stdbool.h>
 #include <stddef.h>
 
 #include "auth.h"
-#include "jobs.h"
+#include "jobs/jobs.h"
 #include "myoshare/problem.h"
 #include "myoshare/status.h"
-#include "pool.h"
+#include "jobs/pool.h"
 
 struct myo_http_config {
     const char *listen;            /* "HOST:PORT", "[V6]:PORT"; port 0 picks a free one */

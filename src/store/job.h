@@ -1,11 +1,11 @@
-/* src/service/job.h — the vocabulary of a job: its id, statuses, failure reasons, event types.
+/* src/store/job.h — the vocabulary of a job: its id, statuses, failure reasons, event types.
  *
  * The words the job table (jobs.c) and every store backend (store.h) share, so that neither
  * includes the other: a job's state is written to the store and read back in these terms.
  * Strings from *_str() are static; nothing here keeps a pointer after returning.
  */
-#ifndef MYO_SERVICE_JOB_H
-#define MYO_SERVICE_JOB_H
+#ifndef MYO_STORE_JOB_H
+#define MYO_STORE_JOB_H
 
 #include <stdbool.h>
 

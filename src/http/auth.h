@@ -1,4 +1,4 @@
-/* src/service/auth.h — access control of myoshared: bearer tokens and per-client limits.
+/* src/http/auth.h — access control of myoshared: bearer tokens and per-client limits.
  *
  * Ownership: struct myo_auth owns its token set (SHA-256 digests only: a plaintext token read
  * from the file is hashed at once and its text forgotten). struct myo_clients owns its table
@@ -7,8 +7,8 @@
  * A client is identified by a key: the owner (the lowercase hex SHA-256 of its token) with
  * authentication, its IP address without.
  */
-#ifndef MYO_SERVICE_AUTH_H
-#define MYO_SERVICE_AUTH_H
+#ifndef MYO_HTTP_AUTH_H
+#define MYO_HTTP_AUTH_H
 
 #include <stdbool.h>
 #include <stddef.h>

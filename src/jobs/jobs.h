@@ -1,4 +1,4 @@
-/* src/service/jobs.h — the job table: every job's state, its event log and the queue.
+/* src/jobs/jobs.h — the job table: every job's state, its event log and the queue.
  *
  * Ownership: struct myo_jobs owns every job. A struct myo_job pointer handed out by
  * myo_jobs_submit(), myo_jobs_find() or myo_jobs_take() carries a reference that the caller
@@ -7,15 +7,15 @@
  * event, a view) releases it with myo_blob_unref(). Strings from *_str() are static.
  * Every function is thread-safe.
  */
-#ifndef MYO_SERVICE_JOBS_H
-#define MYO_SERVICE_JOBS_H
+#ifndef MYO_JOBS_JOBS_H
+#define MYO_JOBS_JOBS_H
 
 #include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 
-#include "job.h"
+#include "store/job.h"
 #include "myoshare/status.h"
 
 struct myo_blob {

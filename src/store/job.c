@@ -1,4 +1,4 @@
-/* src/service/job.c — the names of a job's statuses, reasons and events, and its ids (see
+/* src/store/job.c — the names of a job's statuses, reasons and events, and its ids (see
  * job.h). Stateless: const tables only. */
 #include "job.h"
 

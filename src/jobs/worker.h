@@ -1,4 +1,4 @@
-/* src/service/worker.h — the worker process and the pipe protocol it speaks with the pool.
+/* src/jobs/worker.h — the worker process and the pipe protocol it speaks with the pool.
  *
  * Ownership: frames parsed by myo_frame_parse() point into the caller's buffer. Nothing here
  * keeps a pointer after returning.
@@ -14,8 +14,8 @@
  *                                  the parent validated the request)
  * One job at a time: after 'J' the worker sends any number of 'P' and exactly one 'R' or 'E'.
  */
-#ifndef MYO_SERVICE_WORKER_H
-#define MYO_SERVICE_WORKER_H
+#ifndef MYO_JOBS_WORKER_H
+#define MYO_JOBS_WORKER_H
 
 #include <stddef.h>
 #include <stdint.h>
