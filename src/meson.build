@@ -1,5 +1,6 @@
 # The layers of src/, bottom first: one folder per static library, each given in its own
-# meson.build only the dependencies it may use (STYLE.md).
+# meson.build only the dependencies it may use (STYLE.md). Which folder may include which is
+# written in tests/layers/layers.txt, and the test `layers` holds the tree to it.
 #   linalg      the frontal factorization (libm)
 #   model       statuses, problems, the physiological model, trajectories, results (libm)
 #   transcribe  a problem as a plain NLP: collocation, Fourier, the static strategy

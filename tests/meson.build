@@ -22,6 +22,11 @@ python3_sys = find_program('/usr/bin/python3', required : false)
 if python3_sys.found()
   test('schema', python3_sys, args : [files('schema/validate.py'), meson.project_source_root()],
     suite : 'schema')
+  # the layers of src/ (tests/layers/layers.txt): every #include points down an edge listed
+  # there, no include circle, and every folder's meson.build gives its library those
+  # dependencies and no others
+  test('layers', python3_sys, args : [files('layers/check_layers.py'),
+    meson.project_source_root()], suite : 'schema')
 endif
 
 fuzz_request_replay = executable('fuzz_request_replay', 'fuzz/fuzz_request.c', 'fuzz/replay.c',
