@@ -1,31 +1,43 @@
-# Layers, each a static library given only the dependencies it may use (STYLE.md):
-#   core  — the model, transcriptions, simulation: libm only, no I/O
-#   nlp   — the only place with Ipopt
-#   codec — the only place with cJSON
-# the frontal factorization's dense kernels need -O3 to be vectorized by gcc 12 (at -O2 it
-# vectorizes only loops without a remainder): measured in docs/performance.md
-frontal_lib = static_library('myo_frontal', 'core/frontal.c', c_args : ['-O3'],
-  include_directories : inc, dependencies : [m_dep])
-core_lib = static_library('myo_core',
-  'core/status.c', 'core/result.c', 'core/model.c', 'core/problem.c', 'core/simulate.c',
-  'core/trajectory.c', 'core/static_opt.c', 'core/collocation.c', 'core/verify.c',
-  'core/fourier.c',
-  link_with : frontal_lib, include_directories : inc, dependencies : [m_dep])
-core_dep = declare_dependency(link_with : core_lib, include_directories : inc,
-  dependencies : [m_dep])
+# The layers of src/, bottom first: one folder per static library, each given in its own
+# meson.build only the dependencies it may use (STYLE.md). Which folder may include which is
+# written in tests/layers/layers.txt, and the test `layers` holds the tree to it.
+#   linalg      the frontal factorization (libm)
+#   model       statuses, problems, the physiological model, trajectories, results (libm)
+#   transcribe  a problem as a plain NLP: collocation, Fourier, the static strategy
+#   verify      the exact re-simulation of a solution
+#   optimize    myo_solve() and the Ipopt adapter (the only place with Ipopt)
+#   codec       JSON <-> structs (the only place with cJSON)
+#   log         JSON-lines logs                                          \
+#   store       the job vocabulary and the durable job store (SQLite)     | the daemon's,
+#   jobs        the job table, the worker pool and the worker process     | with libmicrohttpd
+#   http        the HTTP API, access control, documents (libmicrohttpd)   | (-Dservice)
+#   service     myoshared, the daemon                                    /
+#   cli         myoshare, the command line
+subdir('linalg')
+subdir('model')
+subdir('transcribe')
+subdir('verify')
+subdir('optimize')
+subdir('codec')
+subdir('cli')
 
-nlp_lib = static_library('myo_nlp', 'core/nlp.c', 'core/solve.c', 'core/fourier_run.c',
-  'core/host.c',
-  include_directories : inc, dependencies : [core_dep, ipopt_dep, threads_dep])
-nlp_dep = declare_dependency(link_with : nlp_lib, dependencies : [core_dep, ipopt_dep, threads_dep])
-
-codec_lib = static_library('myo_codec', 'codec/codec.c',
-  include_directories : inc, dependencies : [core_dep, cjson_dep])
-codec_dep = declare_dependency(link_with : codec_lib, dependencies : [core_dep])
-
-myoshare_exe = executable('myoshare', 'cli/myoshare.c',
+# here, not in src/cli/, so that the program stays build/src/myoshare
+myoshare_exe = executable('myoshare', cli_sources,
   c_args : ['-DMYO_VERSION="@0@"'.format(meson.project_version())],
-  dependencies : [codec_dep, nlp_dep], install : true)
+  include_directories : inc, dependencies : cli_deps, install : true)
 
-# the daemon (src/service/meson.build): only when libmicrohttpd is there (-Dservice)
-subdir('service')
+# the daemon: only when libmicrohttpd is there (-Dservice=auto) or required (-Dservice=enabled)
+microhttpd_dep = dependency('libmicrohttpd', version : '>= 0.9.71',
+  required : get_option('service'))
+# SHA-256 of bearer tokens (src/http/auth.c): GnuTLS, which libmicrohttpd links already
+gnutls_dep = dependency('gnutls', required : get_option('service'))
+sqlite_dep = dependency('sqlite3', required : microhttpd_dep.found())
+if microhttpd_dep.found() and gnutls_dep.found()
+  subdir('log')
+  subdir('store')
+  subdir('jobs')
+  subdir('http')
+  subdir('service')
+else
+  myoshared_exe = disabler()
+endif

@@ -1,14 +1,14 @@
 unit_tests = {
-  'problem' : [core_dep],
+  'problem' : [model_dep],
   'codec' : [codec_dep, cjson_dep],
-  'model' : [core_dep],
-  'simulate' : [core_dep],
-  'collocation' : [core_dep],
-  'frontal' : [core_dep],
-  'fourier' : [core_dep],
-  'fourier_solve' : [nlp_dep],
-  'solve' : [nlp_dep],
-  'host' : [nlp_dep],
+  'model' : [model_dep],
+  'simulate' : [verify_dep],
+  'collocation' : [transcribe_dep],
+  'frontal' : [linalg_dep],
+  'fourier' : [transcribe_dep],
+  'fourier_solve' : [optimize_dep],
+  'solve' : [optimize_dep],
+  'host' : [optimize_dep],
 }
 foreach name, deps : unit_tests
   t = executable('test_' + name, 'unit/test_' + name + '.c', dependencies : deps,
@@ -22,6 +22,11 @@ python3_sys = find_program('/usr/bin/python3', required : false)
 if python3_sys.found()
   test('schema', python3_sys, args : [files('schema/validate.py'), meson.project_source_root()],
     suite : 'schema')
+  # the layers of src/ (tests/layers/layers.txt): every #include points down an edge listed
+  # there, no include circle, and every folder's meson.build gives its library those
+  # dependencies and no others
+  test('layers', python3_sys, args : [files('layers/check_layers.py'),
+    meson.project_source_root()], suite : 'schema')
 endif
 
 fuzz_request_replay = executable('fuzz_request_replay', 'fuzz/fuzz_request.c', 'fuzz/replay.c',
@@ -35,8 +40,8 @@ if get_option('fuzz').enabled()
   endif
   # the library sources compiled again, instrumented for coverage
   executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
-    '../src/core/problem.c', '../src/core/model.c', '../src/core/status.c',
-    '../src/core/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
+    '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
+    '../src/model/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
 endif
@@ -50,10 +55,12 @@ test('examples', bash_prog, args : [files('integration/test_examples.sh'), myosh
 # benchmarks: `meson test -C build --benchmark` (never part of the normal suites).
 # 'suite' is tests/bench/run --quick (about 2 minutes; the full run is `tests/bench/run`, see
 # docs/performance.md); bench_solve stays for `bench_solve --table2` (docs/reproduction.md).
-bench_solve = executable('bench_solve', 'bench/bench_solve.c', dependencies : [codec_dep, nlp_dep],
+bench_solve = executable('bench_solve', 'bench/bench_solve.c',
+  dependencies : [codec_dep, optimize_dep],
   include_directories : inc)
 # the frontal factorization on the collocation's KKT matrices (docs/performance.md)
-bench_frontal = executable('bench_frontal', 'bench/bench_frontal.c', dependencies : [core_dep],
+bench_frontal = executable('bench_frontal', 'bench/bench_frontal.c',
+  dependencies : [linalg_dep, transcribe_dep],
   include_directories : inc)
 benchmark('frontal', bench_frontal, timeout : 300)
 if python3_sys.found()
@@ -72,17 +79,18 @@ endif
 
 # issue #2 robustness: generated muscle sets, horizons up to and past the endurance limit
 # (plain build only: ~30 s)
-test_robust = executable('test_robust', 'unit/test_robust.c', dependencies : [nlp_dep],
+test_robust = executable('test_robust', 'unit/test_robust.c', dependencies : [optimize_dep],
   include_directories : inc)
 test('robust', test_robust, suite : 'robustness', timeout : 600, is_parallel : false)
 
-# the daemon (src/service): its modules without processes or HTTP (unit), then the HTTP suite:
-# each group starts its own daemons on 127.0.0.1 port 0; not in parallel (they time solves)
+# the daemon (src/log, store, jobs, http, service): its modules without processes or HTTP
+# (unit), then the HTTP suite: each group starts its own daemons on 127.0.0.1 port 0; not in
+# parallel (they time solves)
 if microhttpd_dep.found() and gnutls_dep.found()
-  test_service = executable('test_service', 'unit/test_service.c', dependencies : [service_dep],
+  test_service = executable('test_service', 'unit/test_service.c', dependencies : [http_dep],
     include_directories : inc)
   test('service', test_service, suite : 'unit', timeout : 120)
-  test_store = executable('test_store', 'unit/test_store.c', dependencies : [service_dep],
+  test_store = executable('test_store', 'unit/test_store.c', dependencies : [jobs_dep],
     include_directories : inc)
   test('store', test_store, suite : 'unit', timeout : 120)
   if python3_sys.found()
@@ -134,9 +142,9 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 # replay runs the committed corpus through the same checks in every build (suite 'fuzz'). The
 # job table runs without a store (memory only), but links the store's code.
 if microhttpd_dep.found() and gnutls_dep.found()
-  fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/service/http.c', '../src/service/jobs.c',
-    '../src/service/log.c', '../src/service/render.c', '../src/service/auth.c',
-    '../src/service/store_sqlite.c']
+  fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/http/http.c', '../src/jobs/jobs.c',
+    '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c',
+    '../src/store/job.c', '../src/store/store_sqlite.c']
   fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep]
   fuzz_http_replay = executable('fuzz_http_replay', fuzz_http_srcs, 'fuzz/replay.c',
     dependencies : fuzz_http_deps + [codec_dep], include_directories : inc)
@@ -145,8 +153,8 @@ if microhttpd_dep.found() and gnutls_dep.found()
     env : ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'],
     timeout : 300)
   if get_option('fuzz').enabled()
-    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/core/problem.c',
-      '../src/core/model.c', '../src/core/status.c', '../src/core/result.c',
+    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/model/problem.c',
+      '../src/model/model.c', '../src/model/status.c', '../src/model/result.c',
       dependencies : fuzz_http_deps, include_directories : inc,
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'])

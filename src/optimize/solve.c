@@ -1,0 +1,492 @@
+/* src/optimize/solve.c — myo_solve(): validate, transcribe, optimize, verify, refine.
+ *
+ * DESIGN: the orchestration of one solve and the owner of its temporaries (trajectories,
+ * transcription, NLP vectors), all freed before returning. The order is always: validate; the
+ * static strategy on the grid (the `static_activation` answer, and the initial guess and a
+ * feasibility bound for the dynamic objectives); the NLP; sampling into the result; the exact
+ * re-simulation; where it finds the moment off by more than the refinement threshold, the
+ * offending intervals are split and the NLP solved again from the previous solution.
+ */
+#include "myoshare/solve.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fourier_run.h"
+#include "model/model.h"
+#include "model/trajectory.h"
+#include "nlp.h"
+#include "transcribe/collocation.h"
+#include "transcribe/static_opt.h"
+#include "verify/verify.h"
+
+#define REFINE_THRESHOLD 0.005 /* relative moment error that makes an interval split */
+#define REFINE_PASSES_MAX 3
+#define VERIFY_CHECKS 3
+#define SHORTFALL_TOL 1e-4 /* relative moment shortfall that counts as not held */
+
+/* Mesh sequencing of the fatigue objective (issue #5), from 1000 intervals on. On a fine grid the
+ * optimum is intermittent (the muscles switch on and off in blocks) and Ipopt wanders from the
+ * static strategy for hundreds of iterations. Solved first on 30 and then on 300 intervals, each
+ * grid starting from the previous one's solution (interpolate(), a primal warm start), the fine
+ * grid needs fewer iterations. Measured (elbow-flexors, SCOTCH_PTHREAD_NUMBER=1; iterations cold
+ * -> coarse 30 + coarse 300 + fine; objective cold -> sequenced; docs/performance.md):
+ *   20 s holding, 1000:   344 -> 64 + 145 + 131   0.078530 -> 0.078390
+ *   20 s holding, 2000:   490 -> 64 + 145 + 201   0.078313 -> 0.078291
+ *   20 s holding, 3000:   644 -> 64 + 145 + 225   0.078710 -> 0.078268
+ *   24 s holding, 1000:   307 -> 40 + 136 + 104   0.174024 -> 0.173890 (+95 feasibility)
+ *   24 s holding, 2000:   634 -> 40 + 136 + 363   0.173840 -> 0.173654 (+93 feasibility)
+ *   24 s holding, 3000:  1360 -> 40 + 136 + 351   0.173730 -> 0.173651 (+120 feasibility)
+ *   20 s from rest, 1000: 285 -> 51 + 191 + 92    0.069664 -> 0.069738 (worse)
+ *   20 s from rest, 2000: 415 -> 51 + 191 + 260   0.069545 -> 0.069654 (worse)
+ *   20 s from rest, 3000: 690 -> 51 + 191 + 391   0.069605 -> 0.069595
+ *   10 s holding, 1000:   300 -> 51 + 182 + 58    0.0043524 -> 0.0043565 (worse)
+ *   10 s holding, 2000:   378 -> 51 + 182 + 316   0.0043515 -> 0.0043462
+ *   6 s holding, 1000:    300 -> 54 + 134 + 249   0.00054477 -> 0.00054489 (worse)
+ *   6 s holding, 2000:    374 -> 54 + 134 + 373   0.00054475 -> 0.00054444
+ * The problem has many local optima (cold, 280-320 intervals end anywhere in 0.0789-0.0795, in
+ * no order of the grid) and the sequenced solve ends in another one: lower in 9 of 13 cases,
+ * up to 0.16 % higher in the others, a spread smaller than the cold solves' own from grid to
+ * grid (0.8 %), for 1.03-3.1x less work in fine-grid iterations (4.3x less wall time at
+ * 3000 intervals, 24 s: the case that did not finish within 120 s cold). So the default
+ * (myo_solver_settings.sequence_min_intervals) is 1000; below it sequencing does not pay (next
+ * sentence). Tried and worse: mapping the coarse
+ * multipliers onto the fine grid as well (Ipopt's warm_start_init_point): more fine iterations
+ * in 4 of 5 cases at 1000-3000 intervals (1000 from 300: 297 against 148; 3000 from 750: 354
+ * against 251), the adaptive barrier starting at mu ~ 1e-11 far from the central path; one
+ * coarse level only (1000 from 250: 74 fine iterations but 0.4 % worse; from 100: 516); and
+ * below 1000 intervals (300 from 30 or 75: 209 and 260 iterations in all against 159 cold, with
+ * optima 0.19 % lower; from 30 onto 100-200 intervals: optima 0.01-1.2 % higher). */
+#define SEQUENCE_RATIO_MIN 3 /* a level is at least this many times coarser than the next */
+/* Only where the coarsest level still resolves the dynamics: its intervals at most 1 s, i.e.
+ * horizons up to 30 s (the measurements above are at 6-24 s). Measured beyond: a generated
+ * 3-muscle set, 200 s, 2000 intervals (tests/bench/run, growth): 570 iterations in all
+ * sequenced (30 intervals of 6.7 s first) against 251 cold, objective 0.03 % higher. */
+#define SEQUENCE_COARSE_H_MAX_S 1.0
+static const int sequence_levels[] = {30, 300};
+
+static void report_set(struct myo_solver_report *r, enum myo_outcome st, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+static void report_set(struct myo_solver_report *r, enum myo_outcome st, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    r->status = st;
+    vsnprintf(r->message, sizeof r->message, fmt, ap);
+    va_end(ap);
+}
+
+/* Splits every interval whose error exceeds the threshold into two, carrying the solution:
+ * the new node's state is the exact state at the midpoint under the same held drive. */
+static enum myo_status refine(const struct myo_problem *problem, const struct myo_traj *old,
+                              const double *interval_error, struct myo_traj *out, int *split,
+                              struct myo_error *err)
+{
+    int n = old->n, N = old->intervals, extra = 0;
+    for (int k = 0; k < N; k++)
+        if (interval_error[k] > REFINE_THRESHOLD)
+            extra++;
+    *split = extra;
+    enum myo_status rc = myo_traj_init(out, n, N + extra, err);
+    if (rc != MYO_OK)
+        return rc;
+    int j = 0;
+    for (int k = 0; k <= N; k++) {
+        out->t[j] = old->t[k];
+        for (int i = 0; i < n; i++) {
+            out->ma[j * n + i] = old->ma[k * n + i];
+            out->mf[j * n + i] = old->mf[k * n + i];
+            if (k < N)
+                out->drive[j * n + i] = old->drive[k * n + i];
+        }
+        j++;
+        if (k < N && interval_error[k] > REFINE_THRESHOLD) {
+            double tm = 0.5 * (old->t[k] + old->t[k + 1]);
+            out->t[j] = tm;
+            for (int i = 0; i < n; i++) {
+                myo_traj_state(old, problem->muscles, k, tm, i, &out->ma[j * n + i],
+                               &out->mf[j * n + i]);
+                out->drive[j * n + i] = old->drive[k * n + i];
+            }
+            j++;
+        }
+    }
+    return MYO_OK;
+}
+
+/* The coarse solution as the initial point on fine's grid: every fine node's state is the
+ * exact state of the coarse trajectory at its time, every fine interval holds the drive of the
+ * coarse interval around its midpoint (so that, where the grids nest, the fine point satisfies
+ * the dynamics exactly). */
+static void interpolate(const struct myo_problem *problem, const struct myo_traj *coarse,
+                        struct myo_traj *fine)
+{
+    int n = fine->n;
+    for (int j = 0; j <= fine->intervals; j++) {
+        int k = myo_traj_segment(coarse, fine->t[j]);
+        for (int i = 0; i < n; i++)
+            myo_traj_state(coarse, problem->muscles, k, fine->t[j], i, &fine->ma[j * n + i],
+                           &fine->mf[j * n + i]);
+        if (j == fine->intervals)
+            break;
+        k = myo_traj_segment(coarse, 0.5 * (fine->t[j] + fine->t[j + 1]));
+        for (int i = 0; i < n; i++)
+            fine->drive[j * n + i] = coarse->drive[k * n + i];
+    }
+}
+
+static int demand_unreachable(const struct myo_problem *problem, double *capacity)
+{
+    double cap = 0.0;
+    for (int i = 0; i < problem->n_muscles; i++) {
+        const struct myo_muscle *m = &problem->muscles[i];
+        cap += myo_model_moment_gain(m) * myo_model_activation(&m->recruitment, 1.0, NULL, NULL);
+    }
+    *capacity = cap;
+    return cap < myo_model_demand_nm(&problem->load);
+}
+
+/* One NLP solve of the collocation transcription on traj's grid, from traj, into traj, with
+ * what is left of the request's iteration budget; its iterations and callback time are added to
+ * sr, and its progress reports continue sr's iteration count. In shortfall mode, *endurance
+ * receives the first time at which the optimal shortfall exceeds SHORTFALL_TOL of the demand
+ * (negative when it never does). With mid_excess non-NULL the midpoint band rows are left out and
+ * *mid_excess receives how far the solution's midpoints are outside the band
+ * (myo_colloc_midpoint_excess(); <= 0: it solves the full problem). */
+static enum myo_status solve_colloc(const struct myo_problem *problem, struct myo_traj *traj,
+                                    double shortfall_discount_s, struct myo_nlp_settings *settings,
+                                    struct myo_nlp_report *report, struct myo_solver_report *sr,
+                                    double *endurance, double *mid_excess, struct myo_error *err)
+{
+    struct myo_colloc *colloc = NULL;
+    double *x = NULL;
+    bool shortfall = shortfall_discount_s > 0.0;
+    enum myo_status rc =
+        myo_colloc_new(problem, traj, shortfall_discount_s, mid_excess == NULL, &colloc, err);
+    if (rc != MYO_OK)
+        return rc;
+    const struct myo_nlp *nlp = myo_colloc_nlp(colloc);
+    x = malloc(sizeof(double) * (size_t)nlp->n);
+    if (x == NULL) {
+        rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for %d variables", nlp->n);
+        goto done;
+    }
+    myo_colloc_pack(colloc, traj, x);
+    double f0 = 0.0;
+    nlp->eval_f(nlp->self, x, &f0);
+    /* the objective's natural size differs by orders of magnitude between objectives and
+     * horizons (int Mf^3 is ~1e-1 and its gradients ~1e-4): scale it to about one */
+    settings->obj_scaling = f0 > 1e-12 ? 1.0 / f0 : 1.0;
+    /* the shortfall objective is a weighted mean over the nodes: a shortfall of SHORTFALL_TOL
+     * at one node of N moves it by about 1e-4 / N, below Ipopt's tolerance on fine grids
+     * (measured: 3000 intervals, 24 s, it stopped with 4e-8 left at the last node and the
+     * load declared dropped at 23.99 s); scaled by N, one node's shortfall counts */
+    if (shortfall)
+        settings->obj_scaling = (double)traj->intervals;
+    settings->iteration_offset = sr->iterations;
+    settings->max_iterations = problem->solver.max_iterations - sr->iterations;
+    rc = myo_nlp_solve(nlp, settings, x, report, err);
+    if (rc != MYO_OK)
+        goto done;
+    sr->iterations += report->iterations;
+    sr->eval_time_s += report->eval_time_s;
+    sr->linear_solver = settings->frontal ? "frontal" : "mumps";
+    myo_colloc_unpack(colloc, x, traj);
+    if (mid_excess != NULL)
+        *mid_excess = myo_colloc_midpoint_excess(colloc, x);
+    sr->variables = nlp->n;
+    sr->constraints = nlp->m;
+    if (endurance != NULL) {
+        *endurance = -1.0;
+        for (int k = 0; k <= traj->intervals; k++) {
+            if (myo_colloc_shortfall(colloc, x, k) > SHORTFALL_TOL) {
+                *endurance = k > 0 ? traj->t[k - 1] : 0.0;
+                break;
+            }
+        }
+    }
+done:
+    free(x);
+    myo_colloc_free(colloc);
+    return rc;
+}
+
+/* solver.linear_solver "auto": the frontal factorization (frontal.h) where it was measured
+ * faster than MUMPS, up to 15 muscles (docs/performance.md, myoshare solve, MUMPS -> frontal:
+ * 3 muscles fatigue 20 s / 300 intervals 1.46 -> 0.68 s; with the dense Schur update, 60
+ * fatigue iterations at 20 s, 13 / 15 / 17 muscles 1.71 -> 1.21, 1.75 -> 1.59, 2.18 -> 2.06 s,
+ * activation 60 s 0.54 -> 0.37, 0.60 -> 0.43, 0.69 -> 0.57 s; but 20 muscles fatigue 2.62 ->
+ * 2.90 s: wide nodes make a wide front, where MUMPS's elimination tree keeps the muscles
+ * apart) */
+static bool uses_frontal(const struct myo_problem *problem)
+{
+    if (problem->solver.linear_solver == MYO_LINEAR_AUTO)
+        return problem->n_muscles <= MYO_FRONTAL_MUSCLES_MAX;
+    return problem->solver.linear_solver == MYO_LINEAR_FRONTAL;
+}
+
+/* Mesh sequencing (see sequence_levels): solves the coarse levels that are at least
+ * SEQUENCE_RATIO_MIN times coarser than traj's grid, the first from the static strategy and each
+ * next from the previous, and on success overwrites traj with the last level's solution
+ * (*sequenced = true). The iterations count in sr. A level that does not converge ends the
+ * sequence: traj keeps its initial point, except that a time limit, a cancellation or the
+ * iteration cap is the outcome of the whole solve (*stop = true, reported in sr). */
+static enum myo_status sequence(const struct myo_problem *problem, struct myo_traj *traj,
+                                struct myo_nlp_settings *settings, struct myo_solver_report *sr,
+                                bool *sequenced, bool *stop, struct myo_error *err)
+{
+    struct myo_traj prev, cur;
+    memset(&prev, 0, sizeof prev);
+    memset(&cur, 0, sizeof cur);
+    enum myo_status rc = MYO_OK;
+    *sequenced = *stop = false;
+    int levels = (int)(sizeof sequence_levels / sizeof sequence_levels[0]);
+    for (int l = 0; l < levels; l++) {
+        int N = sequence_levels[l];
+        if ((long)N * SEQUENCE_RATIO_MIN > traj->intervals)
+            break;
+        rc = myo_traj_init(&cur, problem->n_muscles, N, err);
+        if (rc != MYO_OK)
+            goto done;
+        myo_traj_problem_grid(&cur, problem);
+        if (prev.t == NULL) {
+            double endurance = -1.0;
+            myo_static_strategy(problem, &cur, &endurance);
+        } else {
+            interpolate(problem, &prev, &cur);
+        }
+        struct myo_nlp_report nr;
+        settings->pass = 0;
+        settings->warm_start = prev.t != NULL;
+        rc = solve_colloc(problem, &cur, 0.0, settings, &nr, sr, NULL, NULL, err);
+        if (rc != MYO_OK)
+            goto done;
+        if (nr.outcome == MYO_OUTCOME_TIME_LIMIT || nr.outcome == MYO_OUTCOME_CANCELLED ||
+            nr.outcome == MYO_OUTCOME_ITERATION_LIMIT) {
+            report_set(sr, nr.outcome, "on the %d-interval sequencing grid: %s", N, nr.message);
+            *stop = true;
+            goto done;
+        }
+        if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
+            goto done; /* the fine grid starts from the static strategy, as without */
+        myo_traj_deinit(&prev);
+        prev = cur;
+        memset(&cur, 0, sizeof cur);
+    }
+    if (prev.t != NULL) {
+        interpolate(problem, &prev, traj);
+        *sequenced = true;
+    }
+done:
+    myo_traj_deinit(&prev);
+    myo_traj_deinit(&cur);
+    return rc;
+}
+
+enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
+                          struct myo_result *result, struct myo_error *err)
+{
+    struct myo_error_list errors;
+    memset(&errors, 0, sizeof errors);
+    myo_result_init(result);
+    enum myo_status rc = myo_problem_validate(problem, NULL, &errors);
+    if (rc != MYO_OK) {
+        if (err != NULL)
+            *err = errors.items[0];
+        return rc;
+    }
+    if (problem->discretization.method == MYO_METHOD_FOURIER)
+        return myo_fourier_run(problem, hooks, result, err);
+    double start = myo_nlp_now();
+    struct myo_traj traj, next;
+    memset(&next, 0, sizeof next);
+    double *interval_error = NULL;
+    rc = myo_traj_init(&traj, problem->n_muscles, problem->discretization.intervals, err);
+    if (rc != MYO_OK)
+        return rc;
+    myo_traj_problem_grid(&traj, problem);
+
+    struct myo_solver_report *sr = &result->solver;
+    double endurance = -1.0, capacity = 0.0;
+    myo_static_strategy(problem, &traj, &endurance);
+    sr->method = "collocation";
+    bool static_answer = true; /* the static strategy is the answer, not an NLP solution */
+
+    if (demand_unreachable(problem, &capacity)) {
+        sr->method = "static";
+        report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                   "the muscles can produce at most %.4g N m when fresh; the load needs %.4g N m",
+                   capacity, myo_model_demand_nm(&problem->load));
+    } else if (problem->objective.kind == MYO_OBJECTIVE_STATIC) {
+        sr->method = "static";
+        if (endurance >= 0.0)
+            report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                       "the instant-by-instant strategy cannot produce the moment after %.4g s",
+                       endurance);
+        else
+            report_set(sr, MYO_OUTCOME_OPTIMAL,
+                       "the static problem (eq. 9) was solved at every node");
+    } else {
+        static_answer = false;
+        struct myo_nlp_settings settings = {
+            .tolerance = problem->solver.tolerance,
+            .deadline_s = start + problem->solver.time_limit_s,
+            .derivative_check = problem->solver.derivative_check,
+            .hooks = hooks,
+            .start_s = start,
+            .frontal = uses_frontal(problem),
+        };
+        struct myo_nlp_report nr;
+        if (endurance >= 0.0) {
+            /* the static strategy fails inside the horizon: before optimizing, find out whether
+             * the load can be held at all, with the always-feasible shortfall problem */
+            double held = -1.0;
+            rc = solve_colloc(problem, &traj, fmax(endurance, 1.0), &settings, &nr, sr, &held, NULL,
+                              err);
+            if (rc != MYO_OK)
+                goto fail;
+            if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE) {
+                report_set(sr, nr.outcome, "while testing feasibility: %s", nr.message);
+                goto finished;
+            }
+            if (held >= 0.0) {
+                /* the static strategy is a proven lower bound on how long it can be held */
+                held = fmax(held, endurance);
+                report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                           "the load can be held for about %.4g s, not %.4g s (the static "
+                           "strategy: %.4g s)",
+                           held, problem->horizon_s, endurance);
+                result->endurance_reached = true;
+                result->endurance_s = held;
+                goto finished;
+            }
+        }
+        /* activation is sequenced only near the endurance limit, where its optimum turns
+         * intermittent too (measured, 24 s holding: 1000 intervals 691 iterations cold, 629 in
+         * all sequenced, 1.4-2.3x less wall time; 3000 intervals past the benchmark's 120 s cold,
+         * optimal in 103 s sequenced on the loaded machine); far from it, it converges in ~11
+         * iterations cold and sequencing costs more (15-26) */
+        bool near_limit = endurance >= 0.0;
+        endurance = -1.0;
+        bool sequenced = false;
+        int seq_min = problem->solver.sequence_min_intervals;
+        bool sequenced_kind = problem->objective.kind == MYO_OBJECTIVE_FATIGUE ||
+                              (problem->objective.kind == MYO_OBJECTIVE_ACTIVATION && near_limit);
+        if (sequenced_kind && seq_min > 0 && traj.intervals >= seq_min &&
+            problem->horizon_s <= SEQUENCE_COARSE_H_MAX_S * sequence_levels[0]) {
+            bool stop = false;
+            rc = sequence(problem, &traj, &settings, sr, &sequenced, &stop, err);
+            if (rc != MYO_OK)
+                goto fail;
+            if (stop)
+                goto finished;
+        }
+        for (int pass = 0;; pass++) {
+            settings.pass = pass;
+            settings.warm_start = pass > 0 || sequenced;
+            /* activation, holding, the static strategy holds the whole horizon: it starts next
+             * to the optimum (its objective within ~2e-4), so the barrier starts small and
+             * decreases monotonically (measured, docs/performance.md: the growth cases 6-11 ->
+             * 4-8 iterations; from rest, where the ramp moves the optimum further, 11 -> 12 and
+             * 15 -> 18, so not there) */
+            settings.near_optimum = pass == 0 && !near_limit && /* then not sequenced either */
+                                    problem->objective.kind == MYO_OBJECTIVE_ACTIVATION &&
+                                    problem->initial_state.kind == MYO_INITIAL_HOLDING;
+            /* there, too, the optimum keeps the moment between nodes within ~1e-8 of the demand
+             * on fine grids, far inside the band, yet the midpoint rows double the KKT
+             * factorization's flops for many muscles: solved first without them, and again with
+             * them, from that solution, only when a midpoint turns out to be outside the band
+             * (coarse grids: 20 s on 10 intervals at a band of 1e-4). Measured (same optimum,
+             * docs/performance.md): 30 muscles, 600 s, 6000 intervals 22.3 -> 18.1 s, 1.30 ->
+             * 1.12 GB; 3 muscles 1.69 -> 1.48 s */
+            bool relaxed = settings.near_optimum; /* the last solve left the band rows out */
+            double excess = 0.0;
+            rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL,
+                              relaxed ? &excess : NULL, err);
+            if (rc != MYO_OK)
+                goto fail;
+            if (relaxed && excess > 0.0 &&
+                (nr.outcome == MYO_OUTCOME_OPTIMAL || nr.outcome == MYO_OUTCOME_ACCEPTABLE)) {
+                relaxed = false;
+                settings.warm_start = true;
+                settings.near_optimum = false;
+                rc = solve_colloc(problem, &traj, 0.0, &settings, &nr, sr, NULL, NULL, err);
+                if (rc != MYO_OK)
+                    goto fail;
+            }
+            sr->objective = nr.objective;
+            sr->constraint_violation = nr.constraint_violation;
+            report_set(sr, nr.outcome, "%s", nr.message);
+            if (nr.outcome == MYO_OUTCOME_INFEASIBLE && !near_limit && problem->n_muscles >= 2 &&
+                !relaxed)
+                /* the static strategy holds the load at every node, so what cannot be met is
+                 * the moment between nodes, the midpoint band (10 s from rest on 8 intervals: on
+                 * the ramp the moment sags about 0.2 (h / ramp)^2 = 1.3 % below the chord) */
+                report_set(
+                    sr, nr.outcome,
+                    /* at most 154 characters (20000 intervals, 0.01 %): the report holds 159 */
+                    "on %d intervals the moment could not be kept within %.2g %% of the demand "
+                    "between nodes (held at them): use more intervals%s",
+                    traj.intervals, 100.0 * problem->solver.moment_band,
+                    problem->solver.moment_band < MYO_MOMENT_BAND_MAX
+                        ? " or a wider solver.moment_band"
+                        : "");
+            if (nr.outcome != MYO_OUTCOME_OPTIMAL && nr.outcome != MYO_OUTCOME_ACCEPTABLE)
+                break;
+            if (pass >= REFINE_PASSES_MAX || sr->iterations >= problem->solver.max_iterations)
+                break;
+            free(interval_error);
+            interval_error = malloc(sizeof(double) * (size_t)traj.intervals);
+            if (interval_error == NULL) {
+                rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for the verification");
+                goto fail;
+            }
+            rc = myo_verify(problem, &traj, VERIFY_CHECKS, &result->verification, interval_error,
+                            err);
+            if (rc != MYO_OK)
+                goto fail;
+            int split = 0;
+            rc = refine(problem, &traj, interval_error, &next, &split, err);
+            if (rc != MYO_OK)
+                goto fail;
+            if (split == 0) {
+                myo_traj_deinit(&next);
+                break;
+            }
+            myo_traj_deinit(&traj);
+            traj = next;
+            memset(&next, 0, sizeof next);
+            sr->refinements++;
+        }
+    }
+finished:
+    sr->intervals = traj.intervals;
+    rc = myo_traj_fill_result(&traj, problem, result, err);
+    if (rc != MYO_OK)
+        goto fail;
+    /* the request's objective, without the regularization: the matching Table 2 index */
+    sr->objective = problem->objective.kind == MYO_OBJECTIVE_FATIGUE ? result->indices.fatigue_s
+                                                                     : result->indices.activation_s;
+    if (endurance >= 0.0 && static_answer) {
+        result->endurance_reached = true;
+        result->endurance_s = endurance;
+    }
+    rc = myo_verify(problem, &traj, VERIFY_CHECKS, &result->verification, NULL, err);
+    if (rc != MYO_OK)
+        goto fail;
+    sr->wall_time_s = myo_nlp_now() - start;
+    free(interval_error);
+    myo_traj_deinit(&traj);
+    return MYO_OK;
+fail:
+    free(interval_error);
+    myo_traj_deinit(&traj);
+    myo_traj_deinit(&next);
+    myo_result_deinit(result);
+    return rc;
+}
