@@ -27,6 +27,13 @@ static int check_failures;
         }                                                                                          \
     } while (0)
 
+/* The valgrind test setup (meson.build) sets MYO_TEST_VALGRIND: there a test may leave out
+ * solves that run no code path its other cases do not (valgrind is 40-60x slower). */
+static inline int under_valgrind(void)
+{
+    return getenv("MYO_TEST_VALGRIND") != NULL;
+}
+
 #define CHECK_DONE()                                                                               \
     do {                                                                                           \
         if (check_failures > 0) {                                                                  \

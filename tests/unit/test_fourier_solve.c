@@ -10,7 +10,6 @@
  * not). Under valgrind (the test setup sets MYO_TEST_VALGRIND) the infeasible case is left out:
  * Ipopt needs about 120 iterations to give up on it, which valgrind makes 600 s and more, and
  * the code paths it runs are those of the other cases (the ASan build runs it whole). */
-#include <stdlib.h>
 #include <string.h>
 
 #include "check.h"
@@ -164,7 +163,7 @@ int main(void)
     check_paper(MYO_INITIAL_HOLDING);
     check_paper(MYO_INITIAL_REST);
     check_sampling();
-    if (getenv("MYO_TEST_VALGRIND") == NULL)
+    if (!under_valgrind())
         check_infeasible();
     else
         printf("fatigue, 26 s: left out under valgrind (see the top of this file)\n");

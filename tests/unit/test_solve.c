@@ -295,6 +295,10 @@ static void test_mesh_sequencing(void)
     struct progress_count cc = {0, 0}, cs = {0, 0};
     struct myo_solve_hooks hc = {count_progress, &cc}, hs = {count_progress, &cs};
     paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0);
+    /* under valgrind the cold-against-sequenced comparison is left out: both are full fatigue
+     * solves on the paths the cancellation and the counts below run too */
+    if (under_valgrind())
+        goto cancel;
     p.solver.sequence_min_intervals = 0;
     CHECK(myo_solve(&p, &hc, &cold, NULL) == MYO_OK);
     p.solver.sequence_min_intervals = 300;
@@ -316,7 +320,9 @@ static void test_mesh_sequencing(void)
     myo_result_deinit(&cold);
     myo_result_deinit(&seq);
 
+cancel:
     /* a cancellation on a coarse grid ends the whole solve, with the fine grid's result */
+    p.solver.sequence_min_intervals = 300;
     int seen = 0;
     struct myo_solve_hooks hooks = {cancel_at, &seen};
     CHECK(myo_solve(&p, &hooks, &r, NULL) == MYO_OK);
@@ -396,7 +402,8 @@ static void test_linear_solvers(void)
     struct myo_problem p;
     struct myo_result r[2];
     const enum myo_linear_solver which[2] = {MYO_LINEAR_FRONTAL, MYO_LINEAR_MUMPS};
-    for (int kind = 0; kind < 2; kind++) {
+    /* under valgrind only activation: fatigue from rest runs the same code, 20x longer */
+    for (int kind = 0; kind < (under_valgrind() ? 1 : 2); kind++) {
         for (int k = 0; k < 2; k++) {
             paper(&p, kind ? MYO_OBJECTIVE_FATIGUE : MYO_OBJECTIVE_ACTIVATION, 20.0);
             p.initial_state.kind = MYO_INITIAL_REST; /* from rest: the adaptive barrier */
