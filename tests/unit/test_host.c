@@ -32,6 +32,11 @@ static long rss_pages(void)
     return resident;
 }
 
+/* Called through a volatile pointer, so that the compiler cannot see what it does: clang
+ * removed a malloc, memset and free in a row (memory nobody reads), and the rounds then
+ * counted no page fault at all. */
+static void *(*volatile touch)(void *, int, size_t) = memset;
+
 /* page faults of two rounds of allocate, touch, free, after one round to warm up */
 static long faults_of_rounds(void)
 {
@@ -39,12 +44,12 @@ static long faults_of_rounds(void)
     for (int round = 0; round < 3; round++) {
         if (round == 1)
             before = minor_faults();
-        volatile char *p = malloc(BLOCK);
+        char *p = malloc(BLOCK);
         CHECK(p != NULL);
         if (p == NULL)
             return -1;
-        memset((char *)p, round + 1, BLOCK);
-        free((char *)p);
+        touch(p, round + 1, BLOCK);
+        free(p);
     }
     return minor_faults() - before;
 }
