@@ -103,9 +103,9 @@ if microhttpd_dep.found() and gnutls_dep.found()
         suite : 'integration', is_parallel : false, timeout : 900)
     endforeach
     # the README's commands, run against a real daemon as a newcomer runs them
-    test('readme', python3_sys, args : [files('integration/test_readme.py'),
-      meson.project_source_root() / 'README.md', myoshared_exe, myoshare_exe,
-      meson.project_source_root()], env : service_env, suite : 'integration',
+    test('readme', python3_sys, args : [files('integration/test_readme.py'), 'readme',
+      myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+      suite : 'integration',
       is_parallel : false, timeout : 600)
     # issue #4: access control and limits against abuse (tests/integration/test_access.py)
     foreach group : ['auth', 'tls', 'limits', 'slow']

@@ -15,7 +15,7 @@ and `build/` replaced by the test's. Checked:
   indices and the three fibre fractions, the DELETE answers 202 and the cancelled job reads
   `cancelled`.
 
-Usage: test_readme.py README MYOSHARED MYOSHARE SOURCE_ROOT   (exit 77 without curl or jq)
+Usage: test_readme.py readme MYOSHARED MYOSHARE SOURCE_ROOT   (exit 77 without curl or jq)
 """
 import json
 import os
@@ -25,7 +25,7 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from service_lib import SLOW, Checks, Daemon, _tmpdirs  # noqa: E402
+from service_lib import SLOW, Daemon, main  # noqa: E402
 
 SERVICE = re.compile(r"^(curl |id=\$\(curl |sleep [0-9.]+; curl )")
 
@@ -57,15 +57,11 @@ def strip_comment(cmd):
     return cmd
 
 
-def main():
-    if len(sys.argv) != 5:
-        print(__doc__, file=sys.stderr)
-        return 99
-    readme, exe, cli, root = sys.argv[1:]
+def group_readme(c, exe, cli, root, s):
     if shutil.which("curl") is None or shutil.which("jq") is None:
         print("curl or jq is missing (deploy/install-deps.sh installs both): skipped")
-        return 77
-    c = Checks("readme")
+        sys.exit(77)
+    readme = os.path.join(root, "README.md")
     d = Daemon(exe, ["--workers", "2"])
     try:
         c.ok(d.wait_ready(), "readyz turns 200")
@@ -132,13 +128,7 @@ def main():
             print(out.stdout[-4000:], out.stderr[-2000:], sep="\n")
     finally:
         d.stop()
-    for t in _tmpdirs:
-        if c.failed:
-            print(f"kept {t}", flush=True)
-        else:
-            shutil.rmtree(t, ignore_errors=True)
-    return c.finish()
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main({"readme": group_readme}, sys.argv))
