@@ -8,7 +8,7 @@
 #   optimize    myo_solve() and the Ipopt adapter (the only place with Ipopt)
 #   codec       JSON <-> structs (the only place with cJSON)
 #   log         JSON-lines logs                                          \
-#   store       the job vocabulary and the durable job store (SQLite)     | the daemon's,
+#   store       the job vocabulary and the job store (SQLite, PostgreSQL)| the daemon's,
 #   jobs        the job table, the worker pool and the worker process     | with libmicrohttpd
 #   http        the HTTP API, access control, documents (libmicrohttpd)   | (-Dservice)
 #   service     myoshared, the daemon                                    /
@@ -32,6 +32,10 @@ microhttpd_dep = dependency('libmicrohttpd', version : '>= 0.9.71',
 # SHA-256 of bearer tokens (src/http/auth.c): GnuTLS, which libmicrohttpd links already
 gnutls_dep = dependency('gnutls', required : get_option('service'))
 sqlite_dep = dependency('sqlite3', required : microhttpd_dep.found())
+# the job store's PostgreSQL backend (src/store/store_pg.c; `--store postgresql://...`):
+# Debian's libpq-dev, which deploy/install-deps.sh installs. Required with the daemon, so that
+# a build never lacks a backend that docs/operations.md and the store_pg test expect.
+pq_dep = dependency('libpq', required : microhttpd_dep.found())
 if microhttpd_dep.found() and gnutls_dep.found()
   subdir('log')
   subdir('store')

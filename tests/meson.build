@@ -144,8 +144,9 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 if microhttpd_dep.found() and gnutls_dep.found()
   fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/http/http.c', '../src/jobs/jobs.c',
     '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c',
-    '../src/store/job.c', '../src/store/store_sqlite.c']
-  fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep]
+    '../src/store/job.c', '../src/store/store.c', '../src/store/store_sqlite.c',
+    '../src/store/store_pg.c']
+  fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep, pq_dep]
   fuzz_http_replay = executable('fuzz_http_replay', fuzz_http_srcs, 'fuzz/replay.c',
     dependencies : fuzz_http_deps + [codec_dep], include_directories : inc)
   test('fuzz_http', fuzz_http_replay,

@@ -22,12 +22,16 @@
  * running, in submission order) at start, one job by id (a finished job the table evicted),
  * and the pruning of finished jobs by age and count (retention). At start the daemon also
  * brings the stored requests of keyed jobs to today's canonical form (rewrite_requests).
- * Everything here is backend-neutral: store_sqlite.c (the only file that includes sqlite3.h)
- * implements it on an embedded SQLite database in WAL mode with synchronous=FULL; a
- * PostgreSQL backend (several daemons sharing jobs) would implement the same functions, with
- * `SELECT ... FOR UPDATE SKIP LOCKED` for the queue. Every function is thread-safe (the SQLite
- * backend serializes on one connection and one mutex: a commit is a few milliseconds). On a
- * failure a function returns a negative myo_status and fills err with words for the log.
+ * Everything here is backend-neutral, and store.c forwards each call to the backend that
+ * myo_store_open() chose (store_backend.h): store_sqlite.c (the only file that includes
+ * sqlite3.h) implements it on an embedded SQLite database in WAL mode with synchronous=FULL,
+ * the default; store_pg.c (the only file that includes libpq-fe.h) on a PostgreSQL database
+ * named by a connection string, for one daemon per database so far (several daemons sharing
+ * one queue, with `SELECT ... FOR UPDATE SKIP LOCKED` and leases, come later: issue 21).
+ * Every function is thread-safe (each backend serializes on one connection and one mutex: a
+ * commit is a few milliseconds). On a failure a function returns a negative myo_status and
+ * fills err with words for the log; the PostgreSQL backend reconnects at the next call after
+ * a lost connection.
  */
 #ifndef MYO_STORE_STORE_H
 #define MYO_STORE_STORE_H
@@ -43,7 +47,12 @@
 #define MYO_STORE_SEQ_BLOCK 1024 /* event sequence numbers reserved at a time */
 
 struct myo_store_config {
-    const char *dir; /* the data directory; created (mode 0700) when missing */
+    const char *dir; /* SQLite: the data directory; created (mode 0700) when missing */
+    /* NULL or "": SQLite in dir. Else a PostgreSQL connection string, a URI
+     * (postgresql://[user@][host][:port][/dbname][?param=value...], or postgres://) or
+     * libpq's keyword=value form; what it leaves out comes from the PG* environment
+     * variables, so "postgresql://" alone is all of them. dir is then not used. */
+    const char *url;
 };
 
 struct myo_store_event {
@@ -80,13 +89,19 @@ struct myo_store_record {
 
 struct myo_store;
 
-/** Opens (creating when needed) the store in cfg->dir and checks it can write there: a
- *  missing permission, a read-only or full file system, or an unknown schema version is an
- *  error with the reason and the path in err->message. */
+/** Whether url names a PostgreSQL store (a postgresql:// or postgres:// URI, or keyword=value). */
+bool myo_store_url_is_pg(const char *url);
+
+/** Opens (creating when needed) the store in cfg->dir, or the PostgreSQL database of
+ *  cfg->url (its schema created or migrated), and checks it can write there: a missing
+ *  permission, a read-only or full file system, a server that cannot be reached, or an
+ *  unknown (newer) schema version is an error with the reason and the place in
+ *  err->message (never a password). */
 enum myo_status myo_store_open(const struct myo_store_config *cfg, struct myo_store **out,
                                struct myo_error *err);
 void myo_store_close(struct myo_store *store); /* NULL is fine */
-/** Where the data lives (for the log). */
+/** Where the data lives (for the log): the SQLite file, or postgresql://user@host:port/dbname
+ *  without the password. */
 const char *myo_store_location(const struct myo_store *store);
 
 enum myo_store_insert {

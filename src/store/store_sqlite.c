@@ -9,9 +9,10 @@
  * this code, anything else is refused at open. Open also writes (the meta row), so that a
  * read-only or full data directory is an error at start rather than at the first submit.
  * Tables: jobs (one row per job, `seq` its submission order) and events (job_id, seq) with
- * ON DELETE CASCADE; the idempotency key is the partial unique index jobs_idem.
+ * ON DELETE CASCADE; the idempotency key is the partial unique index jobs_idem. The default
+ * backend of store.c, chosen when the store's config has no url.
  */
-#include "store.h"
+#include "store_backend.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -28,7 +29,7 @@
 
 #define BUSY_TIMEOUT_MS 5000
 
-struct myo_store {
+struct sqlite_store {
     sqlite3 *db;
     int lock_fd; /* DIR/myoshare.lock, flock()ed: one daemon per data directory */
     pthread_mutex_t lock;
@@ -66,18 +67,18 @@ static const char schema_sql[] =
     " json TEXT NOT NULL,"
     " PRIMARY KEY (job_id, seq)) WITHOUT ROWID;";
 
-static enum myo_status db_error(struct myo_store *s, struct myo_error *err, const char *what)
+static enum myo_status db_error(struct sqlite_store *s, struct myo_error *err, const char *what)
 {
     return myo_error_set(err, MYO_E_INTERNAL, "", "job store %s: %s: %s", s->path, what,
                          sqlite3_errmsg(s->db));
 }
 
-static int exec(struct myo_store *s, const char *sql)
+static int exec(struct sqlite_store *s, const char *sql)
 {
     return sqlite3_exec(s->db, sql, NULL, NULL, NULL);
 }
 
-static bool begin(struct myo_store *s, struct myo_error *err)
+static bool begin(struct sqlite_store *s, struct myo_error *err)
 {
     if (exec(s, "BEGIN IMMEDIATE") == SQLITE_OK)
         return true;
@@ -85,7 +86,7 @@ static bool begin(struct myo_store *s, struct myo_error *err)
     return false;
 }
 
-static enum myo_status commit(struct myo_store *s, struct myo_error *err)
+static enum myo_status commit(struct sqlite_store *s, struct myo_error *err)
 {
     if (exec(s, "COMMIT") == SQLITE_OK)
         return MYO_OK;
@@ -94,14 +95,14 @@ static enum myo_status commit(struct myo_store *s, struct myo_error *err)
     return st;
 }
 
-static enum myo_status rollback(struct myo_store *s, struct myo_error *err, const char *what)
+static enum myo_status rollback(struct sqlite_store *s, struct myo_error *err, const char *what)
 {
     enum myo_status st = db_error(s, err, what);
     exec(s, "ROLLBACK");
     return st;
 }
 
-static sqlite3_stmt *prepare(struct myo_store *s, const char *sql)
+static sqlite3_stmt *prepare(struct sqlite_store *s, const char *sql)
 {
     sqlite3_stmt *st = NULL;
     if (sqlite3_prepare_v2(s->db, sql, -1, &st, NULL) != SQLITE_OK)
@@ -135,7 +136,7 @@ static void bind_time(sqlite3_stmt *st, int i, double t)
         sqlite3_bind_null(st, i);
 }
 
-static bool insert_events(struct myo_store *s, const char *id, const struct myo_store_event *ev,
+static bool insert_events(struct sqlite_store *s, const char *id, const struct myo_store_event *ev,
                           int n)
 {
     if (n == 0)
@@ -160,7 +161,7 @@ static bool insert_events(struct myo_store *s, const char *id, const struct myo_
 
 /* ---- open ---- */
 
-static enum myo_status open_db(struct myo_store *s, struct myo_error *err)
+static enum myo_status open_db(struct sqlite_store *s, struct myo_error *err)
 {
     int rc = sqlite3_open_v2(
         s->path, &s->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, NULL);
@@ -213,53 +214,57 @@ static enum myo_status open_db(struct myo_store *s, struct myo_error *err)
     return commit(s, err);
 }
 
-enum myo_status myo_store_open(const struct myo_store_config *cfg, struct myo_store **out,
-                               struct myo_error *err)
+static void sq_close(void *b);
+static const struct myo_store_ops sqlite_ops;
+
+enum myo_status myo_store_sqlite_open(const char *dir, void **b, const struct myo_store_ops **ops,
+                                      struct myo_error *err)
 {
-    *out = NULL;
-    if (mkdir(cfg->dir, 0700) != 0 && errno != EEXIST)
+    if (mkdir(dir, 0700) != 0 && errno != EEXIST)
         return myo_error_set(err, MYO_E_INTERNAL, "", "cannot create the data directory %s: %s",
-                             cfg->dir, strerror(errno));
+                             dir, strerror(errno));
     struct stat sb;
-    if (stat(cfg->dir, &sb) != 0 || !S_ISDIR(sb.st_mode))
+    if (stat(dir, &sb) != 0 || !S_ISDIR(sb.st_mode))
         return myo_error_set(err, MYO_E_INTERNAL, "", "the data directory %s is not a directory",
-                             cfg->dir);
+                             dir);
     /* SQLite needs to create the -wal and -shm files next to the database */
-    if (access(cfg->dir, W_OK | X_OK) != 0)
+    if (access(dir, W_OK | X_OK) != 0)
         return myo_error_set(err, MYO_E_INTERNAL, "", "cannot write to the data directory %s: %s",
-                             cfg->dir, strerror(errno));
-    struct myo_store *s = calloc(1, sizeof *s);
+                             dir, strerror(errno));
+    struct sqlite_store *s = calloc(1, sizeof *s);
     if (s == NULL)
         return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
     s->lock_fd = -1;
-    if (snprintf(s->path, sizeof s->path, "%s/myoshare.db", cfg->dir) >= (int)sizeof s->path) {
+    if (snprintf(s->path, sizeof s->path, "%s/myoshare.db", dir) >= (int)sizeof s->path) {
         free(s);
         return myo_error_set(err, MYO_E_INTERNAL, "", "the data directory path is too long");
     }
     pthread_mutex_init(&s->lock, NULL);
     /* two daemons on one store would both recover, and run, the same jobs */
     char lock_path[PATH_MAX];
-    snprintf(lock_path, sizeof lock_path, "%s/myoshare.lock", cfg->dir);
+    snprintf(lock_path, sizeof lock_path, "%s/myoshare.lock", dir);
     s->lock_fd = open(lock_path, O_RDWR | O_CREAT | O_CLOEXEC, 0600);
     if (s->lock_fd < 0 || flock(s->lock_fd, LOCK_EX | LOCK_NB) != 0) {
         bool busy = s->lock_fd >= 0 && errno == EWOULDBLOCK;
         myo_error_set(err, MYO_E_INTERNAL, "", "%s %s: %s",
                       busy ? "another myoshared uses" : "cannot lock", lock_path,
                       busy ? "one daemon per data directory" : strerror(errno));
-        myo_store_close(s);
+        sq_close(s);
         return MYO_E_INTERNAL;
     }
     enum myo_status st = open_db(s, err);
     if (st != MYO_OK) {
-        myo_store_close(s);
+        sq_close(s);
         return st;
     }
-    *out = s;
+    *b = s;
+    *ops = &sqlite_ops;
     return MYO_OK;
 }
 
-void myo_store_close(struct myo_store *s)
+static void sq_close(void *b)
 {
+    struct sqlite_store *s = b;
     if (s == NULL)
         return;
     if (s->db != NULL)
@@ -270,16 +275,18 @@ void myo_store_close(struct myo_store *s)
     free(s);
 }
 
-const char *myo_store_location(const struct myo_store *s)
+static const char *sq_location(const void *b)
 {
+    const struct sqlite_store *s = b;
     return s->path;
 }
 
 /* ---- writes ---- */
 
-enum myo_store_insert myo_store_insert(struct myo_store *s, const struct myo_store_record *r,
+static enum myo_store_insert sq_insert(void *b, const struct myo_store_record *r,
                                        char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     enum myo_store_insert out = MYO_STORE_FAILED;
     pthread_mutex_lock(&s->lock);
     if (!begin(s, err))
@@ -334,10 +341,11 @@ done:
     return out;
 }
 
-enum myo_status myo_store_started(struct myo_store *s, const char *id, double started_at,
-                                  int attempts, uint64_t seq_reserved,
-                                  const struct myo_store_event *event, struct myo_error *err)
+static enum myo_status sq_started(void *b, const char *id, double started_at, int attempts,
+                                  uint64_t seq_reserved, const struct myo_store_event *event,
+                                  struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     enum myo_status rc = MYO_E_INTERNAL;
     pthread_mutex_lock(&s->lock);
     if (!begin(s, err))
@@ -361,7 +369,7 @@ done:
 }
 
 /* One UPDATE of a job, in its own transaction. */
-static enum myo_status update1(struct myo_store *s, const char *sql, const char *id, int64_t v,
+static enum myo_status update1(struct sqlite_store *s, const char *sql, const char *id, int64_t v,
                                bool with_v, struct myo_error *err, const char *what)
 {
     enum myo_status rc = MYO_E_INTERNAL;
@@ -378,30 +386,32 @@ static enum myo_status update1(struct myo_store *s, const char *sql, const char 
     return rc;
 }
 
-enum myo_status myo_store_reserve(struct myo_store *s, const char *id, uint64_t seq_reserved,
+static enum myo_status sq_reserve(void *b, const char *id, uint64_t seq_reserved,
                                   struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     return update1(s, "UPDATE jobs SET seq_reserved=max(seq_reserved, ?) WHERE id=?", id,
                    (int64_t)seq_reserved, true, err, "cannot reserve event numbers");
 }
 
-enum myo_status myo_store_requeue(struct myo_store *s, const char *id, int attempts,
-                                  struct myo_error *err)
+static enum myo_status sq_requeue(void *b, const char *id, int attempts, struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     return update1(s,
                    "UPDATE jobs SET status='queued', attempts=? WHERE id=? AND finished_at IS NULL",
                    id, attempts, true, err, "cannot re-queue the job");
 }
 
-enum myo_status myo_store_cancel(struct myo_store *s, const char *id, struct myo_error *err)
+static enum myo_status sq_cancel(void *b, const char *id, struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     return update1(s, "UPDATE jobs SET cancel_requested=1 WHERE id=?", id, 0, false, err,
                    "cannot record the cancel");
 }
 
-enum myo_status myo_store_finish(struct myo_store *s, const struct myo_store_record *r,
-                                 struct myo_error *err)
+static enum myo_status sq_finish(void *b, const struct myo_store_record *r, struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     enum myo_status rc = MYO_E_INTERNAL;
     pthread_mutex_lock(&s->lock);
     if (!begin(s, err))
@@ -456,53 +466,13 @@ static char *dup_column(sqlite3_stmt *st, int i, size_t *len)
     return out;
 }
 
-static int parse_status(const char *s)
-{
-    for (int i = 0; i < MYO_JOB_STATUS_COUNT; i++)
-        if (strcmp(myo_job_status_str((enum myo_job_status)i), s) == 0)
-            return i;
-    return -1;
-}
-
-static int parse_reason(const char *s)
-{
-    for (int i = 0; i < MYO_REASON_COUNT; i++)
-        if (strcmp(myo_job_reason_str((enum myo_job_reason)i), s) == 0)
-            return i;
-    return MYO_REASON_INTERNAL;
-}
-
-static int parse_event(const char *s)
-{
-    for (int i = 0; i <= MYO_EVENT_CANCELLED; i++)
-        if (strcmp(myo_event_type_str((enum myo_event_type)i), s) == 0)
-            return i;
-    return -1;
-}
-
 #define JOB_COLUMNS                                                                                \
     "id, owner, idem_key, request, status, reason, message, attempts, created_at, "                \
     "coalesce(started_at, 0), coalesce(finished_at, 0), time_limit_s, cancel_requested, "          \
     "iterations, progress, result, seq_reserved"
 
-void myo_store_record_free(struct myo_store_record *r)
-{
-    if (r == NULL)
-        return;
-    free((char *)r->owner);
-    free((char *)r->idem_key);
-    free((char *)r->request);
-    free((char *)r->message);
-    free((char *)r->progress);
-    free((char *)r->result);
-    for (int i = 0; i < r->n_events; i++)
-        free((char *)r->events[i].json);
-    free((struct myo_store_event *)r->events);
-    free(r);
-}
-
 /* A record from a row of JOB_COLUMNS and its events; NULL when out of memory or corrupt. */
-static struct myo_store_record *read_record(struct myo_store *s, sqlite3_stmt *st)
+static struct myo_store_record *read_record(struct sqlite_store *s, sqlite3_stmt *st)
 {
     struct myo_store_record *r = calloc(1, sizeof *r);
     if (r == NULL)
@@ -511,8 +481,9 @@ static struct myo_store_record *read_record(struct myo_store *s, sqlite3_stmt *s
     r->owner = dup_column(st, 1, NULL);
     r->idem_key = dup_column(st, 2, NULL);
     r->request = dup_column(st, 3, &r->request_len);
-    int status = parse_status((const char *)sqlite3_column_text(st, 4));
-    r->reason = (enum myo_job_reason)parse_reason((const char *)sqlite3_column_text(st, 5));
+    int status = myo_store_parse_status((const char *)sqlite3_column_text(st, 4));
+    r->reason =
+        (enum myo_job_reason)myo_store_parse_reason((const char *)sqlite3_column_text(st, 5));
     r->message = dup_column(st, 6, NULL);
     r->attempts = sqlite3_column_int(st, 7);
     r->created_at = sqlite3_column_double(st, 8);
@@ -540,7 +511,7 @@ static struct myo_store_record *read_record(struct myo_store *s, sqlite3_stmt *s
     struct myo_store_event *ev = NULL;
     bool ok = true;
     while (ok && (rc = sqlite3_step(es)) == SQLITE_ROW) {
-        int type = parse_event((const char *)sqlite3_column_text(es, 1));
+        int type = myo_store_parse_event((const char *)sqlite3_column_text(es, 1));
         if (type < 0)
             continue;
         if (r->n_events == cap) {
@@ -570,10 +541,11 @@ static struct myo_store_record *read_record(struct myo_store *s, sqlite3_stmt *s
     return r;
 }
 
-enum myo_status myo_store_load_pending(struct myo_store *s,
+static enum myo_status sq_load_pending(void *b,
                                        void (*fn)(void *user, const struct myo_store_record *rec),
                                        void *user, struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     enum myo_status rc = MYO_OK;
     pthread_mutex_lock(&s->lock);
     sqlite3_stmt *st = prepare(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE finished_at IS NULL "
@@ -601,9 +573,10 @@ done:
     return rc;
 }
 
-enum myo_status myo_store_get(struct myo_store *s, const char *id, struct myo_store_record **out,
+static enum myo_status sq_get(void *b, const char *id, struct myo_store_record **out,
                               struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     *out = NULL;
     enum myo_status rc = MYO_OK;
     pthread_mutex_lock(&s->lock);
@@ -628,10 +601,11 @@ done:
     return rc;
 }
 
-enum myo_status myo_store_prune(struct myo_store *s, double now, double max_age_s,
-                                long max_finished, void (*fn)(void *user, const char *id),
-                                void *user, long *deleted, struct myo_error *err)
+static enum myo_status sq_prune(void *b, double now, double max_age_s, long max_finished,
+                                void (*fn)(void *user, const char *id), void *user, long *deleted,
+                                struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     *deleted = 0;
     char(*ids)[MYO_JOB_ID_LEN + 1] = NULL;
     long n = 0, cap = 0;
@@ -680,10 +654,11 @@ done:
     return rc;
 }
 
-enum myo_status myo_store_rewrite_requests(struct myo_store *s,
+static enum myo_status sq_rewrite_requests(void *b,
                                            char *(*fn)(void *user, const char *request, size_t len),
                                            void *user, long *rewritten, struct myo_error *err)
 {
+    struct sqlite_store *s = b;
     *rewritten = 0;
     long n = 0;
     enum myo_status rc = MYO_E_INTERNAL;
@@ -725,3 +700,18 @@ done:
         *rewritten = n;
     return rc;
 }
+
+static const struct myo_store_ops sqlite_ops = {
+    .close = sq_close,
+    .location = sq_location,
+    .insert = sq_insert,
+    .started = sq_started,
+    .reserve = sq_reserve,
+    .requeue = sq_requeue,
+    .cancel = sq_cancel,
+    .finish = sq_finish,
+    .load_pending = sq_load_pending,
+    .get = sq_get,
+    .prune = sq_prune,
+    .rewrite_requests = sq_rewrite_requests,
+};

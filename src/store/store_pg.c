@@ -1,0 +1,811 @@
+/* src/store/store_pg.c — the job store on PostgreSQL (see store.h).
+ *
+ * DESIGN: the only file that includes libpq-fe.h. One connection to the database named by a
+ * connection string (a URI or libpq's keyword=value form; what it leaves out comes from the
+ * PG* environment variables and ~/.pgpass), serialized by a mutex like the SQLite backend:
+ * each function takes the mutex, checks the connection, runs its statements and returns.
+ * Every value travels as a parameter of PQexecParams; the SQL text is constant (or, for the
+ * events, a constant pattern of placeholders), never built from values. The schema is
+ * versioned in meta.schema_version: at open, in one transaction, a database without the
+ * tables gets them, an older schema gets the migrations it lacks, a newer one is refused.
+ * Open also writes (meta.opened_at), so that a read-only database or a role without the
+ * rights is an error at start rather than at the first submit. The tables are those of
+ * store_sqlite.c with PostgreSQL's types: jobs (seq its submission order, an identity) and
+ * events (job_id, seq) with ON DELETE CASCADE; the idempotency key is the partial unique
+ * index jobs_idem, and an insert that meets it (ON CONFLICT DO NOTHING) reads the key's job.
+ * One daemon per database, for now: the connection holds a session advisory lock
+ * (LOCK_KEY), taken at open and again after every reconnect, so a second daemon is refused
+ * as a second one on a SQLite data directory is; several daemons sharing the queue need
+ * claims and leases (issue 21) and come later. Durability is the server's: with its default
+ * synchronous_commit=on a COMMIT returns once the WAL is flushed, so 202 still means stored.
+ * A lost connection (server restart, network) fails the call in progress with the server's
+ * words in err; the next call reconnects (PQreset) first. A call whose very first statement
+ * finds the session gone (the server restarted since the last call; nothing was done yet)
+ * reconnects and sends it once more, so a restart between calls costs no failed submit. A COMMIT whose answer is lost may
+ * have committed: the caller reports a failure (a submit answers 503) and a retry with the
+ * same Idempotency-Key then finds the job. Time stamps are float8, passed as %.17g text,
+ * which round-trips a double exactly.
+ */
+#include "store_backend.h"
+
+#include <libpq-fe.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define CONNECT_TIMEOUT_S "10"         /* unless the connection string says otherwise */
+#define LOCK_KEY "7888477125498483301" /* "myoshare" in ASCII, as a bigint */
+#define EVENTS_PER_INSERT 256
+#define PG_SCHEMA_VERSION 1
+
+struct pg_store {
+    PGconn *conn;
+    bool broken; /* a statement failed for the connection's sake: reconnect before the next */
+    pthread_mutex_t lock;
+    char location[512];
+};
+
+/* migrations[v] brings schema version v to v + 1 */
+static const char *const migrations[PG_SCHEMA_VERSION] = {
+    "CREATE TABLE meta (key text PRIMARY KEY, value text NOT NULL);"
+    "CREATE TABLE jobs ("
+    " seq bigint GENERATED ALWAYS AS IDENTITY PRIMARY KEY,"
+    " id text NOT NULL UNIQUE,"
+    " owner text NOT NULL DEFAULT '',"
+    " idem_key text,"
+    " request text NOT NULL,"
+    " status text NOT NULL,"
+    " reason text NOT NULL DEFAULT 'none',"
+    " message text NOT NULL DEFAULT '',"
+    " attempts integer NOT NULL DEFAULT 0,"
+    " created_at float8 NOT NULL,"
+    " started_at float8,"
+    " finished_at float8,"
+    " time_limit_s float8 NOT NULL,"
+    " cancel_requested boolean NOT NULL DEFAULT false,"
+    " iterations bigint NOT NULL DEFAULT 0,"
+    " progress text,"
+    " result text,"
+    " seq_reserved bigint NOT NULL DEFAULT 0);"
+    "CREATE UNIQUE INDEX jobs_idem ON jobs (owner, idem_key) WHERE idem_key IS NOT NULL;"
+    "CREATE INDEX jobs_finished ON jobs (finished_at) WHERE finished_at IS NOT NULL;"
+    "CREATE INDEX jobs_pending ON jobs (seq) WHERE finished_at IS NULL;"
+    "CREATE TABLE events ("
+    " job_id text NOT NULL REFERENCES jobs (id) ON DELETE CASCADE,"
+    " seq bigint NOT NULL,"
+    " type text NOT NULL,"
+    " json text NOT NULL,"
+    " PRIMARY KEY (job_id, seq));",
+};
+
+/* ---- errors, connection, statements ---- */
+
+/* The server's or libpq's words, on one line. */
+static enum myo_status pg_error(struct pg_store *s, struct myo_error *err, const char *what)
+{
+    char msg[256];
+    snprintf(msg, sizeof msg, "%s", s->conn != NULL ? PQerrorMessage(s->conn) : "out of memory");
+    for (char *p = msg; *p != '\0'; p++)
+        if (*p == '\n' || *p == '\t')
+            *p = ' ';
+    size_t n = strlen(msg);
+    while (n > 0 && msg[n - 1] == ' ')
+        msg[--n] = '\0';
+    return myo_error_set(err, MYO_E_INTERNAL, "", "job store %s: %s: %s", s->location, what,
+                         n > 0 ? msg : "unknown error");
+}
+
+/* The session lock that makes this the database's one daemon; false when another has it or
+ * the query failed (err says which). */
+static bool take_lock(struct pg_store *s, struct myo_error *err)
+{
+    PGresult *res = PQexec(s->conn, "SELECT pg_try_advisory_lock(" LOCK_KEY ")");
+    bool ok = PQresultStatus(res) == PGRES_TUPLES_OK && PQntuples(res) == 1;
+    bool got = ok && strcmp(PQgetvalue(res, 0, 0), "t") == 0;
+    PQclear(res);
+    if (!ok)
+        pg_error(s, err, "cannot take the daemon's lock");
+    else if (!got)
+        myo_error_set(err, MYO_E_INTERNAL, "",
+                      "another myoshared uses the job store %s: one daemon per database",
+                      s->location);
+    return got;
+}
+
+/* Server notices (a WARNING before an immediate shutdown) would go to stderr, in the middle
+ * of the daemon's JSON lines: what matters reaches err through the failed statement. */
+static void ignore_notice(void *user, const char *message)
+{
+    (void)user;
+    (void)message;
+}
+
+/* A usable connection: after a lost one, reconnects and takes the lock again. */
+static bool connected(struct pg_store *s, struct myo_error *err)
+{
+    if (PQstatus(s->conn) == CONNECTION_OK && !s->broken)
+        return true;
+    PQreset(s->conn);
+    if (PQstatus(s->conn) != CONNECTION_OK) {
+        pg_error(s, err, "cannot reconnect");
+        return false;
+    }
+    s->broken = false;
+    return take_lock(s, err);
+}
+
+/* Statement parameters as text: at most 16, numbers formatted into buf. */
+struct params {
+    const char *v[16];
+    char buf[16][32];
+    int n;
+};
+
+static void p_text(struct params *p, const char *text)
+{
+    p->v[p->n++] = text;
+}
+
+static void p_double(struct params *p, double x)
+{
+    snprintf(p->buf[p->n], sizeof p->buf[p->n], "%.17g", x);
+    p->v[p->n] = p->buf[p->n];
+    p->n++;
+}
+
+static void p_time(struct params *p, double t) /* 0: not yet, NULL */
+{
+    if (t > 0)
+        p_double(p, t);
+    else
+        p_text(p, NULL);
+}
+
+static void p_int(struct params *p, long long x)
+{
+    snprintf(p->buf[p->n], sizeof p->buf[p->n], "%lld", x);
+    p->v[p->n] = p->buf[p->n];
+    p->n++;
+}
+
+/* Runs sql with n text parameters; the result when it succeeded, else NULL (cleared). */
+static PGresult *query(struct pg_store *s, const char *sql, int n, const char *const *values)
+{
+    PGresult *res = PQexecParams(s->conn, sql, n, NULL, values, NULL, NULL, 0);
+    ExecStatusType st = PQresultStatus(res);
+    if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
+        return res;
+    /* no SQLSTATE: libpq's own failure (the socket closed); 08: a connection exception;
+     * 57P: the server shutting down or restarting. The session is gone in each case. */
+    const char *state = res != NULL ? PQresultErrorField(res, PG_DIAG_SQLSTATE) : NULL;
+    if (state == NULL || strncmp(state, "08", 2) == 0 || strncmp(state, "57P", 3) == 0 ||
+        PQstatus(s->conn) != CONNECTION_OK)
+        s->broken = true;
+    PQclear(res);
+    return NULL;
+}
+
+/* The first statement of a call, on a connection that was fine at its last use: when the
+ * server restarted meanwhile, it fails for that alone, before anything was done, and it is
+ * sent once more on a new connection. Only for statements that may run twice. */
+static PGresult *first_query(struct pg_store *s, const char *sql, int n, const char *const *values,
+                             struct myo_error *err)
+{
+    PGresult *res = query(s, sql, n, values);
+    if (res == NULL && s->broken && connected(s, err))
+        res = query(s, sql, n, values);
+    return res;
+}
+
+static bool run(struct pg_store *s, const char *sql, const struct params *p)
+{
+    PGresult *res = query(s, sql, p != NULL ? p->n : 0, p != NULL ? p->v : NULL);
+    PQclear(res);
+    return res != NULL;
+}
+
+static bool begin(struct pg_store *s, struct myo_error *err)
+{
+    myo_error_clear(err);
+    PGresult *res = first_query(s, "BEGIN", 0, NULL, err);
+    PQclear(res);
+    if (res != NULL)
+        return true;
+    if (err->message[0] == '\0') /* else connected() said why */
+        pg_error(s, err, "begin");
+    return false;
+}
+
+static enum myo_status commit(struct pg_store *s, struct myo_error *err)
+{
+    /* COMMIT of a transaction that failed answers ROLLBACK, without an error */
+    PGresult *res = query(s, "COMMIT", 0, NULL);
+    bool ok = res != NULL && strcmp(PQcmdStatus(res), "COMMIT") == 0;
+    PQclear(res);
+    if (ok)
+        return MYO_OK;
+    enum myo_status st = pg_error(s, err, "commit");
+    run(s, "ROLLBACK", NULL);
+    return st;
+}
+
+static enum myo_status rollback(struct pg_store *s, struct myo_error *err, const char *what)
+{
+    enum myo_status st = pg_error(s, err, what);
+    run(s, "ROLLBACK", NULL);
+    return st;
+}
+
+/* The events of a job, EVENTS_PER_INSERT to a statement; those already there are kept. */
+static bool insert_events(struct pg_store *s, const char *id, const struct myo_store_event *ev,
+                          int n)
+{
+    if (n == 0)
+        return true;
+    int chunk = n < EVENTS_PER_INSERT ? n : EVENTS_PER_INSERT;
+    const char **v = malloc((size_t)(1 + 3 * chunk) * sizeof *v);
+    char(*seq)[24] = malloc((size_t)chunk * sizeof *seq);
+    /* "($1,$NNNN,$NNNN,$NNNN)," at most 24 characters a row */
+    char *sql = malloc(96 + (size_t)chunk * 24);
+    bool ok = v != NULL && seq != NULL && sql != NULL;
+    for (int at = 0; ok && at < n; at += chunk) {
+        int k = n - at < chunk ? n - at : chunk;
+        size_t len = (size_t)sprintf(sql, "INSERT INTO events (job_id, seq, type, json) VALUES ");
+        v[0] = id;
+        for (int i = 0; i < k; i++) {
+            const struct myo_store_event *e = &ev[at + i];
+            snprintf(seq[i], sizeof seq[i], "%llu", (unsigned long long)e->seq);
+            v[1 + 3 * i] = seq[i];
+            v[2 + 3 * i] = myo_event_type_str(e->type);
+            v[3 + 3 * i] = e->json;
+            len += (size_t)sprintf(sql + len, "%s($1,$%d,$%d,$%d)", i > 0 ? "," : "", 2 + 3 * i,
+                                   3 + 3 * i, 4 + 3 * i);
+        }
+        sprintf(sql + len, " ON CONFLICT DO NOTHING");
+        PGresult *res = query(s, sql, 1 + 3 * k, v);
+        ok = res != NULL;
+        PQclear(res);
+    }
+    free(sql);
+    free(seq);
+    free(v);
+    return ok;
+}
+
+/* ---- open ---- */
+
+static void pg_close(void *b);
+static const struct myo_store_ops pg_ops;
+
+/* postgresql://user@host:port/dbname of the connection: never its password. */
+static void set_location(struct pg_store *s)
+{
+    const char *host = PQhost(s->conn);
+    const char *user = PQuser(s->conn), *db = PQdb(s->conn), *port = PQport(s->conn);
+    user = user != NULL ? user : "";
+    db = db != NULL ? db : "";
+    port = port != NULL ? port : "";
+    if (host == NULL || host[0] == '\0' || host[0] == '/')
+        snprintf(s->location, sizeof s->location, "postgresql://%s@/%s?host=%s&port=%s", user, db,
+                 host != NULL ? host : "", port);
+    else
+        snprintf(s->location, sizeof s->location, "postgresql://%s@%s:%s/%s", user, host, port, db);
+}
+
+/* The schema at PG_SCHEMA_VERSION, in one transaction, and the write of opened_at. */
+static enum myo_status migrate(struct pg_store *s, struct myo_error *err)
+{
+    if (!begin(s, err))
+        return MYO_E_INTERNAL;
+    PGresult *res = query(s, "SELECT to_regclass('meta') IS NOT NULL", 0, NULL);
+    if (res == NULL)
+        return rollback(s, err, "cannot read the schema version");
+    bool has_meta = strcmp(PQgetvalue(res, 0, 0), "t") == 0;
+    PQclear(res);
+    long version = 0;
+    if (has_meta) {
+        res = query(s, "SELECT value FROM meta WHERE key = 'schema_version'", 0, NULL);
+        if (res == NULL)
+            return rollback(s, err, "cannot read the schema version");
+        char *end = NULL;
+        if (PQntuples(res) == 1)
+            version = strtol(PQgetvalue(res, 0, 0), &end, 10);
+        bool readable = end != NULL && *end == '\0' && version > 0;
+        PQclear(res);
+        if (!readable) {
+            run(s, "ROLLBACK", NULL);
+            return myo_error_set(err, MYO_E_UNSUPPORTED, "",
+                                 "job store %s has a table meta without a schema version: not "
+                                 "a myoshare database? refusing to touch it",
+                                 s->location);
+        }
+    }
+    if (version > PG_SCHEMA_VERSION) {
+        run(s, "ROLLBACK", NULL);
+        return myo_error_set(err, MYO_E_UNSUPPORTED, "",
+                             "job store %s has schema version %ld; this myoshared knows version "
+                             "%d only (a newer daemon wrote it?): refusing to touch it",
+                             s->location, version, PG_SCHEMA_VERSION);
+    }
+    for (long v = version; v < PG_SCHEMA_VERSION; v++) {
+        res = PQexec(s->conn, migrations[v]); /* several statements, no parameters */
+        bool ok = PQresultStatus(res) == PGRES_COMMAND_OK;
+        PQclear(res);
+        if (!ok)
+            return rollback(s, err, "cannot create or migrate the schema");
+    }
+    struct params p = {.n = 0};
+    p_int(&p, PG_SCHEMA_VERSION);
+    p_int(&p, (long long)time(NULL));
+    if (!run(s,
+             "INSERT INTO meta (key, value) VALUES ('schema_version', $1), ('opened_at', $2) "
+             "ON CONFLICT (key) DO UPDATE SET value = excluded.value",
+             &p))
+        return rollback(s, err, "cannot write");
+    return commit(s, err);
+}
+
+enum myo_status myo_store_pg_open(const char *conninfo, void **b, const struct myo_store_ops **ops,
+                                  struct myo_error *err)
+{
+    struct pg_store *s = calloc(1, sizeof *s);
+    if (s == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    pthread_mutex_init(&s->lock, NULL);
+    snprintf(s->location, sizeof s->location, "postgresql");
+    /* dbname last: what the connection string says overrides the defaults before it */
+    const char *const keys[] = {"connect_timeout", "fallback_application_name", "dbname", NULL};
+    const char *const values[] = {CONNECT_TIMEOUT_S, "myoshared", conninfo, NULL};
+    s->conn = PQconnectdbParams(keys, values, 1);
+    if (s->conn != NULL)
+        PQsetNoticeProcessor(s->conn, ignore_notice, NULL);
+    if (s->conn == NULL || PQstatus(s->conn) != CONNECTION_OK) {
+        if (s->conn != NULL && PQhost(s->conn) != NULL)
+            set_location(s);
+        pg_error(s, err, "cannot connect");
+        pg_close(s);
+        return MYO_E_INTERNAL;
+    }
+    set_location(s);
+    enum myo_status st = MYO_E_INTERNAL;
+    if (take_lock(s, err))
+        st = migrate(s, err);
+    if (st != MYO_OK) {
+        pg_close(s);
+        return st;
+    }
+    *b = s;
+    *ops = &pg_ops;
+    return MYO_OK;
+}
+
+static void pg_close(void *b)
+{
+    struct pg_store *s = b;
+    if (s == NULL)
+        return;
+    PQfinish(s->conn); /* the advisory lock goes with the session */
+    pthread_mutex_destroy(&s->lock);
+    free(s);
+}
+
+static const char *pg_location(const void *b)
+{
+    const struct pg_store *s = b;
+    return s->location;
+}
+
+/* ---- writes ---- */
+
+static enum myo_store_insert pg_insert(void *b, const struct myo_store_record *r,
+                                       char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_store_insert out = MYO_STORE_FAILED;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err) || !begin(s, err))
+        goto done;
+    struct params p = {.n = 0};
+    p_text(&p, r->id);
+    p_text(&p, r->owner);
+    p_text(&p, r->idem_key);
+    p_text(&p, r->request);
+    p_text(&p, myo_job_status_str(r->status));
+    p_double(&p, r->created_at);
+    p_double(&p, r->time_limit_s);
+    p_int(&p, (long long)r->seq_reserved);
+    /* a key already taken inserts nothing (and waits for a transaction that holds it) */
+    PGresult *res = query(s,
+                          "INSERT INTO jobs (id, owner, idem_key, request, status, created_at, "
+                          "time_limit_s, seq_reserved) VALUES ($1,$2,$3,$4,$5,$6,$7,$8) "
+                          "ON CONFLICT (owner, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
+                          "RETURNING seq",
+                          p.n, p.v);
+    if (res == NULL) {
+        rollback(s, err, "cannot insert the job");
+        goto done;
+    }
+    bool inserted = PQntuples(res) == 1;
+    PQclear(res);
+    if (!inserted) {
+        const char *const kv[] = {r->owner, r->idem_key};
+        res = query(s, "SELECT id, request FROM jobs WHERE owner = $1 AND idem_key = $2", 2, kv);
+        if (res == NULL || PQntuples(res) != 1) {
+            PQclear(res);
+            rollback(s, err, "idempotency lookup");
+            goto done;
+        }
+        snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", PQgetvalue(res, 0, 0));
+        size_t n = (size_t)PQgetlength(res, 0, 1);
+        out = n == r->request_len && memcmp(PQgetvalue(res, 0, 1), r->request, n) == 0
+                  ? MYO_STORE_SAME
+                  : MYO_STORE_CONFLICT;
+        PQclear(res);
+        run(s, "ROLLBACK", NULL);
+        goto done;
+    }
+    if (!insert_events(s, r->id, r->events, r->n_events)) {
+        rollback(s, err, "cannot insert the job's events");
+        goto done;
+    }
+    if (commit(s, err) == MYO_OK)
+        out = MYO_STORE_INSERTED;
+done:
+    pthread_mutex_unlock(&s->lock);
+    return out;
+}
+
+static enum myo_status pg_started(void *b, const char *id, double started_at, int attempts,
+                                  uint64_t seq_reserved, const struct myo_store_event *event,
+                                  struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err) || !begin(s, err))
+        goto done;
+    struct params p = {.n = 0};
+    p_double(&p, started_at);
+    p_int(&p, attempts);
+    p_int(&p, (long long)seq_reserved);
+    p_text(&p, id);
+    if (!run(s,
+             "UPDATE jobs SET status = 'running', started_at = $1, attempts = $2, "
+             "seq_reserved = greatest(seq_reserved, $3) WHERE id = $4",
+             &p) ||
+        !insert_events(s, id, event, event != NULL ? 1 : 0)) {
+        rollback(s, err, "cannot record the start");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+/* One statement on one job, in its own (implicit) transaction. */
+static enum myo_status update1(struct pg_store *s, const char *sql, const struct params *p,
+                               struct myo_error *err, const char *what)
+{
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (connected(s, err)) {
+        myo_error_clear(err);
+        PGresult *res = first_query(s, sql, p->n, p->v, err);
+        if (res != NULL)
+            rc = MYO_OK;
+        else if (err->message[0] == '\0')
+            pg_error(s, err, what);
+        PQclear(res);
+    }
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+static enum myo_status pg_reserve(void *b, const char *id, uint64_t seq_reserved,
+                                  struct myo_error *err)
+{
+    struct params p = {.n = 0};
+    p_int(&p, (long long)seq_reserved);
+    p_text(&p, id);
+    return update1(b, "UPDATE jobs SET seq_reserved = greatest(seq_reserved, $1) WHERE id = $2", &p,
+                   err, "cannot reserve event numbers");
+}
+
+static enum myo_status pg_requeue(void *b, const char *id, int attempts, struct myo_error *err)
+{
+    struct params p = {.n = 0};
+    p_int(&p, attempts);
+    p_text(&p, id);
+    return update1(b,
+                   "UPDATE jobs SET status = 'queued', attempts = $1 "
+                   "WHERE id = $2 AND finished_at IS NULL",
+                   &p, err, "cannot re-queue the job");
+}
+
+static enum myo_status pg_cancel(void *b, const char *id, struct myo_error *err)
+{
+    struct params p = {.n = 0};
+    p_text(&p, id);
+    return update1(b, "UPDATE jobs SET cancel_requested = true WHERE id = $1", &p, err,
+                   "cannot record the cancel");
+}
+
+static enum myo_status pg_finish(void *b, const struct myo_store_record *r, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err) || !begin(s, err))
+        goto done;
+    struct params p = {.n = 0};
+    p_text(&p, myo_job_status_str(r->status));
+    p_text(&p, myo_job_reason_str(r->reason));
+    p_text(&p, r->message != NULL ? r->message : "");
+    p_double(&p, r->finished_at);
+    p_time(&p, r->started_at);
+    p_text(&p, r->cancel_requested ? "true" : "false");
+    p_int(&p, r->iterations);
+    p_text(&p, r->progress);
+    p_text(&p, r->result);
+    p_text(&p, r->id);
+    PGresult *res = query(s,
+                          "UPDATE jobs SET status = $1, reason = $2, message = $3, "
+                          "finished_at = $4, started_at = coalesce($5, started_at), "
+                          "cancel_requested = $6, iterations = $7, progress = $8, result = $9 "
+                          "WHERE id = $10",
+                          p.n, p.v);
+    bool ok = res != NULL && strcmp(PQcmdTuples(res), "1") == 0;
+    PQclear(res);
+    if (!ok) {
+        rollback(s, err, "cannot record the final state");
+        goto done;
+    }
+    if (!insert_events(s, r->id, r->events, r->n_events)) {
+        rollback(s, err, "cannot record the events");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+/* ---- reads ---- */
+
+static char *dup_value(const PGresult *res, int row, int col, size_t *len)
+{
+    if (len != NULL)
+        *len = 0;
+    if (PQgetisnull(res, row, col))
+        return NULL;
+    size_t n = (size_t)PQgetlength(res, row, col);
+    char *out = malloc(n + 1);
+    if (out != NULL) {
+        memcpy(out, PQgetvalue(res, row, col), n);
+        out[n] = '\0';
+    }
+    if (len != NULL)
+        *len = n;
+    return out;
+}
+
+#define JOB_COLUMNS                                                                                \
+    "id, owner, idem_key, request, status, reason, message, attempts, created_at, "                \
+    "coalesce(started_at, 0), coalesce(finished_at, 0), time_limit_s, cancel_requested, "          \
+    "iterations, progress, result, seq_reserved"
+
+/* A record from row of a JOB_COLUMNS result and its events; NULL when out of memory, corrupt
+ * or the events cannot be read. */
+static struct myo_store_record *read_record(struct pg_store *s, const PGresult *res, int row)
+{
+    struct myo_store_record *r = calloc(1, sizeof *r);
+    if (r == NULL)
+        return NULL;
+    snprintf(r->id, sizeof r->id, "%s", PQgetvalue(res, row, 0));
+    r->owner = dup_value(res, row, 1, NULL);
+    r->idem_key = dup_value(res, row, 2, NULL);
+    r->request = dup_value(res, row, 3, &r->request_len);
+    int status = myo_store_parse_status(PQgetvalue(res, row, 4));
+    r->reason = (enum myo_job_reason)myo_store_parse_reason(PQgetvalue(res, row, 5));
+    r->message = dup_value(res, row, 6, NULL);
+    r->attempts = atoi(PQgetvalue(res, row, 7));
+    r->created_at = strtod(PQgetvalue(res, row, 8), NULL);
+    r->started_at = strtod(PQgetvalue(res, row, 9), NULL);
+    r->finished_at = strtod(PQgetvalue(res, row, 10), NULL);
+    r->time_limit_s = strtod(PQgetvalue(res, row, 11), NULL);
+    r->cancel_requested = strcmp(PQgetvalue(res, row, 12), "t") == 0;
+    r->iterations = strtol(PQgetvalue(res, row, 13), NULL, 10);
+    r->progress = dup_value(res, row, 14, &r->progress_len);
+    r->result = dup_value(res, row, 15, &r->result_len);
+    r->seq_reserved = strtoull(PQgetvalue(res, row, 16), NULL, 10);
+    if (status < 0 || r->owner == NULL || r->request == NULL || r->message == NULL) {
+        myo_store_record_free(r);
+        return NULL;
+    }
+    r->status = (enum myo_job_status)status;
+
+    const char *const idv[] = {r->id};
+    PGresult *es =
+        query(s, "SELECT seq, type, json FROM events WHERE job_id = $1 ORDER BY seq", 1, idv);
+    if (es == NULL) {
+        myo_store_record_free(r);
+        return NULL;
+    }
+    int rows = PQntuples(es);
+    struct myo_store_event *ev = rows > 0 ? calloc((size_t)rows, sizeof *ev) : NULL;
+    bool ok = rows == 0 || ev != NULL;
+    r->events = ev;
+    for (int i = 0; ok && i < rows; i++) {
+        int type = myo_store_parse_event(PQgetvalue(es, i, 1));
+        if (type < 0)
+            continue;
+        struct myo_store_event *e = &ev[r->n_events];
+        e->seq = strtoull(PQgetvalue(es, i, 0), NULL, 10);
+        e->type = (enum myo_event_type)type;
+        e->json = dup_value(es, i, 2, &e->len);
+        if (e->json == NULL)
+            ok = false;
+        else
+            r->n_events++;
+    }
+    PQclear(es);
+    if (!ok) {
+        myo_store_record_free(r);
+        return NULL;
+    }
+    return r;
+}
+
+static enum myo_status pg_load_pending(void *b,
+                                       void (*fn)(void *user, const struct myo_store_record *rec),
+                                       void *user, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err))
+        goto done;
+    myo_error_clear(err);
+    PGresult *res = first_query(
+        s, "SELECT " JOB_COLUMNS " FROM jobs WHERE finished_at IS NULL ORDER BY seq", 0, NULL, err);
+    if (res == NULL) {
+        if (err->message[0] == '\0')
+            pg_error(s, err, "cannot read the pending jobs");
+        goto done;
+    }
+    rc = MYO_OK;
+    for (int i = 0; i < PQntuples(res); i++) {
+        struct myo_store_record *r = read_record(s, res, i);
+        if (r == NULL) {
+            rc = pg_error(s, err, "cannot read a pending job");
+            break;
+        }
+        fn(user, r);
+        myo_store_record_free(r);
+    }
+    PQclear(res);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+static enum myo_status pg_get(void *b, const char *id, struct myo_store_record **out,
+                              struct myo_error *err)
+{
+    struct pg_store *s = b;
+    *out = NULL;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err))
+        goto done;
+    const char *const idv[] = {id};
+    myo_error_clear(err);
+    PGresult *res = first_query(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id = $1", 1, idv, err);
+    if (res == NULL) {
+        if (err->message[0] == '\0')
+            pg_error(s, err, "cannot read a job");
+        goto done;
+    }
+    rc = MYO_OK;
+    if (PQntuples(res) == 1) {
+        *out = read_record(s, res, 0);
+        if (*out == NULL)
+            rc = pg_error(s, err, "cannot read a job");
+    }
+    PQclear(res);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+static enum myo_status pg_prune(void *b, double now, double max_age_s, long max_finished,
+                                void (*fn)(void *user, const char *id), void *user, long *deleted,
+                                struct myo_error *err)
+{
+    struct pg_store *s = b;
+    *deleted = 0;
+    enum myo_status rc = MYO_E_INTERNAL;
+    PGresult *res = NULL;
+    pthread_mutex_lock(&s->lock);
+    if (connected(s, err)) {
+        struct params p = {.n = 0};
+        p_double(&p, now - max_age_s);
+        p_int(&p, max_finished);
+        /* one statement: deleted all together or not at all */
+        res = query(s,
+                    "DELETE FROM jobs WHERE finished_at IS NOT NULL AND (finished_at < $1 OR "
+                    "seq NOT IN (SELECT seq FROM jobs WHERE finished_at IS NOT NULL "
+                    "ORDER BY finished_at DESC, seq DESC LIMIT $2)) RETURNING id",
+                    p.n, p.v);
+        rc = res != NULL ? MYO_OK : pg_error(s, err, "cannot prune");
+    }
+    pthread_mutex_unlock(&s->lock);
+    if (rc == MYO_OK) {
+        *deleted = PQntuples(res);
+        for (int i = 0; fn != NULL && i < PQntuples(res); i++)
+            fn(user, PQgetvalue(res, i, 0));
+    }
+    PQclear(res);
+    return rc;
+}
+
+static enum myo_status pg_rewrite_requests(void *b,
+                                           char *(*fn)(void *user, const char *request, size_t len),
+                                           void *user, long *rewritten, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    *rewritten = 0;
+    long n = 0;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err) || !begin(s, err))
+        goto done;
+    PGresult *sel = query(s, "SELECT id, request FROM jobs WHERE idem_key IS NOT NULL", 0, NULL);
+    if (sel == NULL) {
+        rollback(s, err, "cannot read the stored requests");
+        goto done;
+    }
+    bool ok = true;
+    for (int i = 0; ok && i < PQntuples(sel); i++) {
+        const char *req = PQgetvalue(sel, i, 1);
+        size_t len = (size_t)PQgetlength(sel, i, 1);
+        char *now = fn(user, req, len);
+        if (now != NULL && (strlen(now) != len || memcmp(now, req, len) != 0)) {
+            const char *const v[] = {now, PQgetvalue(sel, i, 0)};
+            PGresult *up = query(s, "UPDATE jobs SET request = $1 WHERE id = $2", 2, v);
+            ok = up != NULL;
+            PQclear(up);
+            n++;
+        }
+        free(now);
+    }
+    PQclear(sel);
+    if (!ok) {
+        rollback(s, err, "cannot rewrite the stored requests");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    if (rc == MYO_OK)
+        *rewritten = n;
+    return rc;
+}
+
+static const struct myo_store_ops pg_ops = {
+    .close = pg_close,
+    .location = pg_location,
+    .insert = pg_insert,
+    .started = pg_started,
+    .reserve = pg_reserve,
+    .requeue = pg_requeue,
+    .cancel = pg_cancel,
+    .finish = pg_finish,
+    .load_pending = pg_load_pending,
+    .get = pg_get,
+    .prune = pg_prune,
+    .rewrite_requests = pg_rewrite_requests,
+};
