@@ -1,6 +1,13 @@
-/* tests/unit/test_store.c — the job store (store.h on SQLite) and the job table on top of it,
- * without HTTP or processes: insert and idempotency, the life of a job, reading back, pending
- * jobs, retention, the schema version, and a table recovering from a store.
+/* tests/unit/test_store.c — the job store (store.h) and the job table on top of it, without
+ * HTTP or processes: insert and idempotency, the life of a job, reading back, pending jobs,
+ * retention, the schema version, and a table recovering from a store.
+ *
+ * test_store            the suite on SQLite, in a temporary data directory
+ * test_store URL        the same suite on the PostgreSQL database of URL (an empty one:
+ *                       tests/pg/pg_cluster.sh starts a throwaway server for it), and what is
+ *                       PostgreSQL's own: a password never in the location or an error, a
+ *                       server stopped and started again under an open store (with
+ *                       MYO_TEST_PG_CTL, the command that stops and starts it).
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -15,6 +22,7 @@
 #include "store/store.h"
 
 static char dir[] = "/tmp/myo-test-store-XXXXXX";
+static const char *url; /* NULL: SQLite in dir */
 
 static struct myo_store_record queued(const char *id, const char *request, const char *key,
                                       double created)
@@ -76,15 +84,31 @@ static char *later_canonical(void *user, const char *request, size_t len)
     return same;
 }
 
+/* Writes the schema version the way a newer daemon would have: with the store's own shell
+ * (sqlite3, psql); false when that shell is not installed. */
+static bool set_schema_version(int version)
+{
+    char cmd[512];
+    if (url == NULL)
+        snprintf(cmd, sizeof cmd, "sqlite3 %s/myoshare.db 'PRAGMA user_version=%d' 2>/dev/null",
+                 dir, version);
+    else /* the URL through the environment: no quoting of it in a shell command */
+        snprintf(cmd, sizeof cmd,
+                 "psql -X -q -v ON_ERROR_STOP=1 -d \"$MYO_TEST_STORE_URL\" -c \"UPDATE meta SET "
+                 "value = '%d' WHERE key = 'schema_version'\" >/dev/null",
+                 version);
+    return system(cmd) == 0;
+}
+
 static void test_store(void)
 {
-    struct myo_store_config cfg = {dir};
+    struct myo_store_config cfg = {dir, url};
     struct myo_store *s = NULL;
     struct myo_error err;
     CHECK(myo_store_open(&cfg, &s, &err) == MYO_OK);
     if (s == NULL)
         return;
-    /* one daemon per directory */
+    /* one daemon per directory (per database) */
     struct myo_store *s2 = NULL;
     CHECK(myo_store_open(&cfg, &s2, &err) != MYO_OK && s2 == NULL);
     CHECK(strstr(err.message, "another myoshared") != NULL);
@@ -179,20 +203,20 @@ static void test_store(void)
     myo_store_close(s);
 
     /* an unknown schema version is refused, with both versions in words */
-    char cmd[256];
-    snprintf(cmd, sizeof cmd, "sqlite3 %s/myoshare.db 'PRAGMA user_version=7' 2>/dev/null", dir);
-    if (system(cmd) == 0) {
+    if (set_schema_version(7)) {
         CHECK(myo_store_open(&cfg, &s, &err) != MYO_OK && s == NULL);
         CHECK(strstr(err.message, "schema version 7") != NULL);
-        snprintf(cmd, sizeof cmd, "sqlite3 %s/myoshare.db 'PRAGMA user_version=1'", dir);
-        CHECK(system(cmd) == 0);
+        CHECK(set_schema_version(1));
     }
+    /* a store that is neither a directory's nor PostgreSQL's is refused, not taken for SQLite */
+    struct myo_store_config bad = {dir, "mysql://localhost/jobs"};
+    CHECK(myo_store_open(&bad, &s, &err) == MYO_E_INVALID && s == NULL);
 }
 
 /* The table on the store: submit commits, idempotency, recovery after a "crash". */
 static void test_table_recovery(void)
 {
-    struct myo_store_config scfg = {dir};
+    struct myo_store_config scfg = {dir, url};
     struct myo_store *s = NULL;
     struct myo_error err;
     CHECK(myo_store_open(&scfg, &s, &err) == MYO_OK);
@@ -283,13 +307,95 @@ static void test_table_recovery(void)
     myo_store_close(s);
 }
 
-int main(void)
+/* PostgreSQL's own: the password of a connection string is never shown. */
+static void test_pg_password(void)
+{
+    const char *host = getenv("PGHOST");
+    if (host == NULL)
+        return;
+    char with_password[512];
+    snprintf(with_password, sizeof with_password, "postgresql://postgres:s3cret-word@/%s?host=%s",
+             getenv("PGDATABASE") != NULL ? getenv("PGDATABASE") : "postgres", host);
+    struct myo_store_config cfg = {dir, with_password};
+    struct myo_store *s = NULL;
+    struct myo_error err;
+    /* the throwaway server trusts its socket: the password is not needed, only carried */
+    CHECK(myo_store_open(&cfg, &s, &err) == MYO_OK && s != NULL);
+    if (s != NULL) {
+        CHECK(strstr(myo_store_location(s), "s3cret") == NULL);
+        CHECK(strncmp(myo_store_location(s), "postgresql://postgres@", 22) == 0);
+        myo_store_close(s);
+    }
+    snprintf(with_password, sizeof with_password,
+             "postgresql://postgres:s3cret-word@/no_such_database?host=%s", host);
+    CHECK(myo_store_open(&cfg, &s, &err) != MYO_OK && s == NULL);
+    CHECK(strstr(err.message, "no_such_database") != NULL);
+    CHECK(strstr(err.message, "s3cret") == NULL);
+}
+
+/* PostgreSQL's own: the server stopped and started again under an open store. The calls
+ * while it is down fail with words; the first one after it is back reconnects and works. */
+static void test_pg_restart(void)
+{
+    const char *ctl = getenv("MYO_TEST_PG_CTL");
+    if (ctl == NULL)
+        return;
+    struct myo_store_config cfg = {dir, url};
+    struct myo_store *s = NULL;
+    struct myo_error err;
+    CHECK(myo_store_open(&cfg, &s, &err) == MYO_OK);
+    if (s == NULL)
+        return;
+    char existing[MYO_JOB_ID_LEN + 1];
+    struct myo_store_record r = queued(id_of(5), "{\"a\":5}", "k5", 200);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    char cmd[512];
+    snprintf(cmd, sizeof cmd, "%s stop", ctl);
+    CHECK(system(cmd) == 0);
+    struct myo_store_record *got = NULL;
+    myo_error_clear(&err);
+    CHECK(myo_store_get(s, id_of(5), &got, &err) != MYO_OK && got == NULL);
+    CHECK(strstr(err.message, "cannot reconnect") != NULL);
+    r = queued(id_of(6), "{\"a\":6}", "k6", 201);
+    myo_error_clear(&err);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_FAILED);
+    CHECK(strstr(err.message, "cannot reconnect") != NULL);
+    snprintf(cmd, sizeof cmd, "%s start", ctl);
+    CHECK(system(cmd) == 0);
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    /* a restart between two calls: the next one finds its session gone and reconnects */
+    snprintf(cmd, sizeof cmd, "%s stop && %s start", ctl, ctl);
+    CHECK(system(cmd) == 0);
+    CHECK(myo_store_get(s, id_of(5), &got, &err) == MYO_OK && got != NULL);
+    if (got != NULL) {
+        CHECK(got->status == MYO_JOB_QUEUED && strcmp(got->idem_key, "k5") == 0);
+        myo_store_record_free(got);
+    }
+    /* the daemon's lock was taken again with the new session */
+    struct myo_store *s2 = NULL;
+    CHECK(myo_store_open(&cfg, &s2, &err) != MYO_OK && s2 == NULL);
+    CHECK(strstr(err.message, "another myoshared") != NULL);
+    myo_store_close(s);
+}
+
+int main(int argc, char **argv)
 {
     myo_log_set_level(MYO_LOG_ERROR);
+    if (argc > 2 || (argc == 2 && !myo_store_url_is_pg(argv[1]))) {
+        fprintf(stderr, "usage: test_store [POSTGRESQL-URL]\n");
+        return 99;
+    }
+    url = argc == 2 ? argv[1] : NULL;
+    if (url != NULL && setenv("MYO_TEST_STORE_URL", url, 1) != 0)
+        return 99;
     if (mkdtemp(dir) == NULL)
         return 1;
     test_store();
     test_table_recovery();
+    if (url != NULL) {
+        test_pg_password();
+        test_pg_restart();
+    }
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
     CHECK(system(cmd) == 0);
