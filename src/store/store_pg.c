@@ -87,6 +87,10 @@ static enum myo_status pg_error(struct pg_store *s, struct myo_error *err, const
 {
     char msg[256];
     snprintf(msg, sizeof msg, "%s", s->conn != NULL ? PQerrorMessage(s->conn) : "out of memory");
+    /* "connection to server on socket \"...\" failed: WHY": the place is in the location */
+    const char *why = strstr(msg, "\" failed: ");
+    if (strncmp(msg, "connection to server", 20) == 0 && why != NULL)
+        memmove(msg, why + 10, strlen(why + 10) + 1);
     for (char *p = msg; *p != '\0'; p++)
         if (*p == '\n' || *p == '\t')
             *p = ' ';
