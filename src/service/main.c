@@ -2,16 +2,16 @@
  *
  * DESIGN: main() parses the flags, blocks SIGTERM/SIGINT/SIGHUP before any thread exists (so
  * every thread inherits the mask and the signals stay pending for main alone), ignores
- * SIGPIPE, and starts the parts: the job store (--data-dir; a store it cannot open or write
- * is a clear error and exit 1, never a half-working daemon), the job table with the jobs the
- * store recovered, the worker pool (which re-executes this binary with the hidden --worker
- * flag for each worker process) and the HTTP server. Then it waits in sigtimedwait(), waking
- * every MAINTAIN_INTERVAL_S for retention and for retrying unsaved results. SIGTERM or SIGINT
- * drains: /readyz turns 503, submissions are refused with 503, queued jobs stay queued in the
- * store, running jobs get --grace-s to finish (then their workers are killed and the jobs are
- * left queued in the store for the next start), open streams of finished jobs get their final
- * event and end, and the process exits 0. SIGHUP reloads the --auth-tokens file (a bad file
- * keeps the old set).
+ * SIGPIPE, and starts the parts: the job store (--data-dir, or --store for PostgreSQL; a
+ * store it cannot open or write is a clear error and exit 1, never a half-working daemon),
+ * the job table with the jobs the store recovered, the worker pool (which re-executes this
+ * binary with the hidden --worker flag for each worker process) and the HTTP server. Then it
+ * waits in sigtimedwait(), waking every MAINTAIN_INTERVAL_S for retention and for retrying
+ * unsaved results. SIGTERM or SIGINT drains: /readyz turns 503, submissions are refused with
+ * 503, queued jobs stay queued in the store, running jobs get --grace-s to finish (then their
+ * workers are killed and the jobs are left queued in the store for the next start), open
+ * streams of finished jobs get their final event and end, and the process exits 0. SIGHUP
+ * reloads the --auth-tokens file (a bad file keeps the old set).
  * Only main() decides the exit status.
  */
 #include <errno.h>
@@ -71,6 +71,7 @@ struct options {
     struct myo_limits limits;
     /* durability */
     const char *data_dir;
+    const char *store_url; /* NULL: SQLite under data_dir */
     long max_attempts;
     double retain_days;
     long retain_jobs;
@@ -128,6 +129,11 @@ static const char usage[] =
     "the job store (docs/operations.md, Job store):\n"
     "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
     "                              $STATE_DIRECTORY under systemd, else ./myoshare-data)\n"
+    "  --store URL                 keep the jobs in PostgreSQL instead: a connection string,\n"
+    "                              postgresql://[user@][host][:port][/dbname][?...] or\n"
+    "                              keyword=value pairs; what it omits comes from the PG*\n"
+    "                              environment variables (postgresql:// alone: all of them).\n"
+    "                              Put the password in ~/.pgpass or PGPASSFILE, not here\n"
     "  --max-attempts N            starts of a job whose worker or daemon died before it is\n"
     "                              failed with reason attempts_exhausted (default 3)\n"
     "  --retain-days D             finished jobs are deleted D days after they finished\n"
@@ -312,6 +318,7 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--max-horizon-s",
                                                   "--max-time-limit-s",
                                                   "--data-dir",
+                                                  "--store",
                                                   "--max-attempts",
                                                   "--retain-days",
                                                   "--retain-jobs",
@@ -359,6 +366,8 @@ static int parse_options(int argc, char **argv, struct options *o)
             ok = parse_long(value, 0, 19, &o->worker_nice);
         else if (strcmp(name, "--data-dir") == 0)
             ok = *(o->data_dir = value) != '\0';
+        else if (strcmp(name, "--store") == 0)
+            ok = myo_store_url_is_pg(o->store_url = value);
         else if (strcmp(name, "--max-attempts") == 0)
             ok = parse_long(value, 1, 100, &o->max_attempts);
         else if (strcmp(name, "--retain-days") == 0)
@@ -527,7 +536,7 @@ int main(int argc, char **argv)
         goto out;
     }
     /* ---- durability: the store, then the jobs it holds, before any worker runs ---- */
-    struct myo_store_config sc = {o.data_dir};
+    struct myo_store_config sc = {o.data_dir, o.store_url};
     if (myo_store_open(&sc, &store, &err) != MYO_OK) {
         log_error("cannot open the job store", &err);
         fprintf(stderr, "myoshared: %s\n", err.message);
