@@ -9,10 +9,11 @@ set -eu
 
 # GnuTLS: TLS (through libmicrohttpd) and the SHA-256 of bearer tokens (src/http/auth.c);
 # libsqlite3-0: the daemon's job store; sqlite3 (the shell): online backups of it
-# (docs/operations.md)
-run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-serial libsqlite3-0 sqlite3"
+# (docs/operations.md); libpq5: the PostgreSQL job store (--store, src/store/store_pg.c)
+run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-serial libsqlite3-0 sqlite3
+libpq5"
 build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev
-libgnutls28-dev libsqlite3-dev"
+libgnutls28-dev libsqlite3-dev libpq-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
 # valgrind, curl for the service tests (curl and jq: also the README's walk-through, which
 # tests/integration/test_readme.py runs), wrk for its load benchmark (tests/bench/service.sh),
@@ -24,8 +25,13 @@ libgnutls28-dev libsqlite3-dev"
 # (@stoplight/prism-cli), both installed below from the npm registry into tools/ of the source
 # tree (ignored by git) when Node.js >= 20.19 with npm is present; without them those two tests
 # are skipped. Tests themselves never download anything.
+# postgresql-15 (its server binaries and psql): the store suite and the daemon on PostgreSQL
+# (store_pg, pg_*), each on a throwaway server of its own (tests/pg/pg_cluster.sh). Debian
+# starts a cluster of its own on port 5432 when it installs the package; the tests do not
+# use it.
 test_pkgs="python3 python3-jsonschema python3-yaml valgrind clang libclang-rt-14-dev curl
-clang-format wrk slowhttptest openssl python3-numpy python3-scipy python3-matplotlib jq"
+clang-format wrk slowhttptest openssl python3-numpy python3-scipy python3-matplotlib jq
+postgresql-15"
 
 case "${1:-}" in
 --run) pkgs="$run_pkgs" ;;
