@@ -94,9 +94,11 @@ if microhttpd_dep.found() and gnutls_dep.found()
     include_directories : inc)
   test('store', test_store, suite : 'unit', timeout : 120)
   # the same suite on PostgreSQL, on a throwaway server of its own (tests/pg/pg_cluster.sh;
-  # 77 without postgresql-15); `postgresql://` names the database by the PG* variables
+  # 77 without postgresql-15); `postgresql://` names the database by the PG* variables.
+  # Suite integration: it needs a server, and the valgrind setup (unit suite) would wrap
+  # bash, not test_store.
   test('store_pg', bash_prog, args : [files('pg/pg_cluster.sh'), 'run', test_store,
-    'postgresql://'], suite : 'unit', timeout : 300)
+    'postgresql://'], suite : 'integration', timeout : 300)
   if python3_sys.found()
     service_env = ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'
       + ':print_suppressions=0',

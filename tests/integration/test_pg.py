@@ -6,9 +6,10 @@ usage: tests/pg/pg_cluster.sh run test_pg.py GROUP MYOSHARED MYOSHARE SOURCE_ROO
 Each group runs on the throwaway server of tests/pg/pg_cluster.sh (MYO_TEST_PG_URL names its
 database, MYO_TEST_PG_CTL stops and starts it); without it the group is skipped (77).
 
-  daemon_kill  1 worker, 4 jobs; SIGKILL the daemon while a job runs, restart it on the same
-               --store: every accepted job ends succeeded exactly once (one final event, one
-               row), the one that was running ran twice, finished ones are served unchanged
+  daemon_kill  1 worker, 4 jobs; SIGKILL the daemon while the long one runs, restart it on the
+               same --store: every accepted job ends succeeded exactly once (one final event,
+               one row), the one that was running ran twice (to the command line's result),
+               finished ones are served unchanged
   outage       the server stopped under a running daemon: a submit is 503 and nothing of it is
                stored, a finished job is still served; the server back: the same daemon takes
                jobs again without a restart. The password in --store never reaches the log.
@@ -21,8 +22,8 @@ import time
 
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from service_lib import (SLOW, SMALL, Daemon, cli_result, close, main, mkdtemp,  # noqa: E402
-                         strip_wall_time)
+from service_lib import (LONG, SLOW, SMALL, Daemon, cli_result, close, main,  # noqa: E402
+                         mkdtemp, strip_wall_time)
 
 FINAL = ("result", "failed", "cancelled")
 URL = os.environ.get("MYO_TEST_PG_URL")
@@ -69,17 +70,18 @@ def group_daemon_kill(c, exe, cli, root, s):
         opened = [l for l in d.log_lines() if l.get("msg") == "job store open"]
         c.ok(opened and opened[0]["path"].startswith("postgresql://postgres@"),
              f"the log names the database: {opened and opened[0]}")
-        ids = [d.submit(request(i)) for i in range(4)]
+        # the second one runs for seconds: the kill lands while it runs, whatever the load
+        jobs = [request(0), LONG, request(2), request(3)]
+        ids = [d.submit(job) for job in jobs]
 
         def state():
             docs = {j: d.job(j) for j in ids}
             return ([j for j in ids if docs[j]["status"] == "succeeded"],
-                    [j for j in ids if docs[j]["status"] == "running" and
-                     docs[j]["iterations"] > 0])
+                    docs[ids[1]]["status"] == "running" and docs[ids[1]]["iterations"] > 0)
 
-        # one finished, and one running, when the daemon dies
+        # the first finished, the long one running, when the daemon dies
         deadline = time.monotonic() + 120 * SLOW
-        done, running = [], []
+        done = []
         while time.monotonic() < deadline:
             done, running = state()
             if done and running:
@@ -93,8 +95,8 @@ def group_daemon_kill(c, exe, cli, root, s):
         d.log.close()
     in_store = dict(psql("SELECT id, status FROM jobs"))
     was_running = [j for j in ids if in_store.get(j) == "running"]
-    c.ok(len(done) >= 1 and len(was_running) == 1,
-         f"one job running at the kill, {len(done)} finished: {sorted(in_store.values())}")
+    c.ok(done == ids[:1] and was_running == ids[1:2],
+         f"the long job running at the kill, the first finished: {sorted(in_store.values())}")
 
     d = Daemon(exe, args)
     try:
@@ -119,7 +121,7 @@ def group_daemon_kill(c, exe, cli, root, s):
         for j in was_running:
             c.eq(docs[j] and docs[j]["attempts"], 2, "the job that was running ran again")
             # its second run is the solve a clean one gives, to the last bit
-            want = strip_wall_time(cli_result(cli, request(ids.index(j)), mkdtemp("myo-pg-")))
+            want = strip_wall_time(cli_result(cli, jobs[ids.index(j)], mkdtemp("myo-pg-")))
             diff = docs[j] and close(strip_wall_time(docs[j]["result"]), want)
             c.ok(diff is None, f"the re-run's result equals the command line's (differs at {diff})")
             c.ok(events(d, j)[-1]["seq"] > 1024, "its events go on above the reservation")
