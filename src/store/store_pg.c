@@ -21,10 +21,10 @@
  * A lost connection (server restart, network) fails the call in progress with the server's
  * words in err; the next call reconnects (PQreset) first. A call whose very first statement
  * finds the session gone (the server restarted since the last call; nothing was done yet)
- * reconnects and sends it once more, so a restart between calls costs no failed submit. A COMMIT whose answer is lost may
- * have committed: the caller reports a failure (a submit answers 503) and a retry with the
- * same Idempotency-Key then finds the job. Time stamps are float8, passed as %.17g text,
- * which round-trips a double exactly.
+ * reconnects and sends it once more, so a restart between calls costs no failed submit. A
+ * COMMIT whose answer is lost may have committed: the caller reports a failure (a submit
+ * answers 503) and a retry with the same Idempotency-Key then finds the job. Time stamps are
+ * float8, passed as %.17g text, which round-trips a double exactly.
  */
 #include "store_backend.h"
 
