@@ -326,6 +326,15 @@ static void test_pg_password(void)
         CHECK(strncmp(myo_store_location(s), "postgresql://postgres@", 22) == 0);
         myo_store_close(s);
     }
+    /* libpq's keyword=value form too */
+    snprintf(with_password, sizeof with_password,
+             "host=%s user=postgres password=s3cret-word dbname=%s", host,
+             getenv("PGDATABASE") != NULL ? getenv("PGDATABASE") : "postgres");
+    CHECK(myo_store_open(&cfg, &s, &err) == MYO_OK && s != NULL);
+    if (s != NULL) {
+        CHECK(strstr(myo_store_location(s), "s3cret") == NULL);
+        myo_store_close(s);
+    }
     snprintf(with_password, sizeof with_password,
              "postgresql://postgres:s3cret-word@/no_such_database?host=%s", host);
     CHECK(myo_store_open(&cfg, &s, &err) != MYO_OK && s == NULL);
