@@ -93,6 +93,12 @@ if microhttpd_dep.found() and gnutls_dep.found()
   test_store = executable('test_store', 'unit/test_store.c', dependencies : [jobs_dep],
     include_directories : inc)
   test('store', test_store, suite : 'unit', timeout : 120)
+  # the same suite on PostgreSQL, on a throwaway server of its own (tests/pg/pg_cluster.sh;
+  # 77 without postgresql-15); `postgresql://` names the database by the PG* variables.
+  # Suite integration: it needs a server, and the valgrind setup (unit suite) would wrap
+  # bash, not test_store.
+  test('store_pg', bash_prog, args : [files('pg/pg_cluster.sh'), 'run', test_store,
+    'postgresql://'], suite : 'integration', timeout : 300)
   if python3_sys.found()
     service_env = ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'
       + ':print_suppressions=0',
@@ -120,6 +126,14 @@ if microhttpd_dep.found() and gnutls_dep.found()
         group, myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 1200)
     endforeach
+    # issue 21: the daemon on the PostgreSQL store, each group on a throwaway server of its
+    # own (tests/pg/pg_cluster.sh; 77 without postgresql-15)
+    foreach group : ['daemon_kill', 'outage']
+      test('pg_' + group, bash_prog, args : [files('pg/pg_cluster.sh'), 'run',
+        python3_sys.full_path(), files('integration/test_pg.py'), group, myoshared_exe, myoshare_exe,
+        meson.project_source_root()], env : service_env, suite : 'integration',
+        is_parallel : false, timeout : 900)
+    endforeach
     # issue #15: api/openapi.yaml against the real daemon, through Stoplight Prism as a
     # validating proxy (tests/api/test_prism.py; deploy/install-deps.sh puts Prism in tools/;
     # 77 without it). 25 s on a quiet machine, 40 s on a busy one.
@@ -144,8 +158,9 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 if microhttpd_dep.found() and gnutls_dep.found()
   fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/http/http.c', '../src/jobs/jobs.c',
     '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c',
-    '../src/store/job.c', '../src/store/store_sqlite.c']
-  fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep]
+    '../src/store/job.c', '../src/store/store.c', '../src/store/store_sqlite.c',
+    '../src/store/store_pg.c']
+  fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep, pq_dep]
   fuzz_http_replay = executable('fuzz_http_replay', fuzz_http_srcs, 'fuzz/replay.c',
     dependencies : fuzz_http_deps + [codec_dep], include_directories : inc)
   test('fuzz_http', fuzz_http_replay,
