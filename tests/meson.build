@@ -97,7 +97,8 @@ if microhttpd_dep.found() and gnutls_dep.found()
     service_env = ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'
       + ':print_suppressions=0',
       'MYO_TEST_SLOW=' + (get_option('b_sanitize') == 'none' ? '1' : '4')]
-    foreach group : ['api', 'stream', 'errors', 'equivalence', 'concurrency', 'faults', 'drain']
+    foreach group : ['api', 'stream', 'errors', 'equivalence', 'concurrency', 'faults', 'drain',
+        'retry', 'refuse']
       test('service_' + group, python3_sys, args : [files('integration/test_service.py'), group,
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 900)
@@ -108,7 +109,7 @@ if microhttpd_dep.found() and gnutls_dep.found()
       meson.project_source_root()], env : service_env, suite : 'integration',
       is_parallel : false, timeout : 600)
     # issue #4: access control and limits against abuse (tests/integration/test_access.py)
-    foreach group : ['auth', 'tls', 'limits', 'slow']
+    foreach group : ['auth', 'tls', 'limits', 'slow', 'head', 'smuggle', 'edges', 'decode']
       test('access_' + group, python3_sys, args : [files('integration/test_access.py'), group,
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 600)

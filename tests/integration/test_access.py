@@ -19,6 +19,19 @@ usage: test_access.py GROUP MYOSHARED MYOSHARE SOURCE_ROOT
   slow     slowhttptest -H (slow headers, a byte a second) against --connection-timeout-s 3:
            the slow connections are cut by the server around the timeout while GET /livez
            and GET /v1/presets keep being served
+issue #18 (hostile edges found by an outside review):
+  head     heads up to --max-header-bytes are answered (202 with the id) and larger ones 431
+           problem+json with nothing stored; a 2 kB request line of 500 query parameters is
+           answered
+  smuggle  request smuggling shapes (RFC 9112 §6.3, §5.1): Content-Length twice with other
+           values, whitespace before a field's colon, a field line starting with ':', both
+           Transfer-Encoding and Content-Length -> 400 and the connection closed, nothing
+           accepted
+  edges    optional whitespace around header values trimmed (a Bearer token followed by a tab,
+           Idempotency-Key "k "); /metrics only for --metrics-token; a foreign job id answered
+           no faster than an unknown one
+  decode   40 concurrent 1 MiB bodies of `[0,0,...]`: every one answered, the daemon's peak
+           RSS (VmHWM) under 256 MiB
 """
 import hashlib
 import http.client
@@ -36,7 +49,8 @@ import time
 
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from service_lib import LONG, SLOW, SMALL, Daemon, check_problem, main, mkdtemp  # noqa: E402
+from service_lib import (LONG, SLOW, SMALL, Daemon, check_problem, main, mkdtemp,  # noqa: E402
+                         parallel)
 
 TOKEN_A = "alpha-7f3c9e1d2b8a4f60"
 TOKEN_B = "bravo-0c5e8d7a6b9f1e23"  # in the file only as sha256:
@@ -527,7 +541,269 @@ def group_slow(c, exe, cli, root, s):
         d.check_logs(c)
 
 
-GROUPS = {"auth": group_auth, "tls": group_tls, "limits": group_limits, "slow": group_slow}
+# ------------------------------------------------------------------ issue #18
+def exchange_all(port, data, timeout=10):
+    """Sends raw bytes and reads until the server closes (or the timeout): (bytes, closed)."""
+    s = socket.create_connection(("127.0.0.1", port), timeout=timeout * SLOW)
+    got = b""
+    closed = False
+    try:
+        s.sendall(data)
+        while True:
+            try:
+                chunk = s.recv(65536)
+            except socket.timeout:
+                break
+            except ConnectionResetError:
+                closed = True
+                break
+            if not chunk:
+                closed = True
+                break
+            got += chunk
+    finally:
+        s.close()
+    return got, closed
+
+
+def heads(data):
+    """The responses of an answer: [(status, {header: value}, body)] (Content-Length framed)."""
+    out = []
+    while data.startswith(b"HTTP/1."):
+        head, sep, rest = data.partition(b"\r\n\r\n")
+        if not sep:
+            break
+        lines = head.decode("latin-1").split("\r\n")
+        hdrs = {}
+        for line in lines[1:]:
+            k, _, v = line.partition(":")
+            hdrs[k.strip().lower()] = v.strip()
+        n = int(hdrs.get("content-length", "0") or 0)
+        out.append((int(lines[0].split()[1]), hdrs, rest[:n]))
+        data = rest[n:]
+    return out
+
+
+def post_head(body, extra=b""):
+    return (b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n" + extra +
+            b"Content-Length: %d\r\n\r\n" % len(body) + body)
+
+
+def group_head(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "1", "--max-header-bytes", "32768"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        body = json.dumps(dict(SMALL, solver={"time_limit_s": 1})).encode()
+        accepted = 0
+        close = b"Connection: close\r\n"
+        base = len(post_head(body, close + b"X-Pad: \r\n")) - len(body)
+        # heads of 31.5 kB to 33 kB: the review's 32.2-32.4 kB among them
+        for size in list(range(31500, 32768, 97)) + [32760, 32768, 32769, 32800, 33000]:
+            pad = b"a" * (size - base)
+            req = post_head(body, close + b"X-Pad: " + pad + b"\r\n")
+            head_len = len(req) - len(body)
+            data, closed = exchange_all(d.port, req, timeout=10)
+            got = heads(data)
+            if not c.ok(got, f"head of {head_len} bytes: no answer ({data[:80]!r})"):
+                continue
+            st, h, b = got[0]
+            if head_len <= 32768 - 8:  # (where the final CRLF is counted is the library's)
+                c.eq(st, 202, f"head of {head_len} bytes (within the limit): status")
+            if st == 202:
+                accepted += 1
+                c.ok(h.get("location", "").startswith("/v1/jobs/"),
+                     f"head of {head_len} bytes: 202 with a Location")
+            else:
+                c.eq(st, 431, f"head of {head_len} bytes: status")
+                c.eq(h.get("content-type"), "application/problem+json",
+                     f"head of {head_len} bytes: 431 is a problem document")
+                c.ok(b'"status":431' in b, f"head of {head_len} bytes: problem body {b[:200]!r}")
+                c.ok(closed, f"head of {head_len} bytes: connection closed after the 431")
+        m = d.metrics()
+        c.eq(m.get("myoshare_jobs_submitted_total"), float(accepted),
+             "jobs stored = 202s answered (nothing stored for a 431, no 202 unsent)")
+        # a request line of 2 kB: 500 query parameters
+        q = "&".join(f"p{i}={i}" for i in range(500))
+        data, _ = exchange_all(d.port, f"GET /v1/presets?{q} HTTP/1.1\r\nHost: x\r\n"
+                               "Connection: close\r\n\r\n".encode())
+        got = heads(data)
+        c.ok(got and got[0][0] == 200, f"500 query parameters ({len(q)} bytes): {data[:60]!r}")
+        # a head well over the limit: our 431, a problem document
+        data, closed = exchange_all(d.port, b"GET /v1/presets HTTP/1.1\r\nHost: x\r\nX-Pad: " +
+                                    b"a" * 40000 + b"\r\n\r\n")
+        got = heads(data)
+        c.ok(got and got[0][0] == 431 and got[0][1].get("content-type") ==
+             "application/problem+json", f"a 40 kB header: 431 problem+json: {data[:300]!r}")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+
+def group_smuggle(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "1"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        body = json.dumps(SMALL).encode()
+        second = b"GET /v1/presets HTTP/1.1\r\nHost: x\r\n\r\n"
+        shapes = [
+            ("two Content-Length values",
+             b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+             b"Content-Length: %d\r\nContent-Length: %d\r\n\r\n" % (len(body), len(body) + len(second))
+             + body + second),
+            ("whitespace before the colon",
+             b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+             b"Transfer-Encoding : chunked\r\nContent-Length: %d\r\n\r\n" % len(body) + body),
+            ("Transfer-Encoding beside Content-Length",
+             b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+             b"Transfer-Encoding: chunked\r\nContent-Length: %d\r\n\r\n" % len(body) + body),
+            ("a GET with two Content-Length values",
+             b"GET /v1/presets HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\nContent-Length: 38"
+             b"\r\n\r\n" + second),
+        ]
+        for what, req in shapes:
+            data, closed = exchange_all(d.port, req)
+            got = heads(data)
+            c.ok(got, f"{what}: an answer ({data[:100]!r})")
+            if got:
+                c.eq(got[0][0], 400, f"{what}: status")
+                c.eq(got[0][1].get("content-type"), "application/problem+json",
+                     f"{what}: a problem document")
+            c.eq(len(got), 1, f"{what}: one answer (no second request read from the body)")
+            c.ok(closed, f"{what}: connection closed")
+        # a field line starting with ':' ends the head for libmicrohttpd, which hides it: the
+        # daemon cannot refuse it (docs/security.md; nginx drops such a line). What it can
+        # hold to: the submission behind it is refused (no Content-Length in the head that
+        # ended) and the connection closed, nothing accepted
+        data, closed = exchange_all(d.port, b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\n: x\r\n"
+                                    b"Content-Type: application/json\r\nContent-Length: %d\r\n"
+                                    b"\r\n" % len(body) + body)
+        got = heads(data)
+        c.ok(got and got[0][0] == 411 and len(got) == 1 and closed,
+             f"a field line starting with ':': 411, closed: {data[:100]!r}")
+        c.eq(d.metrics().get("myoshare_jobs_submitted_total"), 0.0, "nothing accepted")
+        # the same Content-Length twice is one length (RFC 9110 §8.6 allows the list)
+        data, _ = exchange_all(d.port, b"POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                               b"application/json\r\nConnection: close\r\nContent-Length: %d\r\n"
+                               b"Content-Length: %d\r\n\r\n" % (len(body), len(body)) + body)
+        got = heads(data)
+        c.ok(got and got[0][0] == 202, f"the same Content-Length twice: 202 ({data[:80]!r})")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+
+def group_edges(c, exe, cli, root, s):
+    tmp = mkdtemp("myoshare-edges-")
+    tokens, mtoken = os.path.join(tmp, "tokens"), os.path.join(tmp, "metrics-token")
+    write_tokens(tokens, [TOKEN_A, TOKEN_B])
+    write_tokens(mtoken, [TOKEN_C])
+    d = Daemon(exe, ["--workers", "1", "--auth-tokens", tokens, "--metrics-token", mtoken])
+    try:
+        c.ok(d.wait_ready_auth(TOKEN_A), "ready")
+        # optional whitespace around a value is not part of it (RFC 9110 §5.5)
+        for v in (f"Bearer {TOKEN_A}\t", f"Bearer {TOKEN_A} ", f"\tBearer {TOKEN_A}"):
+            st, _ = d.raw(f"GET /v1/presets HTTP/1.1\r\nHost: x\r\nAuthorization: {v}\r\n"
+                          "Connection: close\r\n\r\n".encode())
+            c.eq(st, 200, f"Authorization {v!r}")
+        h = dict(bearer(TOKEN_A), **{"Idempotency-Key": "k"})
+        r1 = d.post("/v1/jobs", SMALL, h)
+        c.eq(r1.status, 202, "submit with key k")
+        body = json.dumps(SMALL).encode()
+        for key in (b"k ", b"k\t", b" k"):
+            data, _ = exchange_all(d.port, post_head(
+                body, b"Connection: close\r\nAuthorization: Bearer " + TOKEN_A.encode() +
+                b"\r\nIdempotency-Key: " + key + b"\r\n"))
+            got = heads(data)
+            c.ok(got and got[0][0] == 200 and got[0][1].get("location") ==
+                 r1.header("Location"), f"Idempotency-Key {key!r} is the key k: {data[:120]!r}")
+        # /metrics: only the metrics token; a client's token is 403, none 401
+        r = d.get("/metrics", headers=bearer(TOKEN_A))
+        check_problem(c, s, r, 403, "/metrics with a client's token")
+        c.eq(d.get("/metrics").status, 401, "/metrics without a token")
+        r = d.get("/metrics", headers=bearer(TOKEN_C))
+        c.eq(r.status, 200, "/metrics with the metrics token")
+        c.ok(b"myoshare_jobs_submitted_total" in r.body, "metrics served")
+        c.eq(d.get("/v1/presets", headers=bearer(TOKEN_C)).status, 401,
+             "the metrics token is no client token")
+        # a foreign job id takes the path of an unknown one: answered no faster. Medians of
+        # interleaved requests on one connection each (the same load for both)
+        job = r1.json()["id"]
+        d.wait_final_auth(job, TOKEN_A)
+        unknown = "0123456789abcdef0123456789abcdef"
+
+        conns = {}
+
+        def timed(path):
+            conn = conns.setdefault(path, d.conn())  # kept alive: only the answer is timed
+            t0 = time.perf_counter()
+            conn.request("GET", path, headers=bearer(TOKEN_B))
+            rr = conn.getresponse()
+            rr.read()
+            return time.perf_counter() - t0, rr.status
+
+        ratios = []
+        for _ in range(3):
+            fa, un = [], []
+            for _ in range(150):
+                t, st1 = timed(f"/v1/jobs/{job}")
+                u, st2 = timed(f"/v1/jobs/{unknown}")
+                if st1 == 404 and st2 == 404:
+                    fa.append(t)
+                    un.append(u)
+            fa.sort()
+            un.sort()
+            if fa:
+                ratios.append(fa[len(fa) // 2] / un[len(un) // 2])
+            if ratios and ratios[-1] >= 0.9:
+                break
+        for conn in conns.values():
+            conn.close()
+        print(f"foreign/unknown median time ratios: {[round(x, 3) for x in ratios]}", flush=True)
+        c.ok(ratios and max(ratios) >= 0.9,
+             f"a foreign id is answered as slowly as an unknown one: ratios {ratios}")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c, forbidden=("elbow-flexors", TOKEN_A, TOKEN_B, TOKEN_C))
+
+
+def peak_rss_kib(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    return None
+
+
+def group_decode(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "1"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        n = 1 << 20
+        body = b"[" + b"0," * ((n - 3) // 2) + b"0]"  # 524287 values in 1 MiB
+        before = peak_rss_kib(d.proc.pid)
+
+        def one(_):
+            try:
+                r = d.post("/v1/jobs", body, {"Content-Type": "application/json"})
+                return r.status
+            except OSError as e:
+                return repr(e)
+
+        statuses = parallel(one, list(range(40)))
+        peak = peak_rss_kib(d.proc.pid)
+        print(f"40 x 1 MiB [0,0,...]: statuses {sorted(set(map(str, statuses)))}, peak RSS "
+              f"{before} KiB before, {peak} KiB after", flush=True)
+        c.ok(all(st in (422, 503) for st in statuses), f"every request answered: {statuses}")
+        c.ok(peak is not None and peak < 256 * 1024, f"peak RSS {peak} KiB under 256 MiB")
+        c.eq(d.get("/livez").status, 200, "still serving")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+
+GROUPS = {"auth": group_auth, "tls": group_tls, "limits": group_limits, "slow": group_slow,
+          "head": group_head, "smuggle": group_smuggle, "edges": group_edges,
+          "decode": group_decode}
 
 if __name__ == "__main__":
     sys.exit(main(GROUPS, sys.argv))

@@ -15,6 +15,12 @@ registered as separate meson tests and not run in parallel (they time solves on 
                cancel (running and queued), a client leaving mid-stream
   drain        SIGTERM with jobs running, queued, streaming: 503s, final events, exit 0;
                queued jobs and jobs cut by the grace run after the next start
+issue #18 (hostile edges):
+  retry        an idempotent retry of an accepted job while the queue is full and while
+               draining: 200 with the original Location, never 503
+  refuse       requests the solver cannot take are refused with a pointer (a horizon of
+               4.9e-324 s, a Fourier omega0_rad_s of 1e308, intervals shorter than 1 us) and a
+               result larger than --max-output-values (samples x muscles) is 422
 """
 import json
 import os
@@ -730,9 +736,94 @@ def group_drain(c, exe, cli, root, s):
         d.check_logs(c)
 
 
+# ------------------------------------------------------------------ issue #18
+def group_retry(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "1", "--queue-size", "1", "--grace-s", "600"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        running = d.submit(LONG)
+        d.wait_status(running, ("running",))
+        key = {"Idempotency-Key": "retry-18"}
+        r1 = d.post("/v1/jobs", SMALL, key)
+        c.eq(r1.status, 202, "the keyed job is accepted (queued)")
+        loc = r1.header("Location")
+        check_problem(c, s, d.post("/v1/jobs", SMALL), 503, "queue full: a new job")
+        r2 = d.post("/v1/jobs", SMALL, key)
+        c.eq(r2.status, 200, "queue full: the retry of the accepted job")
+        c.eq(r2.header("Location"), loc, "queue full: the retry's Location")
+        r3 = d.post("/v1/jobs", dict(SMALL, horizon_s=6), key)
+        c.eq(r3.status, 422, "queue full: the key with another request")
+        m = d.metrics()
+        c.eq(m.get('myoshare_jobs_rejected_total{reason="queue_full"}'), 1.0,
+             "only the new job counted as rejected")
+        d.signal(signal.SIGTERM)
+        c.ok(d.wait_for(lambda: d.get("/readyz").status == 503, 10), "draining")
+        r4 = d.post("/v1/jobs", SMALL, key)
+        c.eq(r4.status, 200, "draining: the retry of the accepted job")
+        c.eq(r4.header("Location"), loc, "draining: the retry's Location")
+        check_problem(c, s, d.post("/v1/jobs", SMALL, {"Idempotency-Key": "new-18"}), 503,
+                      "draining: a new keyed job")
+        check_problem(c, s, d.post("/v1/jobs", SMALL), 503, "draining: a new job")
+        d.request("DELETE", f"/v1/jobs/{running}")
+        c.eq(d.wait_exit(60), 0, "exit 0 after the drain")
+    finally:
+        d.stop()
+        d.check_logs(c)
+
+
+def group_refuse(c, exe, cli, root, s):
+    d = Daemon(exe, ["--workers", "1"])
+    try:
+        c.ok(d.wait_ready(), "ready")
+        fourier = {"method": "fourier", "intervals": 100}
+        cases = [
+            (dict(SMALL, horizon_s=4.9e-324), "/horizon_s"),
+            (dict(SMALL, horizon_s=1e-4), "/horizon_s"),
+            (dict(SMALL, horizon_s=0.01, discretization={"intervals": 20000}),
+             "/discretization/intervals"),
+            (dict(SMALL, discretization=dict(fourier, omega0_rad_s=1e308)),
+             "/discretization/omega0_rad_s"),
+            (dict(SMALL, discretization=dict(fourier, omega0_rad_s=100)),
+             "/discretization/omega0_rad_s"),
+            (dict(SMALL, initial_state={"kind": "rest", "ramp_s": 1e-300}),
+             "/initial_state/ramp_s"),
+            # issue #18, finding 3: a 375-byte request asking for a 37 MiB result
+            (dict(SMALL, horizon_s=3600, output={"sample_interval_s": 0.036}),
+             "/output/sample_interval_s"),
+        ]
+        for body, pointer in cases:
+            r = d.post("/v1/jobs", body)
+            doc = check_problem(c, s, r, 422, f"{pointer} {json.dumps(body)[-90:]}")
+            ptrs = [e.get("pointer") for e in doc.get("errors", [])]
+            c.ok(pointer in ptrs, f"{pointer}: pointer in {ptrs} ({doc.get('errors')})")
+        c.eq(d.metrics().get("myoshare_jobs_submitted_total"), 0.0, "nothing accepted")
+        # just inside the bounds: accepted and solved
+        for body in (dict(SMALL, horizon_s=0.05, discretization={"intervals": 50}),
+                     dict(SMALL, discretization=dict(fourier, omega0_rad_s=0.5))):
+            jid = d.submit(body)
+            doc = d.wait_final(jid)
+            c.eq(doc and doc["status"], "succeeded", f"inside the bounds: {json.dumps(body)}")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+    # the cap is the operator's: raised, the big result is accepted
+    d = Daemon(exe, ["--workers", "1", "--max-output-values", "400000"])
+    try:
+        c.ok(d.wait_ready(), "ready (cap raised)")
+        r = d.post("/v1/jobs", dict(SMALL, horizon_s=3600, output={"sample_interval_s": 0.036},
+                                    solver={"time_limit_s": 1}))
+        c.eq(r.status, 202, "--max-output-values 400000: 300003 values accepted")
+        if r.status == 202:
+            d.request("DELETE", f"/v1/jobs/{r.json()['id']}")
+    finally:
+        c.eq(d.stop(), 0, "exit status (cap raised)")
+        d.check_logs(c)
+
+
 GROUPS = {"api": group_api, "stream": group_stream, "errors": group_errors,
           "equivalence": group_equivalence, "concurrency": group_concurrency,
-          "faults": group_faults, "drain": group_drain}
+          "faults": group_faults, "drain": group_drain, "retry": group_retry,
+          "refuse": group_refuse}
 
 if __name__ == "__main__":
     sys.exit(main(GROUPS, sys.argv))
