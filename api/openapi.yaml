@@ -14,8 +14,15 @@ info:
       (`application/problem+json`, `problem.schema.json`); validation failures list one
       `{pointer, message}` per bad field, the pointer being the RFC 6901 path in the request
       (`/headers/NAME` for a header). The exceptions are the refusals of the HTTP library
-      itself, with its own small HTML body: `400` for a malformed request head, `431`
-      (below) and `505` for an HTTP version other than 1.0 and 1.1.
+      itself, with its own small HTML body: `400` for a malformed request line or header
+      line (and a malformed `Content-Length`, whose head it sends twice), `413` and `414` for
+      a head beyond the memory of a connection, and `505` for an HTTP version other than 1.0
+      and 1.1 (docs/security.md, What libmicrohttpd answers itself).
+    * Request smuggling shapes (RFC 9112 §6.3, §5.1) are `400` and the connection is
+      closed: `Content-Length` fields with different values, `Transfer-Encoding` beside
+      `Content-Length`, a header field name that is empty or holds whitespace
+      (`Transfer-Encoding : chunked`). Optional whitespace around a header value is not part
+      of it (`Bearer TOKEN<TAB>` is `TOKEN`).
     * Every `GET` is answered to `HEAD` as well: the same status and headers, no body (but
       for the event stream, whose `HEAD` takes no stream slot and is never `204`).
     * A method a path does not support is answered `405` with an `Allow` header listing
@@ -154,6 +161,7 @@ paths:
             application/problem+json:
               schema: {$ref: '#/components/schemas/Problem'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
+        '431': {$ref: '#/components/responses/HeaderFieldsTooLarge'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
     get:
@@ -354,6 +362,7 @@ paths:
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
         '422': {$ref: '#/components/responses/Unprocessable'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
+        '431': {$ref: '#/components/responses/HeaderFieldsTooLarge'}
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
     get:
@@ -658,6 +667,16 @@ components:
         The body is not well-formed JSON (`type` urn:myoshare:problem:parse, the message
         gives the byte offset), the Content-Length is invalid, or the transfer encoding is
         not supported.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    HeaderFieldsTooLarge:
+      description: |
+        The request line and headers are larger than `--max-header-bytes` (default 32768):
+        refused before anything else, nothing is accepted, and the connection is closed. (A
+        head far larger than the limit, beyond the memory the daemon gives a connection, is
+        refused by the HTTP library itself with its own HTML body.) Any request can get this
+        answer; it is declared where it matters, on the submissions.
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}

@@ -130,6 +130,8 @@ struct req {
     bool bad_token;                 /* 401: a token was given but is not known */
     int retry_after;                /* 429 */
     bool stream_slot;               /* holds one of the client's stream slots */
+    bool loopback;                  /* the client's address is a loopback one */
+    bool close;                     /* answer with Connection: close (a framing refusal) */
 };
 
 struct stream {
@@ -330,6 +332,8 @@ static enum MHD_Result queue(struct MHD_Connection *c, struct req *r, int status
     if (resp == NULL)
         return MHD_NO;
     MHD_add_response_header(resp, "Cache-Control", "no-store");
+    if (r->close)
+        MHD_add_response_header(resp, "Connection", "close");
     deadline_set(c, 0); /* the request is in: no deadline while it is answered */
     enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, resp);
     MHD_destroy_response(resp);
@@ -375,6 +379,8 @@ static const char *reason_phrase(int status)
         return "Unsupported Media Type";
     case 422:
         return "Unprocessable Content";
+    case 431:
+        return "Request Header Fields Too Large";
     case 503:
         return "Service Unavailable";
     default:
@@ -1063,6 +1069,95 @@ static bool is_upload(const struct req *r)
     return (r->route == ROUTE_JOBS || r->route == ROUTE_SOLVE) && strcmp(r->method, "POST") == 0;
 }
 
+/* What the framing check found in the header fields (RFC 9112 §5, §6). */
+struct framing {
+    bool bad_name;      /* an empty field name or one with a character no token has */
+    int content_length; /* Content-Length fields */
+    bool cl_differ;     /* ... with different values */
+    char cl[32];        /* the first one's value, trimmed */
+    bool te;            /* a Transfer-Encoding field */
+    size_t bytes;       /* the fields (and query parameters) as they were sent, about */
+};
+
+/* RFC 9110 §5.6.2: tchar */
+static bool tchar(unsigned char ch)
+{
+    return (ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') ||
+           (ch != '\0' && strchr("!#$%&'*+-.^_`|~", ch) != NULL);
+}
+
+static enum MHD_Result scan_field(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  size_t key_size, const char *value, size_t value_size)
+{
+    struct framing *f = cls;
+    f->bytes += key_size + value_size + (kind == MHD_HEADER_KIND ? 4 : 2); /* ": " CRLF, "=&" */
+    if (kind != MHD_HEADER_KIND)
+        return MHD_YES;
+    if (key_size == 0)
+        f->bad_name = true;
+    for (size_t i = 0; i < key_size; i++)
+        if (!tchar((unsigned char)key[i]))
+            f->bad_name = true;
+    if (key_size == 14 && strncasecmp(key, "Content-Length", 14) == 0) {
+        const char *v = value != NULL ? value : "";
+        size_t n = value != NULL ? value_size : 0;
+        while (n > 0 && (*v == ' ' || *v == '\t')) {
+            v++;
+            n--;
+        }
+        while (n > 0 && (v[n - 1] == ' ' || v[n - 1] == '\t'))
+            n--;
+        if (f->content_length == 0)
+            snprintf(f->cl, sizeof f->cl, "%.*s", (int)(n < sizeof f->cl ? n : sizeof f->cl), v);
+        else if (n != strlen(f->cl) || strncmp(v, f->cl, n) != 0)
+            f->cl_differ = true;
+        f->content_length++;
+    }
+    if (key_size == 17 && strncasecmp(key, "Transfer-Encoding", 17) == 0)
+        f->te = true;
+    return MHD_YES;
+}
+
+/* The head as a whole, before anything else: its size against --max-header-bytes (431; the
+ * connection's memory is larger, so that libmicrohttpd can still build the answer) and the
+ * framing shapes of request smuggling (RFC 9112 §6.3, §5.1: 400, and the connection is
+ * closed): Content-Length fields that disagree, Content-Length beside Transfer-Encoding, a
+ * field name that is empty or holds whitespace (`Transfer-Encoding : chunked`). MHD_YES when
+ * the request may go on. */
+static enum MHD_Result check_head(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                                  bool *answered)
+{
+    *answered = false;
+    struct framing f;
+    memset(&f, 0, sizeof f);
+    MHD_get_connection_values_n(c, MHD_HEADER_KIND, scan_field, &f);
+    MHD_get_connection_values_n(c, MHD_GET_ARGUMENT_KIND, scan_field, &f);
+    /* the size libmicrohttpd measured, or (should it not say) what the fields add up to */
+    const union MHD_ConnectionInfo *hi =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
+    size_t size = hi != NULL && hi->header_size > f.bytes ? hi->header_size : f.bytes;
+    if (size > h->cfg.max_header_bytes) {
+        *answered = true;
+        r->close = true;
+        struct myo_error_list errors;
+        memset(&errors, 0, sizeof errors);
+        myo_error_list_add(&errors, MYO_E_LIMIT, "",
+                           "the request line and headers have %zu bytes; this server accepts at "
+                           "most %zu",
+                           size, h->cfg.max_header_bytes);
+        return problem(c, r, 431, "the request's header fields are too large", &errors, 0, NULL);
+    }
+    const char *why = f.bad_name    ? "a header field name is empty or not a token (RFC 9110 §5.1)"
+                      : f.cl_differ ? "Content-Length fields with different values"
+                      : f.te && f.content_length > 0 ? "both Transfer-Encoding and Content-Length"
+                                                     : NULL;
+    if (why == NULL)
+        return MHD_YES;
+    *answered = true;
+    r->close = true;
+    return problem(c, r, 400, why, NULL, 0, NULL);
+}
+
 /* The first call, with the headers. An upload is checked now, before its body is read. Any
  * other request is answered on the next call, once libmicrohttpd has the whole request
  * (answering earlier makes it close the connection) -- unless it announces a body, which is
@@ -1071,6 +1166,10 @@ static enum MHD_Result begin(struct MHD_Connection *c, struct req *r, struct myo
                              const char *url, const char *method)
 {
     r->route = parse_route(url, r->id);
+    bool answered = false;
+    enum MHD_Result rc = check_head(c, r, h, &answered);
+    if (answered)
+        return rc;
     authorize(c, r, h);
     if (is_upload(r))
         return begin_post(c, r, h);
@@ -1301,6 +1400,12 @@ static bool is_loopback(const struct sockaddr_storage *ss)
     return false;
 }
 
+/* The memory of a connection for a header limit of max_header (see myo_http_start). */
+static size_t connection_memory(size_t max_header)
+{
+    return 3 * max_header + ((size_t)32 << 10);
+}
+
 static void free_http(struct myo_http *h)
 {
     pthread_cond_destroy(&h->conns_cond);
@@ -1389,11 +1494,16 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
                      MHD_USE_POLL | MHD_USE_ERROR_LOG;
     if (ss.ss_family == AF_INET6)
         flags |= MHD_USE_IPv6;
-    /* TLS and the header memory limit, issue #4 */
+    /* TLS and the connection's memory, issue #4. The memory holds the read buffer (the head
+     * and then the body as it arrives), libmicrohttpd's record of every header field and
+     * query parameter (about 50 bytes each) and the response head it builds: with only the
+     * header limit, a head near that limit was accepted and its answer could not be built
+     * (issue #18). The limit itself is check_head()'s, on the head's size. */
     struct MHD_OptionItem extra[4];
     int ne = 0;
-    extra[ne++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
-                                          (intptr_t)h->cfg.max_header_bytes, NULL};
+    extra[ne++] =
+        (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
+                                (intptr_t)connection_memory(h->cfg.max_header_bytes), NULL};
     if (h->tls_cert != NULL) {
         flags |= MHD_USE_TLS;
         extra[ne++] = (struct MHD_OptionItem){MHD_OPTION_HTTPS_MEM_CERT, 0, h->tls_cert};

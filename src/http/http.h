@@ -30,7 +30,7 @@ struct myo_http_config {
     struct myo_auth *auth;             /* bearer tokens (borrowed); NULL: none, loopback only */
     bool allow_public;                 /* without auth, a non-loopback address is still allowed */
     const char *tls_cert, *tls_key;    /* PEM text (copied at start), both or neither */
-    size_t max_header_bytes;           /* memory per connection for the request head; 0: 32 KiB */
+    size_t max_header_bytes;           /* request line + headers at most (431); 0: 32 KiB */
     struct myo_clients_config clients; /* per client: request rate and open streams */
     struct myo_limits limits;          /* per job: muscles, intervals, horizon, time limit */
 };

@@ -537,6 +537,14 @@ def group_prism(c, exe, cli, root, s):
                 return
         c.ok(d_open.wait_ready(), "open daemon ready")
         open_daemon(run, d_open, strict, lax, examples)
+        # a head over --max-header-bytes: straight to the daemon (Node's own limit, 16 KiB,
+        # is below the daemon's 32 KiB)
+        big = json.dumps(SMALL).encode()
+        for path in (JOBS, SOLVE):
+            raw = (f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                   f"X-Pad: {'a' * 33000}\r\nContent-Length: {len(big)}\r\n\r\n").encode() + big
+            run.direct(d_open, "POST", path, path, 431, raw=raw,
+                       what=f"POST {path} with a 33 kB head")
         auth_daemon(run, d_auth, strict_auth)
         rate_daemon(run, d_rate, strict_rate)
         drain(run, d_open, strict)
