@@ -58,7 +58,9 @@ info:
       arrive whole within `--connection-timeout-s`.
     * A submission the daemon cannot take is `503`, and nothing was accepted: the queue is
       full (`--queue-size`; `Retry-After` estimated from recent solve times), the daemon is
-      draining after SIGTERM, or the job store cannot commit (`Retry-After: 5`).
+      draining after SIGTERM, the job store cannot commit (`Retry-After: 5`), or too many
+      bodies are being received at once (`Retry-After: 1`). A retry with the
+      `Idempotency-Key` of a job accepted before is `200` with that job even then.
 
     Operations (flags, limits, signals, logs, metrics): docs/operations.md.
   license:

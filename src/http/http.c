@@ -881,7 +881,10 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
                            (unsigned long long)n, h->cfg.max_body_bytes);
         return problem(c, r, 413, "the request body exceeds the size limit", &errors, 0, NULL);
     }
-    if (atomic_load(&h->draining))
+    /* an idempotent retry is read even now: it may name a job accepted before (200) */
+    bool idempotent = r->route == ROUTE_JOBS &&
+                      MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Idempotency-Key") != NULL;
+    if (atomic_load(&h->draining) && !idempotent)
         return problem(c, r, 503, "draining: the daemon is shutting down and takes no new jobs",
                        NULL, 0, NULL);
     r->body_cap = (size_t)n;

@@ -570,13 +570,42 @@ enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size
     pthread_mutex_lock(&jobs->lock);
     if (jobs->draining || jobs->queue_len >= jobs->cfg.queue_size) {
         enum myo_submit why = jobs->draining ? MYO_SUBMIT_DRAINING : MYO_SUBMIT_FULL;
-        if (jobs->draining)
-            jobs->st.rejected_draining_total++;
-        else
-            jobs->st.rejected_full_total++;
         pthread_mutex_unlock(&jobs->lock);
+        /* a retry of a job accepted before is answered with it even now: a refusal (503)
+         * must mean that nothing was accepted, and this was (issue #18) */
+        enum myo_store_insert k = MYO_STORE_ABSENT;
+        char existing[MYO_JOB_ID_LEN + 1] = "";
+        if (idem_key != NULL && jobs->cfg.store != NULL) {
+            struct myo_store_record key = {.owner = job->owner,
+                                           .idem_key = idem_key,
+                                           .request = req->text,
+                                           .request_len = req->len};
+            struct myo_error err;
+            myo_error_clear(&err);
+            k = myo_store_find_key(jobs->cfg.store, &key, existing, &err);
+            if (k == MYO_STORE_FAILED) {
+                log_store_error("job store: cannot look up an idempotency key", NULL, &err);
+                count_store_error(jobs);
+            }
+        }
+        struct myo_job *other = k == MYO_STORE_SAME ? myo_jobs_find(jobs, existing) : NULL;
+        if (k == MYO_STORE_ABSENT || k == MYO_STORE_FAILED ||
+            (k == MYO_STORE_SAME && other == NULL)) {
+            pthread_mutex_lock(&jobs->lock);
+            if (why == MYO_SUBMIT_DRAINING)
+                jobs->st.rejected_draining_total++;
+            else
+                jobs->st.rejected_full_total++;
+            pthread_mutex_unlock(&jobs->lock);
+        }
         pthread_mutex_unlock(&jobs->submit_lock);
         unref_locked(job);
+        if (k == MYO_STORE_CONFLICT)
+            return MYO_SUBMIT_CONFLICT;
+        if (other != NULL) {
+            *out = other;
+            return MYO_SUBMIT_EXISTS;
+        }
         return why;
     }
     /* 128 random bits: a collision is not expected, but it costs nothing to rule out */

@@ -94,6 +94,7 @@ enum myo_store_insert {
     MYO_STORE_SAME,     /* the owner's key is taken by a job with the same request: *existing */
     MYO_STORE_CONFLICT, /* the owner's key is taken by a job with another request: *existing */
     MYO_STORE_FAILED,   /* nothing written: err says why */
+    MYO_STORE_ABSENT,   /* myo_store_find_key: no job of the owner holds the key */
 };
 /** Inserts a queued job and its events (the queued event). existing receives the id of the
  *  job that holds the key, for SAME and CONFLICT. */
@@ -119,6 +120,11 @@ enum myo_status myo_store_finish(struct myo_store *store, const struct myo_store
 enum myo_status myo_store_load_pending(struct myo_store *store,
                                        void (*fn)(void *user, const struct myo_store_record *rec),
                                        void *user, struct myo_error *err);
+/** The job that holds rec's idempotency key for rec's owner, compared with rec's request:
+ *  SAME or CONFLICT (existing gets its id), ABSENT, or FAILED. Writes nothing. */
+enum myo_store_insert myo_store_find_key(struct myo_store *store,
+                                         const struct myo_store_record *rec,
+                                         char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err);
 /** The job with this id, with its events: *out is a new record or NULL when there is none. */
 enum myo_status myo_store_get(struct myo_store *store, const char *id,
                               struct myo_store_record **out, struct myo_error *err);

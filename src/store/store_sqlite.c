@@ -277,6 +277,42 @@ const char *myo_store_location(const struct myo_store *s)
 
 /* ---- writes ---- */
 
+/* The job that holds the owner's key (lock held): SAME or CONFLICT with *existing, ABSENT,
+ * or FAILED when the lookup failed. */
+static enum myo_store_insert key_lookup(struct myo_store *s, const struct myo_store_record *r,
+                                        char existing[MYO_JOB_ID_LEN + 1])
+{
+    sqlite3_stmt *st = prepare(s, "SELECT id, request FROM jobs WHERE owner=? AND idem_key=?");
+    if (st == NULL)
+        return MYO_STORE_FAILED;
+    enum myo_store_insert out = MYO_STORE_ABSENT;
+    sqlite3_bind_text(st, 1, r->owner, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, r->idem_key, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", (const char *)sqlite3_column_text(st, 0));
+        const void *req = sqlite3_column_blob(st, 1);
+        size_t n = (size_t)sqlite3_column_bytes(st, 1);
+        out = n == r->request_len && memcmp(req, r->request, n) == 0 ? MYO_STORE_SAME
+                                                                     : MYO_STORE_CONFLICT;
+    } else if (rc != SQLITE_DONE) {
+        out = MYO_STORE_FAILED;
+    }
+    sqlite3_finalize(st);
+    return out;
+}
+
+enum myo_store_insert myo_store_find_key(struct myo_store *s, const struct myo_store_record *r,
+                                         char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
+{
+    pthread_mutex_lock(&s->lock);
+    enum myo_store_insert out = key_lookup(s, r, existing);
+    if (out == MYO_STORE_FAILED)
+        db_error(s, err, "idempotency lookup");
+    pthread_mutex_unlock(&s->lock);
+    return out;
+}
+
 enum myo_store_insert myo_store_insert(struct myo_store *s, const struct myo_store_record *r,
                                        char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
 {
@@ -285,27 +321,13 @@ enum myo_store_insert myo_store_insert(struct myo_store *s, const struct myo_sto
     if (!begin(s, err))
         goto done;
     if (r->idem_key != NULL) {
-        sqlite3_stmt *st = prepare(s, "SELECT id, request FROM jobs WHERE owner=? AND idem_key=?");
-        if (st == NULL) {
+        enum myo_store_insert k = key_lookup(s, r, existing);
+        if (k == MYO_STORE_FAILED) {
             rollback(s, err, "idempotency lookup");
             goto done;
         }
-        sqlite3_bind_text(st, 1, r->owner, -1, SQLITE_STATIC);
-        sqlite3_bind_text(st, 2, r->idem_key, -1, SQLITE_STATIC);
-        int rc = sqlite3_step(st);
-        if (rc == SQLITE_ROW) {
-            snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", (const char *)sqlite3_column_text(st, 0));
-            const void *req = sqlite3_column_blob(st, 1);
-            size_t n = (size_t)sqlite3_column_bytes(st, 1);
-            out = n == r->request_len && memcmp(req, r->request, n) == 0 ? MYO_STORE_SAME
-                                                                         : MYO_STORE_CONFLICT;
-        }
-        sqlite3_finalize(st);
-        if (rc != SQLITE_ROW && rc != SQLITE_DONE) {
-            rollback(s, err, "idempotency lookup");
-            goto done;
-        }
-        if (out != MYO_STORE_FAILED) {
+        if (k != MYO_STORE_ABSENT) {
+            out = k;
             exec(s, "ROLLBACK");
             goto done;
         }
