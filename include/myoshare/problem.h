@@ -26,6 +26,13 @@ extern "C" {
 /* solver.moment_band: the range a request may ask for (the default is the widest) */
 #define MYO_MOMENT_BAND_MIN 1e-4
 #define MYO_MOMENT_BAND_MAX 2e-3
+/* What the solver can take, whatever the configured limits (myo_problem_validate): a horizon
+ * of at least 1 ms; a grid interval (horizon_s / intervals) and a rest ramp of at least 1 us,
+ * far below any physiological time scale (ld, lr <= 1000/s) and far above where the grid's
+ * breaks stop being distinct numbers; and, for the Fourier series, a highest harmonic the
+ * grid samples at least twice a period: order omega0 horizon_s / intervals <= pi. */
+#define MYO_HORIZON_MIN_S 1e-3
+#define MYO_INTERVAL_MIN_S 1e-6
 
 /** Three-compartment fatigue model rates (Xia & Frey-Law 2008; paper Table 1), all 1/s. */
 struct myo_fatigue_params {

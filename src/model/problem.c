@@ -412,25 +412,49 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
              "is required: the duration of the hold in s, in (0, %s]; got 0",
              num(bh, lim.max_horizon_s));
     else
-        horizon_ok = check_range(&v, "/horizon_s", p->horizon_s, 0.0, lim.max_horizon_s, OPEN_LO,
-                                 MYO_E_LIMIT);
+        horizon_ok = check_range(&v, "/horizon_s", p->horizon_s, MYO_HORIZON_MIN_S,
+                                 lim.max_horizon_s, CLOSED, MYO_E_LIMIT);
 
     /* discretization */
     const struct myo_discretization *d = &p->discretization;
     bool intervals_ok =
         check_int(&v, "/discretization/intervals", d->intervals, 2, lim.max_intervals, MYO_E_LIMIT);
+    if (horizon_ok && intervals_ok && !(p->horizon_s / d->intervals >= MYO_INTERVAL_MIN_S)) {
+        /* shorter intervals than the solver resolves (issue #18: a horizon of 4.9e-324 s
+         * made breaks that do not increase) */
+        char bi[32];
+        intervals_ok = false;
+        fail(&v, MYO_E_INVALID, "/discretization/intervals",
+             "makes intervals of horizon_s / intervals = %s s, shorter than %s s: at most %.0f "
+             "intervals for a horizon of %s s",
+             num(bx, p->horizon_s / d->intervals), num(bi, MYO_INTERVAL_MIN_S),
+             floor(p->horizon_s / MYO_INTERVAL_MIN_S), num(bh, p->horizon_s));
+    }
     if (d->method == MYO_METHOD_FOURIER) {
-        if (check_int(&v, "/discretization/order", d->order, 1, MYO_FOURIER_ORDER_MAX,
-                      MYO_E_INVALID) &&
-            intervals_ok && 2 * d->order + 1 > d->intervals)
+        bool order_ok = check_int(&v, "/discretization/order", d->order, 1, MYO_FOURIER_ORDER_MAX,
+                                  MYO_E_INVALID);
+        if (order_ok && intervals_ok && 2 * d->order + 1 > d->intervals) {
+            order_ok = false;
             fail(&v, MYO_E_INVALID, "/discretization/order",
                  "2 order + 1 coefficients need at least as many intervals: order %d needs "
                  "intervals >= %d, got %d",
                  d->order, 2 * d->order + 1, d->intervals);
-        if (!isfinite(d->omega0_rad_s) || d->omega0_rad_s < 0.0)
+        }
+        if (!isfinite(d->omega0_rad_s) || d->omega0_rad_s < 0.0) {
             fail(&v, MYO_E_INVALID, "/discretization/omega0_rad_s",
                  "must be a finite number >= 0 (0 means pi / horizon_s), got %s",
                  num(bx, d->omega0_rad_s));
+        } else if (d->omega0_rad_s > 0.0 && order_ok && intervals_ok && horizon_ok) {
+            /* the highest harmonic sampled at least twice a period by the grid (Nyquist); the
+             * product cannot overflow to a false pass: an infinite one fails the test */
+            double w = (double)d->order * d->omega0_rad_s * (p->horizon_s / d->intervals);
+            if (!(w <= M_PI))
+                fail(&v, MYO_E_INVALID, "/discretization/omega0_rad_s",
+                     "is too high for the grid: order x omega0_rad_s x horizon_s / intervals "
+                     "must be at most pi (two samples a period of the highest harmonic), "
+                     "got %s",
+                     num(bx, w));
+        }
     } else if (d->method != MYO_METHOD_COLLOCATION) {
         fail(&v, MYO_E_INVALID, "/discretization/method",
              "must be \"collocation\" or \"fourier\", got enum value %d", (int)d->method);
@@ -440,8 +464,8 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
     const struct myo_initial_state *s = &p->initial_state;
     if (s->kind == MYO_INITIAL_REST) {
         if (horizon_ok)
-            check_range(&v, "/initial_state/ramp_s", s->ramp_s, 0.0, p->horizon_s, OPEN,
-                        MYO_E_INVALID);
+            check_range(&v, "/initial_state/ramp_s", s->ramp_s, MYO_INTERVAL_MIN_S, p->horizon_s,
+                        OPEN_HI, MYO_E_INVALID);
         else if (!isfinite(s->ramp_s) || s->ramp_s <= 0.0)
             fail(&v, MYO_E_INVALID, "/initial_state/ramp_s", "must be a number > 0, got %s",
                  num(bx, s->ramp_s));
