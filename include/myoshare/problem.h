@@ -166,6 +166,9 @@ struct myo_limits {
     double max_horizon_s;    /**< default 3600 */
     double max_time_limit_s; /**< default 600 */
     int max_output_samples;  /**< default 200001 */
+    /** samples x muscles of the result (its size: about 120 bytes of JSON each), default
+     *  250000; 0 is no limit */
+    long max_output_values;
 };
 
 /** Fills every default; n_muscles = 0. */
@@ -175,6 +178,10 @@ void myo_problem_default(struct myo_problem *problem);
 void myo_muscle_default(struct myo_muscle *muscle);
 
 void myo_limits_default(struct myo_limits *limits);
+/** The largest problem the library itself takes (the arrays' sizes; no operator's policy):
+ *  what myo_solve() and the daemon's workers validate against, the caller having applied its
+ *  own limits when it decoded the request. */
+void myo_limits_ceiling(struct myo_limits *limits);
 
 /** Checks every field against its range and the limits; appends one error per bad field, with
  *  the JSON pointer of the request field, and returns MYO_OK, MYO_E_INVALID or MYO_E_LIMIT (the

@@ -58,9 +58,23 @@ struct myo_blob *myo_blob_new(const char *text, size_t len)
         return NULL;
     atomic_init(&b->refs, 1);
     b->len = len;
+    b->parent = NULL;
     if (len > 0)
-        memcpy(b->text, text, len);
-    b->text[len] = '\0';
+        memcpy(b->data, text, len);
+    b->data[len] = '\0';
+    b->text = b->data;
+    return b;
+}
+
+struct myo_blob *myo_blob_slice(struct myo_blob *parent, size_t off, size_t len)
+{
+    struct myo_blob *b = malloc(sizeof *b);
+    if (b == NULL)
+        return NULL;
+    atomic_init(&b->refs, 1);
+    b->len = len;
+    b->text = parent->text + off;
+    b->parent = myo_blob_ref(parent);
     return b;
 }
 
@@ -73,8 +87,10 @@ struct myo_blob *myo_blob_ref(struct myo_blob *b)
 
 void myo_blob_unref(struct myo_blob *b)
 {
-    if (b != NULL && atomic_fetch_sub_explicit(&b->refs, 1, memory_order_acq_rel) == 1)
+    if (b != NULL && atomic_fetch_sub_explicit(&b->refs, 1, memory_order_acq_rel) == 1) {
+        myo_blob_unref(b->parent);
         free(b);
+    }
 }
 
 struct slot {
@@ -92,6 +108,7 @@ struct myo_job {
     int attempts;          /* times started */
     uint64_t seq_reserved; /* the store knows sequence numbers up to this may be in use */
     bool unsaved;          /* final, but its final state is not in the store yet */
+    size_t cached_bytes;   /* its result and events, counted in done_bytes while finished */
     struct myo_job *unsaved_next;
     enum myo_job_status status;
     enum myo_job_reason reason;
@@ -118,6 +135,7 @@ struct myo_jobs {
     int queue_len;
     struct myo_job *done_head, *done_tail;
     int done_len;
+    size_t done_bytes; /* cached_bytes of the finished jobs listed */
     bool draining, stopping;
     void (*notify)(void *);
     void *notify_user;
@@ -342,6 +360,25 @@ static void append_simple(struct myo_job *job, enum myo_event_type type, double 
     append(job, type, -1, text, len, seq);
 }
 
+/* The result is the tail of the final event's text (append_final): the job keeps it as a slice
+ * of that event, not as a second copy (a result can be tens of MB: issue #18). Lock held, or
+ * the job not shared yet. */
+static void share_result(struct myo_job *job)
+{
+    if (job->result == NULL || job->result->parent != NULL || job->n_log == 0)
+        return;
+    struct myo_blob *ev = job->log[job->n_log - 1].json;
+    size_t n = job->result->len;
+    if (job->log[job->n_log - 1].type < MYO_EVENT_RESULT || ev->len < n + 2 ||
+        memcmp(ev->text + ev->len - 1 - n, job->result->text, n) != 0)
+        return;
+    struct myo_blob *slice = myo_blob_slice(ev, ev->len - 1 - n, n);
+    if (slice == NULL)
+        return;
+    myo_blob_unref(job->result);
+    job->result = slice;
+}
+
 /* The final event: its status, the error when failed, the result when there is one. */
 static void append_final(struct myo_job *job, double t)
 {
@@ -393,6 +430,7 @@ static void append_final(struct myo_job *job, double t)
     free(err);
     if (!append(job, type, -1, text, len, seq))
         myo_log(MYO_LOG_ERROR, "out of memory: a final event was lost");
+    share_result(job);
 }
 
 /* ---- the store (every call without the table lock) ---- */
@@ -454,6 +492,8 @@ static bool save_final(struct myo_jobs *jobs, struct myo_job *job)
     return st == MYO_OK;
 }
 
+static void evict_locked(struct myo_jobs *jobs);
+
 /* Writes every job on the to_save list (and, when retry, those that failed before); the
  * ones the store refuses go (back) to save_failed. */
 static void flush_saves(struct myo_jobs *jobs, bool retry)
@@ -481,6 +521,7 @@ static void flush_saves(struct myo_jobs *jobs, bool retry)
             job->unsaved = false;
             jobs->st.unsaved--;
             unref_locked(job);
+            evict_locked(jobs); /* it may be evicted now: it is in the store */
         } else {
             job->unsaved_next = jobs->save_failed;
             jobs->save_failed = job;
@@ -712,6 +753,7 @@ static struct myo_job *job_from_record(const struct myo_store_record *r)
         unref_locked(job);
         return NULL;
     }
+    share_result(job);
     /* numbers up to seq_reserved may have reached a client before a crash */
     job->next_seq = (last > r->seq_reserved ? last : r->seq_reserved) + 1;
     if (is_final(r->status))
@@ -720,9 +762,14 @@ static struct myo_job *job_from_record(const struct myo_store_record *r)
 }
 
 /* Caches a finished job read from the store (lock held): the finished FIFO, with eviction. */
-static void evict_locked(struct myo_jobs *jobs);
 static void add_done_locked(struct myo_jobs *jobs, struct myo_job *job)
 {
+    /* a result shared with the final event (share_result) is counted once, with the event */
+    size_t bytes = job->result != NULL && job->result->parent == NULL ? job->result->len : 0;
+    for (int i = 0; i < job->n_log; i++)
+        bytes += job->log[i].json->len;
+    job->cached_bytes = bytes;
+    jobs->done_bytes += bytes;
     job->done_next = NULL;
     if (jobs->done_tail != NULL)
         jobs->done_tail->done_next = job;
@@ -877,13 +924,16 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
  * is not in the store yet stays, and with it those after it. */
 static void evict_locked(struct myo_jobs *jobs)
 {
-    while (jobs->done_len > jobs->cfg.max_finished && jobs->done_head != NULL &&
-           !jobs->done_head->unsaved) {
+    size_t max_bytes = jobs->cfg.max_finished_bytes;
+    while ((jobs->done_len > jobs->cfg.max_finished ||
+            (max_bytes > 0 && jobs->done_bytes > max_bytes)) &&
+           jobs->done_head != NULL && !jobs->done_head->unsaved) {
         struct myo_job *old = jobs->done_head;
         jobs->done_head = old->done_next;
         if (jobs->done_head == NULL)
             jobs->done_tail = NULL;
         jobs->done_len--;
+        jobs->done_bytes -= old->cached_bytes;
         jobs->st.by_status[old->status]--;
         jobs->st.evicted_total++;
         unlink_hash(jobs, old);
@@ -1383,6 +1433,7 @@ static void forget(void *user, const char *id)
             if (jobs->done_tail == job)
                 jobs->done_tail = prev;
             jobs->done_len--;
+            jobs->done_bytes -= job->cached_bytes;
             jobs->st.by_status[job->status]--;
             unlink_hash(jobs, job);
             unref_locked(job);

@@ -21,10 +21,15 @@
 struct myo_blob {
     atomic_int refs;
     size_t len;
-    char text[]; /* NUL-terminated */
+    const char *text;        /* len bytes; NUL-terminated but in a slice */
+    struct myo_blob *parent; /* a slice's: the blob whose text it shows (a reference) */
+    char data[];
 };
 /** A blob holding a copy of len bytes of text; NULL when out of memory. */
 struct myo_blob *myo_blob_new(const char *text, size_t len);
+/** A blob showing len bytes of parent's text from off (not NUL-terminated), sharing its
+ *  memory (it holds a reference to parent); NULL when out of memory. */
+struct myo_blob *myo_blob_slice(struct myo_blob *parent, size_t off, size_t len);
 struct myo_blob *myo_blob_ref(struct myo_blob *blob);
 void myo_blob_unref(struct myo_blob *blob); /* NULL is fine */
 
@@ -41,6 +46,9 @@ struct myo_jobs_config {
     int max_attempts;        /* starts of a job whose worker or daemon died; 0: 3 */
     double retain_s;         /* finished jobs older than this are deleted; 0: 7 days */
     long retain_jobs;        /* finished jobs in the store at most; 0: 10000 */
+    /* the finished jobs cached in memory hold at most this many bytes of results and events
+     * (beyond, the oldest are dropped from memory as beyond max_finished); 0: no bound */
+    size_t max_finished_bytes;
 };
 
 /* Solve-time histogram bounds in seconds (the last bucket is +Inf). */

@@ -557,6 +557,13 @@ static void on_readable(struct myo_pool *pool, struct slot *s, int index)
         }
         memmove(s->rx, s->rx + off, s->rx_len - off);
         s->rx_len -= off;
+        if (s->rx_len == 0 && s->rx_cap > READ_CHUNK * 2) {
+            /* a result frame grew the buffer (tens of MB): give it back, not keep it for the
+             * next job (issue #18) */
+            free(s->rx);
+            s->rx = NULL;
+            s->rx_cap = 0;
+        }
     }
 }
 

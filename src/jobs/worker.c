@@ -227,8 +227,12 @@ static void run_job(struct worker *w, const unsigned char *payload, size_t len)
     myo_error_clear(&err);
     w->serial = myo_get_u64(payload);
     w->cancelled = false;
+    /* the daemon applied its limits (--max-intervals, --max-output-values ...) when it took the
+     * request: the worker takes whatever the library can */
+    struct myo_limits ceiling;
+    myo_limits_ceiling(&ceiling);
     enum myo_status st =
-        myo_codec_decode_request((const char *)payload + 8, len - 8, NULL, &problem, &errors);
+        myo_codec_decode_request((const char *)payload + 8, len - 8, &ceiling, &problem, &errors);
     if (st != MYO_OK) {
         send_error(w, "the worker cannot decode the request",
                    errors.count > 0 ? &errors.items[0] : NULL);

@@ -10,6 +10,8 @@
  */
 #include "myoshare/problem.h"
 
+#include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -80,6 +82,17 @@ void myo_limits_default(struct myo_limits *limits)
     limits->max_horizon_s = 3600.0;
     limits->max_time_limit_s = 600.0;
     limits->max_output_samples = 200001;
+    limits->max_output_values = 250000;
+}
+
+void myo_limits_ceiling(struct myo_limits *limits)
+{
+    limits->max_muscles = MYO_MUSCLES_MAX;
+    limits->max_intervals = INT_MAX;
+    limits->max_horizon_s = DBL_MAX;
+    limits->max_time_limit_s = DBL_MAX;
+    limits->max_output_samples = INT_MAX;
+    limits->max_output_values = 0;
 }
 
 double myo_problem_demand_nm(const struct myo_problem *problem)
@@ -482,6 +495,15 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
              num(bx, si));
     } else if (horizon_ok && intervals_ok) {
         double count = sample_count(p);
+        double values = count * (n > 0 ? n : 1);
+        if (lim.max_output_values > 0 && count <= (double)lim.max_output_samples &&
+            values > (double)lim.max_output_values) {
+            /* the size of the result: issue #18 (3 muscles, 100001 samples: 37 MiB) */
+            fail(&v, MYO_E_LIMIT, "/output/sample_interval_s",
+                 "gives %s samples of %d muscles, %s values: more than the limit of %ld "
+                 "(a configured limit; a larger sample_interval_s returns fewer)",
+                 num(bx, count), n, num(bh, values), lim.max_output_values);
+        }
         if (count > (double)lim.max_output_samples) {
             if (si == 0.0)
                 fail(&v, MYO_E_LIMIT, "/output/sample_interval_s",

@@ -294,7 +294,10 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
     struct myo_error_list errors;
     memset(&errors, 0, sizeof errors);
     myo_result_init(result);
-    enum myo_status rc = myo_problem_validate(problem, NULL, &errors);
+    /* the caller's limits were the decoder's (myoshare/problem.h): here what the library takes */
+    struct myo_limits ceiling;
+    myo_limits_ceiling(&ceiling);
+    enum myo_status rc = myo_problem_validate(problem, &ceiling, &errors);
     if (rc != MYO_OK) {
         if (err != NULL)
             *err = errors.items[0];

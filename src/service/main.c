@@ -57,12 +57,14 @@ struct options {
     double heartbeat_s;
     double grace_s;
     long max_jobs;
+    long max_jobs_bytes;
     long max_events;
     long worker_nice;
     enum myo_log_level log_level;
     const char *log_level_name;
     /* access control and limits (issue #4) */
     const char *auth_tokens;
+    const char *metrics_token;
     bool insecure_no_auth;
     const char *tls_cert, *tls_key;
     long max_header_bytes;
@@ -101,6 +103,8 @@ static const char usage[] =
     "  --grace-s S                 on SIGTERM, time running jobs get to finish (default 30)\n"
     "  --max-jobs N                finished jobs cached in memory (default 1000); older ones\n"
     "                              are read back from the store\n"
+    "  --max-jobs-bytes N          ... and their results and events at most N bytes in all\n"
+    "                              (default 268435456)\n"
     "  --max-events N              iteration events kept per job; beyond, thinned (default "
     "1000)\n"
     "  --worker-nice N             nice value of the worker processes, 0-19 (default 0)\n"
@@ -124,6 +128,8 @@ static const char usage[] =
     "  --max-horizon-s S           horizon_s per job (default 3600)\n"
     "  --max-time-limit-s S        solver.time_limit_s a job may ask for (default 600);\n"
     "                              beyond, 422 (--job-time-limit-s caps what is accepted)\n"
+    "  --max-output-values N       samples x muscles of a job's result (default 250000);\n"
+    "                              beyond, 422\n"
     "\n"
     "the job store (docs/operations.md, Job store):\n"
     "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
@@ -179,6 +185,10 @@ static bool parse_access_option(const char *name, const char *value, struct opti
     bool ok = true;
     if (strcmp(name, "--auth-tokens") == 0)
         o->auth_tokens = value;
+    else if (strcmp(name, "--metrics-token") == 0)
+        o->metrics_token = value;
+    else if (strcmp(name, "--max-output-values") == 0)
+        ok = parse_long(value, 1, 1000000000L, &o->limits.max_output_values);
     else if (strcmp(name, "--tls-cert") == 0)
         o->tls_cert = value;
     else if (strcmp(name, "--tls-key") == 0)
@@ -297,6 +307,9 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--heartbeat-s",
                                                   "--grace-s",
                                                   "--max-jobs",
+                                                  "--max-jobs-bytes",
+                                                  "--metrics-token",
+                                                  "--max-output-values",
                                                   "--max-events",
                                                   "--worker-nice",
                                                   "--log-level",
@@ -353,6 +366,8 @@ static int parse_options(int argc, char **argv, struct options *o)
             ok = parse_double(value, 0, 86400, &o->grace_s);
         else if (strcmp(name, "--max-jobs") == 0)
             ok = parse_long(value, 1, 10000000, &o->max_jobs);
+        else if (strcmp(name, "--max-jobs-bytes") == 0)
+            ok = parse_long(value, 1 << 20, LONG_MAX, &o->max_jobs_bytes);
         else if (strcmp(name, "--max-events") == 0)
             ok = parse_long(value, 16, 10000000, &o->max_events);
         else if (strcmp(name, "--worker-nice") == 0)
@@ -428,8 +443,10 @@ static char *canonical_today(void *user, const char *request, size_t len)
     struct myo_problem *pb = malloc(sizeof *pb);
     struct myo_error_list *errors = malloc(sizeof *errors);
     char *out = NULL;
+    struct myo_limits ceiling; /* it was accepted under the limits of its day */
+    myo_limits_ceiling(&ceiling);
     if (pb != NULL && errors != NULL &&
-        myo_codec_decode_request(request, len, NULL, pb, errors) == MYO_OK) {
+        myo_codec_decode_request(request, len, &ceiling, pb, errors) == MYO_OK) {
         struct myo_error err;
         out = myo_codec_encode_request(pb, &err);
     }
@@ -462,6 +479,7 @@ int main(int argc, char **argv)
         .heartbeat_s = 15,
         .grace_s = 30,
         .max_jobs = 1000,
+        .max_jobs_bytes = 256L << 20,
         .max_events = 1000,
         .worker_nice = 0,
         .log_level = MYO_LOG_INFO,
@@ -549,7 +567,7 @@ int main(int argc, char **argv)
     }
     struct myo_jobs_config jc = {
         (int)o.queue_size,   (int)o.max_jobs,         (int)o.max_events, store,
-        (int)o.max_attempts, o.retain_days * 86400.0, o.retain_jobs};
+        (int)o.max_attempts, o.retain_days * 86400.0, o.retain_jobs,     (size_t)o.max_jobs_bytes};
     if (myo_jobs_new(&jc, &jobs) != MYO_OK) {
         myo_log(MYO_LOG_ERROR, "out of memory");
         goto out;

@@ -115,7 +115,7 @@ static void test_decode_valid(void)
        "\"objective\":{\"kind\":\"static_activation\",\"exponent\":2,\"regularization\":0},"
        "\"horizon_s\":3600,\"discretization\":{\"method\":\"collocation\",\"intervals\":20000},"
        "\"initial_state\":{\"kind\":\"rest\",\"ramp_s\":3599.5},"
-       "\"output\":{\"sample_interval_s\":0.018},"
+       "\"output\":{\"sample_interval_s\":0.036}," /* 2 x 100001 values */
        "\"solver\":{\"tolerance\":1e-12,\"max_iterations\":100000,\"time_limit_s\":600,"
        "\"moment_band\":0.0001,\"linear_solver\":\"mumps\"}}",
        p);
@@ -136,7 +136,7 @@ static void test_decode_valid(void)
     CHECK(p->objective.regularization == 0);
     CHECK(p->horizon_s == 3600 && p->discretization.intervals == 20000);
     CHECK(p->initial_state.kind == MYO_INITIAL_REST && p->initial_state.ramp_s == 3599.5);
-    CHECK(p->output.sample_interval_s == 0.018);
+    CHECK(p->output.sample_interval_s == 0.036);
     CHECK(p->solver.tolerance == 1e-12 && p->solver.max_iterations == 100000);
     CHECK(p->solver.time_limit_s == 600 && p->solver.moment_band == 1e-4);
     CHECK(p->solver.linear_solver == MYO_LINEAR_MUMPS);

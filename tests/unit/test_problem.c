@@ -268,6 +268,29 @@ static void test_other_rules(void)
     CASE("/horizon_s", MYO_E_LIMIT, p->horizon_s = 3601.0);
     CASE("/horizon_s", MYO_E_LIMIT, lim->max_horizon_s = 10.0);
     OK_CASE(p->horizon_s = 3600.0);
+    /* issue #18: what the solver cannot take is refused, whatever the configured limits */
+    CASE("/horizon_s", MYO_E_INVALID, p->horizon_s = 4.9e-324);
+    CASE("/horizon_s", MYO_E_INVALID, p->horizon_s = 0.999 * MYO_HORIZON_MIN_S);
+    OK_CASE(p->horizon_s = MYO_HORIZON_MIN_S; p->discretization.intervals = 1000);
+    CASE("/discretization/intervals", MYO_E_INVALID, p->horizon_s = 0.01;
+         p->discretization.intervals = 10001);
+    OK_CASE(p->horizon_s = 0.01; p->discretization.intervals = 10000);
+    CASE("/discretization/omega0_rad_s", MYO_E_INVALID,
+         p->discretization.method = MYO_METHOD_FOURIER;
+         p->discretization.omega0_rad_s = 1e308);
+    /* Nyquist on the grid: order x omega0 x horizon / intervals <= pi; 5, 20 s, 300 */
+    CASE("/discretization/omega0_rad_s", MYO_E_INVALID,
+         p->discretization.method = MYO_METHOD_FOURIER;
+         p->discretization.omega0_rad_s = 1.01 * M_PI * 300 / (5 * 20.0));
+    OK_CASE(p->discretization.method = MYO_METHOD_FOURIER;
+            p->discretization.omega0_rad_s = 0.99 * M_PI * 300 / (5 * 20.0));
+    CASE("/initial_state/ramp_s", MYO_E_INVALID, p->initial_state.kind = MYO_INITIAL_REST;
+         p->initial_state.ramp_s = 1e-300);
+    /* the result's size: samples x muscles (3 x 301 here) */
+    CASE("/output/sample_interval_s", MYO_E_LIMIT, lim->max_output_values = 3 * 301 - 1);
+    CASE("/output/sample_interval_s", MYO_E_LIMIT, p->horizon_s = 3600.0;
+         p->output.sample_interval_s = 0.036);
+    OK_CASE(p->horizon_s = 3600.0; p->output.sample_interval_s = 0.05);
 
     CASE("/discretization/intervals", MYO_E_INVALID, p->discretization.intervals = 1);
     CASE("/discretization/intervals", MYO_E_LIMIT, p->discretization.intervals = 20001);
@@ -304,7 +327,8 @@ static void test_other_rules(void)
     CASE("/output/sample_interval_s", MYO_E_INVALID, p->output.sample_interval_s = NAN);
     /* 20 s / 1e-5 s + 1 = 2000001 samples > 200001 */
     CASE("/output/sample_interval_s", MYO_E_LIMIT, p->output.sample_interval_s = 1e-5);
-    OK_CASE(p->output.sample_interval_s = 1e-4); /* exactly 200001 */
+    /* exactly 200001, of one muscle (3 would be over the 250000 values of the result) */
+    OK_CASE(p->n_muscles = 1; p->output.sample_interval_s = 1e-4);
     CASE("/output/sample_interval_s", MYO_E_LIMIT, lim->max_output_samples = 300);
     OK_CASE(p->output.sample_interval_s = 0.1);
 
