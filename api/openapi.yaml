@@ -502,6 +502,15 @@ paths:
             text/plain:
               schema: {type: string}
         '401': {$ref: '#/components/responses/Unauthorized'}
+        '403':
+          description: |
+            The metrics show every client's activity, so they have their own rule: with
+            `--metrics-token FILE` only a token of that file reads them (a client's token is
+            `403`); without it, a daemon with `--auth-tokens` serves them to loopback clients
+            only (docs/security.md).
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
         '500': {$ref: '#/components/responses/Internal'}
     head:
@@ -512,6 +521,7 @@ paths:
       responses:
         '200': {$ref: '#/components/responses/HeadOk'}
         '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '403': {$ref: '#/components/responses/HeadProblem'}
         '429': {$ref: '#/components/responses/HeadTooManyRequests'}
         '500': {$ref: '#/components/responses/HeadProblem'}
     post:

@@ -153,6 +153,8 @@ struct stream {
 
 /* ---- small helpers ---- */
 
+static bool is_loopback(const struct sockaddr_storage *ss);
+
 static bool streq_ci(const char *a, const char *b)
 {
     for (; *a != '\0' && *b != '\0'; a++, b++)
@@ -177,6 +179,33 @@ static bool parse_u64(const char *s, uint64_t *out)
     }
     *out = v;
     return true;
+}
+
+/* A request header's value without the optional whitespace (SP, HTAB) around it (RFC 9110
+ * §5.5: it is not part of the value), copied into buf (cap bytes); NULL when the header is
+ * absent. A longer value is cut to cap - 1 bytes and *cut set, so that a caller that bounds
+ * the value (Idempotency-Key) can refuse it. */
+static const char *header_trimmed(struct MHD_Connection *c, const char *name, char *buf, size_t cap,
+                                  bool *cut)
+{
+    const char *v = MHD_lookup_connection_value(c, MHD_HEADER_KIND, name);
+    if (cut != NULL)
+        *cut = false;
+    if (v == NULL)
+        return NULL;
+    while (*v == ' ' || *v == '\t')
+        v++;
+    size_t n = strlen(v);
+    while (n > 0 && (v[n - 1] == ' ' || v[n - 1] == '\t'))
+        n--;
+    if (n >= cap) {
+        n = cap - 1;
+        if (cut != NULL)
+            *cut = true;
+    }
+    memcpy(buf, v, n);
+    buf[n] = '\0';
+    return buf;
 }
 
 /* Whether an Accept header asks for text/event-stream (and not with q=0). */
@@ -363,6 +392,8 @@ static const char *reason_phrase(int status)
         return "Bad Request";
     case 401:
         return "Unauthorized";
+    case 403:
+        return "Forbidden";
     case 429:
         return "Too Many Requests";
     case 404:
@@ -606,27 +637,44 @@ static void authorize(struct MHD_Connection *c, struct req *r, struct myo_http *
     snprintf(r->client, sizeof r->client, "ip:%s", r->remote);
     if (r->route == ROUTE_LIVEZ)
         return;
-    if (h->cfg.auth != NULL) {
-        const char *a = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Authorization");
+    if (h->cfg.auth != NULL || h->cfg.metrics_auth != NULL) {
+        /* the value without the whitespace around it; a longer one is no token of ours */
+        char buf[1024];
+        bool cut = false;
+        const char *a = header_trimmed(c, "Authorization", buf, sizeof buf, &cut);
         bool bearer = a != NULL && strncasecmp(a, "Bearer ", 7) == 0;
-        if (!bearer) {
-            r->deny = 401;
-            return;
-        }
-        const char *tok = a + 7;
+        const char *tok = bearer ? a + 7 : "";
         while (*tok == ' ')
             tok++;
-        size_t n = strlen(tok);
-        while (n > 0 && tok[n - 1] == ' ')
-            n--;
-        if (n == 0 || !myo_auth_check(h->cfg.auth, tok, n, r->owner)) {
-            r->owner[0] = '\0';
-            r->deny = 401;
-            r->bad_token = n > 0;
+        size_t n = cut ? 0 : strlen(tok);
+        /* /metrics shows every client's activity: with --metrics-token only that token reads
+         * it (a client's token is 403), else with --auth-tokens only a client on a loopback
+         * address (docs/security.md) */
+        char metrics_owner[MYO_OWNER_LEN + 1];
+        if (r->route == ROUTE_METRICS && h->cfg.metrics_auth != NULL && n > 0 &&
+            myo_auth_check(h->cfg.metrics_auth, tok, n, metrics_owner)) {
+            snprintf(r->client, sizeof r->client, "%s", metrics_owner);
+            goto rate;
+        }
+        if (h->cfg.auth != NULL) {
+            if (!bearer || n == 0 || !myo_auth_check(h->cfg.auth, tok, n, r->owner)) {
+                r->owner[0] = '\0';
+                r->deny = 401;
+                r->bad_token = bearer && (n > 0 || cut);
+                return;
+            }
+            snprintf(r->client, sizeof r->client, "%s", r->owner);
+        } else if (r->route == ROUTE_METRICS) {
+            r->deny = 401; /* a metrics token is configured and this is not it */
+            r->bad_token = bearer && (n > 0 || cut);
             return;
         }
-        snprintf(r->client, sizeof r->client, "%s", r->owner);
+        if (r->route == ROUTE_METRICS && (h->cfg.metrics_auth != NULL || !r->loopback)) {
+            r->deny = 403;
+            return;
+        }
     }
+rate:
     if (!myo_clients_take(h->clients, r->client, myo_log_mono_s(), &r->retry_after))
         r->deny = 429;
 }
@@ -636,6 +684,14 @@ static enum MHD_Result deny(struct MHD_Connection *c, struct req *r, struct myo_
 {
     if (r->deny == 401)
         return unauthorized(c, r);
+    if (r->deny == 403)
+        return problem(c, r, 403,
+                       h->cfg.metrics_auth != NULL
+                           ? "the metrics need the metrics token (--metrics-token), not a "
+                             "client's"
+                           : "the metrics are served to loopback clients only (or give the "
+                             "daemon --metrics-token)",
+                       NULL, 0, NULL);
     char detail[160];
     snprintf(detail, sizeof detail,
              "too many requests: this server allows %g a second from one client (burst %g); "
@@ -662,15 +718,11 @@ static bool take_stream_slot(struct MHD_Connection *c, struct req *r, struct myo
 }
 
 /* The job of the path if it exists and is the client's own; another client's job is not
- * found, exactly like a job that does not exist (404, not 403: ids cannot be probed). */
+ * found, exactly like a job that does not exist (404, not 403: ids cannot be probed), and by
+ * the same path: the job table asks the store for both (myo_jobs_find_owned). */
 static struct myo_job *find_own_job(struct myo_http *h, struct req *r)
 {
-    struct myo_job *job = myo_jobs_find(h->jobs, r->id);
-    if (job != NULL && strcmp(myo_job_owner(job), r->owner) != 0) {
-        myo_jobs_unref(h->jobs, job);
-        return NULL;
-    }
-    return job;
+    return myo_jobs_find_owned(h->jobs, r->id, r->owner);
 }
 
 /* ---- handlers ---- */
@@ -776,11 +828,13 @@ static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct
 {
     uint64_t after = 0;
     const char *qa = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "after");
-    const char *le = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Last-Event-ID");
+    char le_buf[32];
+    bool le_cut = false;
+    const char *le = header_trimmed(c, "Last-Event-ID", le_buf, sizeof le_buf, &le_cut);
     if (qa != NULL && !parse_u64(qa, &after))
         return problem1(c, r, 400, MYO_E_INVALID, "", "the query parameter 'after' is invalid",
                         "after must be a non-negative integer (a sequence number)");
-    if (qa == NULL && le != NULL && !parse_u64(le, &after))
+    if (qa == NULL && le != NULL && (le_cut || !parse_u64(le, &after)))
         return problem1(c, r, 400, MYO_E_INVALID, "", "the Last-Event-ID header is invalid",
                         "Last-Event-ID must be a non-negative integer (a sequence number)");
     struct myo_job *job = find_own_job(h, r);
@@ -858,7 +912,8 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
         return deny(c, r, h);
     if (!json_media_type(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Type")))
         return unsupported_media_type(c, r);
-    const char *te = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Transfer-Encoding");
+    char te_buf[64], cl_buf[32];
+    const char *te = header_trimmed(c, "Transfer-Encoding", te_buf, sizeof te_buf, NULL);
     if (te != NULL) {
         if (streq_ci(te, "chunked"))
             return problem(c, r, 411,
@@ -867,11 +922,12 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
                            NULL, 0, NULL);
         return problem(c, r, 400, "unsupported Transfer-Encoding", NULL, 0, NULL);
     }
-    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
+    bool cl_cut = false;
+    const char *cl = header_trimmed(c, "Content-Length", cl_buf, sizeof cl_buf, &cl_cut);
     uint64_t n = 0;
     if (cl == NULL)
         return problem(c, r, 411, "a Content-Length header is required", NULL, 0, NULL);
-    if (!parse_u64(cl, &n))
+    if (cl_cut || !parse_u64(cl, &n))
         return problem(c, r, 400, "the Content-Length header is invalid", NULL, 0, NULL);
     if (n > h->cfg.max_body_bytes) {
         struct myo_error_list errors;
@@ -952,9 +1008,11 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     }
     /* ---- durability: Idempotency-Key, unique per owner (store.h) ---- */
     const char *idem_key = NULL;
+    char idem_buf[257];
     if (r->route == ROUTE_JOBS) {
-        idem_key = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Idempotency-Key");
-        if (idem_key != NULL && !idempotency_key_valid(idem_key)) {
+        bool cut = false;
+        idem_key = header_trimmed(c, "Idempotency-Key", idem_buf, sizeof idem_buf, &cut);
+        if (idem_key != NULL && (cut || !idempotency_key_valid(idem_key))) {
             free(canon);
             rc = problem1(c, r, 400, MYO_E_INVALID, "/headers/Idempotency-Key",
                           "the Idempotency-Key header is invalid",
@@ -1207,6 +1265,12 @@ static enum MHD_Result on_access(void *cls, struct MHD_Connection *c, const char
             else if (sa->sa_family == AF_INET6)
                 inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr,
                           r->remote, sizeof r->remote);
+            struct sockaddr_storage ss;
+            memset(&ss, 0, sizeof ss);
+            memcpy(&ss, sa,
+                   sa->sa_family == AF_INET6 ? sizeof(struct sockaddr_in6)
+                                             : sizeof(struct sockaddr_in));
+            r->loopback = is_loopback(&ss);
         }
         return begin(c, r, h, url, method);
     }

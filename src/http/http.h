@@ -33,6 +33,9 @@ struct myo_http_config {
     size_t max_header_bytes;           /* request line + headers at most (431); 0: 32 KiB */
     struct myo_clients_config clients; /* per client: request rate and open streams */
     struct myo_limits limits;          /* per job: muscles, intervals, horizon, time limit */
+    /* /metrics: NULL, or the tokens that alone may read it (borrowed); without them and with
+     * auth, /metrics is for loopback clients only */
+    struct myo_auth *metrics_auth;
 };
 
 struct myo_http;

@@ -779,12 +779,26 @@ static void add_done_locked(struct myo_jobs *jobs, struct myo_job *job)
     jobs->done_len++;
 }
 
-struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
+/* Whether two owners (hex digests, or "") are the same, in time that depends on their lengths
+ * only, not on where they differ. */
+static bool owner_equal(const char *a, const char *b)
+{
+    size_t na = strlen(a), nb = strlen(b);
+    unsigned diff = na != nb;
+    for (size_t i = 0; i < na; i++)
+        diff |= (unsigned char)a[i] ^ (unsigned char)(i < nb ? b[i] : 0);
+    return diff == 0;
+}
+
+/* The job, as a new reference: any owner's (owner NULL) or only owner's. */
+static struct myo_job *find(struct myo_jobs *jobs, const char *id, const char *owner)
 {
     if (!myo_job_id_valid(id))
         return NULL;
     pthread_mutex_lock(&jobs->lock);
     struct myo_job *job = lookup_locked(jobs, id);
+    if (job != NULL && owner != NULL && !owner_equal(job->owner, owner))
+        job = NULL; /* another owner's: looked for in the store like a job not in memory */
     if (job != NULL)
         job->refs++;
     pthread_mutex_unlock(&jobs->lock);
@@ -794,7 +808,7 @@ struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
     struct myo_store_record *r = NULL;
     struct myo_error err;
     myo_error_clear(&err);
-    if (myo_store_get(jobs->cfg.store, id, &r, &err) != MYO_OK) {
+    if (myo_store_get_owned(jobs->cfg.store, id, owner, &r, &err) != MYO_OK) {
         log_store_error("job store: cannot read a job", id, &err);
         count_store_error(jobs);
         return NULL;
@@ -823,6 +837,16 @@ struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
         unref_locked(loaded);
     pthread_mutex_unlock(&jobs->lock);
     return job;
+}
+
+struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
+{
+    return find(jobs, id, NULL);
+}
+
+struct myo_job *myo_jobs_find_owned(struct myo_jobs *jobs, const char *id, const char *owner)
+{
+    return find(jobs, id, owner != NULL ? owner : "");
 }
 
 void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job)

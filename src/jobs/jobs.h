@@ -115,6 +115,10 @@ void myo_jobs_maintain(struct myo_jobs *jobs);
 
 /** The job with this id, as a new reference, or NULL. */
 struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id);
+/** The same for owner's jobs only: another owner's job is NULL, found by the same path as one
+ *  that does not exist (with a store, both are looked for there), so that the time taken does
+ *  not tell them apart; the owners are compared in constant time. */
+struct myo_job *myo_jobs_find_owned(struct myo_jobs *jobs, const char *id, const char *owner);
 void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job);
 /** The job's id: immutable, valid while the reference is held. */
 const char *myo_job_id(const struct myo_job *job);

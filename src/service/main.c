@@ -115,6 +115,8 @@ static const char usage[] =
     "                              but /livez then needs one; reloaded on SIGHUP. Without it\n"
     "                              the daemon listens on loopback addresses only\n"
     "  --insecure-no-auth          allow a non-loopback --listen without --auth-tokens\n"
+    "  --metrics-token FILE        tokens (as in --auth-tokens) that alone may read /metrics;\n"
+    "                              without it, with --auth-tokens /metrics is loopback only\n"
     "  --tls-cert FILE             serve HTTPS with this PEM certificate (chain) ...\n"
     "  --tls-key FILE              ... and this PEM private key\n"
     "  --max-header-bytes N        memory for a request's line and headers (default 32768);\n"
@@ -526,13 +528,17 @@ int main(int argc, char **argv)
     struct myo_jobs *jobs = NULL;
     struct myo_pool *pool = NULL;
     struct myo_http *http = NULL;
-    struct myo_auth *auth = NULL;
+    struct myo_auth *auth = NULL, *metrics_auth = NULL;
     char *tls_cert = NULL, *tls_key = NULL;
     struct myo_error err;
     myo_error_clear(&err);
     rc = EXIT_FAIL;
     if (o.auth_tokens != NULL && myo_auth_new(o.auth_tokens, &auth, &err) != MYO_OK) {
         log_error("cannot load the auth tokens", &err);
+        goto out;
+    }
+    if (o.metrics_token != NULL && myo_auth_new(o.metrics_token, &metrics_auth, &err) != MYO_OK) {
+        log_error("cannot load the metrics token", &err);
         goto out;
     }
     if ((o.tls_cert != NULL) != (o.tls_key != NULL)) {
@@ -608,7 +614,8 @@ int main(int argc, char **argv)
                                  tls_key,
                                  (size_t)o.max_header_bytes,
                                  {o.rate_limit, o.rate_burst, (int)o.max_streams},
-                                 o.limits};
+                                 o.limits,
+                                 metrics_auth};
     if (myo_http_start(&hc, jobs, pool, &http, &err) != MYO_OK) {
         log_error("cannot start the HTTP server", &err);
         goto out;
@@ -672,6 +679,8 @@ int main(int argc, char **argv)
         if (sig != SIGHUP)
             break;
         reload_tokens(auth, o.auth_tokens);
+        if (metrics_auth != NULL)
+            reload_tokens(metrics_auth, o.metrics_token);
     }
     {
         struct myo_log_line l;
@@ -706,6 +715,7 @@ out:
     myo_pool_stop(pool);
     myo_jobs_free(jobs);
     myo_auth_free(auth);
+    myo_auth_free(metrics_auth);
     free(tls_cert);
     if (tls_key != NULL) {
         memset(tls_key, 0, strlen(tls_key));

@@ -128,6 +128,9 @@ enum myo_store_insert myo_store_find_key(struct myo_store *store,
 /** The job with this id, with its events: *out is a new record or NULL when there is none. */
 enum myo_status myo_store_get(struct myo_store *store, const char *id,
                               struct myo_store_record **out, struct myo_error *err);
+/** The same, but only a job of this owner: another owner's is not read, *out is NULL. */
+enum myo_status myo_store_get_owned(struct myo_store *store, const char *id, const char *owner,
+                                    struct myo_store_record **out, struct myo_error *err);
 void myo_store_record_free(struct myo_store_record *rec);
 
 /** Deletes finished jobs that finished before now - max_age_s, and the oldest finished jobs

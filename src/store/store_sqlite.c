@@ -626,15 +626,26 @@ done:
 enum myo_status myo_store_get(struct myo_store *s, const char *id, struct myo_store_record **out,
                               struct myo_error *err)
 {
+    return myo_store_get_owned(s, id, NULL, out, err);
+}
+
+enum myo_status myo_store_get_owned(struct myo_store *s, const char *id, const char *owner,
+                                    struct myo_store_record **out, struct myo_error *err)
+{
     *out = NULL;
     enum myo_status rc = MYO_OK;
     pthread_mutex_lock(&s->lock);
-    sqlite3_stmt *st = prepare(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id=?");
+    /* with an owner, another owner's job is not even read: it costs what a missing one does */
+    sqlite3_stmt *st =
+        prepare(s, owner != NULL ? "SELECT " JOB_COLUMNS " FROM jobs WHERE id=? AND owner=?"
+                                 : "SELECT " JOB_COLUMNS " FROM jobs WHERE id=?");
     if (st == NULL) {
         rc = db_error(s, err, "cannot read a job");
         goto done;
     }
     sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
+    if (owner != NULL)
+        sqlite3_bind_text(st, 2, owner, -1, SQLITE_STATIC);
     int step = sqlite3_step(st);
     if (step == SQLITE_ROW) {
         *out = read_record(s, st);

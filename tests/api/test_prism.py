@@ -52,6 +52,7 @@ from service_lib import (LONG, SLOW, SMALL, Daemon, Response, main, mkdtemp,  # 
 PRISM_VERSION = "5.16.0"
 FINAL = ("result", "failed", "cancelled")
 ALICE, BOB = "alice-0123456789abcdef", "bob-fedcba9876543210"
+SCRAPER = "scraper-00112233445566778899"  # the --metrics-token of the auth daemon
 UNKNOWN = "0123456789abcdef0123456789abcdef"  # a well-formed id that no job has
 # a solve of a minute (it reaches its time limit): it keeps the one worker busy while the queue
 # is full and while the daemon drains, however fast the machine; cancelled or cut by --grace-s
@@ -466,6 +467,13 @@ def auth_daemon(run, d, strict):
         via(strict, method, template, fill(template, job), 404, headers=bearer(BOB),
             what=f"bob: {method} {template} of alice's job")
     via(strict, "GET", "/livez", "/livez", 200, what="/livez without a token")
+    # /metrics: the metrics token alone (issue #18); a client's token is 403
+    via(strict, "GET", "/metrics", "/metrics", 200, headers=bearer(SCRAPER),
+        what="/metrics with the metrics token")
+    via(strict, "GET", "/metrics", "/metrics", 403, headers=bearer(ALICE),
+        what="/metrics with a client's token")
+    run.direct(d, "HEAD", "/metrics", "/metrics", 403, headers=bearer(ALICE),
+               what="HEAD /metrics with a client's token")
     # 401 on every operation but /livez's, without a token and with one the daemon does not know
     for method, template, op in run.contract.operations():
         if template == "/livez":
@@ -523,7 +531,11 @@ def group_prism(c, exe, cli, root, s):
         d_open = Daemon(exe, ["--workers", "1", "--queue-size", "1", "--max-body-bytes", "8192",
                               "--grace-s", "2"])
         daemons.append(d_open)
-        d_auth = Daemon(exe, ["--workers", "1", "--auth-tokens", tokens])
+        scraper = os.path.join(tmp, "metrics-token")
+        with open(scraper, "w") as f:
+            f.write(f"{SCRAPER}\n")
+        d_auth = Daemon(exe, ["--workers", "1", "--auth-tokens", tokens,
+                              "--metrics-token", scraper])
         daemons.append(d_auth)
         d_rate = Daemon(exe, ["--workers", "1", "--rate-limit", "0.001", "--rate-burst", "1"])
         daemons.append(d_rate)
