@@ -52,10 +52,11 @@ info:
       `--rate-limit` requests a second with bursts of `--rate-burst`, and
       `--max-streams-per-client` open event streams, beyond which the answer is `429` with
       `Retry-After` (`/livez` and `401` answers count against nothing); per job
-      `--max-muscles`, `--max-intervals`, `--max-horizon-s`, `--max-time-limit-s` (`422`
-      with the pointer of the field); a request head larger than `--max-header-bytes` is
-      answered `431` by the HTTP library itself (not a problem document); a request must
-      arrive whole within `--connection-timeout-s`.
+      `--max-muscles`, `--max-intervals`, `--max-horizon-s`, `--max-time-limit-s`,
+      `--max-output-values` (samples x muscles of the result) (`422` with the pointer of
+      the field); a request head larger than `--max-header-bytes` is `431`; a request must
+      arrive whole within `--connection-timeout-s`; request bodies being received at once
+      are bounded in bytes (beyond, `503` with `Retry-After: 1`).
     * A submission the daemon cannot take is `503`, and nothing was accepted: the queue is
       full (`--queue-size`; `Retry-After` estimated from recent solve times), the daemon is
       draining after SIGTERM, the job store cannot commit (`Retry-After: 5`), or too many

@@ -22,6 +22,11 @@
 extern "C" {
 #endif
 
+/** JSON values a request may hold: a valid one has about 1000 at most (64 muscles with every
+ *  field); a document with more is refused (MYO_E_LIMIT, pointer "") before it is parsed
+ *  into a tree, whose memory grows with the number of values. */
+#define MYO_CODEC_VALUES_MAX 4096
+
 /** Parses a request (len bytes, need not be NUL-terminated) into problem, applying defaults,
  *  presets and myo_problem_validate(). limits may be NULL for defaults. Returns MYO_OK, or
  *  MYO_E_PARSE / MYO_E_INVALID / MYO_E_LIMIT with every error found in errors. */

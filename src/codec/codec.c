@@ -43,6 +43,7 @@ struct scan {
     size_t len;
     size_t pos;
     const char *why;
+    size_t values; /* JSON values seen */
 };
 
 static bool scan_fail(struct scan *sc, const char *why)
@@ -227,6 +228,7 @@ static bool scan_number(struct scan *sc)
 
 static bool scan_value(struct scan *sc, int depth)
 {
+    sc->values++;
     scan_ws(sc);
     if (sc->pos >= sc->len)
         return scan_fail(sc, "unexpected end of input");
@@ -814,12 +816,22 @@ enum myo_status myo_codec_decode_request(const char *json, size_t len,
 {
     struct dec d;
     memset(&d, 0, sizeof d);
-    struct scan sc = {(const unsigned char *)json, len, 0, NULL};
+    struct scan sc = {(const unsigned char *)json, len, 0, NULL, 0};
     if (json == NULL || !scan_document(&sc)) {
         derr(&d, MYO_E_PARSE, "", "not well-formed JSON at byte offset %zu: %s", sc.pos,
              json == NULL ? "no input" : sc.why);
         publish_errors(&d.errors, errors);
         return MYO_E_PARSE;
+    }
+    if (sc.values > MYO_CODEC_VALUES_MAX) {
+        /* refused before cJSON builds a tree: about 80 bytes a value, so a 1 MiB "[0,0,...]"
+         * would take 40 MB (issue #18) */
+        derr(&d, MYO_E_LIMIT, "",
+             "the document has %zu JSON values; a request has at most %d (64 muscles with every "
+             "field)",
+             sc.values, MYO_CODEC_VALUES_MAX);
+        publish_errors(&d.errors, errors);
+        return MYO_E_LIMIT;
     }
     /* the BOM is skipped here: cJSON 1.7.15 skips it only when more than one byte follows */
     size_t start = len >= 3 && memcmp(json, "\xEF\xBB\xBF", 3) == 0 ? 3 : 0;

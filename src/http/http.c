@@ -84,7 +84,17 @@ struct myo_http {
     pthread_t watchdog;
     bool watchdog_on, watchdog_stop;
     atomic_long deadline_cuts;
+    /* decoding memory (issue #18): request bodies held at once, in bytes, and decodes under
+     * way, each bounded (docs/security.md, Limits) */
+    atomic_size_t body_bytes;
+    size_t body_budget;
+    pthread_mutex_t decode_lock;
+    pthread_cond_t decode_cond;
+    int decoding;
 };
+
+#define DECODES_AT_ONCE 4
+#define BODY_BUDGET_MIN ((size_t)64 << 20)
 
 /* An open connection. libmicrohttpd's timeout is one of inactivity: a client that sends a
  * header byte every few seconds would hold its connection (and thread) for ever. So every
@@ -123,6 +133,7 @@ struct req {
     bool responded;
     char *body;
     size_t body_len, body_cap;
+    size_t body_reserved; /* bytes of the server's body budget this request holds */
     /* access control (issue #4) */
     char owner[MYO_OWNER_LEN + 1];  /* hex SHA-256 of the bearer token; "" without auth */
     char client[MYO_OWNER_LEN + 8]; /* rate and stream key: the owner, or the address */
@@ -943,6 +954,16 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
     if (atomic_load(&h->draining) && !idempotent)
         return problem(c, r, 503, "draining: the daemon is shutting down and takes no new jobs",
                        NULL, 0, NULL);
+    /* the bodies held at once are bounded: a flood of uploads waits its turn (503) rather
+     * than taking the memory of max_connections bodies */
+    size_t want = (size_t)n + 1;
+    size_t held = atomic_fetch_add(&h->body_bytes, want);
+    r->body_reserved = want;
+    if (held + want > h->body_budget) {
+        return problem(c, r, 503,
+                       "too many request bodies are being received at once: retry in a moment",
+                       NULL, 1, NULL);
+    }
     r->body_cap = (size_t)n;
     r->body = malloc(r->body_cap + 1);
     if (r->body == NULL)
@@ -982,10 +1003,22 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     }
     if (r->route == ROUTE_SOLVE && !take_stream_slot(c, r, h, &rc))
         goto done;
-    /* the per-job limits (--max-muscles ...) are checked by the decoder: 422 with a pointer */
+    /* the per-job limits (--max-muscles ...) are checked by the decoder: 422 with a pointer.
+     * At most DECODES_AT_ONCE decodes run at once: each may take about twice its body */
+    pthread_mutex_lock(&h->decode_lock);
+    while (h->decoding >= DECODES_AT_ONCE)
+        pthread_cond_wait(&h->decode_cond, &h->decode_lock);
+    h->decoding++;
+    pthread_mutex_unlock(&h->decode_lock);
     enum myo_status st = myo_codec_decode_request(r->body, r->body_len, &h->cfg.limits, pb, errors);
+    pthread_mutex_lock(&h->decode_lock);
+    h->decoding--;
+    pthread_cond_signal(&h->decode_cond);
+    pthread_mutex_unlock(&h->decode_lock);
     free(r->body);
     r->body = NULL;
+    atomic_fetch_sub(&h->body_bytes, r->body_reserved);
+    r->body_reserved = 0;
     if (st == MYO_E_PARSE) {
         rc = problem(c, r, 400, "the request is not well-formed JSON", errors, 0, NULL);
         goto done;
@@ -1335,6 +1368,8 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     /* the next request on this connection has its own deadline */
     deadline_set(c, myo_log_mono_s() + h->cfg.connection_timeout_s);
     free(r->body);
+    if (r->body_reserved > 0)
+        atomic_fetch_sub(&h->body_bytes, r->body_reserved);
     free(r);
 }
 
@@ -1477,6 +1512,8 @@ static void free_http(struct myo_http *h)
 {
     pthread_cond_destroy(&h->conns_cond);
     pthread_mutex_destroy(&h->conns_lock);
+    pthread_cond_destroy(&h->decode_cond);
+    pthread_mutex_destroy(&h->decode_lock);
     myo_clients_free(h->clients);
     free(h->tls_cert);
     if (h->tls_key != NULL) {
@@ -1540,6 +1577,11 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
     pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
     pthread_cond_init(&h->conns_cond, &ca);
     pthread_condattr_destroy(&ca);
+    pthread_mutex_init(&h->decode_lock, NULL);
+    pthread_cond_init(&h->decode_cond, NULL);
+    atomic_init(&h->body_bytes, 0);
+    h->body_budget = 4 * cfg->max_body_bytes + 4 > BODY_BUDGET_MIN ? 4 * cfg->max_body_bytes + 4
+                                                                   : BODY_BUDGET_MIN;
     atomic_init(&h->draining, false);
     h->presets = myo_codec_encode_presets(err);
     if (h->presets == NULL) {

@@ -285,11 +285,28 @@ static void test_hostile(void)
     s = repeat(PRESET_HEAD "\"horizon_s\":20,\"preset\":\"", "x", 10u << 20, "\"}");
     EXPECT(s, MYO_E_INVALID, "/preset");
     free(s);
-    /* 100000 muscles: a limit error, not 100000 error messages */
+    /* 100000 muscles: a limit error, not 100000 error messages; refused by the count of
+     * values before any tree is built (issue #18) */
     s = repeat("{\"muscles\":[", "{},", 100000,
                "{}],\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},"
                "\"objective\":{\"kind\":\"activation\"},\"horizon_s\":5}");
+    EXPECT_MSG(s, MYO_E_LIMIT, "", "JSON values");
+    free(s);
+    /* 1000 muscles: under the count of values, refused by the muscle limit */
+    s = repeat("{\"muscles\":[", "{},", 1000,
+               "{}],\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},"
+               "\"objective\":{\"kind\":\"activation\"},\"horizon_s\":5}");
     EXPECT(s, MYO_E_LIMIT, "/muscles");
+    free(s);
+    /* 1 MiB of [0,0,...] (issue #18: 28 times its size in cJSON nodes) */
+    s = repeat("[", "0,", 524286, "0]");
+    EXPECT_MSG(s, MYO_E_LIMIT, "", "JSON values");
+    free(s);
+    s = repeat("[", "0,", MYO_CODEC_VALUES_MAX - 2, "0]"); /* the array and its values */
+    EXPECT_MSG(s, MYO_E_INVALID, "", "");
+    free(s);
+    s = repeat("[", "0,", MYO_CODEC_VALUES_MAX - 1, "0]");
+    EXPECT_MSG(s, MYO_E_LIMIT, "", "JSON values");
     free(s);
     /* many unknown keys: the error list truncates */
     s = repeat("{", "\"k\":1,", 100, "\"horizon_s\":1}");
