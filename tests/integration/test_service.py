@@ -421,8 +421,29 @@ def group_errors(c, exe, cli, root, s):
                      "--max-connections-per-ip", "3"])
     try:
         c.ok(d.wait_ready(), "ready (per-address limit)")
-        socks = [socket.create_connection(("127.0.0.1", d.port), timeout=5) for _ in range(3)]
-        time.sleep(0.2)
+
+        def alive(k):
+            # an accepted idle connection has nothing to read; a refused one is closed at once
+            k.settimeout(0.05)
+            try:
+                return k.recv(1) != b""
+            except socket.timeout:
+                return True
+            except OSError:
+                return False
+            finally:
+                k.settimeout(5)
+
+        # the three must all be accepted: the server may still count the connection of the
+        # last /readyz poll for a moment (seen under ASan), and then refuses one of them
+        for _ in range(10):
+            socks = [socket.create_connection(("127.0.0.1", d.port), timeout=5) for _ in range(3)]
+            time.sleep(0.2)
+            if all(alive(k) for k in socks):
+                break
+            for k in socks:
+                k.close()
+            time.sleep(0.5)
         extra = socket.create_connection(("127.0.0.1", d.port), timeout=5)
         try:
             extra.sendall(b"GET /livez HTTP/1.1\r\nHost: x\r\n\r\n")
