@@ -26,6 +26,13 @@ extern "C" {
 /* solver.moment_band: the range a request may ask for (the default is the widest) */
 #define MYO_MOMENT_BAND_MIN 1e-4
 #define MYO_MOMENT_BAND_MAX 2e-3
+/* What the solver can take, whatever the configured limits (myo_problem_validate): a horizon
+ * of at least 1 ms; a grid interval (horizon_s / intervals) and a rest ramp of at least 1 us,
+ * far below any physiological time scale (ld, lr <= 1000/s) and far above where the grid's
+ * breaks stop being distinct numbers; and, for the Fourier series, a highest harmonic the
+ * grid samples at least twice a period: order omega0 horizon_s / intervals <= pi. */
+#define MYO_HORIZON_MIN_S 1e-3
+#define MYO_INTERVAL_MIN_S 1e-6
 
 /** Three-compartment fatigue model rates (Xia & Frey-Law 2008; paper Table 1), all 1/s. */
 struct myo_fatigue_params {
@@ -159,6 +166,9 @@ struct myo_limits {
     double max_horizon_s;    /**< default 3600 */
     double max_time_limit_s; /**< default 600 */
     int max_output_samples;  /**< default 200001 */
+    /** samples x muscles of the result (its size: about 120 bytes of JSON each), default
+     *  250000; 0 is no limit */
+    long max_output_values;
 };
 
 /** Fills every default; n_muscles = 0. */
@@ -168,6 +178,10 @@ void myo_problem_default(struct myo_problem *problem);
 void myo_muscle_default(struct myo_muscle *muscle);
 
 void myo_limits_default(struct myo_limits *limits);
+/** The largest problem the library itself takes (the arrays' sizes; no operator's policy):
+ *  what myo_solve() and the daemon's workers validate against, the caller having applied its
+ *  own limits when it decoded the request. */
+void myo_limits_ceiling(struct myo_limits *limits);
 
 /** Checks every field against its range and the limits; appends one error per bad field, with
  *  the JSON pointer of the request field, and returns MYO_OK, MYO_E_INVALID or MYO_E_LIMIT (the

@@ -84,7 +84,17 @@ struct myo_http {
     pthread_t watchdog;
     bool watchdog_on, watchdog_stop;
     atomic_long deadline_cuts;
+    /* decoding memory (issue #18): request bodies held at once, in bytes, and decodes under
+     * way, each bounded (docs/security.md, Limits) */
+    atomic_size_t body_bytes;
+    size_t body_budget;
+    pthread_mutex_t decode_lock;
+    pthread_cond_t decode_cond;
+    int decoding;
 };
+
+#define DECODES_AT_ONCE 4
+#define BODY_BUDGET_MIN ((size_t)64 << 20)
 
 /* An open connection. libmicrohttpd's timeout is one of inactivity: a client that sends a
  * header byte every few seconds would hold its connection (and thread) for ever. So every
@@ -123,6 +133,7 @@ struct req {
     bool responded;
     char *body;
     size_t body_len, body_cap;
+    size_t body_reserved; /* bytes of the server's body budget this request holds */
     /* access control (issue #4) */
     char owner[MYO_OWNER_LEN + 1];  /* hex SHA-256 of the bearer token; "" without auth */
     char client[MYO_OWNER_LEN + 8]; /* rate and stream key: the owner, or the address */
@@ -130,6 +141,8 @@ struct req {
     bool bad_token;                 /* 401: a token was given but is not known */
     int retry_after;                /* 429 */
     bool stream_slot;               /* holds one of the client's stream slots */
+    bool loopback;                  /* the client's address is a loopback one */
+    bool close;                     /* answer with Connection: close (a framing refusal) */
 };
 
 struct stream {
@@ -150,6 +163,8 @@ struct stream {
 };
 
 /* ---- small helpers ---- */
+
+static bool is_loopback(const struct sockaddr_storage *ss);
 
 static bool streq_ci(const char *a, const char *b)
 {
@@ -175,6 +190,33 @@ static bool parse_u64(const char *s, uint64_t *out)
     }
     *out = v;
     return true;
+}
+
+/* A request header's value without the optional whitespace (SP, HTAB) around it (RFC 9110
+ * §5.5: it is not part of the value), copied into buf (cap bytes); NULL when the header is
+ * absent. A longer value is cut to cap - 1 bytes and *cut set, so that a caller that bounds
+ * the value (Idempotency-Key) can refuse it. */
+static const char *header_trimmed(struct MHD_Connection *c, const char *name, char *buf, size_t cap,
+                                  bool *cut)
+{
+    const char *v = MHD_lookup_connection_value(c, MHD_HEADER_KIND, name);
+    if (cut != NULL)
+        *cut = false;
+    if (v == NULL)
+        return NULL;
+    while (*v == ' ' || *v == '\t')
+        v++;
+    size_t n = strlen(v);
+    while (n > 0 && (v[n - 1] == ' ' || v[n - 1] == '\t'))
+        n--;
+    if (n >= cap) {
+        n = cap - 1;
+        if (cut != NULL)
+            *cut = true;
+    }
+    memcpy(buf, v, n);
+    buf[n] = '\0';
+    return buf;
 }
 
 /* Whether an Accept header asks for text/event-stream (and not with q=0). */
@@ -330,6 +372,8 @@ static enum MHD_Result queue(struct MHD_Connection *c, struct req *r, int status
     if (resp == NULL)
         return MHD_NO;
     MHD_add_response_header(resp, "Cache-Control", "no-store");
+    if (r->close)
+        MHD_add_response_header(resp, "Connection", "close");
     deadline_set(c, 0); /* the request is in: no deadline while it is answered */
     enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, resp);
     MHD_destroy_response(resp);
@@ -359,6 +403,8 @@ static const char *reason_phrase(int status)
         return "Bad Request";
     case 401:
         return "Unauthorized";
+    case 403:
+        return "Forbidden";
     case 429:
         return "Too Many Requests";
     case 404:
@@ -375,6 +421,8 @@ static const char *reason_phrase(int status)
         return "Unsupported Media Type";
     case 422:
         return "Unprocessable Content";
+    case 431:
+        return "Request Header Fields Too Large";
     case 503:
         return "Service Unavailable";
     default:
@@ -600,27 +648,44 @@ static void authorize(struct MHD_Connection *c, struct req *r, struct myo_http *
     snprintf(r->client, sizeof r->client, "ip:%s", r->remote);
     if (r->route == ROUTE_LIVEZ)
         return;
-    if (h->cfg.auth != NULL) {
-        const char *a = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Authorization");
+    if (h->cfg.auth != NULL || h->cfg.metrics_auth != NULL) {
+        /* the value without the whitespace around it; a longer one is no token of ours */
+        char buf[1024];
+        bool cut = false;
+        const char *a = header_trimmed(c, "Authorization", buf, sizeof buf, &cut);
         bool bearer = a != NULL && strncasecmp(a, "Bearer ", 7) == 0;
-        if (!bearer) {
-            r->deny = 401;
-            return;
-        }
-        const char *tok = a + 7;
+        const char *tok = bearer ? a + 7 : "";
         while (*tok == ' ')
             tok++;
-        size_t n = strlen(tok);
-        while (n > 0 && tok[n - 1] == ' ')
-            n--;
-        if (n == 0 || !myo_auth_check(h->cfg.auth, tok, n, r->owner)) {
-            r->owner[0] = '\0';
-            r->deny = 401;
-            r->bad_token = n > 0;
+        size_t n = cut ? 0 : strlen(tok);
+        /* /metrics shows every client's activity: with --metrics-token only that token reads
+         * it (a client's token is 403), else with --auth-tokens only a client on a loopback
+         * address (docs/security.md) */
+        char metrics_owner[MYO_OWNER_LEN + 1];
+        if (r->route == ROUTE_METRICS && h->cfg.metrics_auth != NULL && n > 0 &&
+            myo_auth_check(h->cfg.metrics_auth, tok, n, metrics_owner)) {
+            snprintf(r->client, sizeof r->client, "%s", metrics_owner);
+            goto rate;
+        }
+        if (h->cfg.auth != NULL) {
+            if (!bearer || n == 0 || !myo_auth_check(h->cfg.auth, tok, n, r->owner)) {
+                r->owner[0] = '\0';
+                r->deny = 401;
+                r->bad_token = bearer && (n > 0 || cut);
+                return;
+            }
+            snprintf(r->client, sizeof r->client, "%s", r->owner);
+        } else if (r->route == ROUTE_METRICS) {
+            r->deny = 401; /* a metrics token is configured and this is not it */
+            r->bad_token = bearer && (n > 0 || cut);
             return;
         }
-        snprintf(r->client, sizeof r->client, "%s", r->owner);
+        if (r->route == ROUTE_METRICS && (h->cfg.metrics_auth != NULL || !r->loopback)) {
+            r->deny = 403;
+            return;
+        }
     }
+rate:
     if (!myo_clients_take(h->clients, r->client, myo_log_mono_s(), &r->retry_after))
         r->deny = 429;
 }
@@ -630,6 +695,14 @@ static enum MHD_Result deny(struct MHD_Connection *c, struct req *r, struct myo_
 {
     if (r->deny == 401)
         return unauthorized(c, r);
+    if (r->deny == 403)
+        return problem(c, r, 403,
+                       h->cfg.metrics_auth != NULL
+                           ? "the metrics need the metrics token (--metrics-token), not a "
+                             "client's"
+                           : "the metrics are served to loopback clients only (or give the "
+                             "daemon --metrics-token)",
+                       NULL, 0, NULL);
     char detail[160];
     snprintf(detail, sizeof detail,
              "too many requests: this server allows %g a second from one client (burst %g); "
@@ -656,15 +729,11 @@ static bool take_stream_slot(struct MHD_Connection *c, struct req *r, struct myo
 }
 
 /* The job of the path if it exists and is the client's own; another client's job is not
- * found, exactly like a job that does not exist (404, not 403: ids cannot be probed). */
+ * found, exactly like a job that does not exist (404, not 403: ids cannot be probed), and by
+ * the same path: the job table asks the store for both (myo_jobs_find_owned). */
 static struct myo_job *find_own_job(struct myo_http *h, struct req *r)
 {
-    struct myo_job *job = myo_jobs_find(h->jobs, r->id);
-    if (job != NULL && strcmp(myo_job_owner(job), r->owner) != 0) {
-        myo_jobs_unref(h->jobs, job);
-        return NULL;
-    }
-    return job;
+    return myo_jobs_find_owned(h->jobs, r->id, r->owner);
 }
 
 /* ---- handlers ---- */
@@ -770,11 +839,13 @@ static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct
 {
     uint64_t after = 0;
     const char *qa = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "after");
-    const char *le = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Last-Event-ID");
+    char le_buf[32];
+    bool le_cut = false;
+    const char *le = header_trimmed(c, "Last-Event-ID", le_buf, sizeof le_buf, &le_cut);
     if (qa != NULL && !parse_u64(qa, &after))
         return problem1(c, r, 400, MYO_E_INVALID, "", "the query parameter 'after' is invalid",
                         "after must be a non-negative integer (a sequence number)");
-    if (qa == NULL && le != NULL && !parse_u64(le, &after))
+    if (qa == NULL && le != NULL && (le_cut || !parse_u64(le, &after)))
         return problem1(c, r, 400, MYO_E_INVALID, "", "the Last-Event-ID header is invalid",
                         "Last-Event-ID must be a non-negative integer (a sequence number)");
     struct myo_job *job = find_own_job(h, r);
@@ -852,7 +923,8 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
         return deny(c, r, h);
     if (!json_media_type(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Type")))
         return unsupported_media_type(c, r);
-    const char *te = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Transfer-Encoding");
+    char te_buf[64], cl_buf[32];
+    const char *te = header_trimmed(c, "Transfer-Encoding", te_buf, sizeof te_buf, NULL);
     if (te != NULL) {
         if (streq_ci(te, "chunked"))
             return problem(c, r, 411,
@@ -861,11 +933,12 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
                            NULL, 0, NULL);
         return problem(c, r, 400, "unsupported Transfer-Encoding", NULL, 0, NULL);
     }
-    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
+    bool cl_cut = false;
+    const char *cl = header_trimmed(c, "Content-Length", cl_buf, sizeof cl_buf, &cl_cut);
     uint64_t n = 0;
     if (cl == NULL)
         return problem(c, r, 411, "a Content-Length header is required", NULL, 0, NULL);
-    if (!parse_u64(cl, &n))
+    if (cl_cut || !parse_u64(cl, &n))
         return problem(c, r, 400, "the Content-Length header is invalid", NULL, 0, NULL);
     if (n > h->cfg.max_body_bytes) {
         struct myo_error_list errors;
@@ -875,9 +948,22 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
                            (unsigned long long)n, h->cfg.max_body_bytes);
         return problem(c, r, 413, "the request body exceeds the size limit", &errors, 0, NULL);
     }
-    if (atomic_load(&h->draining))
+    /* an idempotent retry is read even now: it may name a job accepted before (200) */
+    bool idempotent = r->route == ROUTE_JOBS &&
+                      MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Idempotency-Key") != NULL;
+    if (atomic_load(&h->draining) && !idempotent)
         return problem(c, r, 503, "draining: the daemon is shutting down and takes no new jobs",
                        NULL, 0, NULL);
+    /* the bodies held at once are bounded: a flood of uploads waits its turn (503) rather
+     * than taking the memory of max_connections bodies */
+    size_t want = (size_t)n + 1;
+    size_t held = atomic_fetch_add(&h->body_bytes, want);
+    r->body_reserved = want;
+    if (held + want > h->body_budget) {
+        return problem(c, r, 503,
+                       "too many request bodies are being received at once: retry in a moment",
+                       NULL, 1, NULL);
+    }
     r->body_cap = (size_t)n;
     r->body = malloc(r->body_cap + 1);
     if (r->body == NULL)
@@ -917,10 +1003,22 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     }
     if (r->route == ROUTE_SOLVE && !take_stream_slot(c, r, h, &rc))
         goto done;
-    /* the per-job limits (--max-muscles ...) are checked by the decoder: 422 with a pointer */
+    /* the per-job limits (--max-muscles ...) are checked by the decoder: 422 with a pointer.
+     * At most DECODES_AT_ONCE decodes run at once: each may take about twice its body */
+    pthread_mutex_lock(&h->decode_lock);
+    while (h->decoding >= DECODES_AT_ONCE)
+        pthread_cond_wait(&h->decode_cond, &h->decode_lock);
+    h->decoding++;
+    pthread_mutex_unlock(&h->decode_lock);
     enum myo_status st = myo_codec_decode_request(r->body, r->body_len, &h->cfg.limits, pb, errors);
+    pthread_mutex_lock(&h->decode_lock);
+    h->decoding--;
+    pthread_cond_signal(&h->decode_cond);
+    pthread_mutex_unlock(&h->decode_lock);
     free(r->body);
     r->body = NULL;
+    atomic_fetch_sub(&h->body_bytes, r->body_reserved);
+    r->body_reserved = 0;
     if (st == MYO_E_PARSE) {
         rc = problem(c, r, 400, "the request is not well-formed JSON", errors, 0, NULL);
         goto done;
@@ -943,9 +1041,11 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     }
     /* ---- durability: Idempotency-Key, unique per owner (store.h) ---- */
     const char *idem_key = NULL;
+    char idem_buf[257];
     if (r->route == ROUTE_JOBS) {
-        idem_key = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Idempotency-Key");
-        if (idem_key != NULL && !idempotency_key_valid(idem_key)) {
+        bool cut = false;
+        idem_key = header_trimmed(c, "Idempotency-Key", idem_buf, sizeof idem_buf, &cut);
+        if (idem_key != NULL && (cut || !idempotency_key_valid(idem_key))) {
             free(canon);
             rc = problem1(c, r, 400, MYO_E_INVALID, "/headers/Idempotency-Key",
                           "the Idempotency-Key header is invalid",
@@ -1063,6 +1163,95 @@ static bool is_upload(const struct req *r)
     return (r->route == ROUTE_JOBS || r->route == ROUTE_SOLVE) && strcmp(r->method, "POST") == 0;
 }
 
+/* What the framing check found in the header fields (RFC 9112 §5, §6). */
+struct framing {
+    bool bad_name;      /* an empty field name or one with a character no token has */
+    int content_length; /* Content-Length fields */
+    bool cl_differ;     /* ... with different values */
+    char cl[32];        /* the first one's value, trimmed */
+    bool te;            /* a Transfer-Encoding field */
+    size_t bytes;       /* the fields (and query parameters) as they were sent, about */
+};
+
+/* RFC 9110 §5.6.2: tchar */
+static bool tchar(unsigned char ch)
+{
+    return (ch >= '0' && ch <= '9') || (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') ||
+           (ch != '\0' && strchr("!#$%&'*+-.^_`|~", ch) != NULL);
+}
+
+static enum MHD_Result scan_field(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  size_t key_size, const char *value, size_t value_size)
+{
+    struct framing *f = cls;
+    f->bytes += key_size + value_size + (kind == MHD_HEADER_KIND ? 4 : 2); /* ": " CRLF, "=&" */
+    if (kind != MHD_HEADER_KIND)
+        return MHD_YES;
+    if (key_size == 0)
+        f->bad_name = true;
+    for (size_t i = 0; i < key_size; i++)
+        if (!tchar((unsigned char)key[i]))
+            f->bad_name = true;
+    if (key_size == 14 && strncasecmp(key, "Content-Length", 14) == 0) {
+        const char *v = value != NULL ? value : "";
+        size_t n = value != NULL ? value_size : 0;
+        while (n > 0 && (*v == ' ' || *v == '\t')) {
+            v++;
+            n--;
+        }
+        while (n > 0 && (v[n - 1] == ' ' || v[n - 1] == '\t'))
+            n--;
+        if (f->content_length == 0)
+            snprintf(f->cl, sizeof f->cl, "%.*s", (int)(n < sizeof f->cl ? n : sizeof f->cl), v);
+        else if (n != strlen(f->cl) || strncmp(v, f->cl, n) != 0)
+            f->cl_differ = true;
+        f->content_length++;
+    }
+    if (key_size == 17 && strncasecmp(key, "Transfer-Encoding", 17) == 0)
+        f->te = true;
+    return MHD_YES;
+}
+
+/* The head as a whole, before anything else: its size against --max-header-bytes (431; the
+ * connection's memory is larger, so that libmicrohttpd can still build the answer) and the
+ * framing shapes of request smuggling (RFC 9112 §6.3, §5.1: 400, and the connection is
+ * closed): Content-Length fields that disagree, Content-Length beside Transfer-Encoding, a
+ * field name that is empty or holds whitespace (`Transfer-Encoding : chunked`). MHD_YES when
+ * the request may go on. */
+static enum MHD_Result check_head(struct MHD_Connection *c, struct req *r, struct myo_http *h,
+                                  bool *answered)
+{
+    *answered = false;
+    struct framing f;
+    memset(&f, 0, sizeof f);
+    MHD_get_connection_values_n(c, MHD_HEADER_KIND, scan_field, &f);
+    MHD_get_connection_values_n(c, MHD_GET_ARGUMENT_KIND, scan_field, &f);
+    /* the size libmicrohttpd measured, or (should it not say) what the fields add up to */
+    const union MHD_ConnectionInfo *hi =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
+    size_t size = hi != NULL && hi->header_size > f.bytes ? hi->header_size : f.bytes;
+    if (size > h->cfg.max_header_bytes) {
+        *answered = true;
+        r->close = true;
+        struct myo_error_list errors;
+        memset(&errors, 0, sizeof errors);
+        myo_error_list_add(&errors, MYO_E_LIMIT, "",
+                           "the request line and headers have %zu bytes; this server accepts at "
+                           "most %zu",
+                           size, h->cfg.max_header_bytes);
+        return problem(c, r, 431, "the request's header fields are too large", &errors, 0, NULL);
+    }
+    const char *why = f.bad_name    ? "a header field name is empty or not a token (RFC 9110 §5.1)"
+                      : f.cl_differ ? "Content-Length fields with different values"
+                      : f.te && f.content_length > 0 ? "both Transfer-Encoding and Content-Length"
+                                                     : NULL;
+    if (why == NULL)
+        return MHD_YES;
+    *answered = true;
+    r->close = true;
+    return problem(c, r, 400, why, NULL, 0, NULL);
+}
+
 /* The first call, with the headers. An upload is checked now, before its body is read. Any
  * other request is answered on the next call, once libmicrohttpd has the whole request
  * (answering earlier makes it close the connection) -- unless it announces a body, which is
@@ -1071,6 +1260,10 @@ static enum MHD_Result begin(struct MHD_Connection *c, struct req *r, struct myo
                              const char *url, const char *method)
 {
     r->route = parse_route(url, r->id);
+    bool answered = false;
+    enum MHD_Result rc = check_head(c, r, h, &answered);
+    if (answered)
+        return rc;
     authorize(c, r, h);
     if (is_upload(r))
         return begin_post(c, r, h);
@@ -1105,6 +1298,12 @@ static enum MHD_Result on_access(void *cls, struct MHD_Connection *c, const char
             else if (sa->sa_family == AF_INET6)
                 inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr,
                           r->remote, sizeof r->remote);
+            struct sockaddr_storage ss;
+            memset(&ss, 0, sizeof ss);
+            memcpy(&ss, sa,
+                   sa->sa_family == AF_INET6 ? sizeof(struct sockaddr_in6)
+                                             : sizeof(struct sockaddr_in));
+            r->loopback = is_loopback(&ss);
         }
         return begin(c, r, h, url, method);
     }
@@ -1169,6 +1368,8 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     /* the next request on this connection has its own deadline */
     deadline_set(c, myo_log_mono_s() + h->cfg.connection_timeout_s);
     free(r->body);
+    if (r->body_reserved > 0)
+        atomic_fetch_sub(&h->body_bytes, r->body_reserved);
     free(r);
 }
 
@@ -1301,10 +1502,18 @@ static bool is_loopback(const struct sockaddr_storage *ss)
     return false;
 }
 
+/* The memory of a connection for a header limit of max_header (see myo_http_start). */
+static size_t connection_memory(size_t max_header)
+{
+    return 3 * max_header + ((size_t)32 << 10);
+}
+
 static void free_http(struct myo_http *h)
 {
     pthread_cond_destroy(&h->conns_cond);
     pthread_mutex_destroy(&h->conns_lock);
+    pthread_cond_destroy(&h->decode_cond);
+    pthread_mutex_destroy(&h->decode_lock);
     myo_clients_free(h->clients);
     free(h->tls_cert);
     if (h->tls_key != NULL) {
@@ -1368,6 +1577,11 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
     pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
     pthread_cond_init(&h->conns_cond, &ca);
     pthread_condattr_destroy(&ca);
+    pthread_mutex_init(&h->decode_lock, NULL);
+    pthread_cond_init(&h->decode_cond, NULL);
+    atomic_init(&h->body_bytes, 0);
+    h->body_budget = 4 * cfg->max_body_bytes + 4 > BODY_BUDGET_MIN ? 4 * cfg->max_body_bytes + 4
+                                                                   : BODY_BUDGET_MIN;
     atomic_init(&h->draining, false);
     h->presets = myo_codec_encode_presets(err);
     if (h->presets == NULL) {
@@ -1389,11 +1603,16 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
                      MHD_USE_POLL | MHD_USE_ERROR_LOG;
     if (ss.ss_family == AF_INET6)
         flags |= MHD_USE_IPv6;
-    /* TLS and the header memory limit, issue #4 */
+    /* TLS and the connection's memory, issue #4. The memory holds the read buffer (the head
+     * and then the body as it arrives), libmicrohttpd's record of every header field and
+     * query parameter (about 50 bytes each) and the response head it builds: with only the
+     * header limit, a head near that limit was accepted and its answer could not be built
+     * (issue #18). The limit itself is check_head()'s, on the head's size. */
     struct MHD_OptionItem extra[4];
     int ne = 0;
-    extra[ne++] = (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
-                                          (intptr_t)h->cfg.max_header_bytes, NULL};
+    extra[ne++] =
+        (struct MHD_OptionItem){MHD_OPTION_CONNECTION_MEMORY_LIMIT,
+                                (intptr_t)connection_memory(h->cfg.max_header_bytes), NULL};
     if (h->tls_cert != NULL) {
         flags |= MHD_USE_TLS;
         extra[ne++] = (struct MHD_OptionItem){MHD_OPTION_HTTPS_MEM_CERT, 0, h->tls_cert};

@@ -58,9 +58,23 @@ struct myo_blob *myo_blob_new(const char *text, size_t len)
         return NULL;
     atomic_init(&b->refs, 1);
     b->len = len;
+    b->parent = NULL;
     if (len > 0)
-        memcpy(b->text, text, len);
-    b->text[len] = '\0';
+        memcpy(b->data, text, len);
+    b->data[len] = '\0';
+    b->text = b->data;
+    return b;
+}
+
+struct myo_blob *myo_blob_slice(struct myo_blob *parent, size_t off, size_t len)
+{
+    struct myo_blob *b = malloc(sizeof *b);
+    if (b == NULL)
+        return NULL;
+    atomic_init(&b->refs, 1);
+    b->len = len;
+    b->text = parent->text + off;
+    b->parent = myo_blob_ref(parent);
     return b;
 }
 
@@ -73,8 +87,10 @@ struct myo_blob *myo_blob_ref(struct myo_blob *b)
 
 void myo_blob_unref(struct myo_blob *b)
 {
-    if (b != NULL && atomic_fetch_sub_explicit(&b->refs, 1, memory_order_acq_rel) == 1)
+    if (b != NULL && atomic_fetch_sub_explicit(&b->refs, 1, memory_order_acq_rel) == 1) {
+        myo_blob_unref(b->parent);
         free(b);
+    }
 }
 
 struct slot {
@@ -92,6 +108,7 @@ struct myo_job {
     int attempts;          /* times started */
     uint64_t seq_reserved; /* the store knows sequence numbers up to this may be in use */
     bool unsaved;          /* final, but its final state is not in the store yet */
+    size_t cached_bytes;   /* its result and events, counted in done_bytes while finished */
     struct myo_job *unsaved_next;
     enum myo_job_status status;
     enum myo_job_reason reason;
@@ -118,6 +135,7 @@ struct myo_jobs {
     int queue_len;
     struct myo_job *done_head, *done_tail;
     int done_len;
+    size_t done_bytes; /* cached_bytes of the finished jobs listed */
     bool draining, stopping;
     void (*notify)(void *);
     void *notify_user;
@@ -342,6 +360,25 @@ static void append_simple(struct myo_job *job, enum myo_event_type type, double 
     append(job, type, -1, text, len, seq);
 }
 
+/* The result is the tail of the final event's text (append_final): the job keeps it as a slice
+ * of that event, not as a second copy (a result can be tens of MB: issue #18). Lock held, or
+ * the job not shared yet. */
+static void share_result(struct myo_job *job)
+{
+    if (job->result == NULL || job->result->parent != NULL || job->n_log == 0)
+        return;
+    struct myo_blob *ev = job->log[job->n_log - 1].json;
+    size_t n = job->result->len;
+    if (job->log[job->n_log - 1].type < MYO_EVENT_RESULT || ev->len < n + 2 ||
+        memcmp(ev->text + ev->len - 1 - n, job->result->text, n) != 0)
+        return;
+    struct myo_blob *slice = myo_blob_slice(ev, ev->len - 1 - n, n);
+    if (slice == NULL)
+        return;
+    myo_blob_unref(job->result);
+    job->result = slice;
+}
+
 /* The final event: its status, the error when failed, the result when there is one. */
 static void append_final(struct myo_job *job, double t)
 {
@@ -393,6 +430,7 @@ static void append_final(struct myo_job *job, double t)
     free(err);
     if (!append(job, type, -1, text, len, seq))
         myo_log(MYO_LOG_ERROR, "out of memory: a final event was lost");
+    share_result(job);
 }
 
 /* ---- the store (every call without the table lock) ---- */
@@ -454,6 +492,8 @@ static bool save_final(struct myo_jobs *jobs, struct myo_job *job)
     return st == MYO_OK;
 }
 
+static void evict_locked(struct myo_jobs *jobs);
+
 /* Writes every job on the to_save list (and, when retry, those that failed before); the
  * ones the store refuses go (back) to save_failed. */
 static void flush_saves(struct myo_jobs *jobs, bool retry)
@@ -481,6 +521,7 @@ static void flush_saves(struct myo_jobs *jobs, bool retry)
             job->unsaved = false;
             jobs->st.unsaved--;
             unref_locked(job);
+            evict_locked(jobs); /* it may be evicted now: it is in the store */
         } else {
             job->unsaved_next = jobs->save_failed;
             jobs->save_failed = job;
@@ -570,13 +611,42 @@ enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size
     pthread_mutex_lock(&jobs->lock);
     if (jobs->draining || jobs->queue_len >= jobs->cfg.queue_size) {
         enum myo_submit why = jobs->draining ? MYO_SUBMIT_DRAINING : MYO_SUBMIT_FULL;
-        if (jobs->draining)
-            jobs->st.rejected_draining_total++;
-        else
-            jobs->st.rejected_full_total++;
         pthread_mutex_unlock(&jobs->lock);
+        /* a retry of a job accepted before is answered with it even now: a refusal (503)
+         * must mean that nothing was accepted, and this was (issue #18) */
+        enum myo_store_insert k = MYO_STORE_ABSENT;
+        char existing[MYO_JOB_ID_LEN + 1] = "";
+        if (idem_key != NULL && jobs->cfg.store != NULL) {
+            struct myo_store_record key = {.owner = job->owner,
+                                           .idem_key = idem_key,
+                                           .request = req->text,
+                                           .request_len = req->len};
+            struct myo_error err;
+            myo_error_clear(&err);
+            k = myo_store_find_key(jobs->cfg.store, &key, existing, &err);
+            if (k == MYO_STORE_FAILED) {
+                log_store_error("job store: cannot look up an idempotency key", NULL, &err);
+                count_store_error(jobs);
+            }
+        }
+        struct myo_job *other = k == MYO_STORE_SAME ? myo_jobs_find(jobs, existing) : NULL;
+        if (k == MYO_STORE_ABSENT || k == MYO_STORE_FAILED ||
+            (k == MYO_STORE_SAME && other == NULL)) {
+            pthread_mutex_lock(&jobs->lock);
+            if (why == MYO_SUBMIT_DRAINING)
+                jobs->st.rejected_draining_total++;
+            else
+                jobs->st.rejected_full_total++;
+            pthread_mutex_unlock(&jobs->lock);
+        }
         pthread_mutex_unlock(&jobs->submit_lock);
         unref_locked(job);
+        if (k == MYO_STORE_CONFLICT)
+            return MYO_SUBMIT_CONFLICT;
+        if (other != NULL) {
+            *out = other;
+            return MYO_SUBMIT_EXISTS;
+        }
         return why;
     }
     /* 128 random bits: a collision is not expected, but it costs nothing to rule out */
@@ -683,6 +753,7 @@ static struct myo_job *job_from_record(const struct myo_store_record *r)
         unref_locked(job);
         return NULL;
     }
+    share_result(job);
     /* numbers up to seq_reserved may have reached a client before a crash */
     job->next_seq = (last > r->seq_reserved ? last : r->seq_reserved) + 1;
     if (is_final(r->status))
@@ -691,9 +762,14 @@ static struct myo_job *job_from_record(const struct myo_store_record *r)
 }
 
 /* Caches a finished job read from the store (lock held): the finished FIFO, with eviction. */
-static void evict_locked(struct myo_jobs *jobs);
 static void add_done_locked(struct myo_jobs *jobs, struct myo_job *job)
 {
+    /* a result shared with the final event (share_result) is counted once, with the event */
+    size_t bytes = job->result != NULL && job->result->parent == NULL ? job->result->len : 0;
+    for (int i = 0; i < job->n_log; i++)
+        bytes += job->log[i].json->len;
+    job->cached_bytes = bytes;
+    jobs->done_bytes += bytes;
     job->done_next = NULL;
     if (jobs->done_tail != NULL)
         jobs->done_tail->done_next = job;
@@ -703,12 +779,26 @@ static void add_done_locked(struct myo_jobs *jobs, struct myo_job *job)
     jobs->done_len++;
 }
 
-struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
+/* Whether two owners (hex digests, or "") are the same, in time that depends on their lengths
+ * only, not on where they differ. */
+static bool owner_equal(const char *a, const char *b)
+{
+    size_t na = strlen(a), nb = strlen(b);
+    unsigned diff = na != nb;
+    for (size_t i = 0; i < na; i++)
+        diff |= (unsigned char)a[i] ^ (unsigned char)(i < nb ? b[i] : 0);
+    return diff == 0;
+}
+
+/* The job, as a new reference: any owner's (owner NULL) or only owner's. */
+static struct myo_job *find(struct myo_jobs *jobs, const char *id, const char *owner)
 {
     if (!myo_job_id_valid(id))
         return NULL;
     pthread_mutex_lock(&jobs->lock);
     struct myo_job *job = lookup_locked(jobs, id);
+    if (job != NULL && owner != NULL && !owner_equal(job->owner, owner))
+        job = NULL; /* another owner's: looked for in the store like a job not in memory */
     if (job != NULL)
         job->refs++;
     pthread_mutex_unlock(&jobs->lock);
@@ -718,7 +808,7 @@ struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
     struct myo_store_record *r = NULL;
     struct myo_error err;
     myo_error_clear(&err);
-    if (myo_store_get(jobs->cfg.store, id, &r, &err) != MYO_OK) {
+    if (myo_store_get_owned(jobs->cfg.store, id, owner, &r, &err) != MYO_OK) {
         log_store_error("job store: cannot read a job", id, &err);
         count_store_error(jobs);
         return NULL;
@@ -747,6 +837,16 @@ struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
         unref_locked(loaded);
     pthread_mutex_unlock(&jobs->lock);
     return job;
+}
+
+struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
+{
+    return find(jobs, id, NULL);
+}
+
+struct myo_job *myo_jobs_find_owned(struct myo_jobs *jobs, const char *id, const char *owner)
+{
+    return find(jobs, id, owner != NULL ? owner : "");
 }
 
 void myo_jobs_unref(struct myo_jobs *jobs, struct myo_job *job)
@@ -848,13 +948,16 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
  * is not in the store yet stays, and with it those after it. */
 static void evict_locked(struct myo_jobs *jobs)
 {
-    while (jobs->done_len > jobs->cfg.max_finished && jobs->done_head != NULL &&
-           !jobs->done_head->unsaved) {
+    size_t max_bytes = jobs->cfg.max_finished_bytes;
+    while ((jobs->done_len > jobs->cfg.max_finished ||
+            (max_bytes > 0 && jobs->done_bytes > max_bytes)) &&
+           jobs->done_head != NULL && !jobs->done_head->unsaved) {
         struct myo_job *old = jobs->done_head;
         jobs->done_head = old->done_next;
         if (jobs->done_head == NULL)
             jobs->done_tail = NULL;
         jobs->done_len--;
+        jobs->done_bytes -= old->cached_bytes;
         jobs->st.by_status[old->status]--;
         jobs->st.evicted_total++;
         unlink_hash(jobs, old);
@@ -1354,6 +1457,7 @@ static void forget(void *user, const char *id)
             if (jobs->done_tail == job)
                 jobs->done_tail = prev;
             jobs->done_len--;
+            jobs->done_bytes -= job->cached_bytes;
             jobs->st.by_status[job->status]--;
             unlink_hash(jobs, job);
             unref_locked(job);

@@ -57,12 +57,14 @@ struct options {
     double heartbeat_s;
     double grace_s;
     long max_jobs;
+    long max_jobs_bytes;
     long max_events;
     long worker_nice;
     enum myo_log_level log_level;
     const char *log_level_name;
     /* access control and limits (issue #4) */
     const char *auth_tokens;
+    const char *metrics_token;
     bool insecure_no_auth;
     const char *tls_cert, *tls_key;
     long max_header_bytes;
@@ -102,6 +104,8 @@ static const char usage[] =
     "  --grace-s S                 on SIGTERM, time running jobs get to finish (default 30)\n"
     "  --max-jobs N                finished jobs cached in memory (default 1000); older ones\n"
     "                              are read back from the store\n"
+    "  --max-jobs-bytes N          ... and their results and events at most N bytes in all\n"
+    "                              (default 268435456)\n"
     "  --max-events N              iteration events kept per job; beyond, thinned (default "
     "1000)\n"
     "  --worker-nice N             nice value of the worker processes, 0-19 (default 0)\n"
@@ -112,6 +116,8 @@ static const char usage[] =
     "                              but /livez then needs one; reloaded on SIGHUP. Without it\n"
     "                              the daemon listens on loopback addresses only\n"
     "  --insecure-no-auth          allow a non-loopback --listen without --auth-tokens\n"
+    "  --metrics-token FILE        tokens (as in --auth-tokens) that alone may read /metrics;\n"
+    "                              without it, with --auth-tokens /metrics is loopback only\n"
     "  --tls-cert FILE             serve HTTPS with this PEM certificate (chain) ...\n"
     "  --tls-key FILE              ... and this PEM private key\n"
     "  --max-header-bytes N        memory for a request's line and headers (default 32768);\n"
@@ -125,6 +131,8 @@ static const char usage[] =
     "  --max-horizon-s S           horizon_s per job (default 3600)\n"
     "  --max-time-limit-s S        solver.time_limit_s a job may ask for (default 600);\n"
     "                              beyond, 422 (--job-time-limit-s caps what is accepted)\n"
+    "  --max-output-values N       samples x muscles of a job's result (default 250000);\n"
+    "                              beyond, 422\n"
     "\n"
     "the job store (docs/operations.md, Job store):\n"
     "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
@@ -185,6 +193,10 @@ static bool parse_access_option(const char *name, const char *value, struct opti
     bool ok = true;
     if (strcmp(name, "--auth-tokens") == 0)
         o->auth_tokens = value;
+    else if (strcmp(name, "--metrics-token") == 0)
+        o->metrics_token = value;
+    else if (strcmp(name, "--max-output-values") == 0)
+        ok = parse_long(value, 1, 1000000000L, &o->limits.max_output_values);
     else if (strcmp(name, "--tls-cert") == 0)
         o->tls_cert = value;
     else if (strcmp(name, "--tls-key") == 0)
@@ -303,6 +315,9 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--heartbeat-s",
                                                   "--grace-s",
                                                   "--max-jobs",
+                                                  "--max-jobs-bytes",
+                                                  "--metrics-token",
+                                                  "--max-output-values",
                                                   "--max-events",
                                                   "--worker-nice",
                                                   "--log-level",
@@ -360,6 +375,8 @@ static int parse_options(int argc, char **argv, struct options *o)
             ok = parse_double(value, 0, 86400, &o->grace_s);
         else if (strcmp(name, "--max-jobs") == 0)
             ok = parse_long(value, 1, 10000000, &o->max_jobs);
+        else if (strcmp(name, "--max-jobs-bytes") == 0)
+            ok = parse_long(value, 1 << 20, LONG_MAX, &o->max_jobs_bytes);
         else if (strcmp(name, "--max-events") == 0)
             ok = parse_long(value, 16, 10000000, &o->max_events);
         else if (strcmp(name, "--worker-nice") == 0)
@@ -437,8 +454,10 @@ static char *canonical_today(void *user, const char *request, size_t len)
     struct myo_problem *pb = malloc(sizeof *pb);
     struct myo_error_list *errors = malloc(sizeof *errors);
     char *out = NULL;
+    struct myo_limits ceiling; /* it was accepted under the limits of its day */
+    myo_limits_ceiling(&ceiling);
     if (pb != NULL && errors != NULL &&
-        myo_codec_decode_request(request, len, NULL, pb, errors) == MYO_OK) {
+        myo_codec_decode_request(request, len, &ceiling, pb, errors) == MYO_OK) {
         struct myo_error err;
         out = myo_codec_encode_request(pb, &err);
     }
@@ -471,6 +490,7 @@ int main(int argc, char **argv)
         .heartbeat_s = 15,
         .grace_s = 30,
         .max_jobs = 1000,
+        .max_jobs_bytes = 256L << 20,
         .max_events = 1000,
         .worker_nice = 0,
         .log_level = MYO_LOG_INFO,
@@ -517,13 +537,17 @@ int main(int argc, char **argv)
     struct myo_jobs *jobs = NULL;
     struct myo_pool *pool = NULL;
     struct myo_http *http = NULL;
-    struct myo_auth *auth = NULL;
+    struct myo_auth *auth = NULL, *metrics_auth = NULL;
     char *tls_cert = NULL, *tls_key = NULL;
     struct myo_error err;
     myo_error_clear(&err);
     rc = EXIT_FAIL;
     if (o.auth_tokens != NULL && myo_auth_new(o.auth_tokens, &auth, &err) != MYO_OK) {
         log_error("cannot load the auth tokens", &err);
+        goto out;
+    }
+    if (o.metrics_token != NULL && myo_auth_new(o.metrics_token, &metrics_auth, &err) != MYO_OK) {
+        log_error("cannot load the metrics token", &err);
         goto out;
     }
     if ((o.tls_cert != NULL) != (o.tls_key != NULL)) {
@@ -558,7 +582,7 @@ int main(int argc, char **argv)
     }
     struct myo_jobs_config jc = {
         (int)o.queue_size,   (int)o.max_jobs,         (int)o.max_events, store,
-        (int)o.max_attempts, o.retain_days * 86400.0, o.retain_jobs};
+        (int)o.max_attempts, o.retain_days * 86400.0, o.retain_jobs,     (size_t)o.max_jobs_bytes};
     if (myo_jobs_new(&jc, &jobs) != MYO_OK) {
         myo_log(MYO_LOG_ERROR, "out of memory");
         goto out;
@@ -599,7 +623,8 @@ int main(int argc, char **argv)
                                  tls_key,
                                  (size_t)o.max_header_bytes,
                                  {o.rate_limit, o.rate_burst, (int)o.max_streams},
-                                 o.limits};
+                                 o.limits,
+                                 metrics_auth};
     if (myo_http_start(&hc, jobs, pool, &http, &err) != MYO_OK) {
         log_error("cannot start the HTTP server", &err);
         goto out;
@@ -663,6 +688,8 @@ int main(int argc, char **argv)
         if (sig != SIGHUP)
             break;
         reload_tokens(auth, o.auth_tokens);
+        if (metrics_auth != NULL)
+            reload_tokens(metrics_auth, o.metrics_token);
     }
     {
         struct myo_log_line l;
@@ -697,6 +724,7 @@ out:
     myo_pool_stop(pool);
     myo_jobs_free(jobs);
     myo_auth_free(auth);
+    myo_auth_free(metrics_auth);
     free(tls_cert);
     if (tls_key != NULL) {
         memset(tls_key, 0, strlen(tls_key));

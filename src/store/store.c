@@ -63,6 +63,12 @@ enum myo_store_insert myo_store_insert(struct myo_store *s, const struct myo_sto
     return s->ops->insert(s->b, rec, existing, err);
 }
 
+enum myo_store_insert myo_store_find_key(struct myo_store *s, const struct myo_store_record *rec,
+                                         char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
+{
+    return s->ops->find_key(s->b, rec, existing, err);
+}
+
 enum myo_status myo_store_started(struct myo_store *s, const char *id, double started_at,
                                   int attempts, uint64_t seq_reserved,
                                   const struct myo_store_event *event, struct myo_error *err)
@@ -103,7 +109,13 @@ enum myo_status myo_store_load_pending(struct myo_store *s,
 enum myo_status myo_store_get(struct myo_store *s, const char *id, struct myo_store_record **out,
                               struct myo_error *err)
 {
-    return s->ops->get(s->b, id, out, err);
+    return s->ops->get(s->b, id, NULL, out, err);
+}
+
+enum myo_status myo_store_get_owned(struct myo_store *s, const char *id, const char *owner,
+                                    struct myo_store_record **out, struct myo_error *err)
+{
+    return s->ops->get(s->b, id, owner, out, err);
 }
 
 enum myo_status myo_store_prune(struct myo_store *s, double now, double max_age_s,

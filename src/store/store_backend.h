@@ -16,6 +16,8 @@ struct myo_store_ops {
     const char *(*location)(const void *b);
     enum myo_store_insert (*insert)(void *b, const struct myo_store_record *rec,
                                     char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err);
+    enum myo_store_insert (*find_key)(void *b, const struct myo_store_record *rec,
+                                      char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err);
     enum myo_status (*started)(void *b, const char *id, double started_at, int attempts,
                                uint64_t seq_reserved, const struct myo_store_event *event,
                                struct myo_error *err);
@@ -27,8 +29,9 @@ struct myo_store_ops {
     enum myo_status (*load_pending)(void *b,
                                     void (*fn)(void *user, const struct myo_store_record *rec),
                                     void *user, struct myo_error *err);
-    enum myo_status (*get)(void *b, const char *id, struct myo_store_record **out,
-                           struct myo_error *err);
+    /* owner NULL: any owner's job; else only that owner's (another's is not read) */
+    enum myo_status (*get)(void *b, const char *id, const char *owner,
+                           struct myo_store_record **out, struct myo_error *err);
     enum myo_status (*prune)(void *b, double now, double max_age_s, long max_finished,
                              void (*fn)(void *user, const char *id), void *user, long *deleted,
                              struct myo_error *err);

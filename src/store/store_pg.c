@@ -461,6 +461,39 @@ done:
     return out;
 }
 
+/* The job that holds the owner's key, compared with r's request (writes nothing). */
+static enum myo_store_insert pg_find_key(void *b, const struct myo_store_record *r,
+                                         char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_store_insert out = MYO_STORE_FAILED;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err))
+        goto done;
+    const char *const kv[] = {r->owner, r->idem_key};
+    myo_error_clear(err);
+    PGresult *res = first_query(
+        s, "SELECT id, request FROM jobs WHERE owner = $1 AND idem_key = $2", 2, kv, err);
+    if (res == NULL) {
+        if (err->message[0] == '\0')
+            pg_error(s, err, "idempotency lookup");
+        goto done;
+    }
+    if (PQntuples(res) == 1) {
+        snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", PQgetvalue(res, 0, 0));
+        size_t n = (size_t)PQgetlength(res, 0, 1);
+        out = n == r->request_len && memcmp(PQgetvalue(res, 0, 1), r->request, n) == 0
+                  ? MYO_STORE_SAME
+                  : MYO_STORE_CONFLICT;
+    } else {
+        out = MYO_STORE_ABSENT;
+    }
+    PQclear(res);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return out;
+}
+
 static enum myo_status pg_started(void *b, const char *id, double started_at, int attempts,
                                   uint64_t seq_reserved, const struct myo_store_event *event,
                                   struct myo_error *err)
@@ -696,8 +729,8 @@ done:
     return rc;
 }
 
-static enum myo_status pg_get(void *b, const char *id, struct myo_store_record **out,
-                              struct myo_error *err)
+static enum myo_status pg_get(void *b, const char *id, const char *owner,
+                              struct myo_store_record **out, struct myo_error *err)
 {
     struct pg_store *s = b;
     *out = NULL;
@@ -705,9 +738,14 @@ static enum myo_status pg_get(void *b, const char *id, struct myo_store_record *
     pthread_mutex_lock(&s->lock);
     if (!connected(s, err))
         goto done;
-    const char *const idv[] = {id};
+    const char *const idv[] = {id, owner};
     myo_error_clear(err);
-    PGresult *res = first_query(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id = $1", 1, idv, err);
+    /* with an owner, another owner's job is not even read: it costs what a missing one does */
+    PGresult *res =
+        owner != NULL
+            ? first_query(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id = $1 AND owner = $2", 2,
+                          idv, err)
+            : first_query(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id = $1", 1, idv, err);
     if (res == NULL) {
         if (err->message[0] == '\0')
             pg_error(s, err, "cannot read a job");
@@ -803,6 +841,7 @@ static const struct myo_store_ops pg_ops = {
     .close = pg_close,
     .location = pg_location,
     .insert = pg_insert,
+    .find_key = pg_find_key,
     .started = pg_started,
     .reserve = pg_reserve,
     .requeue = pg_requeue,

@@ -283,6 +283,43 @@ static const char *sq_location(const void *b)
 
 /* ---- writes ---- */
 
+/* The job that holds the owner's key (lock held): SAME or CONFLICT with *existing, ABSENT,
+ * or FAILED when the lookup failed. */
+static enum myo_store_insert key_lookup(struct sqlite_store *s, const struct myo_store_record *r,
+                                        char existing[MYO_JOB_ID_LEN + 1])
+{
+    sqlite3_stmt *st = prepare(s, "SELECT id, request FROM jobs WHERE owner=? AND idem_key=?");
+    if (st == NULL)
+        return MYO_STORE_FAILED;
+    enum myo_store_insert out = MYO_STORE_ABSENT;
+    sqlite3_bind_text(st, 1, r->owner, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, r->idem_key, -1, SQLITE_STATIC);
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_ROW) {
+        snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", (const char *)sqlite3_column_text(st, 0));
+        const void *req = sqlite3_column_blob(st, 1);
+        size_t n = (size_t)sqlite3_column_bytes(st, 1);
+        out = n == r->request_len && memcmp(req, r->request, n) == 0 ? MYO_STORE_SAME
+                                                                     : MYO_STORE_CONFLICT;
+    } else if (rc != SQLITE_DONE) {
+        out = MYO_STORE_FAILED;
+    }
+    sqlite3_finalize(st);
+    return out;
+}
+
+static enum myo_store_insert sq_find_key(void *b, const struct myo_store_record *r,
+                                         char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
+{
+    struct sqlite_store *s = b;
+    pthread_mutex_lock(&s->lock);
+    enum myo_store_insert out = key_lookup(s, r, existing);
+    if (out == MYO_STORE_FAILED)
+        db_error(s, err, "idempotency lookup");
+    pthread_mutex_unlock(&s->lock);
+    return out;
+}
+
 static enum myo_store_insert sq_insert(void *b, const struct myo_store_record *r,
                                        char existing[MYO_JOB_ID_LEN + 1], struct myo_error *err)
 {
@@ -292,27 +329,13 @@ static enum myo_store_insert sq_insert(void *b, const struct myo_store_record *r
     if (!begin(s, err))
         goto done;
     if (r->idem_key != NULL) {
-        sqlite3_stmt *st = prepare(s, "SELECT id, request FROM jobs WHERE owner=? AND idem_key=?");
-        if (st == NULL) {
+        enum myo_store_insert k = key_lookup(s, r, existing);
+        if (k == MYO_STORE_FAILED) {
             rollback(s, err, "idempotency lookup");
             goto done;
         }
-        sqlite3_bind_text(st, 1, r->owner, -1, SQLITE_STATIC);
-        sqlite3_bind_text(st, 2, r->idem_key, -1, SQLITE_STATIC);
-        int rc = sqlite3_step(st);
-        if (rc == SQLITE_ROW) {
-            snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", (const char *)sqlite3_column_text(st, 0));
-            const void *req = sqlite3_column_blob(st, 1);
-            size_t n = (size_t)sqlite3_column_bytes(st, 1);
-            out = n == r->request_len && memcmp(req, r->request, n) == 0 ? MYO_STORE_SAME
-                                                                         : MYO_STORE_CONFLICT;
-        }
-        sqlite3_finalize(st);
-        if (rc != SQLITE_ROW && rc != SQLITE_DONE) {
-            rollback(s, err, "idempotency lookup");
-            goto done;
-        }
-        if (out != MYO_STORE_FAILED) {
+        if (k != MYO_STORE_ABSENT) {
+            out = k;
             exec(s, "ROLLBACK");
             goto done;
         }
@@ -573,19 +596,24 @@ done:
     return rc;
 }
 
-static enum myo_status sq_get(void *b, const char *id, struct myo_store_record **out,
-                              struct myo_error *err)
+static enum myo_status sq_get(void *b, const char *id, const char *owner,
+                              struct myo_store_record **out, struct myo_error *err)
 {
     struct sqlite_store *s = b;
     *out = NULL;
     enum myo_status rc = MYO_OK;
     pthread_mutex_lock(&s->lock);
-    sqlite3_stmt *st = prepare(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id=?");
+    /* with an owner, another owner's job is not even read: it costs what a missing one does */
+    sqlite3_stmt *st =
+        prepare(s, owner != NULL ? "SELECT " JOB_COLUMNS " FROM jobs WHERE id=? AND owner=?"
+                                 : "SELECT " JOB_COLUMNS " FROM jobs WHERE id=?");
     if (st == NULL) {
         rc = db_error(s, err, "cannot read a job");
         goto done;
     }
     sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
+    if (owner != NULL)
+        sqlite3_bind_text(st, 2, owner, -1, SQLITE_STATIC);
     int step = sqlite3_step(st);
     if (step == SQLITE_ROW) {
         *out = read_record(s, st);
@@ -705,6 +733,7 @@ static const struct myo_store_ops sqlite_ops = {
     .close = sq_close,
     .location = sq_location,
     .insert = sq_insert,
+    .find_key = sq_find_key,
     .started = sq_started,
     .reserve = sq_reserve,
     .requeue = sq_requeue,

@@ -115,7 +115,7 @@ static void test_decode_valid(void)
        "\"objective\":{\"kind\":\"static_activation\",\"exponent\":2,\"regularization\":0},"
        "\"horizon_s\":3600,\"discretization\":{\"method\":\"collocation\",\"intervals\":20000},"
        "\"initial_state\":{\"kind\":\"rest\",\"ramp_s\":3599.5},"
-       "\"output\":{\"sample_interval_s\":0.018},"
+       "\"output\":{\"sample_interval_s\":0.036}," /* 2 x 100001 values */
        "\"solver\":{\"tolerance\":1e-12,\"max_iterations\":100000,\"time_limit_s\":600,"
        "\"moment_band\":0.0001,\"linear_solver\":\"mumps\"}}",
        p);
@@ -136,7 +136,7 @@ static void test_decode_valid(void)
     CHECK(p->objective.regularization == 0);
     CHECK(p->horizon_s == 3600 && p->discretization.intervals == 20000);
     CHECK(p->initial_state.kind == MYO_INITIAL_REST && p->initial_state.ramp_s == 3599.5);
-    CHECK(p->output.sample_interval_s == 0.018);
+    CHECK(p->output.sample_interval_s == 0.036);
     CHECK(p->solver.tolerance == 1e-12 && p->solver.max_iterations == 100000);
     CHECK(p->solver.time_limit_s == 600 && p->solver.moment_band == 1e-4);
     CHECK(p->solver.linear_solver == MYO_LINEAR_MUMPS);
@@ -285,11 +285,28 @@ static void test_hostile(void)
     s = repeat(PRESET_HEAD "\"horizon_s\":20,\"preset\":\"", "x", 10u << 20, "\"}");
     EXPECT(s, MYO_E_INVALID, "/preset");
     free(s);
-    /* 100000 muscles: a limit error, not 100000 error messages */
+    /* 100000 muscles: a limit error, not 100000 error messages; refused by the count of
+     * values before any tree is built (issue #18) */
     s = repeat("{\"muscles\":[", "{},", 100000,
                "{}],\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},"
                "\"objective\":{\"kind\":\"activation\"},\"horizon_s\":5}");
+    EXPECT_MSG(s, MYO_E_LIMIT, "", "JSON values");
+    free(s);
+    /* 1000 muscles: under the count of values, refused by the muscle limit */
+    s = repeat("{\"muscles\":[", "{},", 1000,
+               "{}],\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},"
+               "\"objective\":{\"kind\":\"activation\"},\"horizon_s\":5}");
     EXPECT(s, MYO_E_LIMIT, "/muscles");
+    free(s);
+    /* 1 MiB of [0,0,...] (issue #18: 28 times its size in cJSON nodes) */
+    s = repeat("[", "0,", 524286, "0]");
+    EXPECT_MSG(s, MYO_E_LIMIT, "", "JSON values");
+    free(s);
+    s = repeat("[", "0,", MYO_CODEC_VALUES_MAX - 2, "0]"); /* the array and its values */
+    EXPECT_MSG(s, MYO_E_INVALID, "", "");
+    free(s);
+    s = repeat("[", "0,", MYO_CODEC_VALUES_MAX - 1, "0]");
+    EXPECT_MSG(s, MYO_E_LIMIT, "", "JSON values");
     free(s);
     /* many unknown keys: the error list truncates */
     s = repeat("{", "\"k\":1,", 100, "\"horizon_s\":1}");
@@ -401,6 +418,10 @@ static void test_field_errors(void)
     EXPECT_MSG(PRESET_HEAD "\"horizon_s\":-1e999}", MYO_E_INVALID, "/horizon_s", "finite");
     INVALID(PRESET_HEAD "\"horizon_s\":-0}", "/horizon_s");
     INVALID(PRESET_HEAD "\"horizon_s\":1e-999}", "/horizon_s"); /* underflows to 0 */
+    INVALID(PRESET_HEAD "\"horizon_s\":4.9e-324}", "/horizon_s"); /* issue #18: subnormal */
+    INVALID(PRESET_HEAD "\"horizon_s\":20,\"discretization\":{\"method\":\"fourier\","
+                        "\"omega0_rad_s\":1e308}}",
+            "/discretization/omega0_rad_s");
     EXPECT(PRESET_HEAD "\"horizon_s\":1e308}", MYO_E_LIMIT, "/horizon_s");
     EXPECT(PRESET_HEAD "\"horizon_s\":3600.5}", MYO_E_LIMIT, "/horizon_s");
     EXPECT_MSG(PRESET_HEAD "\"horizon_s\":20,\"discretization\":{\"intervals\":300.5}}",
