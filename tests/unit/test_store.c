@@ -128,6 +128,27 @@ static void test_store(void)
     r = queued(id_of(2), "{\"a\":3}", NULL, 102); /* the same id twice: refused */
     CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_FAILED);
 
+    /* the key lookup of an idempotent retry (a full queue): the holder of the owner's key,
+     * compared with the request, and nothing written */
+    memset(existing, 0, sizeof existing);
+    r = queued(id_of(3), "{\"a\":1}", "k1", 103);
+    CHECK(myo_store_find_key(s, &r, existing, &err) == MYO_STORE_SAME);
+    CHECK(strcmp(existing, id_of(0)) == 0);
+    r = queued(id_of(3), "{\"a\":9}", "k1", 103);
+    CHECK(myo_store_find_key(s, &r, existing, &err) == MYO_STORE_CONFLICT);
+    r = queued(id_of(3), "{\"a\":1}", "k-none", 103);
+    CHECK(myo_store_find_key(s, &r, existing, &err) == MYO_STORE_ABSENT);
+    r.owner = "nobody-has-k1";
+    r.idem_key = "k1";
+    CHECK(myo_store_find_key(s, &r, existing, &err) == MYO_STORE_ABSENT);
+    struct myo_store_record *own = NULL;
+    CHECK(myo_store_get(s, id_of(3), &own, &err) == MYO_OK && own == NULL);
+    /* a job read for its owner only: another owner's is not there */
+    CHECK(myo_store_get_owned(s, id_of(0), "", &own, &err) == MYO_OK && own != NULL);
+    myo_store_record_free(own);
+    own = NULL;
+    CHECK(myo_store_get_owned(s, id_of(0), "someone-else", &own, &err) == MYO_OK && own == NULL);
+
     /* job 0 runs and succeeds */
     struct myo_store_event started = {2, MYO_EVENT_STARTED, "{\"seq\":2}", 9};
     CHECK(myo_store_started(s, id_of(0), 110, 1, 2000, &started, &err) == MYO_OK);
