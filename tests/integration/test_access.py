@@ -731,6 +731,12 @@ def group_edges(c, exe, cli, root, s):
         d.wait_final_auth(job, TOKEN_A)
         unknown = "0123456789abcdef0123456789abcdef"
 
+        # the same answer, byte for byte but the Date: nothing in it tells the two apart
+        fa_r = d.get(f"/v1/jobs/{job}", headers=bearer(TOKEN_B))
+        un_r = d.get(f"/v1/jobs/{unknown}", headers=bearer(TOKEN_B))
+        c.eq((fa_r.status, fa_r.body, [h for h in fa_r.headers if h[0].lower() != "date"]),
+             (un_r.status, un_r.body, [h for h in un_r.headers if h[0].lower() != "date"]),
+             "a foreign id and an unknown one get the same answer")
         conns = {}
 
         def timed(path):
@@ -741,8 +747,10 @@ def group_edges(c, exe, cli, root, s):
             rr.read()
             return time.perf_counter() - t0, rr.status
 
+        # up to five rounds: one round on a loaded machine can be off, five in a row are not
+        # (before the fix every round was 0.76-0.79)
         ratios = []
-        for _ in range(3):
+        for _ in range(5):
             fa, un = [], []
             for _ in range(150):
                 t, st1 = timed(f"/v1/jobs/{job}")
