@@ -143,12 +143,23 @@ static bool connected(struct pg_store *s, struct myo_error *err)
 /* Statement parameters as text: at most 16, numbers formatted into buf. */
 struct params {
     const char *v[16];
+    int lens[16], fmts[16]; /* for p_bytes; 0, 0 (text) for the others */
     char buf[16][32];
     int n;
 };
 
 static void p_text(struct params *p, const char *text)
 {
+    p->v[p->n++] = text;
+}
+
+/* A text of len bytes that need not end with a NUL (a job's result is a slice of its final
+ * event's text, jobs.c): sent in binary format, which for a text column is its bytes, so that
+ * libpq takes len and does not read up to a NUL. NULL is SQL NULL. */
+static void p_bytes(struct params *p, const char *text, size_t len)
+{
+    p->lens[p->n] = (int)len;
+    p->fmts[p->n] = text != NULL;
     p->v[p->n++] = text;
 }
 
@@ -174,10 +185,12 @@ static void p_int(struct params *p, long long x)
     p->n++;
 }
 
-/* Runs sql with n text parameters; the result when it succeeded, else NULL (cleared). */
-static PGresult *query(struct pg_store *s, const char *sql, int n, const char *const *values)
+/* Runs sql with n parameters (text, unless lens and fmts say otherwise); the result when it
+ * succeeded, else NULL (cleared). */
+static PGresult *query_with(struct pg_store *s, const char *sql, int n, const char *const *values,
+                            const int *lens, const int *fmts)
 {
-    PGresult *res = PQexecParams(s->conn, sql, n, NULL, values, NULL, NULL, 0);
+    PGresult *res = PQexecParams(s->conn, sql, n, NULL, values, lens, fmts, 0);
     ExecStatusType st = PQresultStatus(res);
     if (st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK)
         return res;
@@ -189,6 +202,11 @@ static PGresult *query(struct pg_store *s, const char *sql, int n, const char *c
         s->broken = true;
     PQclear(res);
     return NULL;
+}
+
+static PGresult *query(struct pg_store *s, const char *sql, int n, const char *const *values)
+{
+    return query_with(s, sql, n, values, NULL, NULL);
 }
 
 /* The first statement of a call, on a connection that was fine at its last use: when the
@@ -415,18 +433,19 @@ static enum myo_store_insert pg_insert(void *b, const struct myo_store_record *r
     p_text(&p, r->id);
     p_text(&p, r->owner);
     p_text(&p, r->idem_key);
-    p_text(&p, r->request);
+    p_bytes(&p, r->request, r->request_len);
     p_text(&p, myo_job_status_str(r->status));
     p_double(&p, r->created_at);
     p_double(&p, r->time_limit_s);
     p_int(&p, (long long)r->seq_reserved);
     /* a key already taken inserts nothing (and waits for a transaction that holds it) */
-    PGresult *res = query(s,
-                          "INSERT INTO jobs (id, owner, idem_key, request, status, created_at, "
-                          "time_limit_s, seq_reserved) VALUES ($1,$2,$3,$4,$5,$6,$7,$8) "
-                          "ON CONFLICT (owner, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
-                          "RETURNING seq",
-                          p.n, p.v);
+    PGresult *res =
+        query_with(s,
+                   "INSERT INTO jobs (id, owner, idem_key, request, status, created_at, "
+                   "time_limit_s, seq_reserved) VALUES ($1,$2,$3,$4,$5,$6,$7,$8) "
+                   "ON CONFLICT (owner, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
+                   "RETURNING seq",
+                   p.n, p.v, p.lens, p.fmts);
     if (res == NULL) {
         rollback(s, err, "cannot insert the job");
         goto done;
@@ -585,15 +604,15 @@ static enum myo_status pg_finish(void *b, const struct myo_store_record *r, stru
     p_time(&p, r->started_at);
     p_text(&p, r->cancel_requested ? "true" : "false");
     p_int(&p, r->iterations);
-    p_text(&p, r->progress);
-    p_text(&p, r->result);
+    p_bytes(&p, r->progress, r->progress_len);
+    p_bytes(&p, r->result, r->result_len);
     p_text(&p, r->id);
-    PGresult *res = query(s,
-                          "UPDATE jobs SET status = $1, reason = $2, message = $3, "
-                          "finished_at = $4, started_at = coalesce($5, started_at), "
-                          "cancel_requested = $6, iterations = $7, progress = $8, result = $9 "
-                          "WHERE id = $10",
-                          p.n, p.v);
+    PGresult *res = query_with(s,
+                               "UPDATE jobs SET status = $1, reason = $2, message = $3, "
+                               "finished_at = $4, started_at = coalesce($5, started_at), "
+                               "cancel_requested = $6, iterations = $7, progress = $8, "
+                               "result = $9 WHERE id = $10",
+                               p.n, p.v, p.lens, p.fmts);
     bool ok = res != NULL && strcmp(PQcmdTuples(res), "1") == 0;
     PQclear(res);
     if (!ok) {

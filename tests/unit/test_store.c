@@ -163,7 +163,9 @@ static void test_store(void)
                                    .iterations = 1,
                                    .progress = "{\"i\":0}",
                                    .progress_len = 7,
-                                   .result = "{\"r\":1}",
+                                   /* texts by their length, not up to a NUL: the daemon's
+                                    * result is a slice of its final event (jobs.c) */
+                                   .result = "{\"r\":1}} and what follows",
                                    .result_len = 7,
                                    .events = log,
                                    .n_events = 4};
@@ -176,6 +178,7 @@ static void test_store(void)
         CHECK(got->n_events == 4 && got->events[3].type == MYO_EVENT_RESULT);
         CHECK(strcmp(got->events[3].json, "{\"seq\":4,\"r\":1}") == 0);
         CHECK(got->result != NULL && strcmp(got->result, "{\"r\":1}") == 0);
+        CHECK(got->result_len == 7);
         CHECK(got->seq_reserved == 2000 && got->finished_at == 120);
         CHECK(strcmp(got->idem_key, "k1") == 0 && strcmp(got->request, "{\"a\":1}") == 0);
         myo_store_record_free(got);
