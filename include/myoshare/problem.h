@@ -53,6 +53,10 @@ struct myo_muscle {
     double fibre_length; /**< normalised fibre length for Thelen's fl, default 1 (optimal) */
     double
         fibre_velocity; /**< normalised fibre velocity (1 = vmax) for fv, default 0 (isometric) */
+    /** Stimulation limit: the upper bound of the excitation u, in [0, 1] (default 1, no limit;
+     *  0 for a muscle that is not stimulated). Every transcription, the static strategy and
+     *  the verification respect it (docs/model.md, "Stimulation limits"). */
+    double max_excitation;
     struct myo_fatigue_params fatigue;
     struct myo_recruitment recruitment;
 };

@@ -71,6 +71,9 @@ struct myo_solver_report {
 };
 
 #define MYO_VERIFICATION_MESSAGE_MAX 256
+/** How far an excitation may exceed its stimulation limit (muscle max_excitation) and pass:
+ *  the optimizer's own feasibility tolerance, far below what a stimulator resolves. */
+#define MYO_EXCITATION_EXCESS_MAX 1e-6
 
 /** The returned excitations re-simulated with the exact piecewise model (paper eq. 4-7) by an
  *  adaptive integrator that locates the regime switches of the drive C. Its moment residual is
@@ -87,9 +90,13 @@ struct myo_verification {
     double state_error_threshold;     /**< passed needs max_state_error <= this (1e-3) */
     double settle_s;                  /**< residuals before this time are not counted (1 s) */
     double max_partition_error;       /**< max |Ma + Mr + Mf - 1| of the simulation */
+    /** max over muscles and time of u_i(t) - max_excitation_i, 0 when every excitation keeps
+     *  its stimulation limit; passed needs it <= MYO_EXCITATION_EXCESS_MAX */
+    double max_excitation_excess;
     int steps;                        /**< integrator steps */
     int regime_switches;              /**< located switches of C */
-    bool passed;                      /**< both errors within their thresholds */
+    bool passed; /**< both errors within their thresholds, and no excitation above its limit
+                      by more than MYO_EXCITATION_EXCESS_MAX */
     char message[MYO_VERIFICATION_MESSAGE_MAX]; /**< the verdict in words, thresholds named */
 };
 

@@ -562,8 +562,8 @@ static void decode_recruitment(struct dec *d, const cJSON *item, const char *ptr
 static void decode_muscle(struct dec *d, const cJSON *item, const char *ptr, struct myo_muscle *mu)
 {
     static const char *const keys[] = {
-        "name",    "f0max_n",    "moment_arm_m", "fibre_length_norm", "fibre_velocity_norm",
-        "fatigue", "recruitment"};
+        "name",    "f0max_n",     "moment_arm_m",  "fibre_length_norm", "fibre_velocity_norm",
+        "fatigue", "recruitment", "max_excitation"};
     const cJSON *m[COUNT(keys)];
     char p[MYO_ERROR_POINTER_MAX];
     myo_muscle_default(mu);
@@ -589,6 +589,7 @@ static void decode_muscle(struct dec *d, const cJSON *item, const char *ptr, str
         decode_fatigue(d, m[5], PTR_KEY(p, ptr, "fatigue"), &mu->fatigue);
     if (m[6] != NULL)
         decode_recruitment(d, m[6], PTR_KEY(p, ptr, "recruitment"), &mu->recruitment);
+    get_double(d, m[7], PTR_KEY(p, ptr, "max_excitation"), &mu->max_excitation);
 }
 
 static void decode_muscles(struct dec *d, const cJSON *item, struct myo_problem *pb)
@@ -1103,6 +1104,7 @@ static void write_muscle(struct jw *w, const struct myo_muscle *m)
     jw_number(w, "a", m->recruitment.a);
     jw_number(w, "b", m->recruitment.b);
     jw_end_object(w);
+    jw_number(w, "max_excitation", m->max_excitation);
     jw_end_object(w);
 }
 
@@ -1259,6 +1261,7 @@ char *myo_codec_encode_result(const struct myo_result *result, struct myo_error 
     jw_number(&w, "state_error_threshold", v->state_error_threshold);
     jw_number(&w, "settle_s", v->settle_s);
     jw_number(&w, "max_partition_error", v->max_partition_error);
+    jw_number(&w, "max_excitation_excess", v->max_excitation_excess);
     jw_int(&w, "steps", v->steps);
     jw_int(&w, "regime_switches", v->regime_switches);
     jw_bool(&w, "passed", v->passed);

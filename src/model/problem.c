@@ -33,6 +33,7 @@ void myo_muscle_default(struct myo_muscle *muscle)
     memset(muscle, 0, sizeof *muscle);
     muscle->fibre_length = 1.0;
     muscle->fibre_velocity = 0.0;
+    muscle->max_excitation = 1.0;
     muscle->fatigue.kf = TABLE1_KF;
     muscle->fatigue.kr = TABLE1_KR;
     muscle->fatigue.ld = TABLE1_LD;
@@ -92,7 +93,7 @@ double myo_problem_demand_nm(const struct myo_problem *problem)
 #define MUSCLE(nm, f0, r)                                                                          \
     {                                                                                              \
         .name = nm, .f0max_n = f0, .moment_arm_m = r, .fibre_length = 1.0, .fibre_velocity = 0.0,  \
-        .fatigue = {TABLE1_KF, TABLE1_KR, TABLE1_LD, TABLE1_LR},                                   \
+        .max_excitation = 1.0, .fatigue = {TABLE1_KF, TABLE1_KR, TABLE1_LD, TABLE1_LR},            \
         .recruitment = {MYO_RECRUIT_NORMAL, 0.5, 0.5},                                             \
     }
 
@@ -329,6 +330,8 @@ static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
     /* v = -1 is Vmax shortening, where Thelen's fv is 0: no force at all */
     check_range(v, PTR("fibre_velocity_norm"), m->fibre_velocity, -1.0, 1.0, OPEN_LO,
                 MYO_E_INVALID);
+    /* an excitation is a fraction of the full stimulus (eq. 7: u in [0, 1]) */
+    check_range(v, PTR("max_excitation"), m->max_excitation, 0.0, 1.0, CLOSED, MYO_E_INVALID);
     check_range(v, PTR("fatigue/kf"), m->fatigue.kf, 0.0, 10.0, OPEN_LO, MYO_E_INVALID);
     check_range(v, PTR("fatigue/kr"), m->fatigue.kr, 0.0, 10.0, CLOSED, MYO_E_INVALID);
     check_range(v, PTR("fatigue/ld"), m->fatigue.ld, 0.0, 1000.0, OPEN_LO, MYO_E_INVALID);

@@ -35,19 +35,22 @@ struct sim_ctx {
     const double *coef; /* n q coefficients of eq. (12) */
     int n, order, q;
     double omega0;
+    const struct myo_muscle *muscles; /* their stimulation limits */
 };
 
-/* the applied excitation: the series clamped to [0, 1] (eq. 13) */
+/* the applied excitation: the series clamped to [0, 1] (eq. 13) and to the muscle's
+ * stimulation limit (the transcription keeps it at the nodes; between them the stimulator
+ * cannot exceed it either) */
 static void applied(const struct sim_ctx *ctx, double t, double *u)
 {
     double phi[2 * MYO_FOURIER_ORDER_MAX + 1];
     myo_fourier_basis(ctx->order, ctx->omega0, t, phi);
     for (int i = 0; i < ctx->n; i++) {
         const double *c = ctx->coef + (size_t)i * ctx->q;
-        double s = 0.0;
+        double s = 0.0, top = fmin(1.0, ctx->muscles[i].max_excitation);
         for (int j = 0; j < ctx->q; j++)
             s += c[j] * phi[j];
-        u[i] = s < 0.0 ? 0.0 : (s > 1.0 ? 1.0 : s);
+        u[i] = s < 0.0 ? 0.0 : (s > top ? top : s);
     }
 }
 
@@ -273,7 +276,7 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
     myo_output_times(problem, &grid, result->time_s);
     myo_fourier_coefficients(f, x, coef);
     myo_fourier_node_states(f, x, ma, mf);
-    struct sim_ctx ctx = {coef, n, order, q, myo_fourier_omega0(problem)};
+    struct sim_ctx ctx = {coef, n, order, q, myo_fourier_omega0(problem), problem->muscles};
     struct sim_summary sum;
     rc = simulate_series(problem, &ctx, &grid, ma, mf, band, result, &sum, err);
     if (rc != MYO_OK)

@@ -140,12 +140,23 @@ static void interpolate(const struct myo_problem *problem, const struct myo_traj
     }
 }
 
+/* Does any muscle have a stimulation limit (max_excitation < 1)? */
+static bool limited(const struct myo_problem *problem)
+{
+    for (int i = 0; i < problem->n_muscles; i++)
+        if (problem->muscles[i].max_excitation < 1.0)
+            return true;
+    return false;
+}
+
 static int demand_unreachable(const struct myo_problem *problem, double *capacity)
 {
     double cap = 0.0;
     for (int i = 0; i < problem->n_muscles; i++) {
         const struct myo_muscle *m = &problem->muscles[i];
-        cap += myo_model_moment_gain(m) * myo_model_activation(&m->recruitment, 1.0, NULL, NULL);
+        /* fresh, at its stimulation limit (Ma cannot exceed u) */
+        cap += myo_model_moment_gain(m) *
+               myo_model_activation(&m->recruitment, fmin(1.0, m->max_excitation), NULL, NULL);
     }
     *capacity = cap;
     return cap < myo_model_demand_nm(&problem->load);
@@ -320,8 +331,9 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
     if (demand_unreachable(problem, &capacity)) {
         sr->method = "static";
         report_set(sr, MYO_OUTCOME_INFEASIBLE,
-                   "the muscles can produce at most %.4g N m when fresh; the load needs %.4g N m",
-                   capacity, myo_model_demand_nm(&problem->load));
+                   "the muscles can produce at most %.4g N m when fresh%s; the load needs %.4g N m",
+                   capacity, limited(problem) ? " within their stimulation limits" : "",
+                   myo_model_demand_nm(&problem->load));
     } else if (problem->objective.kind == MYO_OBJECTIVE_STATIC) {
         sr->method = "static";
         if (endurance >= 0.0)

@@ -34,6 +34,10 @@ struct myo_colloc {
     struct myo_hold_map *half;    /* intervals * n */
     double gain[MYO_MUSCLES_MAX]; /* moment gain / reference demand */
     double ld[MYO_MUSCLES_MAX], rho[MYO_MUSCLES_MAX];
+    /* the muscles with 0 < max_excitation < 1, which get two rows per interval after the path
+     * rows ("the stimulation limit rows", below) */
+    int n_lim;
+    int lim[MYO_MUSCLES_MAX];
     double *demand_node; /* intervals + 1, scaled by the reference demand */
     double *demand_mid;  /* intervals */
     /* the reparametrization (see myo_colloc_new): x = T y + x_off */
@@ -119,6 +123,15 @@ static void mid_jac(const struct myo_colloc *c, int k, int i, double j[2][3])
     j[1][2] = m->fc * c->ld[i];
 }
 
+/* The stimulation limit rows. A muscle's excitation must stay at or below its max_excitation
+ * U. Within interval k, u(t) = Ma(t) + C_k / L with C_k held and Ma(t) monotone (exponential
+ * towards C_k / kf), so u is largest at an end of the interval. While C_k >= 0, u = Ma + s_k:
+ * the two linear rows s_k + Ma_k <= U and s_k + Ma_k+1 <= U hold it over the whole interval.
+ * While C_k < 0, u < Ma, and Ma <= U follows from the limit itself (at Ma = U the drive
+ * cannot be positive, so Ma cannot rise above U; Ma_0 <= U is a bound): the rows hold there
+ * anyway. So the rows and the bounds Ma_k <= U are exactly u(t) <= U for all t. They are
+ * added only for the muscles with 0 < U < 1: at U = 1 the path rows already imply them, and at
+ * U = 0 the bounds Ma_k = 0 leave C = 0 (the dynamics rows). */
 static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *g_u)
 {
     struct myo_colloc *c = self;
@@ -126,8 +139,9 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
     for (int k = 0; k <= N; k++) {
         for (int i = 0; i < n; i++) {
             /* fibre fractions are in [0, 1]; the bounds of s follow from the path rows */
+            /* Ma <= u at its largest, so Ma <= max_excitation (1 unless limited) */
             x_l[ima(c, k, i)] = 0.0;
-            x_u[ima(c, k, i)] = 1.0;
+            x_u[ima(c, k, i)] = c->problem->muscles[i].max_excitation;
             x_l[imf(c, k, i)] = 0.0;
             x_u[imf(c, k, i)] = 1.0;
             if (k < N) {
@@ -153,6 +167,11 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
         for (int i = 0; i < n; i++) {
             g_l[r] = -2e19, g_u[r] = 1.0, r++; /* s + Ma_k+1 + Mf_k+1 <= 1 */
             g_l[r] = 0.0, g_u[r] = 2e19, r++;  /* s + rho Ma_k+1 >= 0 */
+        }
+        for (int j = 0; j < c->n_lim; j++) {
+            double umax = c->problem->muscles[c->lim[j]].max_excitation;
+            g_l[r] = -2e19, g_u[r] = umax, r++; /* s + Ma_k <= max_excitation */
+            g_l[r] = -2e19, g_u[r] = umax, r++; /* s + Ma_k+1 <= max_excitation */
         }
         if (!(k == 0 && c->skip_node0)) {
             g_l[r] = c->demand_node[k];
@@ -252,6 +271,11 @@ static int cb_g(void *self, const double *x, double *g)
             g[r++] = s + x[ima(c, k + 1, i)] + x[imf(c, k + 1, i)];
             g[r++] = s + c->rho[i] * x[ima(c, k + 1, i)];
         }
+        for (int j = 0; j < c->n_lim; j++) {
+            int i = c->lim[j];
+            g[r++] = x[is(c, k, i)] + x[ima(c, k, i)];
+            g[r++] = x[is(c, k, i)] + x[ima(c, k + 1, i)];
+        }
         if (!(k == 0 && c->skip_node0)) {
             double sum = c->shortfall ? x[isig(c, k)] : 0.0;
             for (int i = 0; i < n; i++)
@@ -310,6 +334,15 @@ static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int 
             r++;
             PUT(is(c, k, i), 1.0);
             PUT(ima(c, k + 1, i), c->rho[i]);
+            r++;
+        }
+        for (int j = 0; j < c->n_lim; j++) {
+            int i = c->lim[j];
+            PUT(is(c, k, i), 1.0);
+            PUT(ima(c, k, i), 1.0);
+            r++;
+            PUT(is(c, k, i), 1.0);
+            PUT(ima(c, k + 1, i), 1.0);
             r++;
         }
         if (!(k == 0 && c->skip_node0)) {
@@ -424,7 +457,7 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
     int r = 0;
     for (int k = 0; k < N; k++) {
         double h = c->h[k];
-        r += 4 * n;
+        r += 4 * n + 2 * c->n_lim; /* dynamics, path and limit rows are linear */
         for (int i = 0; i < n; i++) {
             double *vk = v + hess_base(c, k, i), *vk1 = v + hess_base(c, k + 1, i);
             vk[5] += sigma * 2.0 * c->reg * h;
@@ -596,7 +629,7 @@ static int reparametrize(struct myo_colloc *c)
         for (int j = 0; j < 2 * n; j++)
             c->keep[m++] = r++;
         r += 2 * n;
-        int rest = (k == 0 && c->skip_node0 ? 0 : 1) + (c->use_mid ? 1 : 0);
+        int rest = 2 * c->n_lim + (k == 0 && c->skip_node0 ? 0 : 1) + (c->use_mid ? 1 : 0);
         for (int j = 0; j < rest; j++)
             c->keep[m++] = r++;
     }
@@ -811,6 +844,10 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
         c->gain[i] = myo_model_moment_gain(m) / dref;
         c->ld[i] = m->fatigue.ld;
         c->rho[i] = m->fatigue.lr / m->fatigue.ld;
+        /* a muscle that is not stimulated (0) needs no rows: Ma = 0 at every node (bounds)
+         * makes the dynamics rows force C = 0, so u = 0 */
+        if (m->max_excitation > 0.0 && m->max_excitation < 1.0)
+            c->lim[c->n_lim++] = i;
     }
     for (int k = 0; k <= N; k++)
         c->demand_node[k] = myo_demand_at(problem, grid->t[k]) / dref;
@@ -822,11 +859,11 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
             myo_hold_map_compute(&problem->muscles[i].fatigue, 0.5 * c->h[k], &c->half[k * n + i]);
         }
     }
-    c->rows_per_interval = 4 * n + (c->use_mid ? 1 : 0) + 1;
+    c->rows_per_interval = 4 * n + 2 * c->n_lim + (c->use_mid ? 1 : 0) + 1;
     c->n_base = 3 * n * N + 2 * n;
     c->inner.n = c->n_base + (shortfall ? N + 1 : 0);
     c->inner.m = N * c->rows_per_interval + 1 - (c->skip_node0 ? 1 : 0);
-    c->inner.nnz_jac = N * (12 * n + 2 * n + (c->use_mid ? 3 * n : 0)) -
+    c->inner.nnz_jac = N * (12 * n + 2 * n + 4 * c->n_lim + (c->use_mid ? 3 * n : 0)) -
                        (c->skip_node0 ? 2 * n : 0) + 2 * n +
                        (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0);
     c->inner.nnz_hess = N * n * 6 + 3 * n;

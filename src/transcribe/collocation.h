@@ -13,6 +13,9 @@
  * nodes the moment is close to a parabola in t, so that band bounds the continuous-time error
  * where the muscles switch; an equality there would be nearly dependent on the node rows
  * (it would force sum_i gain_i a''(Ma_i) C_i^2 = 0) and make the KKT system degenerate.
+ * A muscle's stimulation limit (max_excitation U in (0, 1)) adds two linear rows per interval,
+ * s_k + Ma_k <= U and s_k + Ma_k+1 <= U, with the bounds Ma_k <= U: exactly u(t) <= U, since
+ * u is monotone within an interval (collocation.c, "the stimulation limit rows").
  * Objectives use Simpson's rule on node and midpoint states. The optimizer sees the path rows
  * as bounds, through a linear change of variables (collocation.c, "the reparametrization"):
  * myo_colloc_nlp() and pack/unpack work in those variables. Built once per grid; evaluation

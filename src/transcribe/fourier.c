@@ -188,17 +188,24 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
     struct myo_fourier *f = self;
     int n = f->n;
     for (int i = 0; i < n; i++) {
+        /* a muscle that is not stimulated (max_excitation 0) has the series u = 0: its
+         * coefficients are fixed (the path rows 0 <= u <= 0 would be equalities of a series
+         * at every node, a degenerate system) */
+        bool off = f->problem->muscles[i].max_excitation <= 0.0;
         for (int j = 0; j < f->q; j++) {
             /* the path rows bound u itself; a basis column that the grid cannot tell apart
              * from the others is fixed at 0 */
-            x_l[var(f, i, j)] = f->kept[j] ? -2e19 : 0.0;
-            x_u[var(f, i, j)] = f->kept[j] ? 2e19 : 0.0;
+            x_l[var(f, i, j)] = f->kept[j] && !off ? -2e19 : 0.0;
+            x_u[var(f, i, j)] = f->kept[j] && !off ? 2e19 : 0.0;
         }
     }
     for (int k = 0; k <= f->N; k++) {
         int r = row_base(f, k);
         for (int i = 0; i < n; i++) {
-            g_l[r] = 0.0, g_u[r] = 2e19, r++;  /* eq. (13): u >= 0 */
+            /* eq. (13): u >= 0; and u <= max_excitation, the stimulation limit (u <= 1 is
+             * implied by the next row) */
+            double umax = f->problem->muscles[i].max_excitation;
+            g_l[r] = 0.0, g_u[r] = umax > 0.0 && umax < 1.0 ? umax : 2e19, r++;
             g_l[r] = -2e19, g_u[r] = 1.0, r++; /* u + Mf <= 1: keeps C = L (u - Ma) exact */
             g_l[r] = -2e19, g_u[r] = 1.0, r++; /* Ma + Mf <= 1 (Mr >= 0) */
         }

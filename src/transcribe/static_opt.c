@@ -2,25 +2,27 @@
 #include "static_opt.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "model/model.h"
 
-double myo_static_allocate(const struct myo_problem *problem, const double *mf, double demand,
-                           double *ma)
+double myo_static_allocate(const struct myo_problem *problem, const double *mf,
+                           const double *ma_cap, double demand, double *ma)
 {
     int n = problem->n_muscles, p = problem->objective.exponent;
-    double g[MYO_MUSCLES_MAX], amax[MYO_MUSCLES_MAX], capacity = 0.0;
+    double g[MYO_MUSCLES_MAX], amax[MYO_MUSCLES_MAX], top[MYO_MUSCLES_MAX], capacity = 0.0;
     for (int i = 0; i < n; i++) {
         const struct myo_muscle *m = &problem->muscles[i];
+        top[i] = ma_cap != NULL ? fmin(1.0 - mf[i], ma_cap[i]) : 1.0 - mf[i];
         g[i] = myo_model_moment_gain(m) * (1.0 - mf[i]);
-        amax[i] = myo_model_activation(&m->recruitment, 1.0 - mf[i], NULL, NULL);
+        amax[i] = myo_model_activation(&m->recruitment, top[i], NULL, NULL);
         capacity += g[i] * amax[i];
     }
     double margin = capacity - demand;
     if (margin <= 0.0 || demand <= 0.0) {
         for (int i = 0; i < n; i++)
-            ma[i] = demand <= 0.0 ? 0.0 : 1.0 - mf[i];
+            ma[i] = demand <= 0.0 ? 0.0 : top[i];
         return margin;
     }
     /* KKT of eq. (9): p a_i^(p-1) = lambda g_i, so a_i = (mu g_i)^(1/(p-1)) clipped to amax_i;
@@ -38,10 +40,20 @@ double myo_static_allocate(const struct myo_problem *problem, const double *mf, 
     double mu = exp(0.5 * (lo + hi));
     for (int i = 0; i < n; i++) {
         double a = fmin(amax[i], pow(mu * g[i], inv));
-        ma[i] =
-            fmin(myo_model_activation_inverse(&problem->muscles[i].recruitment, a), 1.0 - mf[i]);
+        ma[i] = fmin(myo_model_activation_inverse(&problem->muscles[i].recruitment, a), top[i]);
     }
     return margin;
+}
+
+/* The largest drive over an interval of length h (map) from Ma = ma0 that keeps the excitation
+ * u = Ma + C / Ld within the muscle's limit umax (for C >= 0, u(t) is monotone in the interval:
+ * its ends bound it, u(0) = ma0 + C / Ld and u(h) = aa ma0 + (ac + 1 / Ld) C). Never below 0
+ * while ma0 <= umax, which the limit itself keeps (Ma cannot rise above u). */
+static double limited_drive(const struct myo_fatigue_params *fp, const struct myo_hold_map *map,
+                            double ma0, double umax)
+{
+    double c = fp->ld * (umax - ma0);
+    return fmax(0.0, fmin(c, (umax - map->aa * ma0) / (map->ac + 1.0 / fp->ld)));
 }
 
 void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *traj,
@@ -49,25 +61,45 @@ void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *tra
 {
     int n = traj->n;
     double mf_next[MYO_MUSCLES_MAX], target[MYO_MUSCLES_MAX];
+    /* stimulation limits (muscle max_excitation < 1): the largest Ma each muscle can reach at
+     * the next node and the largest drive that keeps u within its limit; unlimited muscles
+     * keep the bounds of eq. (7) alone */
+    double ma_cap[MYO_MUSCLES_MAX], c_cap[MYO_MUSCLES_MAX];
+    bool limited = false;
     double prev_margin = 0.0;
     *endurance_s = -1.0;
 
-    for (int i = 0; i < n; i++)
+    for (int i = 0; i < n; i++) {
         traj->mf[i] = 0.0;
+        ma_cap[i] = problem->muscles[i].max_excitation;
+        c_cap[i] = INFINITY;
+        limited = limited || ma_cap[i] < 1.0;
+    }
     if (problem->initial_state.kind == MYO_INITIAL_REST) {
         for (int i = 0; i < n; i++)
             traj->ma[i] = 0.0;
         prev_margin = 1.0;
     } else {
-        prev_margin = myo_static_allocate(problem, traj->mf, myo_demand_at(problem, 0.0), traj->ma);
+        prev_margin = myo_static_allocate(problem, traj->mf, limited ? ma_cap : NULL,
+                                          myo_demand_at(problem, 0.0), traj->ma);
         if (prev_margin < 0.0)
             *endurance_s = 0.0;
     }
     for (int k = 0; k < traj->intervals; k++) {
         double h = traj->t[k + 1] - traj->t[k], t1 = traj->t[k + 1];
         double margin = 0.0;
-        for (int i = 0; i < n; i++)
+        for (int i = 0; i < n; i++) {
             traj->drive[k * n + i] = 0.0;
+            const struct myo_muscle *m = &problem->muscles[i];
+            if (m->max_excitation >= 1.0)
+                continue;
+            struct myo_hold_map map;
+            myo_hold_map_compute(&m->fatigue, h, &map);
+            double ma0 = traj->ma[k * n + i], mr0 = 1.0 - ma0 - traj->mf[k * n + i];
+            c_cap[i] = fmin(limited_drive(&m->fatigue, &map, ma0, m->max_excitation),
+                            m->fatigue.ld * fmax(mr0, 0.0));
+            ma_cap[i] = map.aa * ma0 + map.ac * c_cap[i];
+        }
         /* the target at t_k+1 depends on Mf(t_k+1), which depends (weakly) on the drive:
          * a few fixed-point passes settle it to round-off */
         for (int pass = 0; pass < 4; pass++) {
@@ -77,7 +109,8 @@ void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *tra
                 mf_next[i] = map.fa * traj->ma[k * n + i] + map.ff * traj->mf[k * n + i] +
                              map.fc * traj->drive[k * n + i];
             }
-            margin = myo_static_allocate(problem, mf_next, myo_demand_at(problem, t1), target);
+            margin = myo_static_allocate(problem, mf_next, limited ? ma_cap : NULL,
+                                         myo_demand_at(problem, t1), target);
             for (int i = 0; i < n; i++) {
                 const struct myo_fatigue_params *fp = &problem->muscles[i].fatigue;
                 struct myo_hold_map map;
@@ -86,6 +119,7 @@ void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *tra
                 double c = (target[i] - map.aa * ma0) / map.ac;
                 /* eq. (7) bounds the drive: C <= Ld Mr (all rested fibres), C >= -Lr Ma */
                 c = fmin(c, fp->ld * fmax(mr0, 0.0));
+                c = fmin(c, c_cap[i]); /* the stimulation limit */
                 c = fmax(c, -fp->lr * ma0);
                 traj->drive[k * n + i] = c;
             }

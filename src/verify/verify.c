@@ -24,23 +24,51 @@ void myo_verification_judge(struct myo_verification *v, const char *what, double
 {
     bool moment_ok = v->max_relative_moment_error <= threshold;
     bool states_ok = v->max_state_error <= state_threshold;
+    bool limits_ok = v->max_excitation_excess <= MYO_EXCITATION_EXCESS_MAX;
     v->moment_error_threshold = threshold;
     v->state_error_threshold = state_threshold;
-    v->passed = moment_ok && states_ok;
+    v->passed = moment_ok && states_ok && limits_ok;
     char states[96];
     if (states_ok)
         snprintf(states, sizeof states, "states agree to %.2g", v->max_state_error);
     else
         snprintf(states, sizeof states, "states differ by %.2g, more than the %.2g allowed",
                  v->max_state_error, state_threshold);
+    /* a stimulation limit exceeded comes first, where the message is never cut */
+    char limits[96] = "";
+    if (!limits_ok)
+        snprintf(limits, sizeof limits,
+                 "an excitation exceeds its stimulation limit by %.2g (%.2g allowed); ",
+                 v->max_excitation_excess, MYO_EXCITATION_EXCESS_MAX);
     /* sized for the longest verdict; a longer `what` is cut, never overrun */
     if (snprintf(v->message, sizeof v->message,
-                 "%s: %sthe re-simulated moment misses the demand by at most %.3g%% after %g s, %s "
-                 "the %.3g%% pass threshold (the solver's band at its grid points: %.3g%%); %s",
-                 v->passed ? "passed" : "failed", what, 100.0 * v->max_relative_moment_error,
-                 v->settle_s, moment_ok ? "within" : "more than", 100.0 * threshold, 100.0 * band,
-                 states) < 0)
+                 "%s: %s%sthe re-simulated moment misses the demand by at most %.3g%% after %g s, "
+                 "%s the %.3g%% pass threshold (the solver's band at its grid points: %.3g%%); %s",
+                 v->passed ? "passed" : "failed", limits, what,
+                 100.0 * v->max_relative_moment_error, v->settle_s,
+                 moment_ok ? "within" : "more than", 100.0 * threshold, 100.0 * band, states) < 0)
         v->message[0] = '\0';
+}
+
+/* The largest excess of an excitation over its muscle's stimulation limit. Within an interval
+ * u(t) = Ma(t) + C / L with C held and Ma(t) monotone (an exponential towards C / kf), so its
+ * largest value is at one end: both ends of every interval (the left limit at t_k+1) give
+ * the exact maximum over the horizon. */
+static double excitation_excess(const struct myo_problem *problem, const struct myo_traj *traj)
+{
+    double worst = 0.0;
+    for (int k = 0; k < traj->intervals; k++) {
+        for (int i = 0; i < traj->n; i++) {
+            double lim = problem->muscles[i].max_excitation;
+            if (lim >= 1.0)
+                continue; /* the excitation is clamped to [0, 1] */
+            for (int end = 0; end < 2; end++) {
+                double u = myo_traj_excitation(traj, problem->muscles, k, traj->t[k + end], i);
+                worst = fmax(worst, u - lim);
+            }
+        }
+    }
+    return worst;
 }
 
 struct excitation_ctx {
@@ -117,6 +145,7 @@ enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_t
             out->max_moment_residual_nm = res;
     }
     out->max_relative_moment_error = out->max_moment_residual_nm / dfull;
+    out->max_excitation_excess = excitation_excess(problem, traj);
     myo_verification_judge(out, "", MOMENT_THRESHOLD, STATE_THRESHOLD, problem->solver.moment_band);
 done:
     free(out_t);

@@ -108,7 +108,7 @@ static void test_decode_valid(void)
     OK("{\"muscles\":[{\"name\":\"X.y-z_1\",\"f0max_n\":1e5,\"moment_arm_m\":1,"
        "\"fibre_length_norm\":0.4,\"fibre_velocity_norm\":1,"
        "\"fatigue\":{\"kf\":10,\"kr\":0,\"ld\":1000,\"lr\":1000},"
-       "\"recruitment\":{\"order\":\"reverse\",\"a\":-0.2,\"b\":0.5}},"
+       "\"recruitment\":{\"order\":\"reverse\",\"a\":-0.2,\"b\":0.5},\"max_excitation\":0},"
        "{\"name\":\"B\",\"f0max_n\":1,\"moment_arm_m\":0.01}],"
        "\"load\":{\"weight_n\":1e5,\"com_distance_m\":2,\"inertia_kgm2\":100,"
        "\"elbow_angle_deg\":179.5},"
@@ -126,7 +126,9 @@ static void test_decode_valid(void)
     CHECK(p->muscles[0].fatigue.ld == 1000 && p->muscles[0].fatigue.lr == 1000);
     CHECK(p->muscles[0].recruitment.order == MYO_RECRUIT_REVERSE);
     CHECK(p->muscles[0].recruitment.a == -0.2 && p->muscles[0].recruitment.b == 0.5);
+    CHECK(p->muscles[0].max_excitation == 0.0);
     /* omitted muscle fields take their defaults */
+    CHECK(p->muscles[1].max_excitation == 1.0);
     CHECK(p->muscles[1].fatigue.kf == 0.016 && p->muscles[1].fatigue.lr == 60);
     CHECK(p->muscles[1].recruitment.order == MYO_RECRUIT_NORMAL);
     CHECK(p->muscles[1].fibre_length == 1.0 && p->muscles[1].fibre_velocity == 0.0);
@@ -383,6 +385,8 @@ static void test_field_errors(void)
                "expected an object");
     EXPECT_MSG(ONE_MUSCLE(",\"fatigue\":{\"kf\":\"fast\"}"), MYO_E_INVALID, "/muscles/0/fatigue/kf",
                "expected a number");
+    EXPECT_MSG(ONE_MUSCLE(",\"max_excitation\":\"half\""), MYO_E_INVALID,
+               "/muscles/0/max_excitation", "expected a number");
     EXPECT_MSG("{\"muscles\":[{\"name\":5,\"f0max_n\":1,\"moment_arm_m\":0.1}],\"load\":{"
                "\"weight_n\":20,\"com_distance_m\":0.279},\"objective\":{\"kind\":"
                "\"activation\"},\"horizon_s\":5}",
@@ -484,6 +488,8 @@ static void test_field_errors(void)
     /* validation rules reach the decoder with request pointers */
     INVALID(ONE_MUSCLE(",\"fibre_length_norm\":2"), "/muscles/0/fibre_length_norm");
     INVALID(ONE_MUSCLE(",\"fibre_velocity_norm\":-1"), "/muscles/0/fibre_velocity_norm");
+    INVALID(ONE_MUSCLE(",\"max_excitation\":1.5"), "/muscles/0/max_excitation");
+    INVALID(ONE_MUSCLE(",\"max_excitation\":-0.25"), "/muscles/0/max_excitation");
     INVALID(ONE_MUSCLE(",\"fatigue\":{\"ld\":0}"), "/muscles/0/fatigue/ld");
     INVALID(ONE_MUSCLE(",\"recruitment\":{\"a\":-1,\"b\":1}"), "/muscles/0/recruitment/a");
     INVALID(PRESET_HEAD "\"horizon_s\":20,\"load\":{\"elbow_angle_deg\":0}}",
@@ -596,7 +602,8 @@ static void test_round_trip(void)
         "{\"muscles\":[{\"name\":\"A\",\"f0max_n\":1.0000000000000002,\"moment_arm_m\":"
         "2.2250738585072014e-308,\"fibre_length_norm\":0.4,\"fibre_velocity_norm\":-0.99999,"
         "\"fatigue\":{\"kf\":0.1,\"kr\":0,\"ld\":999.99999999999989,\"lr\":1e-300},"
-        "\"recruitment\":{\"order\":\"reverse\",\"a\":-0.2,\"b\":0.5}}],"
+        "\"recruitment\":{\"order\":\"reverse\",\"a\":-0.2,\"b\":0.5},"
+        "\"max_excitation\":0.30000000000000004}],"
         "\"load\":{\"weight_n\":118.78,\"com_distance_m\":0.279,\"inertia_kgm2\":"
         "1.7976931348623157e-308,\"elbow_angle_deg\":179.99999999999997},"
         "\"objective\":{\"kind\":\"activation\"},\"horizon_s\":3600}",
@@ -611,6 +618,7 @@ static void test_round_trip(void)
     char *s = myo_codec_encode_request(&p, &err);
     CHECK(s != NULL);
     CHECK(strstr(s, "\"f0max_n\":849.29,") != NULL);
+    CHECK(strstr(s, "\"b\":0.5},\"max_excitation\":1}") != NULL);
     CHECK(strstr(s, "\"regularization\":1e-06}") != NULL);
     CHECK(strstr(s, "\"discretization\":{\"method\":\"collocation\",\"intervals\":300}") != NULL);
     CHECK(strstr(s, "\"initial_state\":{\"kind\":\"holding\"}") != NULL);
@@ -632,6 +640,7 @@ static void test_round_trip(void)
             p.solver.linear_solver = (enum myo_linear_solver)(method ? 2 * (kind % 2) : kind);
             p.horizon_s = 1.0 / 3.0 + kind;
             p.muscles[0].f0max_n = 0.1 + 0.2;
+            p.muscles[2].max_excitation = kind == 0 ? 0.0 : 1.0 / 3.0;
             if (method)
                 p.initial_state.ramp_s = 0.1; /* not written (nor read back) when holding */
             if (kind == MYO_OBJECTIVE_STATIC && method == MYO_METHOD_FOURIER)

@@ -281,6 +281,75 @@ static void check_problem_grid(void)
     myo_traj_deinit(&t);
 }
 
+/* Stimulation limits (muscle max_excitation): the transcription gets two rows per interval for
+ * each muscle with a limit in (0, 1) and none for 0 or 1; the static strategy keeps every
+ * excitation within its limit (at both ends of every interval, where u is largest), holds the
+ * demand at the nodes while it can, and a limit that binds shortens how long it can: with BIC
+ * at 80 % of its stimulus, below the 23.0 s of the unlimited preset (measured 22.991 against
+ * 22.993 s: the limit binds only near the end). A muscle at 0 stays at rest (Ma = 0, u = 0). */
+static void check_limits(void)
+{
+    struct myo_problem p;
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 10, 60);
+    p.muscles[0].max_excitation = 0.5;
+    p.muscles[1].max_excitation = 0.0;
+    struct myo_traj t;
+    CHECK(myo_traj_init(&t, 3, 10, NULL) == MYO_OK);
+    myo_traj_uniform_grid(&t, p.horizon_s);
+    struct myo_colloc *c = NULL;
+    CHECK(myo_colloc_new(&p, &t, 0.0, true, &c, NULL) == MYO_OK);
+    CHECK(myo_colloc_nlp(c)->m == 10 * (2 * 3 + 2 + 2) + 1); /* BIC's two rows per interval */
+    myo_colloc_free(c);
+    myo_traj_deinit(&t);
+
+    /* no limits; BIC at 80 % of its stimulus; BIC at half and BRD off, a lighter load */
+    double endurance[3];
+    static const char *const what[3] = {"no limits", "BIC <= 0.8", "BIC <= 0.5, BRD off, 80 N"};
+    for (int lim = 0; lim < 3; lim++) {
+        setup(&p, MYO_OBJECTIVE_STATIC, MYO_INITIAL_HOLDING, 300, 60);
+        p.muscles[2].recruitment.order = MYO_RECRUIT_NORMAL;
+        p.horizon_s = 30.0;
+        if (lim == 1)
+            p.muscles[0].max_excitation = 0.8;
+        if (lim == 2) {
+            p.muscles[0].max_excitation = 0.5;
+            p.muscles[2].max_excitation = 0.0;
+            p.load.weight_n = 80.0; /* 22.3 N m; BIC's half and BRA: 15.4 + 17.7 N m fresh */
+        }
+        CHECK(myo_traj_init(&t, 3, 300, NULL) == MYO_OK);
+        myo_traj_uniform_grid(&t, p.horizon_s);
+        myo_static_strategy(&p, &t, &endurance[lim]);
+        double d = myo_model_demand_nm(&p.load), worst = -1.0, brd = 0.0;
+        double held = endurance[lim] < 0.0 ? p.horizon_s : endurance[lim];
+        for (int k = 0; k < 300; k++) {
+            for (int i = 0; i < 3; i++)
+                for (int end = 0; end < 2; end++)
+                    worst = fmax(worst, myo_traj_excitation(&t, p.muscles, k, t.t[k + end], i) -
+                                            p.muscles[i].max_excitation);
+            brd = fmax(brd, fabs(t.ma[(k + 1) * 3 + 2]) +
+                                fabs(myo_traj_excitation(&t, p.muscles, k, t.t[k], 2)));
+            if (t.t[k] < held - 0.2) {
+                double mom = 0;
+                for (int i = 0; i < 3; i++)
+                    mom += myo_model_force(&p.muscles[i], t.ma[k * 3 + i], t.mf[k * 3 + i]) *
+                           p.muscles[i].moment_arm_m;
+                /* to round-off; within 2e-4 of it once muscles approach saturation (from
+                 * 17 s on without limits: the drive bound Ld Mr taken at the start of an
+                 * interval, measured 6e-5 of the demand, an existing property of the strategy) */
+                CHECK_CLOSE(mom, d, (t.t[k] < 15.0 ? 1e-6 : 2e-4) * d, 0);
+            }
+        }
+        printf("static strategy, %s: endurance %.3f s, largest u - max_excitation %.3g\n",
+               what[lim], endurance[lim], worst);
+        CHECK(worst <= 1e-12);
+        if (lim == 2)
+            CHECK(brd == 0.0);
+        myo_traj_deinit(&t);
+    }
+    CHECK_CLOSE(endurance[0], 23.0, 0.1, 0);
+    CHECK(endurance[1] > 0.0 && endurance[1] < endurance[0]);
+}
+
 int main(void)
 {
     struct myo_problem p;
@@ -305,5 +374,15 @@ int main(void)
     check_static();
     check_pack_roundtrip();
     check_midpoint_excess();
+    check_limits();
+    /* the limit rows are linear: their Jacobian, and nothing in the Hessian */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 6, 20);
+    p.muscles[0].max_excitation = 0.6;
+    p.muscles[2].max_excitation = 0.3;
+    p.muscles[1].max_excitation = 0.0;
+    check_derivatives(&p, false, true);
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 5, 60);
+    p.muscles[1].max_excitation = 0.45;
+    check_derivatives(&p, true, true);
     CHECK_DONE();
 }

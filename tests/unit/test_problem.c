@@ -105,6 +105,9 @@ static void test_defaults(void)
     CHECK(m.recruitment.order == MYO_RECRUIT_NORMAL);
     CHECK(m.recruitment.a == 0.5 && m.recruitment.b == 0.5);
     CHECK(m.fibre_length == 1.0 && m.fibre_velocity == 0.0);
+    CHECK(m.max_excitation == 1.0);
+    for (int i = 0; i < myo_preset_get(0)->n_muscles; i++)
+        CHECK(myo_preset_get(0)->muscles[i].max_excitation == 1.0);
     CHECK(m.name[0] == '\0');
 
     struct myo_limits lim;
@@ -210,6 +213,12 @@ static void test_muscle_rules(void)
     CASE("/muscles/0/fibre_velocity_norm", MYO_E_INVALID, p->muscles[0].fibre_velocity = -1.0);
     CASE("/muscles/0/fibre_velocity_norm", MYO_E_INVALID, p->muscles[0].fibre_velocity = 1.01);
     OK_CASE(p->muscles[0].fibre_velocity = 1.0; p->muscles[1].fibre_velocity = -0.99);
+    /* stimulation limits: a fraction of the full stimulus, 0 for a muscle not stimulated */
+    CASE("/muscles/1/max_excitation", MYO_E_INVALID, p->muscles[1].max_excitation = 1.0001);
+    CASE("/muscles/2/max_excitation", MYO_E_INVALID, p->muscles[2].max_excitation = -1e-9);
+    CASE("/muscles/0/max_excitation", MYO_E_INVALID, p->muscles[0].max_excitation = NAN);
+    OK_CASE(p->muscles[0].max_excitation = 0.0; p->muscles[1].max_excitation = 0.5);
+    OK_CASE(p->muscles[2].max_excitation = 1.0);
 
     CASE("/muscles/0/fatigue/kf", MYO_E_INVALID, p->muscles[0].fatigue.kf = 0.0);
     CASE("/muscles/0/fatigue/kf", MYO_E_INVALID, p->muscles[0].fatigue.kf = 10.5);

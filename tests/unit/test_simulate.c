@@ -13,6 +13,7 @@
 
 #include "check.h"
 #include "model/model.h"
+#include "model/trajectory.h"
 #include "verify/simulate.h"
 #include "verify/verify.h"
 
@@ -723,9 +724,69 @@ static void test_verdict(void)
     CHECK(strstr(v.message, "states differ by 0.02, more than the 0.001 allowed") != NULL);
 }
 
+/* The verification checks the stimulation limits (muscle max_excitation): one muscle held on
+ * two intervals, u(t) = Ma(t) + C / Ld with Ma(t) in closed form (eq. 4 with C held:
+ * Ma(t) = exp(-kf t) Ma0 + (1 - exp(-kf t)) C / kf). The largest u is at an end of an interval
+ * (Ma is monotone there): above the limit the verification fails and says by how much; with a
+ * limit above it (or none) it passes, the rest of the verdict unchanged. */
+static void test_verify_limits(void)
+{
+    struct myo_problem p;
+    myo_problem_default(&p);
+    p.n_muscles = 1;
+    myo_muscle_default(&p.muscles[0]);
+    snprintf(p.muscles[0].name, sizeof p.muscles[0].name, "M");
+    p.muscles[0].f0max_n = 500.0;
+    p.muscles[0].moment_arm_m = 0.05;
+    p.horizon_s = 1.0;
+    p.discretization.intervals = 2;
+    struct myo_traj t;
+    CHECK(myo_traj_init(&t, 1, 2, NULL) == MYO_OK);
+    myo_traj_uniform_grid(&t, 1.0);
+    const double kf = p.muscles[0].fatigue.kf, ld = p.muscles[0].fatigue.ld;
+    const double c0 = 0.3, c1 = -0.2; /* recruit, then relax */
+    t.ma[0] = 0.2;
+    t.drive[0] = c0;
+    t.drive[1] = c1;
+    for (int k = 0; k < 2; k++) {
+        struct myo_hold_map map;
+        myo_hold_map_compute(&p.muscles[0].fatigue, 0.5, &map);
+        t.ma[k + 1] = map.aa * t.ma[k] + map.ac * t.drive[k];
+        t.mf[k + 1] = map.fa * t.ma[k] + map.ff * t.mf[k] + map.fc * t.drive[k];
+    }
+    double ma_half = exp(-kf * 0.5) * 0.2 + (1.0 - exp(-kf * 0.5)) * c0 / kf;
+    double u_top = ma_half + c0 / ld; /* the end of the recruiting interval */
+    struct myo_verification v;
+    p.muscles[0].max_excitation = 0.25;
+    CHECK(myo_verify(&p, &t, 3, &v, NULL, NULL) == MYO_OK);
+    printf("limit 0.25: excess %.6g (closed form %.6g): %s\n", v.max_excitation_excess,
+           u_top - 0.25, v.message);
+    CHECK_CLOSE(v.max_excitation_excess, u_top - 0.25, 1e-12, 0);
+    CHECK(!v.passed && strncmp(v.message, "failed: ", 8) == 0);
+    CHECK(strstr(v.message, "exceeds its stimulation limit by") != NULL);
+    /* within MYO_EXCITATION_EXCESS_MAX: measured, not a failure (the moment still fails here:
+     * the trajectory holds no particular load) */
+    p.muscles[0].max_excitation = u_top - 0.5e-6;
+    CHECK(myo_verify(&p, &t, 3, &v, NULL, NULL) == MYO_OK);
+    CHECK_CLOSE(v.max_excitation_excess, 0.5e-6, 1e-12, 0);
+    CHECK(strstr(v.message, "stimulation") == NULL);
+    p.muscles[0].max_excitation = u_top + 1e-9;
+    CHECK(myo_verify(&p, &t, 3, &v, NULL, NULL) == MYO_OK);
+    CHECK(v.max_excitation_excess == 0.0);
+    char with_limit[MYO_VERIFICATION_MESSAGE_MAX];
+    memcpy(with_limit, v.message, sizeof with_limit);
+    p.muscles[0].max_excitation = 1.0;
+    CHECK(myo_verify(&p, &t, 3, &v, NULL, NULL) == MYO_OK);
+    CHECK(v.max_excitation_excess == 0.0);
+    CHECK(strcmp(with_limit, v.message) == 0);
+    CHECK(strstr(v.message, "stimulation") == NULL);
+    myo_traj_deinit(&t);
+}
+
 int main(void)
 {
     test_verdict();
+    test_verify_limits();
     test_closed_form_recruit();
     test_relax_recruit_saturate();
     test_saturated();

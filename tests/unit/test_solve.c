@@ -3,6 +3,7 @@
  * Results section), the invariants of every returned trajectory, the exact re-simulation,
  * infeasibility, cancellation, the time limit and Ipopt's own derivative checker. */
 #include <fcntl.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 #include <unistd.h>
@@ -456,6 +457,82 @@ static void test_midpoint_fallback(void)
     myo_result_deinit(&r);
 }
 
+/* The FES example of api/examples/fes-limits.json: reverse recruitment, 60 N, BRA limited to a
+ * fraction of its stimulus and BRD not stimulated. Every method keeps every excitation within its
+ * limit, exactly as re-simulated (verification.max_excitation_excess), the limit binds somewhere
+ * (else this would test nothing), the muscle at 0 stays at rest, and a smaller feasible set
+ * costs activation (one optimum: the limited optimum cannot be lower). */
+static void limits(struct myo_problem *p, enum myo_objective_kind kind, double bra)
+{
+    paper(p, kind, 20.0);
+    p->load.weight_n = 60.0;
+    p->discretization.intervals = 200;
+    for (int i = 0; i < 3; i++)
+        p->muscles[i].recruitment.order = MYO_RECRUIT_REVERSE;
+    p->muscles[1].max_excitation = bra;
+    p->muscles[2].max_excitation = 0.0;
+}
+
+static void check_limited(const struct myo_result *r, const struct myo_problem *p, bool binds)
+{
+    CHECK(r->solver.status == MYO_OUTCOME_OPTIMAL && r->verification.passed);
+    CHECK(r->verification.max_excitation_excess <= MYO_EXCITATION_EXCESS_MAX);
+    double top[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < r->n_samples; j++)
+            top[i] = fmax(top[i], r->muscles[i].excitation[j]);
+    printf("  %s, %s: %s, %d it, objective %.6g, largest u %.6f %.6f %.6f, excess %.2g\n",
+           myo_objective_kind_str(p->objective.kind), r->solver.method,
+           myo_outcome_str(r->solver.status), r->solver.iterations, r->solver.objective, top[0],
+           top[1], top[2], r->verification.max_excitation_excess);
+    for (int i = 0; i < 3; i++)
+        CHECK(top[i] <= p->muscles[i].max_excitation + MYO_EXCITATION_EXCESS_MAX);
+    if (binds)
+        CHECK(top[1] >= p->muscles[1].max_excitation - 1e-3);
+    for (int j = 0; j < r->n_samples; j++)
+        CHECK(r->muscles[2].force_n[j] <= 1e-3 && r->muscles[2].active[j] <= 1e-6);
+    check_invariants(r, 0);
+}
+
+static void test_stimulation_limits(void)
+{
+    struct myo_problem p;
+    struct myo_result r, free_r;
+    const enum myo_objective_kind kinds[3] = {MYO_OBJECTIVE_ACTIVATION, MYO_OBJECTIVE_FATIGUE,
+                                              MYO_OBJECTIVE_STATIC};
+    printf("stimulation limits (BRA <= 0.15, BRD off):\n");
+    for (int q = 0; q < 3; q++) {
+        limits(&p, kinds[q], 0.15);
+        CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+        check_limited(&r, &p, true);
+        check_invariants(&r, q == 2 ? 0 : 1e-6);
+        if (q == 0) {
+            limits(&p, kinds[q], 1.0);
+            p.muscles[2].max_excitation = 1.0;
+            CHECK(myo_solve(&p, NULL, &free_r, NULL) == MYO_OK);
+            CHECK(free_r.solver.status == MYO_OUTCOME_OPTIMAL);
+            CHECK(r.solver.objective >= free_r.solver.objective * (1.0 - 1e-7));
+            myo_result_deinit(&free_r);
+        }
+        myo_result_deinit(&r);
+    }
+    /* the paper's method: u(t_k) <= the limit at the nodes, the series applied clamped to it */
+    limits(&p, MYO_OBJECTIVE_ACTIVATION, 0.15);
+    p.discretization.method = MYO_METHOD_FOURIER;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    check_limited(&r, &p, true);
+    myo_result_deinit(&r);
+
+    /* limits that leave too little even fresh: infeasible at once, and the message says why */
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 10.0);
+    p.muscles[0].max_excitation = 0.2;
+    p.muscles[1].max_excitation = 0.2;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE && r.solver.iterations == 0);
+    CHECK(strstr(r.solver.message, "within their stimulation limits") != NULL);
+    myo_result_deinit(&r);
+}
+
 int main(void)
 {
     test_paper_direction();
@@ -464,6 +541,7 @@ int main(void)
     test_rest_and_output_grid();
     test_mesh_sequencing();
     test_midpoint_fallback();
+    test_stimulation_limits();
     test_linear_solvers();
     test_ipopt_derivative_checker();
     CHECK_DONE();
