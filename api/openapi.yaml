@@ -145,6 +145,8 @@ paths:
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/ContentTooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '404': {$ref: '#/components/responses/AfterJobNotFound'}
+        '409': {$ref: '#/components/responses/AfterJobUnfinished'}
         '422':
           description: |
             The request failed validation (one `errors` entry per bad field with its JSON
@@ -352,6 +354,8 @@ paths:
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/ContentTooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '404': {$ref: '#/components/responses/AfterJobNotFound'}
+        '409': {$ref: '#/components/responses/AfterJobUnfinished'}
         '422': {$ref: '#/components/responses/Unprocessable'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
         '500': {$ref: '#/components/responses/Internal'}
@@ -698,6 +702,22 @@ components:
         No job with this id that this client may see: it never existed, retention deleted it
         (`--retain-days`, `--retain-jobs`), or it belongs to another token (the same answer in
         all three cases).
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    AfterJobNotFound:
+      description: |
+        `initial_state` is `{"kind": "after_job", "job": ID}` and ID names no job this client
+        may see (unknown, deleted by retention, or another token's: the same answer, as for
+        `GET /v1/jobs/{id}`); pointer `/initial_state/job`. Nothing is stored.
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    AfterJobUnfinished:
+      description: |
+        `initial_state` is `{"kind": "after_job", "job": ID}` and that job has no final state:
+        it is queued or running, or it ended without a result; pointer `/initial_state/job`.
+        Nothing is stored.
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}

@@ -30,6 +30,33 @@ enum myo_status myo_codec_decode_request(const char *json, size_t len,
                                          struct myo_problem *problem,
                                          struct myo_error_list *errors);
 
+/** Why a job named by initial_state {"kind": "after_job", "job": ID} has no final state. */
+enum myo_codec_job_lookup {
+    MYO_CODEC_JOB_FOUND = 0,
+    MYO_CODEC_JOB_UNKNOWN,    /**< no such job of the caller (another caller's job included) */
+    MYO_CODEC_JOB_UNFINISHED, /**< queued or running */
+    MYO_CODEC_JOB_NO_RESULT,  /**< finished without a result (failed, cancelled before one) */
+};
+
+/** The service's lookup of a caller's own job for initial_state.kind "after_job": result()
+ *  returns the result JSON of job id (len bytes, heap memory the codec frees), or NULL with
+ *  *why saying why not. user is passed back. */
+struct myo_codec_jobs {
+    char *(*result)(void *user, const char *id, size_t *len, enum myo_codec_job_lookup *why);
+    void *user;
+};
+
+/** myo_codec_decode_request(), and initial_state {"kind": "after_job", "job": ID} resolved by
+ *  jobs into kind "given" with the final state (the last sample of Ma, Mr, Mf of every muscle)
+ *  of that job, whose muscles must be the request's (same names, same order). Errors about it
+ *  have the pointer /initial_state/job. jobs NULL: "after_job" is MYO_E_UNSUPPORTED (only the
+ *  service knows jobs). */
+enum myo_status myo_codec_decode_request_jobs(const char *json, size_t len,
+                                              const struct myo_limits *limits,
+                                              const struct myo_codec_jobs *jobs,
+                                              struct myo_problem *problem,
+                                              struct myo_error_list *errors);
+
 /** Encodes a problem back to a canonical request (every field explicit). */
 char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_error *err);
 

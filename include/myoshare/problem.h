@@ -98,11 +98,24 @@ struct myo_discretization {
 enum myo_initial_kind {
     MYO_INITIAL_HOLDING = 0, /**< Mf(0) = 0, Ma(0) free: the load is already held at t = 0 */
     MYO_INITIAL_REST,        /**< Ma(0) = Mf(0) = 0, the demand ramps up linearly over ramp_s */
+    /** Ma(0), Mf(0) given per muscle (a fatigued patient, the end of a previous treatment); the
+     *  demand ramps linearly over ramp_s from the moment the given state produces (flat when it
+     *  already holds the load) */
+    MYO_INITIAL_GIVEN,
 };
+
+/** How far Ma + Mr + Mf of a given initial state may be from 1. */
+#define MYO_INITIAL_SUM_TOL 1e-6
 
 struct myo_initial_state {
     enum myo_initial_kind kind;
-    double ramp_s; /**< rest only: duration of the demand ramp, default 1 s */
+    double ramp_s; /**< rest and given: duration of the demand ramp, default 1 s */
+    /** given only: the fibre fractions of muscle i at t = 0 (paper eqs. 4-6), n_given of them
+     *  (validation: one per muscle, each in [0, 1], Ma + Mr + Mf = 1 within
+     *  MYO_INITIAL_SUM_TOL, Ma within the muscle's max_excitation). Mr is checked, not used:
+     *  the model carries Ma and Mf. */
+    int n_given;
+    double ma[MYO_MUSCLES_MAX], mr[MYO_MUSCLES_MAX], mf[MYO_MUSCLES_MAX];
 };
 
 struct myo_output_settings {

@@ -297,6 +297,7 @@ static bool scan_document(struct scan *sc)
 
 struct dec {
     struct myo_error_list errors;
+    const struct myo_codec_jobs *jobs; /* resolves initial_state "after_job"; NULL: none */
     /* pointers whose validation errors would only repeat a decoding error */
     const char *suppress[4];
     int n_suppress;
@@ -523,7 +524,7 @@ static void get_enum(struct dec *d, const cJSON *item, const char *ptr, const ch
 /* Enum spellings, in enum order; test_codec checks them against the *_str() functions. */
 static const char *const objective_names[] = {"activation", "fatigue", "static_activation"};
 static const char *const method_names[] = {"collocation", "fourier"};
-static const char *const initial_names[] = {"holding", "rest"};
+static const char *const initial_names[] = {"holding", "rest", "given"};
 static const char *const order_names[] = {"normal", "reverse"};
 static const char *const linear_solver_names[] = {"auto", "frontal", "mumps"};
 #define COUNT(a) ((int)(sizeof(a) / sizeof((a)[0])))
@@ -672,9 +673,87 @@ static void decode_discretization(struct dec *d, const cJSON *item, struct myo_d
     }
 }
 
-static void decode_initial(struct dec *d, const cJSON *item, struct myo_initial_state *s)
+/* The last value of the number array member key of a result's muscle. */
+static bool last_of(const cJSON *muscle, const char *key, double *out)
 {
-    static const char *const keys[] = {"kind", "ramp_s"};
+    const cJSON *a = cJSON_GetObjectItemCaseSensitive(muscle, key);
+    int n = cJSON_IsArray(a) ? cJSON_GetArraySize(a) : 0;
+    const cJSON *x = n > 0 ? cJSON_GetArrayItem(a, n - 1) : NULL;
+    if (!cJSON_IsNumber(x) || !isfinite(x->valuedouble))
+        return false;
+    *out = x->valuedouble;
+    return true;
+}
+
+/* initial_state {"kind": "after_job", "job": ID}: the final state of the caller's own job,
+ * as kind "given" (the result's numbers are printed to round-trip: the state is exact). */
+static void decode_after_job(struct dec *d, const cJSON *job, const struct myo_problem *pb,
+                             struct myo_initial_state *s)
+{
+    const char *ptr = "/initial_state/job";
+    need(d, job, ptr);
+    const char *id = get_string(d, job, ptr);
+    if (id == NULL)
+        return;
+    if (d->jobs == NULL) {
+        derr(d, MYO_E_UNSUPPORTED, "/initial_state/kind",
+             "\"after_job\" names a job of the service (POST /v1/jobs); here give kind \"given\" "
+             "with the state (Ma, Mr, Mf)");
+        return;
+    }
+    size_t len = 0;
+    enum myo_codec_job_lookup why = MYO_CODEC_JOB_UNKNOWN;
+    char *text = d->jobs->result(d->jobs->user, id, &len, &why);
+    if (text == NULL) {
+        derr(d, MYO_E_INVALID, ptr, "%s",
+             why == MYO_CODEC_JOB_UNFINISHED  ? "the job has not finished: its final state is not "
+                                                "known yet"
+             : why == MYO_CODEC_JOB_NO_RESULT ? "the job finished without a result (no final "
+                                                "state)"
+                                              : "no such job (of yours)");
+        return;
+    }
+    cJSON *root = cJSON_ParseWithLengthOpts(text, len, NULL, 0);
+    free(text);
+    const cJSON *ms = cJSON_GetObjectItemCaseSensitive(root, "muscles");
+    int n = cJSON_IsArray(ms) ? cJSON_GetArraySize(ms) : -1;
+    bool same = n == pb->n_muscles;
+    for (int i = 0; same && i < n; i++) {
+        const cJSON *m = cJSON_GetArrayItem(ms, i);
+        const cJSON *name = cJSON_GetObjectItemCaseSensitive(m, "name");
+        same = cJSON_IsString(name) && strcmp(name->valuestring, pb->muscles[i].name) == 0;
+        same = same && last_of(m, "active", &s->ma[i]) && last_of(m, "resting", &s->mr[i]) &&
+               last_of(m, "fatigued", &s->mf[i]);
+    }
+    cJSON_Delete(root);
+    if (!same) {
+        derr(d, MYO_E_INVALID, ptr,
+             "the job's muscles (or its result) do not match this request's %d muscles, by name "
+             "and order: its final state cannot start them",
+             pb->n_muscles);
+        return;
+    }
+    s->kind = MYO_INITIAL_GIVEN;
+    s->n_given = n;
+}
+
+static void decode_initial(struct dec *d, const cJSON *item, const struct myo_problem *pb,
+                           struct myo_initial_state *s)
+{
+    const cJSON *kind_item = cJSON_GetObjectItemCaseSensitive(item, "kind");
+    if (cJSON_IsObject(item) && cJSON_IsString(kind_item) &&
+        strcmp(kind_item->valuestring, "after_job") == 0) {
+        static const char *const keys[] = {"kind", "job", "ramp_s"};
+        const cJSON *m[COUNT(keys)];
+        if (!get_object(d, item, "/initial_state", keys, COUNT(keys), m))
+            return;
+        get_double(d, m[2], "/initial_state/ramp_s", &s->ramp_s);
+        decode_after_job(d, m[1], pb, s);
+        return;
+    }
+    static const char *const keys[] = {"kind", "ramp_s", "Ma", "Mr", "Mf"};
+    static const char *const fractions[3] = {"/initial_state/Ma", "/initial_state/Mr",
+                                             "/initial_state/Mf"};
     const cJSON *m[COUNT(keys)];
     if (!get_object(d, item, "/initial_state", keys, COUNT(keys), m))
         return;
@@ -683,12 +762,60 @@ static void decode_initial(struct dec *d, const cJSON *item, struct myo_initial_
     if (kind >= 0)
         s->kind = (enum myo_initial_kind)kind;
     bool known = m[0] == NULL || kind >= 0;
-    if (known && kind != MYO_INITIAL_REST) {
+    if (known && kind != MYO_INITIAL_REST && kind != MYO_INITIAL_GIVEN) {
         if (m[1] != NULL)
-            derr(d, MYO_E_INVALID, "/initial_state/ramp_s", "is only allowed with kind \"rest\"");
+            derr(d, MYO_E_INVALID, "/initial_state/ramp_s",
+                 "is only allowed with kind \"rest\" or \"given\"");
     } else {
         get_double(d, m[1], "/initial_state/ramp_s", &s->ramp_s);
     }
+    if (known && kind != MYO_INITIAL_GIVEN) {
+        for (int q = 0; q < 3; q++)
+            if (m[2 + q] != NULL)
+                derr(d, MYO_E_INVALID, fractions[q], "is only allowed with kind \"given\"");
+        return;
+    }
+    /* kind "given": three arrays, one fraction per muscle in the order of the muscles */
+    double *dst[3] = {s->ma, s->mr, s->mf};
+    bool bad = false;
+    int count[3] = {0, 0, 0};
+    for (int q = 0; q < 3; q++) {
+        const cJSON *a = m[2 + q];
+        need(d, a, fractions[q]);
+        if (a == NULL)
+            continue;
+        if (!cJSON_IsArray(a)) {
+            derr(d, MYO_E_INVALID, fractions[q],
+                 "expected an array of numbers (one per muscle), got %s", type_name(a));
+            bad = true;
+            continue;
+        }
+        for (const cJSON *c = a->child; c != NULL; c = c->next, count[q]++) {
+            char p[MYO_ERROR_POINTER_MAX];
+            if (count[q] >= MYO_MUSCLES_MAX) {
+                derr(d, MYO_E_LIMIT, fractions[q], "must list at most %d values (one per muscle)",
+                     MYO_MUSCLES_MAX);
+                bad = true;
+                break;
+            }
+            ptr_index(p, sizeof p, fractions[q], count[q]);
+            int before = d->errors.count;
+            get_double(d, c, p, &dst[q][count[q]]);
+            bad = bad || d->errors.count > before;
+        }
+    }
+    s->n_given = count[0];
+    for (int q = 1; q < 3 && !bad; q++) {
+        if (m[2 + q] != NULL && m[2] != NULL && count[q] != count[0]) {
+            derr(d, MYO_E_INVALID, fractions[q], "must have as many values as Ma (%d), got %d",
+                 count[0], count[q]);
+            bad = true;
+        }
+    }
+    /* validation would only repeat these (a sum, a count) about values it never saw */
+    if (bad || m[2] == NULL || m[3] == NULL || m[4] == NULL)
+        for (int q = 0; q < 3 && d->n_suppress < COUNT(d->suppress); q++)
+            d->suppress[d->n_suppress++] = fractions[q];
 }
 
 static void decode_output(struct dec *d, const cJSON *item, struct myo_output_settings *o)
@@ -778,7 +905,7 @@ static void decode_root(struct dec *d, const cJSON *root, struct myo_problem *pb
     if (m[K_DISC] != NULL)
         decode_discretization(d, m[K_DISC], &pb->discretization);
     if (m[K_INITIAL] != NULL)
-        decode_initial(d, m[K_INITIAL], &pb->initial_state);
+        decode_initial(d, m[K_INITIAL], pb, &pb->initial_state);
     if (m[K_OUTPUT] != NULL)
         decode_output(d, m[K_OUTPUT], &pb->output);
     if (m[K_SOLVER] != NULL)
@@ -813,8 +940,18 @@ enum myo_status myo_codec_decode_request(const char *json, size_t len,
                                          const struct myo_limits *limits,
                                          struct myo_problem *problem, struct myo_error_list *errors)
 {
+    return myo_codec_decode_request_jobs(json, len, limits, NULL, problem, errors);
+}
+
+enum myo_status myo_codec_decode_request_jobs(const char *json, size_t len,
+                                              const struct myo_limits *limits,
+                                              const struct myo_codec_jobs *jobs,
+                                              struct myo_problem *problem,
+                                              struct myo_error_list *errors)
+{
     struct dec d;
     memset(&d, 0, sizeof d);
+    d.jobs = jobs;
     struct scan sc = {(const unsigned char *)json, len, 0, NULL};
     if (json == NULL || !scan_document(&sc)) {
         derr(&d, MYO_E_PARSE, "", "not well-formed JSON at byte offset %zu: %s", sc.pos,
@@ -1119,7 +1256,8 @@ static void write_load(struct jw *w, const struct myo_load *l)
 }
 
 /* The canonical request: every member written, in SPEC order, except those the decoder refuses
- * in that context (order and omega0_rad_s without method fourier, ramp_s without kind rest)
+ * in that context (order and omega0_rad_s without method fourier, ramp_s without kind rest or
+ * given, the given fractions without kind given)
  * and derivative_check and sequence_min_intervals, which are not part of the request. So
  * decode(encode(p)) == p for every decoded p (test_codec, fuzz_request). */
 char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_error *err)
@@ -1149,9 +1287,18 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
     }
     jw_end_object(&w);
     jw_object(&w, "initial_state");
-    jw_string(&w, "kind", myo_initial_kind_str(p->initial_state.kind), SIZE_MAX);
-    if (p->initial_state.kind == MYO_INITIAL_REST)
-        jw_number(&w, "ramp_s", p->initial_state.ramp_s);
+    const struct myo_initial_state *ist = &p->initial_state;
+    jw_string(&w, "kind", myo_initial_kind_str(ist->kind), SIZE_MAX);
+    if (ist->kind == MYO_INITIAL_REST || ist->kind == MYO_INITIAL_GIVEN)
+        jw_number(&w, "ramp_s", ist->ramp_s);
+    if (ist->kind == MYO_INITIAL_GIVEN) {
+        int ng = ist->n_given < 0                 ? 0
+                 : ist->n_given > MYO_MUSCLES_MAX ? MYO_MUSCLES_MAX
+                                                  : ist->n_given;
+        jw_numbers(&w, "Ma", ist->ma, ng);
+        jw_numbers(&w, "Mr", ist->mr, ng);
+        jw_numbers(&w, "Mf", ist->mf, ng);
+    }
     jw_end_object(&w);
     jw_object(&w, "output");
     jw_number(&w, "sample_interval_s", p->output.sample_interval_s);

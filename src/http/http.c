@@ -906,6 +906,49 @@ static int retry_after_s(struct myo_http *h, const struct myo_jobs_stats *js)
     return s < 1 ? 1 : s > 60 ? 60 : s;
 }
 
+/* initial_state {"kind": "after_job", "job": ID} (codec.h): the result of one of the caller's
+ * own finished jobs. Another owner's job is unknown, exactly as for GET /v1/jobs/ID (404);
+ * one that has no final state yet is 409. */
+struct after_job {
+    struct myo_http *h;
+    const char *owner;
+    int status; /* the HTTP status of a failed lookup, 0 when the job was found */
+};
+
+static char *after_job_result(void *user, const char *id, size_t *len,
+                              enum myo_codec_job_lookup *why)
+{
+    struct after_job *aj = user;
+    *why = MYO_CODEC_JOB_UNKNOWN;
+    aj->status = 404;
+    struct myo_job *job = myo_job_id_valid(id) ? myo_jobs_find(aj->h->jobs, id) : NULL;
+    if (job != NULL && strcmp(myo_job_owner(job), aj->owner) != 0) {
+        myo_jobs_unref(aj->h->jobs, job);
+        job = NULL;
+    }
+    if (job == NULL)
+        return NULL;
+    struct myo_job_view v;
+    myo_jobs_view(aj->h->jobs, job, &v);
+    myo_jobs_unref(aj->h->jobs, job);
+    char *out = NULL;
+    aj->status = 409;
+    if (v.status == MYO_JOB_QUEUED || v.status == MYO_JOB_RUNNING) {
+        *why = MYO_CODEC_JOB_UNFINISHED;
+    } else if (v.result == NULL) {
+        *why = MYO_CODEC_JOB_NO_RESULT;
+    } else if ((out = malloc(v.result->len + 1)) != NULL) {
+        memcpy(out, v.result->text, v.result->len + 1);
+        *len = v.result->len;
+        *why = MYO_CODEC_JOB_FOUND;
+        aj->status = 0;
+    } else {
+        aj->status = 500;
+    }
+    myo_job_view_deinit(&v);
+    return out;
+}
+
 static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, struct myo_http *h)
 {
     struct myo_problem *pb = malloc(sizeof *pb);
@@ -918,11 +961,22 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     if (r->route == ROUTE_SOLVE && !take_stream_slot(c, r, h, &rc))
         goto done;
     /* the per-job limits (--max-muscles ...) are checked by the decoder: 422 with a pointer */
-    enum myo_status st = myo_codec_decode_request(r->body, r->body_len, &h->cfg.limits, pb, errors);
+    struct after_job aj = {h, r->owner, 0};
+    struct myo_codec_jobs lookup = {after_job_result, &aj};
+    enum myo_status st =
+        myo_codec_decode_request_jobs(r->body, r->body_len, &h->cfg.limits, &lookup, pb, errors);
     free(r->body);
     r->body = NULL;
     if (st == MYO_E_PARSE) {
         rc = problem(c, r, 400, "the request is not well-formed JSON", errors, 0, NULL);
+        goto done;
+    }
+    if (st > 0 && aj.status != 0) {
+        rc = problem(c, r, aj.status,
+                     aj.status == 404   ? "initial_state.job names no job of yours"
+                     : aj.status == 409 ? "the job of initial_state.job has no final state"
+                                        : "out of memory",
+                     errors, 0, NULL);
         goto done;
     }
     if (st > 0) {

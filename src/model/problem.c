@@ -184,6 +184,8 @@ const char *myo_initial_kind_str(enum myo_initial_kind kind)
         return "holding";
     case MYO_INITIAL_REST:
         return "rest";
+    case MYO_INITIAL_GIVEN:
+        return "given";
     }
     return "unknown";
 }
@@ -353,6 +355,46 @@ static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
 #undef PTR
 }
 
+/* A given initial state (initial_state.kind "given"): one value per muscle of each fraction,
+ * each a fraction, the three summing to 1, and Ma within the muscle's stimulation limit (the
+ * limit keeps Ma <= max_excitation at all times, docs/model.md). */
+static void validate_given(struct vctx *v, const struct myo_problem *p, int n)
+{
+    const struct myo_initial_state *s = &p->initial_state;
+    static const char *const names[3] = {"Ma", "Mr", "Mf"};
+    char ptr[MYO_ERROR_POINTER_MAX], bx[32];
+    if (s->n_given != n) {
+        fail(v, MYO_E_INVALID, "/initial_state/Ma",
+             "must give one value per muscle (%d), in the order of the muscles; got %d", n,
+             s->n_given);
+        return;
+    }
+    for (int i = 0; i < n; i++) {
+        const double x[3] = {s->ma[i], s->mr[i], s->mf[i]};
+        bool ok = true;
+        for (int q = 0; q < 3; q++) {
+            snprintf(ptr, sizeof ptr, "/initial_state/%s/%d", names[q], i);
+            ok = check_range(v, ptr, x[q], 0.0, 1.0, CLOSED, MYO_E_INVALID) && ok;
+        }
+        if (!ok)
+            continue;
+        double sum = x[0] + x[1] + x[2];
+        if (fabs(sum - 1.0) > MYO_INITIAL_SUM_TOL) {
+            snprintf(ptr, sizeof ptr, "/initial_state/Mr/%d", i);
+            fail(v, MYO_E_INVALID, ptr,
+                 "Ma + Mr + Mf of muscle %d must be 1 within %g (the fibres are active, resting "
+                 "or fatigued), got %s",
+                 i, MYO_INITIAL_SUM_TOL, num(bx, sum));
+        } else if (x[0] > p->muscles[i].max_excitation) {
+            char bl[32];
+            snprintf(ptr, sizeof ptr, "/initial_state/Ma/%d", i);
+            fail(v, MYO_E_INVALID, ptr,
+                 "Ma = %s is above the muscle's stimulation limit max_excitation = %s",
+                 num(bx, x[0]), num(bl, p->muscles[i].max_excitation));
+        }
+    }
+}
+
 /* Samples the result will carry (see struct myo_output_settings). */
 static double sample_count(const struct myo_problem *p)
 {
@@ -441,7 +483,9 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
 
     /* initial state */
     const struct myo_initial_state *s = &p->initial_state;
-    if (s->kind == MYO_INITIAL_REST) {
+    if (s->kind == MYO_INITIAL_GIVEN)
+        validate_given(&v, p, n);
+    if (s->kind == MYO_INITIAL_REST || s->kind == MYO_INITIAL_GIVEN) {
         if (horizon_ok)
             check_range(&v, "/initial_state/ramp_s", s->ramp_s, 0.0, p->horizon_s, OPEN,
                         MYO_E_INVALID);
@@ -450,7 +494,7 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
                  num(bx, s->ramp_s));
     } else if (s->kind != MYO_INITIAL_HOLDING) {
         fail(&v, MYO_E_INVALID, "/initial_state/kind",
-             "must be \"holding\" or \"rest\", got enum value %d", (int)s->kind);
+             "must be \"holding\", \"rest\" or \"given\", got enum value %d", (int)s->kind);
     }
 
     /* output */
@@ -491,6 +535,10 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
         fail(&v, MYO_E_UNSUPPORTED, "/solver/linear_solver",
              "the frontal factorization is for the collocation's chain-structured systems; the "
              "fourier series couples every node (use \"auto\" or \"mumps\")");
+    if (s->kind == MYO_INITIAL_GIVEN && d->method == MYO_METHOD_FOURIER)
+        fail(&v, MYO_E_UNSUPPORTED, "/initial_state/kind",
+             "method \"fourier\" starts holding or from rest (its node states are linear in the "
+             "coefficients); a given initial state needs method \"collocation\"");
     if (o->kind == MYO_OBJECTIVE_STATIC && d->method != MYO_METHOD_COLLOCATION)
         fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
              "objective \"static_activation\" is solved instant by instant on the collocation "

@@ -72,7 +72,10 @@ void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *prob
 {
     int N = traj->intervals;
     double T = problem->horizon_s, ramp = problem->initial_state.ramp_s;
-    if (problem->initial_state.kind != MYO_INITIAL_REST || N < 2 || !(ramp > 0.0 && ramp < T)) {
+    /* a given state ramps from its own moment: the same grid as from rest */
+    bool ramps = problem->initial_state.kind == MYO_INITIAL_REST ||
+                 problem->initial_state.kind == MYO_INITIAL_GIVEN;
+    if (!ramps || N < 2 || !(ramp > 0.0 && ramp < T)) {
         myo_traj_uniform_grid(traj, T);
         return;
     }
@@ -134,11 +137,31 @@ double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle 
     return u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
 }
 
+double myo_initial_moment_nm(const struct myo_problem *problem)
+{
+    const struct myo_initial_state *s = &problem->initial_state;
+    if (s->kind == MYO_INITIAL_REST)
+        return 0.0;
+    if (s->kind != MYO_INITIAL_GIVEN)
+        return myo_model_demand_nm(&problem->load);
+    double m = 0.0;
+    for (int i = 0; i < problem->n_muscles; i++)
+        m += myo_model_force(&problem->muscles[i], s->ma[i], s->mf[i]) *
+             problem->muscles[i].moment_arm_m;
+    return m;
+}
+
 double myo_demand_at(const struct myo_problem *problem, double t)
 {
     double d = myo_model_demand_nm(&problem->load);
-    if (problem->initial_state.kind == MYO_INITIAL_REST && t < problem->initial_state.ramp_s)
-        return d * (t > 0.0 ? t / problem->initial_state.ramp_s : 0.0);
+    const struct myo_initial_state *s = &problem->initial_state;
+    if (s->kind == MYO_INITIAL_REST && t < s->ramp_s)
+        return d * (t > 0.0 ? t / s->ramp_s : 0.0);
+    if (s->kind == MYO_INITIAL_GIVEN && t < s->ramp_s) {
+        /* from the moment the given state produces: the state is fixed at t = 0 */
+        double m0 = myo_initial_moment_nm(problem);
+        return m0 + (d - m0) * (t > 0.0 ? t / s->ramp_s : 0.0);
+    }
     return d;
 }
 

@@ -53,8 +53,13 @@ void myo_traj_state(const struct myo_traj *traj, const struct myo_muscle *muscle
 double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle *muscles, int k,
                            double t, int i);
 
-/** The demanded moment at time t (the ramp of an initial rest, then w d sin theta), N m. */
+/** The demanded moment at time t (the ramp of an initial rest or given state, then
+ *  w d sin theta), N m. */
 double myo_demand_at(const struct myo_problem *problem, double t);
+
+/** The moment the initial state produces at t = 0 (rest: 0; holding: the demand; given: that
+ *  of the given fractions), N m: where the ramp of myo_demand_at() starts. */
+double myo_initial_moment_nm(const struct myo_problem *problem);
 
 /** Samples the trajectory onto the output grid and fills time_s, the muscle series, the moment
  *  residual, the indices and demand_nm of result (allocating its arrays). */

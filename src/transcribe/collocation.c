@@ -150,9 +150,16 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
             }
         }
     }
+    const struct myo_initial_state *init = &c->problem->initial_state;
     for (int i = 0; i < n; i++) {
-        x_l[imf(c, 0, i)] = x_u[imf(c, 0, i)] = 0.0; /* Mf(0) = 0 in both initial states */
-        if (c->problem->initial_state.kind == MYO_INITIAL_REST)
+        if (init->kind == MYO_INITIAL_GIVEN) {
+            /* the given state, exactly (Ipopt treats fixed variables as parameters) */
+            x_l[ima(c, 0, i)] = x_u[ima(c, 0, i)] = init->ma[i];
+            x_l[imf(c, 0, i)] = x_u[imf(c, 0, i)] = init->mf[i];
+            continue;
+        }
+        x_l[imf(c, 0, i)] = x_u[imf(c, 0, i)] = 0.0; /* Mf(0) = 0 holding and from rest */
+        if (init->kind == MYO_INITIAL_REST)
             x_l[ima(c, 0, i)] = x_u[ima(c, 0, i)] = 0.0;
     }
     if (c->shortfall)
@@ -827,7 +834,10 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     c->use_mid = n >= 2 && !shortfall && midpoint_band;
     c->has_band = n >= 2 && !shortfall;
     c->mid_band = problem->solver.moment_band;
-    c->skip_node0 = problem->initial_state.kind == MYO_INITIAL_REST;
+    /* from rest or a given state the state at t = 0 is fixed: its moment row would be a
+     * constant (0 = 0 from rest) */
+    c->skip_node0 = problem->initial_state.kind == MYO_INITIAL_REST ||
+                    problem->initial_state.kind == MYO_INITIAL_GIVEN;
     c->h = malloc(sizeof(double) * (size_t)N);
     c->full = malloc(sizeof(struct myo_hold_map) * (size_t)N * (size_t)n);
     c->half = malloc(sizeof(struct myo_hold_map) * (size_t)N * (size_t)n);

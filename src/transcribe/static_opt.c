@@ -79,6 +79,17 @@ void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *tra
         for (int i = 0; i < n; i++)
             traj->ma[i] = 0.0;
         prev_margin = 1.0;
+    } else if (problem->initial_state.kind == MYO_INITIAL_GIVEN) {
+        /* the state is given; the demand starts from the moment it produces */
+        double unused[MYO_MUSCLES_MAX];
+        for (int i = 0; i < n; i++) {
+            traj->ma[i] = problem->initial_state.ma[i];
+            traj->mf[i] = problem->initial_state.mf[i];
+        }
+        prev_margin = myo_static_allocate(problem, traj->mf, limited ? ma_cap : NULL,
+                                          myo_demand_at(problem, 0.0), unused);
+        if (prev_margin < 0.0)
+            *endurance_s = 0.0;
     } else {
         prev_margin = myo_static_allocate(problem, traj->mf, limited ? ma_cap : NULL,
                                           myo_demand_at(problem, 0.0), traj->ma);

@@ -71,6 +71,20 @@ static double excitation_excess(const struct myo_problem *problem, const struct 
     return worst;
 }
 
+double myo_verify_settle_s(const struct myo_problem *problem)
+{
+    const struct myo_initial_state *s = &problem->initial_state;
+    if (s->kind == MYO_INITIAL_REST)
+        return 1.0;
+    /* a given state that does not hold the load yet picks it up along a ramp, like one from
+     * rest; one that holds it (a continued treatment) is checked from t = 0 */
+    double d = myo_model_demand_nm(&problem->load);
+    if (s->kind == MYO_INITIAL_GIVEN &&
+        fabs(myo_initial_moment_nm(problem) - d) > problem->solver.moment_band * d)
+        return 1.0;
+    return 0.0;
+}
+
 struct excitation_ctx {
     const struct myo_traj *traj;
     const struct myo_muscle *muscles;
@@ -116,7 +130,7 @@ enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_t
         goto done;
 
     memset(out, 0, sizeof *out);
-    out->settle_s = problem->initial_state.kind == MYO_INITIAL_REST ? 1.0 : 0.0;
+    out->settle_s = myo_verify_settle_s(problem);
     out->steps = (int)stats.steps;
     out->regime_switches = (int)stats.regime_switches;
     out->max_partition_error = stats.max_partition_error;

@@ -14,6 +14,10 @@ enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_t
                            int checks_per_interval, struct myo_verification *out,
                            double *interval_error, struct myo_error *err);
 
+/** Residuals before this time are not counted (verification.settle_s): 1 s from rest and from
+ *  a given state that does not hold the load yet (the ramp), 0 otherwise. */
+double myo_verify_settle_s(const struct myo_problem *problem);
+
 /** Judges a filled verification against its thresholds: sets moment_error_threshold,
  *  state_error_threshold, passed and a message that names the measured errors, both thresholds
  *  and the solver's band (a different number: the optimizer keeps band at its grid points).

@@ -149,8 +149,31 @@ def group_auth(c, exe, cli, root, s):
             check_problem(c, s, r, 404, f"{method} {path} of another client's job")
             c.eq(r.body, missing.body, f"{method} of another client's job: body as for a "
                  "missing job")
+        # initial_state after_job (issue 17): the final state of the caller's own finished job;
+        # B naming A's job gets what a missing job gets, 404, and nothing is stored
+        after = dict(SMALL, initial_state={"kind": "after_job", "job": job})
+        for who, what in ((TOKEN_B, "another client's job"), (TOKEN_A, "a missing job")):
+            body = dict(after, initial_state={"kind": "after_job",
+                                              "job": job if who == TOKEN_B else fake})
+            r = d.post("/v1/jobs", body, headers=bearer(who))
+            p = check_problem(c, s, r, 404, f"after_job of {what}")
+            c.ok(any(e.get("pointer") == "/initial_state/job" for e in p.get("errors", [])),
+                 f"after_job of {what}: pointer /initial_state/job")
+        r = d.post("/v1/jobs", after, headers=bearer(TOKEN_A))
+        c.eq(r.status, 202, "A continues after its own job")
+        chained = d.wait_final_auth(r.json().get("id", ""), TOKEN_A) if r.status == 202 else None
+        c.eq(chained and chained["status"], "succeeded", "the continued job succeeded")
+        if chained and done:
+            for m0, m1 in zip(done["result"]["muscles"], chained["result"]["muscles"]):
+                for k in ("active", "resting", "fatigued"):
+                    c.eq(m1[k][0], m0[k][-1], f"{m0['name']} {k}: the first job's final state, "
+                         "exactly")
         r = d.post("/v1/jobs", LONG, headers=bearer(TOKEN_A))
         long_job = r.json().get("id", "") if r.status == 202 else ""
+        # a job that is still running has no final state: 409
+        r = d.post("/v1/jobs", dict(SMALL, initial_state={"kind": "after_job", "job": long_job}),
+                   headers=bearer(TOKEN_A))
+        check_problem(c, s, r, 409, "after_job of a running job")
         r = d.request("DELETE", f"/v1/jobs/{long_job}", headers=bearer(TOKEN_B))
         c.eq(r.status, 404, "B cannot cancel A's running job")
         doc = d.job_auth(long_job, TOKEN_A)

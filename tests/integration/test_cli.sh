@@ -80,6 +80,17 @@ for f in "$root"/api/examples/invalid/*.json; do
         { grep -qF "\"pointer\":\"$pointer\"" "$tmp/err" && ok || bad "solve invalid/$n: pointer $pointer missing"; }
 done
 
+# Rules the schema cannot say, with their pointers: a given initial state whose fractions do
+# not sum to 1, or that lists fewer values than muscles.
+given='{"preset":"elbow-flexors","objective":{"kind":"fatigue"},"horizon_s":5,"initial_state":{"kind":"given",'
+for c in '"Ma":[0.3,0.3,0.3],"Mr":[0.6,0.7,0.6],"Mf":[0.1,0,0.2]}}|/initial_state/Mr/2' \
+         '"Ma":[0.3,0.3],"Mr":[0.7,0.7],"Mf":[0,0]}}|/initial_state/Ma'; do
+    echo "$given${c%|*}" >"$tmp/given.json"
+    run "validate given ${c#*|}" 2 "$myoshare" validate "$tmp/given.json" &&
+        { grep -qF "\"pointer\":\"${c#*|}\"" "$tmp/err" && grep -qF '"status":422' "$tmp/err" && ok ||
+            { bad "given: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
+done
+
 # Malformed JSON: 400 with a byte offset; a missing file: exit 1.
 printf '{"preset": "elbow-flexors",' >"$tmp/trunc.json"
 run "validate truncated" 2 "$myoshare" validate "$tmp/trunc.json" &&

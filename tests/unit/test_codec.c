@@ -441,6 +441,27 @@ static void test_field_errors(void)
             "/discretization/omega0_rad_s");
     EXPECT_MSG(PRESET_HEAD "\"horizon_s\":20,\"initial_state\":{\"ramp_s\":1}}", MYO_E_INVALID,
                "/initial_state/ramp_s", "only allowed with kind \"rest\"");
+    /* a given initial state: its fractions only with kind given, all three, one per muscle */
+#define GIVEN_HEAD PRESET_HEAD "\"horizon_s\":20,\"initial_state\":{\"kind\":\"given\","
+    EXPECT_MSG(PRESET_HEAD "\"horizon_s\":20,\"initial_state\":{\"Mf\":[0,0,0]}}", MYO_E_INVALID,
+               "/initial_state/Mf", "only allowed with kind \"given\"");
+    EXPECT_MSG(GIVEN_HEAD "\"Ma\":[0.2,0.2,0.2],\"Mr\":[0.8,0.8,0.8]}}", MYO_E_INVALID,
+               "/initial_state/Mf", "is required");
+    EXPECT_MSG(GIVEN_HEAD "\"Ma\":[0.2,0.2,0.2],\"Mr\":[0.8,0.8],\"Mf\":[0,0,0]}}", MYO_E_INVALID,
+               "/initial_state/Mr", "as many values as Ma (3), got 2");
+    EXPECT_MSG(GIVEN_HEAD "\"Ma\":[0.2,0.2],\"Mr\":[0.8,0.8],\"Mf\":[0,0]}}", MYO_E_INVALID,
+               "/initial_state/Ma", "one value per muscle (3)");
+    EXPECT_MSG(GIVEN_HEAD "\"Ma\":0.2,\"Mr\":[0.8,0.8,0.8],\"Mf\":[0,0,0]}}", MYO_E_INVALID,
+               "/initial_state/Ma", "expected an array");
+    EXPECT_MSG(GIVEN_HEAD "\"Ma\":[0.2,0.2,0.2],\"Mr\":[0.7,0.8,0.8],\"Mf\":[0,0,0]}}",
+               MYO_E_INVALID, "/initial_state/Mr/0", "must be 1 within 1e-06");
+    {
+        /* a wrongly typed fraction is reported once: no sum or count error about it */
+        struct myo_error_list l;
+        const char *j = GIVEN_HEAD "\"Ma\":[0.2,0.2,0.2],\"Mr\":[0.8,0.8,0.8],\"Mf\":[0,\"x\",0]}}";
+        CHECK(decode(j, &problem_buf, &l) == MYO_E_INVALID);
+        CHECK(l.count == 1 && strcmp(l.items[0].pointer, "/initial_state/Mf/1") == 0);
+    }
 
     /* unknown and duplicate keys, at every level */
     EXPECT_MSG(PRESET_HEAD "\"horizon_s\":20,\"extra\":1}", MYO_E_INVALID, "/extra",
@@ -588,6 +609,78 @@ static void check_round_trip(const struct myo_problem *p, int line)
     free(a);
 }
 
+/* initial_state "after_job" (the service's jobs, here a fake lookup): the last sample of the
+ * named job's result becomes a given state, exactly; an unknown or unfinished job, another
+ * muscle set, or no lookup at all are errors with their pointers. */
+#define AFTER_ID "0123456789abcdef0123456789abcdef"
+static const char after_result[] =
+    "{\"solver\":{},\"muscles\":["
+    "{\"name\":\"BIC\",\"active\":[0.5,0.30000000000000004],\"resting\":[0.5,0.6],"
+    "\"fatigued\":[0,0.09999999999999998]},"
+    "{\"name\":\"BRA\",\"active\":[0.5,0.2],\"resting\":[0.5,0.75],\"fatigued\":[0,0.05]},"
+    "{\"name\":\"BRD\",\"active\":[0.5,0.1],\"resting\":[0.5,0.5],\"fatigued\":[0,0.4]}]}";
+
+static char *fake_result(void *user, const char *id, size_t *len, enum myo_codec_job_lookup *why)
+{
+    const char *text = user;
+    if (strcmp(id, AFTER_ID) != 0) {
+        *why = id[0] == 'f' ? MYO_CODEC_JOB_UNFINISHED : MYO_CODEC_JOB_UNKNOWN;
+        return NULL;
+    }
+    *len = strlen(text);
+    char *out = malloc(*len + 1);
+    memcpy(out, text, *len + 1);
+    *why = MYO_CODEC_JOB_FOUND;
+    return out;
+}
+
+static void test_after_job(void)
+{
+    struct myo_problem *p = &problem_buf;
+    struct myo_error_list l;
+    struct myo_codec_jobs jobs = {fake_result, (void *)after_result};
+    const char *req = PRESET_HEAD "\"horizon_s\":5,\"initial_state\":{\"kind\":\"after_job\","
+                                  "\"job\":\"" AFTER_ID "\"}}";
+    CHECK(myo_codec_decode_request_jobs(req, strlen(req), NULL, &jobs, p, &l) == MYO_OK);
+    CHECK(p->initial_state.kind == MYO_INITIAL_GIVEN && p->initial_state.n_given == 3);
+    CHECK(p->initial_state.ma[0] == 0.30000000000000004 && p->initial_state.mr[0] == 0.6);
+    CHECK(p->initial_state.mf[0] == 0.09999999999999998 && p->initial_state.mf[2] == 0.4);
+    CHECK(p->initial_state.ramp_s == 1.0);
+    /* stored as kind given: the canonical request names the state, not the job */
+    struct myo_error err;
+    char *canon = myo_codec_encode_request(p, &err);
+    CHECK(canon != NULL && strstr(canon, "\"kind\":\"given\",\"ramp_s\":1,"
+                                         "\"Ma\":[0.30000000000000004,0.2,0.1]") != NULL);
+    check_round_trip(p, __LINE__);
+    free(canon);
+    /* failures */
+    const char *other = PRESET_HEAD "\"horizon_s\":5,\"initial_state\":{\"kind\":\"after_job\","
+                                    "\"job\":\"f123456789abcdef0123456789abcdef\"}}";
+    CHECK(myo_codec_decode_request_jobs(other, strlen(other), NULL, &jobs, p, &l) == MYO_E_INVALID);
+    CHECK(l.count == 1 && strcmp(l.items[0].pointer, "/initial_state/job") == 0 &&
+          strstr(l.items[0].message, "not finished") != NULL);
+    other = PRESET_HEAD "\"horizon_s\":5,\"initial_state\":{\"kind\":\"after_job\","
+                        "\"job\":\"a123456789abcdef0123456789abcdef\"}}";
+    CHECK(myo_codec_decode_request_jobs(other, strlen(other), NULL, &jobs, p, &l) == MYO_E_INVALID);
+    CHECK(l.count == 1 && strstr(l.items[0].message, "no such job") != NULL);
+    other = "{\"muscles\":[{\"name\":\"BIC\",\"f0max_n\":849.29,\"moment_arm_m\":0.0483},"
+            "{\"name\":\"BRD\",\"f0max_n\":101.56,\"moment_arm_m\":0.0687}],"
+            "\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},"
+            "\"objective\":{\"kind\":\"fatigue\"},\"horizon_s\":5,"
+            "\"initial_state\":{\"kind\":\"after_job\",\"job\":\"" AFTER_ID "\"}}";
+    CHECK(myo_codec_decode_request_jobs(other, strlen(other), NULL, &jobs, p, &l) == MYO_E_INVALID);
+    CHECK(l.count == 1 && strcmp(l.items[0].pointer, "/initial_state/job") == 0 &&
+          strstr(l.items[0].message, "do not match") != NULL);
+    /* the command line knows no jobs */
+    EXPECT(req, MYO_E_UNSUPPORTED, "/initial_state/kind");
+    INVALID(PRESET_HEAD "\"horizon_s\":5,\"initial_state\":{\"kind\":\"after_job\"}}",
+            "/initial_state/job");
+    INVALID(PRESET_HEAD
+            "\"horizon_s\":5,\"initial_state\":{\"kind\":\"after_job\",\"job\":\"" AFTER_ID
+            "\",\"Ma\":[0,0,0]}}",
+            "/initial_state/Ma");
+}
+
 static void test_round_trip(void)
 {
     static struct myo_problem p;
@@ -607,6 +700,9 @@ static void test_round_trip(void)
         "\"load\":{\"weight_n\":118.78,\"com_distance_m\":0.279,\"inertia_kgm2\":"
         "1.7976931348623157e-308,\"elbow_angle_deg\":179.99999999999997},"
         "\"objective\":{\"kind\":\"activation\"},\"horizon_s\":3600}",
+        PRESET_HEAD "\"horizon_s\":20,\"initial_state\":{\"kind\":\"given\",\"ramp_s\":0.5,"
+                    "\"Ma\":[0.1,0.30000000000000004,0],\"Mr\":[0.9,0.6,0.75],"
+                    "\"Mf\":[0,0.1,0.25]}}",
     };
     for (size_t i = 0; i < sizeof requests / sizeof requests[0]; i++) {
         OK(requests[i], &p);
@@ -1013,6 +1109,7 @@ int main(void)
     test_structure_errors();
     test_field_errors();
     test_round_trip();
+    test_after_job();
     test_encode_result();
     test_encode_speed();
     test_other_encoders();

@@ -213,6 +213,30 @@ static void test_muscle_rules(void)
     CASE("/muscles/0/fibre_velocity_norm", MYO_E_INVALID, p->muscles[0].fibre_velocity = -1.0);
     CASE("/muscles/0/fibre_velocity_norm", MYO_E_INVALID, p->muscles[0].fibre_velocity = 1.01);
     OK_CASE(p->muscles[0].fibre_velocity = 1.0; p->muscles[1].fibre_velocity = -0.99);
+    /* a given initial state: one fraction of each kind per muscle, each in [0, 1], summing to
+     * 1 within MYO_INITIAL_SUM_TOL, Ma within the stimulation limit; collocation only */
+#define GIVEN                                                                                      \
+    p->initial_state.kind = MYO_INITIAL_GIVEN;                                                     \
+    p->initial_state.n_given = 3;                                                                  \
+    for (int i_ = 0; i_ < 3; i_++) {                                                               \
+        p->initial_state.ma[i_] = 0.1 * (i_ + 1);                                                  \
+        p->initial_state.mf[i_] = 0.05 * i_;                                                       \
+        p->initial_state.mr[i_] = 1.0 - p->initial_state.ma[i_] - p->initial_state.mf[i_];         \
+    }
+    OK_CASE(GIVEN);
+    OK_CASE(GIVEN; p->initial_state.mr[1] += 0.9e-6);
+    OK_CASE(GIVEN; p->initial_state.ma[0] = 0.0; p->initial_state.mr[0] = 1.0);
+    CASE("/initial_state/Mr/1", MYO_E_INVALID, GIVEN; p->initial_state.mr[1] += 1.1e-6);
+    CASE("/initial_state/Mr/2", MYO_E_INVALID, GIVEN; p->initial_state.mf[2] = 0.5);
+    CASE("/initial_state/Mf/1", MYO_E_INVALID, GIVEN; p->initial_state.mf[1] = 1.2);
+    CASE("/initial_state/Ma/0", MYO_E_INVALID, GIVEN; p->initial_state.ma[0] = -0.1);
+    CASE("/initial_state/Mr/0", MYO_E_INVALID, GIVEN; p->initial_state.mr[0] = NAN);
+    CASE("/initial_state/Ma", MYO_E_INVALID, GIVEN; p->initial_state.n_given = 2);
+    CASE("/initial_state/Ma/2", MYO_E_INVALID, GIVEN; p->muscles[2].max_excitation = 0.25);
+    CASE("/initial_state/ramp_s", MYO_E_INVALID, GIVEN; p->initial_state.ramp_s = 20.0);
+    CASE("/initial_state/kind", MYO_E_UNSUPPORTED, GIVEN;
+         p->discretization.method = MYO_METHOD_FOURIER);
+#undef GIVEN
     /* stimulation limits: a fraction of the full stimulus, 0 for a muscle not stimulated */
     CASE("/muscles/1/max_excitation", MYO_E_INVALID, p->muscles[1].max_excitation = 1.0001);
     CASE("/muscles/2/max_excitation", MYO_E_INVALID, p->muscles[2].max_excitation = -1e-9);
@@ -301,7 +325,7 @@ static void test_other_rules(void)
          p->discretization.omega0_rad_s = INFINITY);
     OK_CASE(p->discretization.method = MYO_METHOD_FOURIER; p->discretization.omega0_rad_s = 0.3);
 
-    CASE("/initial_state/kind", MYO_E_INVALID, p->initial_state.kind = (enum myo_initial_kind)2);
+    CASE("/initial_state/kind", MYO_E_INVALID, p->initial_state.kind = (enum myo_initial_kind)3);
     CASE("/initial_state/ramp_s", MYO_E_INVALID, p->initial_state.kind = MYO_INITIAL_REST;
          p->initial_state.ramp_s = 0.0);
     CASE("/initial_state/ramp_s", MYO_E_INVALID, p->initial_state.kind = MYO_INITIAL_REST;

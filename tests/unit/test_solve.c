@@ -533,6 +533,87 @@ static void test_stimulation_limits(void)
     myo_result_deinit(&r);
 }
 
+/* A given initial state (initial_state.kind "given"). Given the state of rest (Ma = Mf = 0,
+ * Mr = 1) it is the same problem as kind "rest" and gives the same answer, bit for bit. Two
+ * solves chained, the second starting from the first one's final state, start exactly there:
+ * that state holds the load, so the ramp is flat and the verification counts from t = 0; and a
+ * tired start costs fatigue: the second 10 s accumulate more of it than a fresh 10 s. A tired
+ * patient at rest picks the load up along the ramp. */
+static void given_from(struct myo_problem *p, const struct myo_result *r, int j)
+{
+    p->initial_state.kind = MYO_INITIAL_GIVEN;
+    p->initial_state.n_given = r->n_muscles;
+    for (int i = 0; i < r->n_muscles; i++) {
+        p->initial_state.ma[i] = r->muscles[i].active[j];
+        p->initial_state.mr[i] = r->muscles[i].resting[j];
+        p->initial_state.mf[i] = r->muscles[i].fatigued[j];
+    }
+}
+
+static void test_given_state(void)
+{
+    struct myo_problem p;
+    struct myo_result rest, given, first, second;
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.discretization.intervals = 100;
+    p.initial_state.kind = MYO_INITIAL_REST;
+    CHECK(myo_solve(&p, NULL, &rest, NULL) == MYO_OK);
+    given_from(&p, &rest, 0);
+    CHECK(p.initial_state.ma[0] == 0.0 && p.initial_state.mr[0] == 1.0);
+    CHECK(myo_solve(&p, NULL, &given, NULL) == MYO_OK);
+    CHECK(rest.solver.status == MYO_OUTCOME_OPTIMAL && given.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(given.solver.iterations == rest.solver.iterations);
+    CHECK(given.solver.objective == rest.solver.objective && given.n_samples == rest.n_samples);
+    for (int j = 0; j < rest.n_samples; j++)
+        CHECK(given.muscles[1].excitation[j] == rest.muscles[1].excitation[j]);
+    CHECK(given.verification.settle_s == 1.0 && given.verification.passed);
+    myo_result_deinit(&rest);
+    myo_result_deinit(&given);
+
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 10.0);
+    p.discretization.intervals = 150;
+    CHECK(myo_solve(&p, NULL, &first, NULL) == MYO_OK);
+    given_from(&p, &first, first.n_samples - 1);
+    CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
+    CHECK(myo_solve(&p, NULL, &second, NULL) == MYO_OK);
+    printf("chained: first (fresh) %s, int Mf^3 %.6f; second %s, %d it, int Mf^3 %.6f; %s\n",
+           myo_outcome_str(first.solver.status), first.indices.fatigue_s,
+           myo_outcome_str(second.solver.status), second.solver.iterations,
+           second.indices.fatigue_s, second.verification.message);
+    CHECK(second.solver.status == MYO_OUTCOME_OPTIMAL && second.verification.passed);
+    for (int i = 0; i < 3; i++) {
+        int last = first.n_samples - 1;
+        CHECK(second.muscles[i].active[0] == first.muscles[i].active[last]);
+        CHECK(second.muscles[i].fatigued[0] == first.muscles[i].fatigued[last]);
+        CHECK(second.muscles[i].resting[0] == first.muscles[i].resting[last]);
+    }
+    CHECK(second.verification.settle_s == 0.0);
+    CHECK(fabs(second.moment_residual_nm[0]) <= 1e-6 * second.demand_nm);
+    CHECK(second.indices.fatigue_s > first.indices.fatigue_s);
+    check_invariants(&second, 1e-6);
+    myo_result_deinit(&first);
+    myo_result_deinit(&second);
+
+    /* tired and at rest: the moment starts at 0 and ramps to the load */
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 8.0);
+    p.discretization.intervals = 150;
+    p.initial_state.kind = MYO_INITIAL_GIVEN;
+    p.initial_state.n_given = 3;
+    for (int i = 0; i < 3; i++) {
+        p.initial_state.ma[i] = 0.0;
+        p.initial_state.mf[i] = 0.1 + 0.05 * i;
+        p.initial_state.mr[i] = 1.0 - p.initial_state.mf[i];
+    }
+    CHECK(myo_solve(&p, NULL, &given, NULL) == MYO_OK);
+    CHECK(given.solver.status == MYO_OUTCOME_OPTIMAL && given.verification.passed);
+    CHECK(given.verification.settle_s == 1.0);
+    CHECK(fabs(given.moment_residual_nm[0]) <= 1e-9 * given.demand_nm);
+    CHECK(given.muscles[0].force_n[0] == 0.0);
+    CHECK(given.muscles[2].fatigued[0] == 0.2);
+    check_invariants(&given, 1e-6);
+    myo_result_deinit(&given);
+}
+
 int main(void)
 {
     test_paper_direction();
@@ -542,6 +623,7 @@ int main(void)
     test_mesh_sequencing();
     test_midpoint_fallback();
     test_stimulation_limits();
+    test_given_state();
     test_linear_solvers();
     test_ipopt_derivative_checker();
     CHECK_DONE();
