@@ -73,6 +73,9 @@ enum myo_objective_kind {
     MYO_OBJECTIVE_ACTIVATION = 0, /**< J = sum_i int a_i^p dt, paper eq. (10) */
     MYO_OBJECTIVE_FATIGUE,        /**< J = sum_i int Mf_i^p dt, paper eq. (11) */
     MYO_OBJECTIVE_STATIC, /**< instant-by-instant min sum a_i^p (eq. 9), simulated forward */
+    /** the longest hold: max T such that the load is held on [0, T], T <= horizon_s (a free
+     *  final time, collocation, holding) */
+    MYO_OBJECTIVE_ENDURANCE,
 };
 
 struct myo_objective {

@@ -113,6 +113,10 @@ struct myo_result {
     struct myo_indices indices; /**< sums over muscles */
     bool endurance_reached;     /**< true when the demand stops being producible in the horizon */
     double endurance_s;         /**< valid when endurance_reached */
+    /** objective endurance: how long the static strategy (eq. 9) holds the load, beside
+     *  endurance_s for comparison; valid when static_endurance_reached */
+    bool static_endurance_reached;
+    double static_endurance_s;
     struct myo_verification verification;
 };
 

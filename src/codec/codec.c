@@ -522,7 +522,8 @@ static void get_enum(struct dec *d, const cJSON *item, const char *ptr, const ch
 }
 
 /* Enum spellings, in enum order; test_codec checks them against the *_str() functions. */
-static const char *const objective_names[] = {"activation", "fatigue", "static_activation"};
+static const char *const objective_names[] = {"activation", "fatigue", "static_activation",
+                                              "endurance"};
 static const char *const method_names[] = {"collocation", "fourier"};
 static const char *const initial_names[] = {"holding", "rest", "given"};
 static const char *const order_names[] = {"normal", "reverse"};
@@ -1398,6 +1399,10 @@ char *myo_codec_encode_result(const struct myo_result *result, struct myo_error 
         jw_number(&w, "endurance_s", r->endurance_s);
     else
         jw_null(&w, "endurance_s");
+    if (r->static_endurance_reached)
+        jw_number(&w, "static_endurance_s", r->static_endurance_s);
+    else
+        jw_null(&w, "static_endurance_s");
 
     const struct myo_verification *v = &r->verification;
     jw_object(&w, "verification");

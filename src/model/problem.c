@@ -162,6 +162,8 @@ const char *myo_objective_kind_str(enum myo_objective_kind kind)
         return "fatigue";
     case MYO_OBJECTIVE_STATIC:
         return "static_activation";
+    case MYO_OBJECTIVE_ENDURANCE:
+        return "endurance";
     }
     return "unknown";
 }
@@ -441,9 +443,10 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
     /* objective */
     const struct myo_objective *o = &p->objective;
     if (o->kind != MYO_OBJECTIVE_ACTIVATION && o->kind != MYO_OBJECTIVE_FATIGUE &&
-        o->kind != MYO_OBJECTIVE_STATIC)
+        o->kind != MYO_OBJECTIVE_STATIC && o->kind != MYO_OBJECTIVE_ENDURANCE)
         fail(&v, MYO_E_INVALID, "/objective/kind",
-             "must be \"activation\", \"fatigue\" or \"static_activation\", got enum value %d",
+             "must be \"activation\", \"fatigue\", \"static_activation\" or \"endurance\", got "
+             "enum value %d",
              (int)o->kind);
     if (o->exponent != 2 && o->exponent != 3)
         fail(&v, MYO_E_INVALID, "/objective/exponent", "must be 2 or 3, got %d", o->exponent);
@@ -539,6 +542,14 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
         fail(&v, MYO_E_UNSUPPORTED, "/initial_state/kind",
              "method \"fourier\" starts holding or from rest (its node states are linear in the "
              "coefficients); a given initial state needs method \"collocation\"");
+    if (o->kind == MYO_OBJECTIVE_ENDURANCE && d->method != MYO_METHOD_COLLOCATION)
+        fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
+             "objective \"endurance\" has a free final time, transcribed by collocation only: use "
+             "method \"collocation\"");
+    else if (o->kind == MYO_OBJECTIVE_ENDURANCE && s->kind != MYO_INITIAL_HOLDING)
+        fail(&v, MYO_E_UNSUPPORTED, "/initial_state/kind",
+             "objective \"endurance\" starts holding for now (a ramp's nodes would move with the "
+             "free final time)");
     if (o->kind == MYO_OBJECTIVE_STATIC && d->method != MYO_METHOD_COLLOCATION)
         fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
              "objective \"static_activation\" is solved instant by instant on the collocation "

@@ -30,6 +30,28 @@ void myo_hold_map_compute(const struct myo_fatigue_params *p, double h, struct m
     map->fc = phi1(p->kr, h) - d;
 }
 
+void myo_hold_map_dh(const struct myo_fatigue_params *p, double h, struct myo_hold_map *d1,
+                     struct myo_hold_map *d2)
+{
+    /* from the closed form above: aa = exp(-kf h), ac = phi1(kf, h), ff = exp(-kr h),
+     * fa = kf D, fc = phi1(kr, h) - D, with D = int_0^h exp(-kr (h - s)) exp(-kf s) ds, whose
+     * derivative (Leibniz) is D' = exp(-kf h) - kr D: no division by kr - kf */
+    struct myo_hold_map m;
+    myo_hold_map_compute(p, h, &m);
+    double kf = p->kf, kr = p->kr, d = m.fa / kf;
+    double dd1 = m.aa - kr * d, dd2 = -kf * m.aa - kr * dd1;
+    d1->aa = -kf * m.aa;
+    d1->ac = m.aa;
+    d1->ff = -kr * m.ff;
+    d1->fa = kf * dd1;
+    d1->fc = m.ff - dd1;
+    d2->aa = kf * kf * m.aa;
+    d2->ac = -kf * m.aa;
+    d2->ff = kr * kr * m.ff;
+    d2->fa = kf * dd2;
+    d2->fc = -kr * m.ff - dd2;
+}
+
 enum myo_status myo_traj_init(struct myo_traj *traj, int n, int intervals, struct myo_error *err)
 {
     memset(traj, 0, sizeof *traj);

@@ -22,6 +22,11 @@ struct myo_hold_map {
 
 void myo_hold_map_compute(const struct myo_fatigue_params *p, double h, struct myo_hold_map *map);
 
+/** The first (d1) and second (d2) derivatives of the map's coefficients in the step h: what a
+ *  transcription whose step lengths are unknowns (a free final time) differentiates. */
+void myo_hold_map_dh(const struct myo_fatigue_params *p, double h, struct myo_hold_map *d1,
+                     struct myo_hold_map *d2);
+
 struct myo_traj {
     int n;         /* muscles */
     int intervals; /* N */

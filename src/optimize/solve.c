@@ -299,6 +299,119 @@ done:
     return rc;
 }
 
+/* Objective endurance (issue 17 item 1): the longest hold, a free final time. The static
+ * strategy gives a feasible plan up to its own endurance E_s (or the whole upper bound), on a
+ * uniform grid of [0, E_s]: that grid, scaled by the variable T, is the transcription
+ * (myo_colloc_new_free_time()), whose optimum maximises T <= horizon_s. Starting from E_s, not
+ * from the upper bound, makes the answer independent of horizon_s while it is not reached
+ * (measured on the preset, 300 intervals: 24.8327, 24.8322, 24.8331 s with bounds 40, 60 s and
+ * MUMPS; static 22.99 s). One solve: no mesh sequencing, no refinement pass. */
+static enum myo_status solve_endurance(const struct myo_problem *problem,
+                                       const struct myo_solve_hooks *hooks, double start,
+                                       struct myo_result *result, struct myo_error *err)
+{
+    int n = problem->n_muscles, N = problem->discretization.intervals;
+    struct myo_solver_report *sr = &result->solver;
+    struct myo_traj traj;
+    struct myo_colloc *c = NULL;
+    double *x = NULL;
+    struct myo_problem *held = malloc(sizeof *held); /* the problem on [0, T] */
+    if (held == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for the problem");
+    *held = *problem;
+    enum myo_status rc = myo_traj_init(&traj, n, N, err);
+    if (rc != MYO_OK) {
+        free(held);
+        return rc;
+    }
+    myo_traj_uniform_grid(&traj, problem->horizon_s);
+    double e_static = -1.0, unused = -1.0, capacity = 0.0;
+    myo_static_strategy(problem, &traj, &e_static);
+    sr->method = "collocation";
+    result->static_endurance_reached = e_static >= 0.0;
+    result->static_endurance_s = e_static;
+    if (demand_unreachable(problem, &capacity)) {
+        sr->method = "static";
+        report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                   "the muscles can produce at most %.4g N m when fresh%s; the load needs %.4g N m",
+                   capacity, limited(problem) ? " within their stimulation limits" : "",
+                   myo_model_demand_nm(&problem->load));
+        result->endurance_reached = true;
+        result->endurance_s = 0.0;
+    } else {
+        double t0 = e_static > 0.0 ? e_static : problem->horizon_s;
+        held->horizon_s = t0;
+        myo_traj_uniform_grid(&traj, t0);
+        myo_static_strategy(held, &traj, &unused);
+        rc = myo_colloc_new_free_time(held, &traj, problem->horizon_s, &c, err);
+        if (rc != MYO_OK)
+            goto fail;
+        const struct myo_nlp *nlp = myo_colloc_nlp(c);
+        x = malloc(sizeof(double) * (size_t)nlp->n);
+        if (x == NULL) {
+            rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for %d variables", nlp->n);
+            goto fail;
+        }
+        myo_colloc_pack(c, &traj, x);
+        struct myo_nlp_settings settings = {
+            .tolerance = problem->solver.tolerance,
+            .max_iterations = problem->solver.max_iterations,
+            .deadline_s = start + problem->solver.time_limit_s,
+            .obj_scaling = 1.0, /* -T / t0: about -1 already */
+            .derivative_check = problem->solver.derivative_check,
+            .hooks = hooks,
+            .start_s = start,
+            .frontal = uses_frontal(problem),
+        };
+        struct myo_nlp_report nr;
+        rc = myo_nlp_solve(nlp, &settings, x, &nr, err);
+        if (rc != MYO_OK)
+            goto fail;
+        myo_colloc_unpack(c, x, &traj);
+        double T = traj.t[N];
+        held->horizon_s = T;
+        sr->iterations = nr.iterations;
+        sr->eval_time_s = nr.eval_time_s;
+        sr->constraint_violation = nr.constraint_violation;
+        sr->linear_solver = settings.frontal ? "frontal" : "mumps";
+        sr->variables = nlp->n;
+        sr->constraints = nlp->m;
+        bool at_bound = T >= problem->horizon_s * (1.0 - 1e-6);
+        if (nr.outcome == MYO_OUTCOME_OPTIMAL || nr.outcome == MYO_OUTCOME_ACCEPTABLE)
+            report_set(sr, nr.outcome,
+                       at_bound
+                           ? "the load is held through the upper bound horizon_s, %.4g s (the "
+                             "static strategy: %.4g s)"
+                           : "the load is held for %.4g s at most (the static strategy: %.4g s)",
+                       T, e_static >= 0.0 ? e_static : problem->horizon_s);
+        else
+            report_set(sr, nr.outcome, "%s", nr.message);
+        result->endurance_reached = !at_bound;
+        result->endurance_s = T;
+    }
+    sr->intervals = N;
+    rc = myo_traj_fill_result(&traj, held, result, err);
+    if (rc != MYO_OK)
+        goto fail;
+    sr->objective = held->horizon_s;
+    rc = myo_verify(held, &traj, VERIFY_CHECKS, &result->verification, NULL, err);
+    if (rc != MYO_OK)
+        goto fail;
+    sr->wall_time_s = myo_nlp_now() - start;
+    free(x);
+    myo_colloc_free(c);
+    myo_traj_deinit(&traj);
+    free(held);
+    return MYO_OK;
+fail:
+    free(x);
+    myo_colloc_free(c);
+    myo_traj_deinit(&traj);
+    free(held);
+    myo_result_deinit(result);
+    return rc;
+}
+
 enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
                           struct myo_result *result, struct myo_error *err)
 {
@@ -314,6 +427,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
     if (problem->discretization.method == MYO_METHOD_FOURIER)
         return myo_fourier_run(problem, hooks, result, err);
     double start = myo_nlp_now();
+    if (problem->objective.kind == MYO_OBJECTIVE_ENDURANCE)
+        return solve_endurance(problem, hooks, start, result, err);
     struct myo_traj traj, next;
     memset(&next, 0, sizeof next);
     double *interval_error = NULL;

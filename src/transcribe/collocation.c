@@ -38,6 +38,13 @@ struct myo_colloc {
      * rows ("the stimulation limit rows", below) */
     int n_lim;
     int lim[MYO_MUSCLES_MAX];
+    /* free final time (myo_colloc_new_free_time): the variable T after the states scales the
+     * grid, h_k = hd_k T; the maps full and half are those of the T last evaluated (refresh())
+     * and d1, d2 their derivatives in the step */
+    bool free_time;
+    double t_ref, t_max;
+    double *hd;
+    struct myo_hold_map *full_d1, *full_d2, *half_d1, *half_d2;
     double *demand_node; /* intervals + 1, scaled by the reference demand */
     double *demand_mid;  /* intervals */
     /* the reparametrization (see myo_colloc_new): x = T y + x_off */
@@ -71,6 +78,30 @@ static int is(const struct myo_colloc *c, int k, int i)
 static int isig(const struct myo_colloc *c, int k)
 {
     return c->n_base + k;
+}
+
+static int itime(const struct myo_colloc *c)
+{
+    return c->n_base;
+}
+
+/* Free final time: the held-drive maps of every interval at the T of x (no allocation). */
+static void refresh(struct myo_colloc *c, const double *x)
+{
+    if (!c->free_time)
+        return;
+    double T = x[itime(c)];
+    for (int k = 0; k < c->intervals; k++) {
+        double h = c->hd[k] * T;
+        for (int i = 0; i < c->n; i++) {
+            const struct myo_fatigue_params *p = &c->problem->muscles[i].fatigue;
+            int e = k * c->n + i;
+            myo_hold_map_compute(p, h, &c->full[e]);
+            myo_hold_map_compute(p, 0.5 * h, &c->half[e]);
+            myo_hold_map_dh(p, h, &c->full_d1[e], &c->full_d2[e]);
+            myo_hold_map_dh(p, 0.5 * h, &c->half_d1[e], &c->half_d2[e]);
+        }
+    }
 }
 
 /* Weight of the shortfall at node k: the trapezoid weight, normalised by the horizon, times a
@@ -109,6 +140,16 @@ static void mid_state(const struct myo_colloc *c, const double *x, int k, int i,
     double s = x[is(c, k, i)] * c->ld[i];
     *ma = m->aa * x[ima(c, k, i)] + m->ac * s;
     *mf = m->fa * x[ima(c, k, i)] + m->ff * x[imf(c, k, i)] + m->fc * s;
+}
+
+/* Free final time: d(Ma_m, Mf_m)/dT, the half map's step being hd_k T / 2 */
+static void mid_dt(const struct myo_colloc *c, const double *x, int k, int i, double pt[2])
+{
+    const struct myo_hold_map *m = &c->half_d1[k * c->n + i];
+    double w = 0.5 * c->hd[k], s = x[is(c, k, i)] * c->ld[i];
+    double ma0 = x[ima(c, k, i)], mf0 = x[imf(c, k, i)];
+    pt[0] = w * (m->aa * ma0 + m->ac * s);
+    pt[1] = w * (m->fa * ma0 + m->ff * mf0 + m->fc * s);
 }
 
 /* Jacobian of the midpoint state (Ma_m, Mf_m) with respect to (Ma_k, Mf_k, s_k) */
@@ -165,6 +206,8 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
     if (c->shortfall)
         for (int k = 0; k <= N; k++)
             x_l[isig(c, k)] = 0.0, x_u[isig(c, k)] = 1.0;
+    if (c->free_time)
+        x_l[itime(c)] = 0.05 * c->t_ref, x_u[itime(c)] = c->t_max;
     int r = 0;
     for (int k = 0; k < N; k++) {
         for (int i = 0; i < n; i++) {
@@ -203,9 +246,13 @@ static int cb_f(void *self, const double *x, double *f)
     struct myo_colloc *c = self;
     int n = c->n, N = c->intervals;
     double d[2], dd[3], sum = 0.0;
+    refresh(c, x);
     if (c->shortfall)
         for (int k = 0; k <= N; k++)
             sum += node_weight(c, k) * x[isig(c, k)];
+    if (c->free_time)
+        sum -= x[itime(c)] / c->t_ref; /* the longest hold; the regularization on the grid of
+                                          t_ref */
     for (int k = 0; k < N; k++) {
         double h = c->h[k];
         for (int i = 0; i < n; i++) {
@@ -213,7 +260,7 @@ static int cb_f(void *self, const double *x, double *f)
             mid_state(c, x, k, i, &ma, &mf);
             double s = x[is(c, k, i)];
             sum += c->reg * h * s * s;
-            if (c->shortfall)
+            if (c->shortfall || c->free_time)
                 continue;
             /* Simpson: h/6 (f_k + 4 f_mid + f_k+1) */
             sum += h / 6.0 *
@@ -232,14 +279,17 @@ static int cb_grad_f(void *self, const double *x, double *grad)
     int n = c->n, N = c->intervals;
     memset(grad, 0, sizeof(double) * (size_t)c->inner.n);
     double d[2], dd[3], jm[2][3];
+    refresh(c, x);
     if (c->shortfall)
         for (int k = 0; k <= N; k++)
             grad[isig(c, k)] = node_weight(c, k);
+    if (c->free_time)
+        grad[itime(c)] = -1.0 / c->t_ref;
     for (int k = 0; k < N; k++) {
         double h = c->h[k];
         for (int i = 0; i < n; i++) {
             grad[is(c, k, i)] += 2.0 * c->reg * h * x[is(c, k, i)];
-            if (c->shortfall)
+            if (c->shortfall || c->free_time)
                 continue;
             integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
             grad[ima(c, k, i)] += h / 6.0 * d[0];
@@ -265,6 +315,7 @@ static int cb_g(void *self, const double *x, double *g)
     struct myo_colloc *c = self;
     int n = c->n, N = c->intervals, r = 0;
     double d[2], dd[3];
+    refresh(c, x);
     for (int k = 0; k < N; k++) {
         for (int i = 0; i < n; i++) {
             const struct myo_hold_map *m = &c->full[k * n + i];
@@ -327,11 +378,24 @@ static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int 
             PUT(ima(c, k + 1, i), 1.0);
             PUT(ima(c, k, i), -m->aa);
             PUT(is(c, k, i), -m->ac * c->ld[i]);
+            /* free final time: d/dT = d/dh hd_k */
+            double ta = 0.0, tf = 0.0;
+            if (c->free_time && val != NULL) {
+                const struct myo_hold_map *d1 = &c->full_d1[k * n + i];
+                double ma0 = x[ima(c, k, i)], mf0 = x[imf(c, k, i)];
+                double cs = x[is(c, k, i)] * c->ld[i];
+                ta = -c->hd[k] * (d1->aa * ma0 + d1->ac * cs);
+                tf = -c->hd[k] * (d1->fa * ma0 + d1->ff * mf0 + d1->fc * cs);
+            }
+            if (c->free_time)
+                PUT(itime(c), ta);
             r++;
             PUT(imf(c, k + 1, i), 1.0);
             PUT(ima(c, k, i), -m->fa);
             PUT(imf(c, k, i), -m->ff);
             PUT(is(c, k, i), -m->fc * c->ld[i]);
+            if (c->free_time)
+                PUT(itime(c), tf);
             r++;
         }
         for (int i = 0; i < n; i++) {
@@ -364,17 +428,25 @@ static void jac_walk(const struct myo_colloc *c, const double *x, int *row, int 
             r++;
         }
         if (c->use_mid) {
+            double dt = 0.0;
             for (int i = 0; i < n; i++) {
                 if (val != NULL) {
                     double ma, mf;
                     mid_state(c, x, k, i, &ma, &mf);
                     moment(c, i, ma, mf, d, dd);
                     mid_jac(c, k, i, jm);
+                    if (c->free_time) {
+                        double pt[2];
+                        mid_dt(c, x, k, i, pt);
+                        dt += d[0] * pt[0] + d[1] * pt[1];
+                    }
                 }
                 PUT(ima(c, k, i), d[0] * jm[0][0] + d[1] * jm[1][0]);
                 PUT(imf(c, k, i), d[1] * jm[1][1]);
                 PUT(is(c, k, i), d[0] * jm[0][2] + d[1] * jm[1][2]);
             }
+            if (c->free_time)
+                PUT(itime(c), dt);
             r++;
         }
     }
@@ -397,6 +469,7 @@ static int cb_jac_structure(void *self, int *row, int *col)
 
 static int cb_jac_values(void *self, const double *x, double *values)
 {
+    refresh(self, x);
     jac_walk(self, x, NULL, NULL, values);
     return 0;
 }
@@ -410,10 +483,30 @@ static int hess_base(const struct myo_colloc *c, int k, int i)
     return (k * c->n + i) * 6;
 }
 
+/* free final time: (T, Ma_k), (T, Mf_k), (T, s_k) of interval k < N and muscle i, then (T, T) */
+static int hess_time_base(const struct myo_colloc *c, int k, int i)
+{
+    int base = c->intervals * c->n * 6 + 3 * c->n; /* after the blocks of hess_base() */
+    return base + 3 * (k < c->intervals ? k * c->n + i : c->intervals * c->n);
+}
+
 static int cb_hess_structure(void *self, int *row, int *col)
 {
     struct myo_colloc *c = self;
     int n = c->n, N = c->intervals;
+    if (c->free_time) {
+        int t = itime(c);
+        for (int k = 0; k < N; k++) {
+            for (int i = 0; i < n; i++) {
+                int e = hess_time_base(c, k, i);
+                row[e] = t, col[e] = ima(c, k, i);
+                row[e + 1] = t, col[e + 1] = imf(c, k, i);
+                row[e + 2] = t, col[e + 2] = is(c, k, i);
+            }
+        }
+        int e = hess_time_base(c, N, 0);
+        row[e] = t, col[e] = t;
+    }
     for (int k = 0; k <= N; k++) {
         for (int i = 0; i < n; i++) {
             int e = hess_base(c, k, i);
@@ -454,6 +547,50 @@ static void add_mid(double *v, double w, const double dd[3], double j[2][3])
     }
 }
 
+/* Free final time: the T terms of the dynamics rows of interval k (multipliers lam: Ma, Mf of
+ * each muscle), whose coefficients are the maps at h_k = hd_k T. */
+static void hess_time_dynamics(const struct myo_colloc *c, const double *x, int k,
+                               const double *lam, double *v)
+{
+    double hd = c->hd[k];
+    for (int i = 0; i < c->n; i++) {
+        const struct myo_hold_map *d1 = &c->full_d1[k * c->n + i], *d2 = &c->full_d2[k * c->n + i];
+        double ma0 = x[ima(c, k, i)], mf0 = x[imf(c, k, i)], ld = c->ld[i];
+        double cs = x[is(c, k, i)] * ld, la = lam[2 * i], lf = lam[2 * i + 1];
+        double *vt = v + hess_time_base(c, k, i);
+        vt[0] += -hd * (la * d1->aa + lf * d1->fa);
+        vt[1] += -hd * lf * d1->ff;
+        vt[2] += -hd * ld * (la * d1->ac + lf * d1->fc);
+        v[hess_time_base(c, c->intervals, 0)] +=
+            -hd * hd *
+            (la * (d2->aa * ma0 + d2->ac * cs) + lf * (d2->fa * ma0 + d2->ff * mf0 + d2->fc * cs));
+    }
+}
+
+/* Free final time: the T terms of the midpoint row of interval k for muscle i (multiplier lm),
+ * d and dd the moment's derivatives at the midpoint state, jm its Jacobian in the states:
+ * J' Hm J with the T column of J, and the first derivatives times the second of the state. */
+static void hess_time_mid(const struct myo_colloc *c, const double *x, int k, int i, double lm,
+                          const double d[2], const double dd[3], double jm[2][3], double *v)
+{
+    const struct myo_hold_map *d1 = &c->half_d1[k * c->n + i], *d2 = &c->half_d2[k * c->n + i];
+    double w = 0.5 * c->hd[k], ld = c->ld[i];
+    double ma0 = x[ima(c, k, i)], mf0 = x[imf(c, k, i)], cs = x[is(c, k, i)] * ld;
+    double pt[2];
+    mid_dt(c, x, k, i, pt);
+    /* Hm pt */
+    double ha = dd[0] * pt[0] + dd[1] * pt[1], hf = dd[1] * pt[0] + dd[2] * pt[1];
+    double *vt = v + hess_time_base(c, k, i);
+    vt[0] += lm * (ha * jm[0][0] + hf * jm[1][0] + w * (d[0] * d1->aa + d[1] * d1->fa));
+    vt[1] += lm * (hf * jm[1][1] + w * d[1] * d1->ff);
+    vt[2] += lm * (ha * jm[0][2] + hf * jm[1][2] + w * ld * (d[0] * d1->ac + d[1] * d1->fc));
+    v[hess_time_base(c, c->intervals, 0)] +=
+        lm * (pt[0] * ha + pt[1] * hf +
+              w * w *
+                  (d[0] * (d2->aa * ma0 + d2->ac * cs) +
+                   d[1] * (d2->fa * ma0 + d2->ff * mf0 + d2->fc * cs)));
+}
+
 static int cb_hess_values(void *self, const double *x, double sigma, const double *lambda,
                           double *v)
 {
@@ -462,13 +599,16 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
     memset(v, 0, sizeof(double) * (size_t)c->inner.nnz_hess);
     double d[2], dd[3], jm[2][3];
     int r = 0;
+    refresh(c, x);
     for (int k = 0; k < N; k++) {
         double h = c->h[k];
-        r += 4 * n + 2 * c->n_lim; /* dynamics, path and limit rows are linear */
+        if (c->free_time)
+            hess_time_dynamics(c, x, k, lambda + r, v);
+        r += 4 * n + 2 * c->n_lim; /* dynamics, path and limit rows are linear (in the states) */
         for (int i = 0; i < n; i++) {
             double *vk = v + hess_base(c, k, i), *vk1 = v + hess_base(c, k + 1, i);
             vk[5] += sigma * 2.0 * c->reg * h;
-            if (c->shortfall)
+            if (c->shortfall || c->free_time)
                 continue;
             integrand(c, i, x[ima(c, k, i)], x[imf(c, k, i)], d, dd);
             add_node(vk, sigma * h / 6.0, dd);
@@ -494,6 +634,8 @@ static int cb_hess_values(void *self, const double *x, double sigma, const doubl
                 mid_jac(c, k, i, jm);
                 moment(c, i, ma, mf, d, dd);
                 add_mid(v + hess_base(c, k, i), lambda[r], dd, jm);
+                if (c->free_time)
+                    hess_time_mid(c, x, k, i, lambda[r], d, dd, jm, v);
             }
             r++;
         }
@@ -548,7 +690,7 @@ static void build_tmap(struct myo_colloc *c)
         }
     }
     for (int j = c->n_base; j < c->inner.n; j++)
-        push_t(c, j, j, 1.0); /* shortfall slacks */
+        push_t(c, j, j, 1.0); /* shortfall slacks, or the free final time */
 }
 
 static int cmp_pull_key(const void *a, const void *b)
@@ -812,9 +954,9 @@ static int outer_hess_values(void *self, const double *y, double sigma, const do
     return rc;
 }
 
-enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
-                               double shortfall_discount_s, bool midpoint_band,
-                               struct myo_colloc **out, struct myo_error *err)
+static enum myo_status colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
+                                  double shortfall_discount_s, bool midpoint_band, double t_max,
+                                  struct myo_colloc **out, struct myo_error *err)
 {
     bool shortfall = shortfall_discount_s > 0.0;
     int n = problem->n_muscles, N = grid->intervals;
@@ -829,6 +971,9 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     c->reg = problem->objective.regularization;
     c->shortfall = shortfall;
     c->discount_s = shortfall_discount_s;
+    c->free_time = t_max > 0.0;
+    c->t_ref = grid->t[N];
+    c->t_max = t_max;
     c->t = grid->t;
     c->horizon_s = problem->horizon_s;
     c->use_mid = n >= 2 && !shortfall && midpoint_band;
@@ -843,7 +988,17 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     c->half = malloc(sizeof(struct myo_hold_map) * (size_t)N * (size_t)n);
     c->demand_node = malloc(sizeof(double) * ((size_t)N + 1));
     c->demand_mid = malloc(sizeof(double) * (size_t)N);
-    if (c->h == NULL || c->full == NULL || c->half == NULL || c->demand_node == NULL ||
+    if (c->free_time) {
+        size_t maps = sizeof(struct myo_hold_map) * (size_t)N * (size_t)n;
+        c->hd = malloc(sizeof(double) * (size_t)N);
+        c->full_d1 = malloc(maps);
+        c->full_d2 = malloc(maps);
+        c->half_d1 = malloc(maps);
+        c->half_d2 = malloc(maps);
+    }
+    bool lost = c->free_time && (c->hd == NULL || c->full_d1 == NULL || c->full_d2 == NULL ||
+                                 c->half_d1 == NULL || c->half_d2 == NULL);
+    if (lost || c->h == NULL || c->full == NULL || c->half == NULL || c->demand_node == NULL ||
         c->demand_mid == NULL) {
         myo_colloc_free(c);
         return myo_error_set(err, MYO_E_NOMEM, "", "no memory for a %d-interval transcription", N);
@@ -863,6 +1018,8 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
         c->demand_node[k] = myo_demand_at(problem, grid->t[k]) / dref;
     for (int k = 0; k < N; k++) {
         c->h[k] = grid->t[k + 1] - grid->t[k];
+        if (c->free_time)
+            c->hd[k] = c->h[k] / c->t_ref;
         c->demand_mid[k] = myo_demand_at(problem, grid->t[k] + 0.5 * c->h[k]) / dref;
         for (int i = 0; i < n; i++) {
             myo_hold_map_compute(&problem->muscles[i].fatigue, c->h[k], &c->full[k * n + i]);
@@ -871,12 +1028,13 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     }
     c->rows_per_interval = 4 * n + 2 * c->n_lim + (c->use_mid ? 1 : 0) + 1;
     c->n_base = 3 * n * N + 2 * n;
-    c->inner.n = c->n_base + (shortfall ? N + 1 : 0);
+    c->inner.n = c->n_base + (shortfall ? N + 1 : 0) + (c->free_time ? 1 : 0);
     c->inner.m = N * c->rows_per_interval + 1 - (c->skip_node0 ? 1 : 0);
     c->inner.nnz_jac = N * (12 * n + 2 * n + 4 * c->n_lim + (c->use_mid ? 3 * n : 0)) -
                        (c->skip_node0 ? 2 * n : 0) + 2 * n +
-                       (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0);
-    c->inner.nnz_hess = N * n * 6 + 3 * n;
+                       (shortfall ? N + 1 - (c->skip_node0 ? 1 : 0) : 0) +
+                       (c->free_time ? N * (2 * n + (c->use_mid ? 1 : 0)) : 0);
+    c->inner.nnz_hess = N * n * 6 + 3 * n + (c->free_time ? 3 * n * N + 1 : 0);
     c->inner.self = c;
     c->inner.bounds = cb_bounds;
     c->inner.eval_f = cb_f;
@@ -903,10 +1061,29 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
     return MYO_OK;
 }
 
+enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
+                               double shortfall_discount_s, bool midpoint_band,
+                               struct myo_colloc **out, struct myo_error *err)
+{
+    return colloc_new(problem, grid, shortfall_discount_s, midpoint_band, 0.0, out, err);
+}
+
+enum myo_status myo_colloc_new_free_time(const struct myo_problem *problem,
+                                         const struct myo_traj *grid, double t_max,
+                                         struct myo_colloc **out, struct myo_error *err)
+{
+    return colloc_new(problem, grid, 0.0, true, t_max, out, err);
+}
+
 void myo_colloc_free(struct myo_colloc *c)
 {
     if (c == NULL)
         return;
+    free(c->hd);
+    free(c->full_d1);
+    free(c->full_d2);
+    free(c->half_d1);
+    free(c->half_d2);
     free(c->h);
     free(c->full);
     free(c->half);
@@ -938,6 +1115,8 @@ void myo_colloc_pack(const struct myo_colloc *c, const struct myo_traj *traj, do
     int n = c->n, N = c->intervals;
     if (c->shortfall)
         myo_colloc_fill_shortfall(c, y, traj);
+    if (c->free_time)
+        y[itime(c)] = traj->t[N];
     for (int k = 0; k <= N; k++) {
         for (int i = 0; i < n; i++) {
             double ma = traj->ma[k * n + i], mf = traj->mf[k * n + i];
@@ -957,6 +1136,10 @@ void myo_colloc_unpack(const struct myo_colloc *c, const double *y, struct myo_t
     int n = c->n;
     double *x = c->xb;
     to_x(c, y, x);
+    if (c->free_time)
+        for (int k = 0; k < c->intervals; k++)
+            traj->t[k + 1] =
+                k + 1 == c->intervals ? x[itime(c)] : traj->t[k] + c->hd[k] * x[itime(c)];
     for (int k = 0; k <= c->intervals; k++) {
         for (int i = 0; i < n; i++) {
             traj->ma[k * n + i] = x[ima(c, k, i)];

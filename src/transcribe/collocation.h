@@ -45,6 +45,15 @@ struct myo_colloc;
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
                                double shortfall_discount_s, bool midpoint_band,
                                struct myo_colloc **out, struct myo_error *err);
+/** The same transcription with a free final time, for the longest hold: the variable T (after
+ *  the states) scales the grid of traj, h_k = (t_k+1 - t_k) T / t_N, and the objective is
+ *  -T / t_N (plus the regularization); T in [0.05 t_N, t_max]. The dynamics and midpoint rows
+ *  are then nonlinear in T (their maps are exponentials of h_k; derivatives exact,
+ *  myo_hold_map_dh()). Holding only (a ramp's nodes would move with T). unpack() writes the
+ *  scaled grid into traj->t. Not yet used by myo_solve() (issue 17 item 1). */
+enum myo_status myo_colloc_new_free_time(const struct myo_problem *problem,
+                                         const struct myo_traj *grid, double t_max,
+                                         struct myo_colloc **out, struct myo_error *err);
 void myo_colloc_free(struct myo_colloc *colloc);
 
 const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *colloc);

@@ -50,7 +50,10 @@ if names is not None:
 for m in res["muscles"]:
     for k in ("excitation", "active", "resting", "fatigued", "activation", "force_n"):
         assert len(m[k]) == n, f"{m['name']}.{k} has {len(m[k])} samples, time_s {n}"
-assert abs(res["time_s"][-1] - req["horizon_s"]) < 1e-6 * req["horizon_s"] + 1e-9, "time_s does not end at the horizon"
+end = req["horizon_s"]
+if req["objective"]["kind"] == "endurance" and res["endurance_s"] is not None:
+    end = res["endurance_s"]  # the plan up to the longest hold
+assert abs(res["time_s"][-1] - end) < 1e-6 * end + 1e-9, "time_s does not end at the horizon (or endurance_s)"
 assert len(res["indices"]["per_muscle"]) == len(res["muscles"])
 print(f'  {res["solver"]["status"]}, {res["solver"]["iterations"]} iterations, '
       f'objective {res["solver"]["objective"]:.6g}, fatigue_s {res["indices"]["fatigue_s"]:.4g}, '

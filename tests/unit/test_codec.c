@@ -426,7 +426,7 @@ static void test_field_errors(void)
     /* enums */
     EXPECT_MSG(PRESET_HEAD "\"horizon_s\":20,\"discretization\":{\"method\":\"Fourier\"}}",
                MYO_E_INVALID, "/discretization/method", "\"collocation\", \"fourier\"");
-    INVALID("{\"preset\":\"elbow-flexors\",\"objective\":{\"kind\":\"endurance\"},"
+    INVALID("{\"preset\":\"elbow-flexors\",\"objective\":{\"kind\":\"longest\"},"
             "\"horizon_s\":20}",
             "/objective/kind");
     INVALID(PRESET_HEAD "\"horizon_s\":20,\"initial_state\":{\"kind\":\"resting\"}}",
@@ -891,11 +891,13 @@ static void test_encode_result(void)
     CHECK(get(v, "steps")->valuedouble == 12345 && get(v, "regime_switches")->valuedouble == 17);
     CHECK(cJSON_IsTrue(get(v, "passed")) && strcmp(get(v, "message")->valuestring, "ok") == 0);
     /* exactly the SPEC §3 members */
-    static const char *top[] = {"solver",    "time_s",  "muscles",     "moment_residual_nm",
-                                "demand_nm", "indices", "endurance_s", "verification"};
-    CHECK(cJSON_GetArraySize(j) == 8);
-    for (int i = 0; i < 8; i++)
+    static const char *top[] = {"solver",      "time_s",  "muscles",     "moment_residual_nm",
+                                "demand_nm",   "indices", "endurance_s", "static_endurance_s",
+                                "verification"};
+    CHECK(cJSON_GetArraySize(j) == 9);
+    for (int i = 0; i < 9; i++)
         CHECK(get(j, top[i]) != NULL);
+    CHECK(cJSON_IsNull(get(j, "static_endurance_s")));
     cJSON_Delete(j);
     /* the shortest text */
     CHECK(strstr(s, "\"time_s\":[0,0.1,0.2,0.30000000000000004,0.4,0.5,0.6000000000000001]"));

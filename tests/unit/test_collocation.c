@@ -36,14 +36,19 @@ static void setup(struct myo_problem *p, enum myo_objective_kind kind, enum myo_
 }
 
 /* Compares gradient, Jacobian and Hessian of the Lagrangian with central differences at a
- * random interior point. */
-static void check_derivatives(const struct myo_problem *p, bool shortfall, bool midpoint_band)
+ * random interior point; free_time > 0: the free-final-time transcription (its T, after the
+ * states, is random too: the grid scaled to 0.1-0.4 of the horizon). */
+static void check_derivatives_t(const struct myo_problem *p, bool shortfall, bool midpoint_band,
+                                double free_time)
 {
     struct myo_traj grid;
     CHECK(myo_traj_init(&grid, p->n_muscles, p->discretization.intervals, NULL) == MYO_OK);
     myo_traj_uniform_grid(&grid, p->horizon_s);
     struct myo_colloc *c = NULL;
-    CHECK(myo_colloc_new(p, &grid, shortfall ? 3.0 : 0.0, midpoint_band, &c, NULL) == MYO_OK);
+    if (free_time > 0.0)
+        CHECK(myo_colloc_new_free_time(p, &grid, free_time, &c, NULL) == MYO_OK);
+    else
+        CHECK(myo_colloc_new(p, &grid, shortfall ? 3.0 : 0.0, midpoint_band, &c, NULL) == MYO_OK);
     const struct myo_nlp *nlp = myo_colloc_nlp(c);
     int n = nlp->n, m = nlp->m;
     double *x = malloc(sizeof(double) * n), *lam = malloc(sizeof(double) * m);
@@ -56,10 +61,17 @@ static void check_derivatives(const struct myo_problem *p, bool shortfall, bool 
             x[k * 3 * p->n_muscles + 2 * p->n_muscles + i] = 0.02 * (rnd(&seed) - 0.5);
     for (int j = 0; j < m; j++)
         lam[j] = rnd(&seed) - 0.5;
+    if (free_time > 0.0)
+        x[3 * p->n_muscles * p->discretization.intervals + 2 * p->n_muscles] *= p->horizon_s;
     check_nlp_derivatives(nlp, x, lam, 0.7, 1e-7, 1e-7, 1e-6);
     free(x), free(lam);
     myo_colloc_free(c);
     myo_traj_deinit(&grid);
+}
+
+static void check_derivatives(const struct myo_problem *p, bool shortfall, bool midpoint_band)
+{
+    check_derivatives_t(p, shortfall, midpoint_band, 0.0);
 }
 
 /* The hold map against RK4 with a tiny step on Ma' = C - kf Ma, Mf' = kf Ma - kr Mf. */
@@ -87,6 +99,34 @@ static void check_hold_map(void)
         }
         CHECK_CLOSE(ea, ma, 1e-12, 1e-12);
         CHECK_CLOSE(ef, mf, 1e-12, 1e-12);
+    }
+}
+
+/* The hold map's derivatives in the step against central differences of the map itself,
+ * including kr = 0 and kr = kf (where D's closed form has a removable singularity). */
+static void check_hold_map_dh(void)
+{
+    struct myo_fatigue_params ps[4] = {
+        {0.016, 0.0024, 60, 60}, {0.5, 0.5, 60, 60}, {0.2, 0.0, 60, 60}, {3.0, 0.7, 60, 60}};
+    for (int q = 0; q < 4; q++) {
+        for (double h = 0.01; h < 3.0; h *= 4.0) {
+            struct myo_hold_map d1, d2, mp, mm, dp1, dm1, dummy;
+            myo_hold_map_dh(&ps[q], h, &d1, &d2);
+            double e = 1e-5 * h;
+            myo_hold_map_compute(&ps[q], h + e, &mp);
+            myo_hold_map_compute(&ps[q], h - e, &mm);
+            myo_hold_map_dh(&ps[q], h + e, &dp1, &dummy);
+            myo_hold_map_dh(&ps[q], h - e, &dm1, &dummy);
+#define DH(f)                                                                                      \
+    CHECK_CLOSE(d1.f, (mp.f - mm.f) / (2 * e), 1e-9, 1e-6);                                        \
+    CHECK_CLOSE(d2.f, (dp1.f - dm1.f) / (2 * e), 1e-9, 1e-6)
+            DH(aa);
+            DH(ac);
+            DH(fa);
+            DH(ff);
+            DH(fc);
+#undef DH
+        }
     }
 }
 
@@ -370,6 +410,7 @@ int main(void)
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 6, 60);
     check_derivatives(&p, false, false);
     check_hold_map();
+    check_hold_map_dh();
     check_problem_grid();
     check_static();
     check_pack_roundtrip();
@@ -384,5 +425,23 @@ int main(void)
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 5, 60);
     p.muscles[1].max_excitation = 0.45;
     check_derivatives(&p, true, true);
+    /* the free final time: T in every dynamics and midpoint row */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 6, 20);
+    check_derivatives_t(&p, false, true, 100.0);
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 5, 60);
+    p.muscles[1].max_excitation = 0.5;
+    check_derivatives_t(&p, false, true, 100.0);
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 4, 60);
+    p.n_muscles = 1;
+    check_derivatives_t(&p, false, true, 100.0);
+    /* fast rates, slow drives: the T terms of the rows (kf, kr times the states) are not
+     * hidden in the tolerance that the Ld-scaled drive entries set */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 4, 2);
+    for (int i = 0; i < p.n_muscles; i++) {
+        p.muscles[i].fatigue.kf = 0.9;
+        p.muscles[i].fatigue.kr = 0.4;
+        p.muscles[i].fatigue.ld = 2.0;
+    }
+    check_derivatives_t(&p, false, true, 100.0);
     CHECK_DONE();
 }

@@ -236,6 +236,14 @@ static void test_muscle_rules(void)
     CASE("/initial_state/ramp_s", MYO_E_INVALID, GIVEN; p->initial_state.ramp_s = 20.0);
     CASE("/initial_state/kind", MYO_E_UNSUPPORTED, GIVEN;
          p->discretization.method = MYO_METHOD_FOURIER);
+    /* the longest hold: collocation, holding */
+    OK_CASE(p->objective.kind = MYO_OBJECTIVE_ENDURANCE);
+    CASE("/discretization/method", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_ENDURANCE;
+         p->discretization.method = MYO_METHOD_FOURIER);
+    CASE("/initial_state/kind", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_ENDURANCE;
+         p->initial_state.kind = MYO_INITIAL_REST);
+    CASE("/initial_state/kind", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_ENDURANCE;
+         GIVEN);
 #undef GIVEN
     /* stimulation limits: a fraction of the full stimulus, 0 for a muscle not stimulated */
     CASE("/muscles/1/max_excitation", MYO_E_INVALID, p->muscles[1].max_excitation = 1.0001);

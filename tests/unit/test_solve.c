@@ -614,6 +614,59 @@ static void test_given_state(void)
     myo_result_deinit(&given);
 }
 
+/* Objective endurance (issue 17 item 1): the longest hold, a free final time. On the preset it
+ * holds longer than the static strategy (22.99 s) and at least the 24.4 s the issue asks for;
+ * the plan, re-simulated with the exact model, holds the load within the 1 % band up to
+ * endurance_s (the verification, over [0, endurance_s]), and a fixed-horizon fatigue solve of
+ * 1.01 endurance_s is infeasible; the upper bound does not move the answer (0.1 %). With
+ * reverse (FES) recruitment and a heavier load (170 N, where it ends) likewise. */
+static void test_endurance(void)
+{
+    struct myo_problem p;
+    struct myo_result r, r60, f;
+    paper(&p, MYO_OBJECTIVE_ENDURANCE, 40.0);
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    printf("endurance, normal: %s, %d it, %.2f s: %.4f s (static %.4f s); %s\n",
+           myo_outcome_str(r.solver.status), r.solver.iterations, r.solver.wall_time_s,
+           r.endurance_s, r.static_endurance_s, r.verification.message);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.endurance_reached);
+    CHECK(r.static_endurance_reached && fabs(r.static_endurance_s - 23.0) < 0.1);
+    CHECK(r.endurance_s >= 24.4 && r.endurance_s < 26.0);
+    CHECK(r.verification.passed && r.verification.max_relative_moment_error <= 0.01);
+    CHECK(r.time_s[r.n_samples - 1] == r.endurance_s && r.solver.objective == r.endurance_s);
+    check_invariants(&r, 1e-6);
+    paper(&p, MYO_OBJECTIVE_ENDURANCE, 60.0);
+    CHECK(myo_solve(&p, NULL, &r60, NULL) == MYO_OK);
+    printf("endurance, upper bound 60 s: %.4f s\n", r60.endurance_s);
+    CHECK(r60.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(fabs(r60.endurance_s - r.endurance_s) <= 1e-3 * r.endurance_s);
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 1.01 * r.endurance_s);
+    CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+    printf("fatigue at 1.01 x endurance: %s: %s\n", myo_outcome_str(f.solver.status),
+           f.solver.message);
+    CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+    myo_result_deinit(&r);
+    myo_result_deinit(&r60);
+    myo_result_deinit(&f);
+
+    paper(&p, MYO_OBJECTIVE_ENDURANCE, 60.0);
+    p.load.weight_n = 170.0;
+    for (int i = 0; i < 3; i++)
+        p.muscles[i].recruitment.order = MYO_RECRUIT_REVERSE;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    printf("endurance, reverse, 170 N: %s, %d it, %.2f s: %.4f s (static %.4f s)\n",
+           myo_outcome_str(r.solver.status), r.solver.iterations, r.solver.wall_time_s,
+           r.endurance_s, r.static_endurance_s);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+    CHECK(r.endurance_s > r.static_endurance_s);
+    p.objective.kind = MYO_OBJECTIVE_FATIGUE;
+    p.horizon_s = 1.01 * r.endurance_s;
+    CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+    CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+    myo_result_deinit(&r);
+    myo_result_deinit(&f);
+}
+
 int main(void)
 {
     test_paper_direction();
@@ -624,6 +677,7 @@ int main(void)
     test_midpoint_fallback();
     test_stimulation_limits();
     test_given_state();
+    test_endurance();
     test_linear_solvers();
     test_ipopt_derivative_checker();
     CHECK_DONE();
