@@ -50,7 +50,7 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
  *  -T / t_N (plus the regularization); T in [0.05 t_N, t_max]. The dynamics and midpoint rows
  *  are then nonlinear in T (their maps are exponentials of h_k; derivatives exact,
  *  myo_hold_map_dh()). Holding only (a ramp's nodes would move with T). unpack() writes the
- *  scaled grid into traj->t. Not yet used by myo_solve() (issue 17 item 1). */
+ *  scaled grid into traj->t. Objective endurance (solve.c). */
 enum myo_status myo_colloc_new_free_time(const struct myo_problem *problem,
                                          const struct myo_traj *grid, double t_max,
                                          struct myo_colloc **out, struct myo_error *err);
