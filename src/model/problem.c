@@ -546,10 +546,6 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
         fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
              "objective \"endurance\" has a free final time, transcribed by collocation only: use "
              "method \"collocation\"");
-    else if (o->kind == MYO_OBJECTIVE_ENDURANCE && s->kind != MYO_INITIAL_HOLDING)
-        fail(&v, MYO_E_UNSUPPORTED, "/initial_state/kind",
-             "objective \"endurance\" starts holding for now (a ramp's nodes would move with the "
-             "free final time)");
     if (o->kind == MYO_OBJECTIVE_STATIC && d->method != MYO_METHOD_COLLOCATION)
         fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
              "objective \"static_activation\" is solved instant by instant on the collocation "

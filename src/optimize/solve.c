@@ -324,8 +324,9 @@ static enum myo_status solve_endurance(const struct myo_problem *problem,
         free(held);
         return rc;
     }
-    myo_traj_uniform_grid(&traj, problem->horizon_s);
+    myo_traj_problem_grid(&traj, problem);
     double e_static = -1.0, unused = -1.0, capacity = 0.0;
+    bool ramp = problem->initial_state.kind != MYO_INITIAL_HOLDING;
     myo_static_strategy(problem, &traj, &e_static);
     sr->method = "collocation";
     result->static_endurance_reached = e_static >= 0.0;
@@ -338,10 +339,19 @@ static enum myo_status solve_endurance(const struct myo_problem *problem,
                    myo_model_demand_nm(&problem->load));
         result->endurance_reached = true;
         result->endurance_s = 0.0;
+    } else if (ramp && e_static >= 0.0 && e_static <= problem->initial_state.ramp_s) {
+        /* the ramp keeps its length (only the grid after it scales with T) */
+        sr->method = "static";
+        report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                   "the static strategy loses the load at %.4g s, along the %.4g s ramp: no longer "
+                   "hold is sought",
+                   e_static, problem->initial_state.ramp_s);
+        result->endurance_reached = true;
+        result->endurance_s = e_static;
     } else {
         double t0 = e_static > 0.0 ? e_static : problem->horizon_s;
         held->horizon_s = t0;
-        myo_traj_uniform_grid(&traj, t0);
+        myo_traj_problem_grid(&traj, held);
         myo_static_strategy(held, &traj, &unused);
         rc = myo_colloc_new_free_time(held, &traj, problem->horizon_s, &c, err);
         if (rc != MYO_OK)

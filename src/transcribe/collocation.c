@@ -42,8 +42,8 @@ struct myo_colloc {
      * grid, h_k = hd_k T; the maps full and half are those of the T last evaluated (refresh())
      * and d1, d2 their derivatives in the step */
     bool free_time;
-    double t_ref, t_max;
-    double *hd;
+    double t_ref, t_max, t_fixed; /* t_fixed: the ramp's end, whose intervals do not scale */
+    double *hd;                   /* h_k = hd_k (T - t_fixed) after the ramp, fixed on it */
     struct myo_hold_map *full_d1, *full_d2, *half_d1, *half_d2;
     double *demand_node; /* intervals + 1, scaled by the reference demand */
     double *demand_mid;  /* intervals */
@@ -92,7 +92,7 @@ static void refresh(struct myo_colloc *c, const double *x)
         return;
     double T = x[itime(c)];
     for (int k = 0; k < c->intervals; k++) {
-        double h = c->hd[k] * T;
+        double h = c->hd[k] > 0.0 ? c->hd[k] * (T - c->t_fixed) : c->h[k];
         for (int i = 0; i < c->n; i++) {
             const struct myo_fatigue_params *p = &c->problem->muscles[i].fatigue;
             int e = k * c->n + i;
@@ -207,7 +207,7 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
         for (int k = 0; k <= N; k++)
             x_l[isig(c, k)] = 0.0, x_u[isig(c, k)] = 1.0;
     if (c->free_time)
-        x_l[itime(c)] = 0.05 * c->t_ref, x_u[itime(c)] = c->t_max;
+        x_l[itime(c)] = c->t_fixed + 0.05 * (c->t_ref - c->t_fixed), x_u[itime(c)] = c->t_max;
     int r = 0;
     for (int k = 0; k < N; k++) {
         for (int i = 0; i < n; i++) {
@@ -974,6 +974,11 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
     c->free_time = t_max > 0.0;
     c->t_ref = grid->t[N];
     c->t_max = t_max;
+    /* from rest or a given state the ramp keeps its length: its nodes are the first ones of
+     * the grid (myo_traj_problem_grid) and only the intervals after it scale with T */
+    if (problem->initial_state.kind != MYO_INITIAL_HOLDING &&
+        problem->initial_state.ramp_s < c->t_ref)
+        c->t_fixed = problem->initial_state.ramp_s;
     c->t = grid->t;
     c->horizon_s = problem->horizon_s;
     c->use_mid = n >= 2 && !shortfall && midpoint_band;
@@ -1019,7 +1024,7 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
     for (int k = 0; k < N; k++) {
         c->h[k] = grid->t[k + 1] - grid->t[k];
         if (c->free_time)
-            c->hd[k] = c->h[k] / c->t_ref;
+            c->hd[k] = grid->t[k + 1] <= c->t_fixed ? 0.0 : c->h[k] / (c->t_ref - c->t_fixed);
         c->demand_mid[k] = myo_demand_at(problem, grid->t[k] + 0.5 * c->h[k]) / dref;
         for (int i = 0; i < n; i++) {
             myo_hold_map_compute(&problem->muscles[i].fatigue, c->h[k], &c->full[k * n + i]);
@@ -1138,8 +1143,9 @@ void myo_colloc_unpack(const struct myo_colloc *c, const double *y, struct myo_t
     to_x(c, y, x);
     if (c->free_time)
         for (int k = 0; k < c->intervals; k++)
-            traj->t[k + 1] =
-                k + 1 == c->intervals ? x[itime(c)] : traj->t[k] + c->hd[k] * x[itime(c)];
+            traj->t[k + 1] = k + 1 == c->intervals ? x[itime(c)]
+                             : c->hd[k] > 0.0 ? traj->t[k] + c->hd[k] * (x[itime(c)] - c->t_fixed)
+                                              : traj->t[k + 1];
     for (int k = 0; k <= c->intervals; k++) {
         for (int i = 0; i < n; i++) {
             traj->ma[k * n + i] = x[ima(c, k, i)];

@@ -49,8 +49,10 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
  *  the states) scales the grid of traj, h_k = (t_k+1 - t_k) T / t_N, and the objective is
  *  -T / t_N (plus the regularization); T in [0.05 t_N, t_max]. The dynamics and midpoint rows
  *  are then nonlinear in T (their maps are exponentials of h_k; derivatives exact,
- *  myo_hold_map_dh()). Holding only (a ramp's nodes would move with T). unpack() writes the
- *  scaled grid into traj->t. Objective endurance (solve.c). */
+ *  myo_hold_map_dh()). From rest or a given state the ramp [0, ramp_s] keeps its nodes (those
+ *  of myo_traj_problem_grid()) and only the intervals after it scale:
+ *  h_k = (t_k+1 - t_k) (T - ramp_s) / (t_N - ramp_s). unpack() writes the grid into traj->t.
+ * Objective endurance (solve.c). */
 enum myo_status myo_colloc_new_free_time(const struct myo_problem *problem,
                                          const struct myo_traj *grid, double t_max,
                                          struct myo_colloc **out, struct myo_error *err);

@@ -44,6 +44,8 @@ static void check_derivatives_t(const struct myo_problem *p, bool shortfall, boo
     struct myo_traj grid;
     CHECK(myo_traj_init(&grid, p->n_muscles, p->discretization.intervals, NULL) == MYO_OK);
     myo_traj_uniform_grid(&grid, p->horizon_s);
+    if (free_time > 0.0)
+        myo_traj_problem_grid(&grid, p); /* from rest: the ramp's end a node */
     struct myo_colloc *c = NULL;
     if (free_time > 0.0)
         CHECK(myo_colloc_new_free_time(p, &grid, free_time, &c, NULL) == MYO_OK);
@@ -61,8 +63,10 @@ static void check_derivatives_t(const struct myo_problem *p, bool shortfall, boo
             x[k * 3 * p->n_muscles + 2 * p->n_muscles + i] = 0.02 * (rnd(&seed) - 0.5);
     for (int j = 0; j < m; j++)
         lam[j] = rnd(&seed) - 0.5;
-    if (free_time > 0.0)
-        x[3 * p->n_muscles * p->discretization.intervals + 2 * p->n_muscles] *= p->horizon_s;
+    if (free_time > 0.0) /* after the ramp from rest: T in (ramp + 0.5, ramp + 2) */
+        x[3 * p->n_muscles * p->discretization.intervals + 2 * p->n_muscles] =
+            x[3 * p->n_muscles * p->discretization.intervals + 2 * p->n_muscles] * p->horizon_s +
+            (p->initial_state.kind == MYO_INITIAL_REST ? p->initial_state.ramp_s : 0.0);
     check_nlp_derivatives(nlp, x, lam, 0.7, 1e-7, 1e-7, 1e-6);
     free(x), free(lam);
     myo_colloc_free(c);
@@ -437,6 +441,14 @@ int main(void)
     /* fast rates, slow drives: the T terms of the rows (kf, kr times the states) are not
      * hidden in the tolerance that the Ld-scaled drive entries set */
     setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 4, 2);
+    for (int i = 0; i < p.n_muscles; i++) {
+        p.muscles[i].fatigue.kf = 0.9;
+        p.muscles[i].fatigue.kr = 0.4;
+        p.muscles[i].fatigue.ld = 2.0;
+    }
+    check_derivatives_t(&p, false, true, 100.0);
+    /* from rest: the ramp's intervals fixed, the others scaled by T - ramp */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_REST, 6, 2);
     for (int i = 0; i < p.n_muscles; i++) {
         p.muscles[i].fatigue.kf = 0.9;
         p.muscles[i].fatigue.kr = 0.4;

@@ -240,10 +240,8 @@ static void test_muscle_rules(void)
     OK_CASE(p->objective.kind = MYO_OBJECTIVE_ENDURANCE);
     CASE("/discretization/method", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_ENDURANCE;
          p->discretization.method = MYO_METHOD_FOURIER);
-    CASE("/initial_state/kind", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_ENDURANCE;
-         p->initial_state.kind = MYO_INITIAL_REST);
-    CASE("/initial_state/kind", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_ENDURANCE;
-         GIVEN);
+    OK_CASE(p->objective.kind = MYO_OBJECTIVE_ENDURANCE; p->initial_state.kind = MYO_INITIAL_REST);
+    OK_CASE(p->objective.kind = MYO_OBJECTIVE_ENDURANCE; GIVEN);
 #undef GIVEN
     /* stimulation limits: a fraction of the full stimulus, 0 for a muscle not stimulated */
     CASE("/muscles/1/max_excitation", MYO_E_INVALID, p->muscles[1].max_excitation = 1.0001);

@@ -665,6 +665,41 @@ static void test_endurance(void)
     CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
     myo_result_deinit(&r);
     myo_result_deinit(&f);
+
+    /* from rest (the ramp keeps its 1 s, the rest of the grid scales) and from a tired state
+     * at rest (Mf = 0.05): measured 25.26 s from rest (the ramp asks half the load on average
+     * for its second: longer than the 24.83 s held from t = 0) and 19.55 s tired; both longer
+     * than their static strategies, verified, and the 1.01 check infeasible */
+    double fresh = 0.0;
+    for (int q = 0; q < 2; q++) {
+        paper(&p, MYO_OBJECTIVE_ENDURANCE, 40.0);
+        p.initial_state.kind = q == 0 ? MYO_INITIAL_REST : MYO_INITIAL_GIVEN;
+        if (q == 1) {
+            p.initial_state.n_given = 3;
+            for (int i = 0; i < 3; i++) {
+                p.initial_state.ma[i] = 0.0;
+                p.initial_state.mf[i] = 0.05;
+                p.initial_state.mr[i] = 0.95;
+            }
+        }
+        CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+        printf("endurance, %s: %s, %d it, %.2f s: %.4f s (static %.4f s)\n",
+               myo_initial_kind_str(p.initial_state.kind), myo_outcome_str(r.solver.status),
+               r.solver.iterations, r.solver.wall_time_s, r.endurance_s, r.static_endurance_s);
+        CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+        CHECK(r.endurance_s > r.static_endurance_s);
+        if (q == 0)
+            fresh = r.endurance_s;
+        else
+            CHECK(r.endurance_s < fresh);
+        check_invariants(&r, 1e-6);
+        p.objective.kind = MYO_OBJECTIVE_FATIGUE;
+        p.horizon_s = 1.01 * r.endurance_s;
+        CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+        CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+        myo_result_deinit(&r);
+        myo_result_deinit(&f);
+    }
 }
 
 int main(void)
