@@ -60,6 +60,10 @@ struct myo_muscle {
     double fibre_length; /**< normalised fibre length for Thelen's fl, default 1 (optimal) */
     double
         fibre_velocity; /**< normalised fibre velocity (1 = vmax) for fv, default 0 (isometric) */
+    /** Stimulation limit: the upper bound of the excitation u, in [0, 1] (default 1, no limit;
+     *  0 for a muscle that is not stimulated). Every transcription, the static strategy and
+     *  the verification respect it (docs/model.md, "Stimulation limits"). */
+    double max_excitation;
     struct myo_fatigue_params fatigue;
     struct myo_recruitment recruitment;
 };
@@ -76,6 +80,9 @@ enum myo_objective_kind {
     MYO_OBJECTIVE_ACTIVATION = 0, /**< J = sum_i int a_i^p dt, paper eq. (10) */
     MYO_OBJECTIVE_FATIGUE,        /**< J = sum_i int Mf_i^p dt, paper eq. (11) */
     MYO_OBJECTIVE_STATIC, /**< instant-by-instant min sum a_i^p (eq. 9), simulated forward */
+    /** the longest hold: max T such that the load is held on [0, T], T <= horizon_s (a free
+     *  final time, collocation, holding) */
+    MYO_OBJECTIVE_ENDURANCE,
 };
 
 struct myo_objective {
@@ -101,11 +108,24 @@ struct myo_discretization {
 enum myo_initial_kind {
     MYO_INITIAL_HOLDING = 0, /**< Mf(0) = 0, Ma(0) free: the load is already held at t = 0 */
     MYO_INITIAL_REST,        /**< Ma(0) = Mf(0) = 0, the demand ramps up linearly over ramp_s */
+    /** Ma(0), Mf(0) given per muscle (a fatigued patient, the end of a previous treatment); the
+     *  demand ramps linearly over ramp_s from the moment the given state produces (flat when it
+     *  already holds the load) */
+    MYO_INITIAL_GIVEN,
 };
+
+/** How far Ma + Mr + Mf of a given initial state may be from 1. */
+#define MYO_INITIAL_SUM_TOL 1e-6
 
 struct myo_initial_state {
     enum myo_initial_kind kind;
-    double ramp_s; /**< rest only: duration of the demand ramp, default 1 s */
+    double ramp_s; /**< rest and given: duration of the demand ramp, default 1 s */
+    /** given only: the fibre fractions of muscle i at t = 0 (paper eqs. 4-6), n_given of them
+     *  (validation: one per muscle, each in [0, 1], Ma + Mr + Mf = 1 within
+     *  MYO_INITIAL_SUM_TOL, Ma within the muscle's max_excitation). Mr is checked, not used:
+     *  the model carries Ma and Mf. */
+    int n_given;
+    double ma[MYO_MUSCLES_MAX], mr[MYO_MUSCLES_MAX], mf[MYO_MUSCLES_MAX];
 };
 
 struct myo_output_settings {

@@ -35,6 +35,7 @@ void myo_muscle_default(struct myo_muscle *muscle)
     memset(muscle, 0, sizeof *muscle);
     muscle->fibre_length = 1.0;
     muscle->fibre_velocity = 0.0;
+    muscle->max_excitation = 1.0;
     muscle->fatigue.kf = TABLE1_KF;
     muscle->fatigue.kr = TABLE1_KR;
     muscle->fatigue.ld = TABLE1_LD;
@@ -105,7 +106,7 @@ double myo_problem_demand_nm(const struct myo_problem *problem)
 #define MUSCLE(nm, f0, r)                                                                          \
     {                                                                                              \
         .name = nm, .f0max_n = f0, .moment_arm_m = r, .fibre_length = 1.0, .fibre_velocity = 0.0,  \
-        .fatigue = {TABLE1_KF, TABLE1_KR, TABLE1_LD, TABLE1_LR},                                   \
+        .max_excitation = 1.0, .fatigue = {TABLE1_KF, TABLE1_KR, TABLE1_LD, TABLE1_LR},            \
         .recruitment = {MYO_RECRUIT_NORMAL, 0.5, 0.5},                                             \
     }
 
@@ -174,6 +175,8 @@ const char *myo_objective_kind_str(enum myo_objective_kind kind)
         return "fatigue";
     case MYO_OBJECTIVE_STATIC:
         return "static_activation";
+    case MYO_OBJECTIVE_ENDURANCE:
+        return "endurance";
     }
     return "unknown";
 }
@@ -196,6 +199,8 @@ const char *myo_initial_kind_str(enum myo_initial_kind kind)
         return "holding";
     case MYO_INITIAL_REST:
         return "rest";
+    case MYO_INITIAL_GIVEN:
+        return "given";
     }
     return "unknown";
 }
@@ -342,6 +347,8 @@ static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
     /* v = -1 is Vmax shortening, where Thelen's fv is 0: no force at all */
     check_range(v, PTR("fibre_velocity_norm"), m->fibre_velocity, -1.0, 1.0, OPEN_LO,
                 MYO_E_INVALID);
+    /* an excitation is a fraction of the full stimulus (eq. 7: u in [0, 1]) */
+    check_range(v, PTR("max_excitation"), m->max_excitation, 0.0, 1.0, CLOSED, MYO_E_INVALID);
     check_range(v, PTR("fatigue/kf"), m->fatigue.kf, 0.0, 10.0, OPEN_LO, MYO_E_INVALID);
     check_range(v, PTR("fatigue/kr"), m->fatigue.kr, 0.0, 10.0, CLOSED, MYO_E_INVALID);
     check_range(v, PTR("fatigue/ld"), m->fatigue.ld, 0.0, 1000.0, OPEN_LO, MYO_E_INVALID);
@@ -361,6 +368,46 @@ static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
              num(ba, r->a), num(bb, r->b));
     }
 #undef PTR
+}
+
+/* A given initial state (initial_state.kind "given"): one value per muscle of each fraction,
+ * each a fraction, the three summing to 1, and Ma within the muscle's stimulation limit (the
+ * limit keeps Ma <= max_excitation at all times, docs/model.md). */
+static void validate_given(struct vctx *v, const struct myo_problem *p, int n)
+{
+    const struct myo_initial_state *s = &p->initial_state;
+    static const char *const names[3] = {"Ma", "Mr", "Mf"};
+    char ptr[MYO_ERROR_POINTER_MAX], bx[32];
+    if (s->n_given != n) {
+        fail(v, MYO_E_INVALID, "/initial_state/Ma",
+             "must give one value per muscle (%d), in the order of the muscles; got %d", n,
+             s->n_given);
+        return;
+    }
+    for (int i = 0; i < n; i++) {
+        const double x[3] = {s->ma[i], s->mr[i], s->mf[i]};
+        bool ok = true;
+        for (int q = 0; q < 3; q++) {
+            snprintf(ptr, sizeof ptr, "/initial_state/%s/%d", names[q], i);
+            ok = check_range(v, ptr, x[q], 0.0, 1.0, CLOSED, MYO_E_INVALID) && ok;
+        }
+        if (!ok)
+            continue;
+        double sum = x[0] + x[1] + x[2];
+        if (fabs(sum - 1.0) > MYO_INITIAL_SUM_TOL) {
+            snprintf(ptr, sizeof ptr, "/initial_state/Mr/%d", i);
+            fail(v, MYO_E_INVALID, ptr,
+                 "Ma + Mr + Mf of muscle %d must be 1 within %g (the fibres are active, resting "
+                 "or fatigued), got %s",
+                 i, MYO_INITIAL_SUM_TOL, num(bx, sum));
+        } else if (x[0] > p->muscles[i].max_excitation) {
+            char bl[32];
+            snprintf(ptr, sizeof ptr, "/initial_state/Ma/%d", i);
+            fail(v, MYO_E_INVALID, ptr,
+                 "Ma = %s is above the muscle's stimulation limit max_excitation = %s",
+                 num(bx, x[0]), num(bl, p->muscles[i].max_excitation));
+        }
+    }
 }
 
 /* Samples the result will carry (see struct myo_output_settings). */
@@ -409,9 +456,10 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
     /* objective */
     const struct myo_objective *o = &p->objective;
     if (o->kind != MYO_OBJECTIVE_ACTIVATION && o->kind != MYO_OBJECTIVE_FATIGUE &&
-        o->kind != MYO_OBJECTIVE_STATIC)
+        o->kind != MYO_OBJECTIVE_STATIC && o->kind != MYO_OBJECTIVE_ENDURANCE)
         fail(&v, MYO_E_INVALID, "/objective/kind",
-             "must be \"activation\", \"fatigue\" or \"static_activation\", got enum value %d",
+             "must be \"activation\", \"fatigue\", \"static_activation\" or \"endurance\", got "
+             "enum value %d",
              (int)o->kind);
     if (o->exponent != 2 && o->exponent != 3)
         fail(&v, MYO_E_INVALID, "/objective/exponent", "must be 2 or 3, got %d", o->exponent);
@@ -475,7 +523,9 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
 
     /* initial state */
     const struct myo_initial_state *s = &p->initial_state;
-    if (s->kind == MYO_INITIAL_REST) {
+    if (s->kind == MYO_INITIAL_GIVEN)
+        validate_given(&v, p, n);
+    if (s->kind == MYO_INITIAL_REST || s->kind == MYO_INITIAL_GIVEN) {
         if (horizon_ok)
             check_range(&v, "/initial_state/ramp_s", s->ramp_s, MYO_INTERVAL_MIN_S, p->horizon_s,
                         OPEN_HI, MYO_E_INVALID);
@@ -484,7 +534,7 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
                  num(bx, s->ramp_s));
     } else if (s->kind != MYO_INITIAL_HOLDING) {
         fail(&v, MYO_E_INVALID, "/initial_state/kind",
-             "must be \"holding\" or \"rest\", got enum value %d", (int)s->kind);
+             "must be \"holding\", \"rest\" or \"given\", got enum value %d", (int)s->kind);
     }
 
     /* output */
@@ -534,6 +584,14 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
         fail(&v, MYO_E_UNSUPPORTED, "/solver/linear_solver",
              "the frontal factorization is for the collocation's chain-structured systems; the "
              "fourier series couples every node (use \"auto\" or \"mumps\")");
+    if (s->kind == MYO_INITIAL_GIVEN && d->method == MYO_METHOD_FOURIER)
+        fail(&v, MYO_E_UNSUPPORTED, "/initial_state/kind",
+             "method \"fourier\" starts holding or from rest (its node states are linear in the "
+             "coefficients); a given initial state needs method \"collocation\"");
+    if (o->kind == MYO_OBJECTIVE_ENDURANCE && d->method != MYO_METHOD_COLLOCATION)
+        fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
+             "objective \"endurance\" has a free final time, transcribed by collocation only: use "
+             "method \"collocation\"");
     if (o->kind == MYO_OBJECTIVE_STATIC && d->method != MYO_METHOD_COLLOCATION)
         fail(&v, MYO_E_UNSUPPORTED, "/discretization/method",
              "objective \"static_activation\" is solved instant by instant on the collocation "

@@ -30,6 +30,28 @@ void myo_hold_map_compute(const struct myo_fatigue_params *p, double h, struct m
     map->fc = phi1(p->kr, h) - d;
 }
 
+void myo_hold_map_dh(const struct myo_fatigue_params *p, double h, struct myo_hold_map *d1,
+                     struct myo_hold_map *d2)
+{
+    /* from the closed form above: aa = exp(-kf h), ac = phi1(kf, h), ff = exp(-kr h),
+     * fa = kf D, fc = phi1(kr, h) - D, with D = int_0^h exp(-kr (h - s)) exp(-kf s) ds, whose
+     * derivative (Leibniz) is D' = exp(-kf h) - kr D: no division by kr - kf */
+    struct myo_hold_map m;
+    myo_hold_map_compute(p, h, &m);
+    double kf = p->kf, kr = p->kr, d = m.fa / kf;
+    double dd1 = m.aa - kr * d, dd2 = -kf * m.aa - kr * dd1;
+    d1->aa = -kf * m.aa;
+    d1->ac = m.aa;
+    d1->ff = -kr * m.ff;
+    d1->fa = kf * dd1;
+    d1->fc = m.ff - dd1;
+    d2->aa = kf * kf * m.aa;
+    d2->ac = -kf * m.aa;
+    d2->ff = kr * kr * m.ff;
+    d2->fa = kf * dd2;
+    d2->fc = -kr * m.ff - dd2;
+}
+
 enum myo_status myo_traj_init(struct myo_traj *traj, int n, int intervals, struct myo_error *err)
 {
     memset(traj, 0, sizeof *traj);
@@ -72,7 +94,10 @@ void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *prob
 {
     int N = traj->intervals;
     double T = problem->horizon_s, ramp = problem->initial_state.ramp_s;
-    if (problem->initial_state.kind != MYO_INITIAL_REST || N < 2 || !(ramp > 0.0 && ramp < T)) {
+    /* a given state ramps from its own moment: the same grid as from rest */
+    bool ramps = problem->initial_state.kind == MYO_INITIAL_REST ||
+                 problem->initial_state.kind == MYO_INITIAL_GIVEN;
+    if (!ramps || N < 2 || !(ramp > 0.0 && ramp < T)) {
         myo_traj_uniform_grid(traj, T);
         return;
     }
@@ -134,11 +159,31 @@ double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle 
     return u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
 }
 
+double myo_initial_moment_nm(const struct myo_problem *problem)
+{
+    const struct myo_initial_state *s = &problem->initial_state;
+    if (s->kind == MYO_INITIAL_REST)
+        return 0.0;
+    if (s->kind != MYO_INITIAL_GIVEN)
+        return myo_model_demand_nm(&problem->load);
+    double m = 0.0;
+    for (int i = 0; i < problem->n_muscles; i++)
+        m += myo_model_force(&problem->muscles[i], s->ma[i], s->mf[i]) *
+             problem->muscles[i].moment_arm_m;
+    return m;
+}
+
 double myo_demand_at(const struct myo_problem *problem, double t)
 {
     double d = myo_model_demand_nm(&problem->load);
-    if (problem->initial_state.kind == MYO_INITIAL_REST && t < problem->initial_state.ramp_s)
-        return d * (t > 0.0 ? t / problem->initial_state.ramp_s : 0.0);
+    const struct myo_initial_state *s = &problem->initial_state;
+    if (s->kind == MYO_INITIAL_REST && t < s->ramp_s)
+        return d * (t > 0.0 ? t / s->ramp_s : 0.0);
+    if (s->kind == MYO_INITIAL_GIVEN && t < s->ramp_s) {
+        /* from the moment the given state produces: the state is fixed at t = 0 */
+        double m0 = myo_initial_moment_nm(problem);
+        return m0 + (d - m0) * (t > 0.0 ? t / s->ramp_s : 0.0);
+    }
     return d;
 }
 

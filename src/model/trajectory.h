@@ -22,6 +22,11 @@ struct myo_hold_map {
 
 void myo_hold_map_compute(const struct myo_fatigue_params *p, double h, struct myo_hold_map *map);
 
+/** The first (d1) and second (d2) derivatives of the map's coefficients in the step h: what a
+ *  transcription whose step lengths are unknowns (a free final time) differentiates. */
+void myo_hold_map_dh(const struct myo_fatigue_params *p, double h, struct myo_hold_map *d1,
+                     struct myo_hold_map *d2);
+
 struct myo_traj {
     int n;         /* muscles */
     int intervals; /* N */
@@ -53,8 +58,13 @@ void myo_traj_state(const struct myo_traj *traj, const struct myo_muscle *muscle
 double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle *muscles, int k,
                            double t, int i);
 
-/** The demanded moment at time t (the ramp of an initial rest, then w d sin theta), N m. */
+/** The demanded moment at time t (the ramp of an initial rest or given state, then
+ *  w d sin theta), N m. */
 double myo_demand_at(const struct myo_problem *problem, double t);
+
+/** The moment the initial state produces at t = 0 (rest: 0; holding: the demand; given: that
+ *  of the given fractions), N m: where the ramp of myo_demand_at() starts. */
+double myo_initial_moment_nm(const struct myo_problem *problem);
 
 /** Samples the trajectory onto the output grid and fills time_s, the muscle series, the moment
  *  residual, the indices and demand_nm of result (allocating its arrays). */

@@ -13,6 +13,9 @@
  * nodes the moment is close to a parabola in t, so that band bounds the continuous-time error
  * where the muscles switch; an equality there would be nearly dependent on the node rows
  * (it would force sum_i gain_i a''(Ma_i) C_i^2 = 0) and make the KKT system degenerate.
+ * A muscle's stimulation limit (max_excitation U in (0, 1)) adds two linear rows per interval,
+ * s_k + Ma_k <= U and s_k + Ma_k+1 <= U, with the bounds Ma_k <= U: exactly u(t) <= U, since
+ * u is monotone within an interval (collocation.c, "the stimulation limit rows").
  * Objectives use Simpson's rule on node and midpoint states. The optimizer sees the path rows
  * as bounds, through a linear change of variables (collocation.c, "the reparametrization"):
  * myo_colloc_nlp() and pack/unpack work in those variables. Built once per grid; evaluation
@@ -42,6 +45,17 @@ struct myo_colloc;
 enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
                                double shortfall_discount_s, bool midpoint_band,
                                struct myo_colloc **out, struct myo_error *err);
+/** The same transcription with a free final time, for the longest hold: the variable T (after
+ *  the states) scales the grid of traj, h_k = (t_k+1 - t_k) T / t_N, and the objective is
+ *  -T / t_N (plus the regularization); T in [0.05 t_N, t_max]. The dynamics and midpoint rows
+ *  are then nonlinear in T (their maps are exponentials of h_k; derivatives exact,
+ *  myo_hold_map_dh()). From rest or a given state the ramp [0, ramp_s] keeps its nodes (those
+ *  of myo_traj_problem_grid()) and only the intervals after it scale:
+ *  h_k = (t_k+1 - t_k) (T - ramp_s) / (t_N - ramp_s). unpack() writes the grid into traj->t.
+ * Objective endurance (solve.c). */
+enum myo_status myo_colloc_new_free_time(const struct myo_problem *problem,
+                                         const struct myo_traj *grid, double t_max,
+                                         struct myo_colloc **out, struct myo_error *err);
 void myo_colloc_free(struct myo_colloc *colloc);
 
 const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *colloc);

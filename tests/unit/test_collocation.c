@@ -36,14 +36,21 @@ static void setup(struct myo_problem *p, enum myo_objective_kind kind, enum myo_
 }
 
 /* Compares gradient, Jacobian and Hessian of the Lagrangian with central differences at a
- * random interior point. */
-static void check_derivatives(const struct myo_problem *p, bool shortfall, bool midpoint_band)
+ * random interior point; free_time > 0: the free-final-time transcription (its T, after the
+ * states, is random too: the grid scaled to 0.1-0.4 of the horizon). */
+static void check_derivatives_t(const struct myo_problem *p, bool shortfall, bool midpoint_band,
+                                double free_time)
 {
     struct myo_traj grid;
     CHECK(myo_traj_init(&grid, p->n_muscles, p->discretization.intervals, NULL) == MYO_OK);
     myo_traj_uniform_grid(&grid, p->horizon_s);
+    if (free_time > 0.0)
+        myo_traj_problem_grid(&grid, p); /* from rest: the ramp's end a node */
     struct myo_colloc *c = NULL;
-    CHECK(myo_colloc_new(p, &grid, shortfall ? 3.0 : 0.0, midpoint_band, &c, NULL) == MYO_OK);
+    if (free_time > 0.0)
+        CHECK(myo_colloc_new_free_time(p, &grid, free_time, &c, NULL) == MYO_OK);
+    else
+        CHECK(myo_colloc_new(p, &grid, shortfall ? 3.0 : 0.0, midpoint_band, &c, NULL) == MYO_OK);
     const struct myo_nlp *nlp = myo_colloc_nlp(c);
     int n = nlp->n, m = nlp->m;
     double *x = malloc(sizeof(double) * n), *lam = malloc(sizeof(double) * m);
@@ -56,10 +63,19 @@ static void check_derivatives(const struct myo_problem *p, bool shortfall, bool 
             x[k * 3 * p->n_muscles + 2 * p->n_muscles + i] = 0.02 * (rnd(&seed) - 0.5);
     for (int j = 0; j < m; j++)
         lam[j] = rnd(&seed) - 0.5;
+    if (free_time > 0.0) /* after the ramp from rest: T in (ramp + 0.5, ramp + 2) */
+        x[3 * p->n_muscles * p->discretization.intervals + 2 * p->n_muscles] =
+            x[3 * p->n_muscles * p->discretization.intervals + 2 * p->n_muscles] * p->horizon_s +
+            (p->initial_state.kind == MYO_INITIAL_REST ? p->initial_state.ramp_s : 0.0);
     check_nlp_derivatives(nlp, x, lam, 0.7, 1e-7, 1e-7, 1e-6);
     free(x), free(lam);
     myo_colloc_free(c);
     myo_traj_deinit(&grid);
+}
+
+static void check_derivatives(const struct myo_problem *p, bool shortfall, bool midpoint_band)
+{
+    check_derivatives_t(p, shortfall, midpoint_band, 0.0);
 }
 
 /* The hold map against RK4 with a tiny step on Ma' = C - kf Ma, Mf' = kf Ma - kr Mf. */
@@ -87,6 +103,34 @@ static void check_hold_map(void)
         }
         CHECK_CLOSE(ea, ma, 1e-12, 1e-12);
         CHECK_CLOSE(ef, mf, 1e-12, 1e-12);
+    }
+}
+
+/* The hold map's derivatives in the step against central differences of the map itself,
+ * including kr = 0 and kr = kf (where D's closed form has a removable singularity). */
+static void check_hold_map_dh(void)
+{
+    struct myo_fatigue_params ps[4] = {
+        {0.016, 0.0024, 60, 60}, {0.5, 0.5, 60, 60}, {0.2, 0.0, 60, 60}, {3.0, 0.7, 60, 60}};
+    for (int q = 0; q < 4; q++) {
+        for (double h = 0.01; h < 3.0; h *= 4.0) {
+            struct myo_hold_map d1, d2, mp, mm, dp1, dm1, dummy;
+            myo_hold_map_dh(&ps[q], h, &d1, &d2);
+            double e = 1e-5 * h;
+            myo_hold_map_compute(&ps[q], h + e, &mp);
+            myo_hold_map_compute(&ps[q], h - e, &mm);
+            myo_hold_map_dh(&ps[q], h + e, &dp1, &dummy);
+            myo_hold_map_dh(&ps[q], h - e, &dm1, &dummy);
+#define DH(f)                                                                                      \
+    CHECK_CLOSE(d1.f, (mp.f - mm.f) / (2 * e), 1e-9, 1e-6);                                        \
+    CHECK_CLOSE(d2.f, (dp1.f - dm1.f) / (2 * e), 1e-9, 1e-6)
+            DH(aa);
+            DH(ac);
+            DH(fa);
+            DH(ff);
+            DH(fc);
+#undef DH
+        }
     }
 }
 
@@ -281,6 +325,75 @@ static void check_problem_grid(void)
     myo_traj_deinit(&t);
 }
 
+/* Stimulation limits (muscle max_excitation): the transcription gets two rows per interval for
+ * each muscle with a limit in (0, 1) and none for 0 or 1; the static strategy keeps every
+ * excitation within its limit (at both ends of every interval, where u is largest), holds the
+ * demand at the nodes while it can, and a limit that binds shortens how long it can: with BIC
+ * at 80 % of its stimulus, below the 23.0 s of the unlimited preset (measured 22.991 against
+ * 22.993 s: the limit binds only near the end). A muscle at 0 stays at rest (Ma = 0, u = 0). */
+static void check_limits(void)
+{
+    struct myo_problem p;
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 10, 60);
+    p.muscles[0].max_excitation = 0.5;
+    p.muscles[1].max_excitation = 0.0;
+    struct myo_traj t;
+    CHECK(myo_traj_init(&t, 3, 10, NULL) == MYO_OK);
+    myo_traj_uniform_grid(&t, p.horizon_s);
+    struct myo_colloc *c = NULL;
+    CHECK(myo_colloc_new(&p, &t, 0.0, true, &c, NULL) == MYO_OK);
+    CHECK(myo_colloc_nlp(c)->m == 10 * (2 * 3 + 2 + 2) + 1); /* BIC's two rows per interval */
+    myo_colloc_free(c);
+    myo_traj_deinit(&t);
+
+    /* no limits; BIC at 80 % of its stimulus; BIC at half and BRD off, a lighter load */
+    double endurance[3];
+    static const char *const what[3] = {"no limits", "BIC <= 0.8", "BIC <= 0.5, BRD off, 80 N"};
+    for (int lim = 0; lim < 3; lim++) {
+        setup(&p, MYO_OBJECTIVE_STATIC, MYO_INITIAL_HOLDING, 300, 60);
+        p.muscles[2].recruitment.order = MYO_RECRUIT_NORMAL;
+        p.horizon_s = 30.0;
+        if (lim == 1)
+            p.muscles[0].max_excitation = 0.8;
+        if (lim == 2) {
+            p.muscles[0].max_excitation = 0.5;
+            p.muscles[2].max_excitation = 0.0;
+            p.load.weight_n = 80.0; /* 22.3 N m; BIC's half and BRA: 15.4 + 17.7 N m fresh */
+        }
+        CHECK(myo_traj_init(&t, 3, 300, NULL) == MYO_OK);
+        myo_traj_uniform_grid(&t, p.horizon_s);
+        myo_static_strategy(&p, &t, &endurance[lim]);
+        double d = myo_model_demand_nm(&p.load), worst = -1.0, brd = 0.0;
+        double held = endurance[lim] < 0.0 ? p.horizon_s : endurance[lim];
+        for (int k = 0; k < 300; k++) {
+            for (int i = 0; i < 3; i++)
+                for (int end = 0; end < 2; end++)
+                    worst = fmax(worst, myo_traj_excitation(&t, p.muscles, k, t.t[k + end], i) -
+                                            p.muscles[i].max_excitation);
+            brd = fmax(brd, fabs(t.ma[(k + 1) * 3 + 2]) +
+                                fabs(myo_traj_excitation(&t, p.muscles, k, t.t[k], 2)));
+            if (t.t[k] < held - 0.2) {
+                double mom = 0;
+                for (int i = 0; i < 3; i++)
+                    mom += myo_model_force(&p.muscles[i], t.ma[k * 3 + i], t.mf[k * 3 + i]) *
+                           p.muscles[i].moment_arm_m;
+                /* to round-off; within 2e-4 of it once muscles approach saturation (from
+                 * 17 s on without limits: the drive bound Ld Mr taken at the start of an
+                 * interval, measured 6e-5 of the demand, an existing property of the strategy) */
+                CHECK_CLOSE(mom, d, (t.t[k] < 15.0 ? 1e-6 : 2e-4) * d, 0);
+            }
+        }
+        printf("static strategy, %s: endurance %.3f s, largest u - max_excitation %.3g\n",
+               what[lim], endurance[lim], worst);
+        CHECK(worst <= 1e-12);
+        if (lim == 2)
+            CHECK(brd == 0.0);
+        myo_traj_deinit(&t);
+    }
+    CHECK_CLOSE(endurance[0], 23.0, 0.1, 0);
+    CHECK(endurance[1] > 0.0 && endurance[1] < endurance[0]);
+}
+
 int main(void)
 {
     struct myo_problem p;
@@ -301,9 +414,46 @@ int main(void)
     setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 6, 60);
     check_derivatives(&p, false, false);
     check_hold_map();
+    check_hold_map_dh();
     check_problem_grid();
     check_static();
     check_pack_roundtrip();
     check_midpoint_excess();
+    check_limits();
+    /* the limit rows are linear: their Jacobian, and nothing in the Hessian */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 6, 20);
+    p.muscles[0].max_excitation = 0.6;
+    p.muscles[2].max_excitation = 0.3;
+    p.muscles[1].max_excitation = 0.0;
+    check_derivatives(&p, false, true);
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_REST, 5, 60);
+    p.muscles[1].max_excitation = 0.45;
+    check_derivatives(&p, true, true);
+    /* the free final time: T in every dynamics and midpoint row */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 6, 20);
+    check_derivatives_t(&p, false, true, 100.0);
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 5, 60);
+    p.muscles[1].max_excitation = 0.5;
+    check_derivatives_t(&p, false, true, 100.0);
+    setup(&p, MYO_OBJECTIVE_ACTIVATION, MYO_INITIAL_HOLDING, 4, 60);
+    p.n_muscles = 1;
+    check_derivatives_t(&p, false, true, 100.0);
+    /* fast rates, slow drives: the T terms of the rows (kf, kr times the states) are not
+     * hidden in the tolerance that the Ld-scaled drive entries set */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_HOLDING, 4, 2);
+    for (int i = 0; i < p.n_muscles; i++) {
+        p.muscles[i].fatigue.kf = 0.9;
+        p.muscles[i].fatigue.kr = 0.4;
+        p.muscles[i].fatigue.ld = 2.0;
+    }
+    check_derivatives_t(&p, false, true, 100.0);
+    /* from rest: the ramp's intervals fixed, the others scaled by T - ramp */
+    setup(&p, MYO_OBJECTIVE_FATIGUE, MYO_INITIAL_REST, 6, 2);
+    for (int i = 0; i < p.n_muscles; i++) {
+        p.muscles[i].fatigue.kf = 0.9;
+        p.muscles[i].fatigue.kr = 0.4;
+        p.muscles[i].fatigue.ld = 2.0;
+    }
+    check_derivatives_t(&p, false, true, 100.0);
     CHECK_DONE();
 }

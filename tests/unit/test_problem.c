@@ -105,6 +105,9 @@ static void test_defaults(void)
     CHECK(m.recruitment.order == MYO_RECRUIT_NORMAL);
     CHECK(m.recruitment.a == 0.5 && m.recruitment.b == 0.5);
     CHECK(m.fibre_length == 1.0 && m.fibre_velocity == 0.0);
+    CHECK(m.max_excitation == 1.0);
+    for (int i = 0; i < myo_preset_get(0)->n_muscles; i++)
+        CHECK(myo_preset_get(0)->muscles[i].max_excitation == 1.0);
     CHECK(m.name[0] == '\0');
 
     struct myo_limits lim;
@@ -210,6 +213,42 @@ static void test_muscle_rules(void)
     CASE("/muscles/0/fibre_velocity_norm", MYO_E_INVALID, p->muscles[0].fibre_velocity = -1.0);
     CASE("/muscles/0/fibre_velocity_norm", MYO_E_INVALID, p->muscles[0].fibre_velocity = 1.01);
     OK_CASE(p->muscles[0].fibre_velocity = 1.0; p->muscles[1].fibre_velocity = -0.99);
+    /* a given initial state: one fraction of each kind per muscle, each in [0, 1], summing to
+     * 1 within MYO_INITIAL_SUM_TOL, Ma within the stimulation limit; collocation only */
+#define GIVEN                                                                                      \
+    p->initial_state.kind = MYO_INITIAL_GIVEN;                                                     \
+    p->initial_state.n_given = 3;                                                                  \
+    for (int i_ = 0; i_ < 3; i_++) {                                                               \
+        p->initial_state.ma[i_] = 0.1 * (i_ + 1);                                                  \
+        p->initial_state.mf[i_] = 0.05 * i_;                                                       \
+        p->initial_state.mr[i_] = 1.0 - p->initial_state.ma[i_] - p->initial_state.mf[i_];         \
+    }
+    OK_CASE(GIVEN);
+    OK_CASE(GIVEN; p->initial_state.mr[1] += 0.9e-6);
+    OK_CASE(GIVEN; p->initial_state.ma[0] = 0.0; p->initial_state.mr[0] = 1.0);
+    CASE("/initial_state/Mr/1", MYO_E_INVALID, GIVEN; p->initial_state.mr[1] += 1.1e-6);
+    CASE("/initial_state/Mr/2", MYO_E_INVALID, GIVEN; p->initial_state.mf[2] = 0.5);
+    CASE("/initial_state/Mf/1", MYO_E_INVALID, GIVEN; p->initial_state.mf[1] = 1.2);
+    CASE("/initial_state/Ma/0", MYO_E_INVALID, GIVEN; p->initial_state.ma[0] = -0.1);
+    CASE("/initial_state/Mr/0", MYO_E_INVALID, GIVEN; p->initial_state.mr[0] = NAN);
+    CASE("/initial_state/Ma", MYO_E_INVALID, GIVEN; p->initial_state.n_given = 2);
+    CASE("/initial_state/Ma/2", MYO_E_INVALID, GIVEN; p->muscles[2].max_excitation = 0.25);
+    CASE("/initial_state/ramp_s", MYO_E_INVALID, GIVEN; p->initial_state.ramp_s = 20.0);
+    CASE("/initial_state/kind", MYO_E_UNSUPPORTED, GIVEN;
+         p->discretization.method = MYO_METHOD_FOURIER);
+    /* the longest hold: collocation, holding */
+    OK_CASE(p->objective.kind = MYO_OBJECTIVE_ENDURANCE);
+    CASE("/discretization/method", MYO_E_UNSUPPORTED, p->objective.kind = MYO_OBJECTIVE_ENDURANCE;
+         p->discretization.method = MYO_METHOD_FOURIER);
+    OK_CASE(p->objective.kind = MYO_OBJECTIVE_ENDURANCE; p->initial_state.kind = MYO_INITIAL_REST);
+    OK_CASE(p->objective.kind = MYO_OBJECTIVE_ENDURANCE; GIVEN);
+#undef GIVEN
+    /* stimulation limits: a fraction of the full stimulus, 0 for a muscle not stimulated */
+    CASE("/muscles/1/max_excitation", MYO_E_INVALID, p->muscles[1].max_excitation = 1.0001);
+    CASE("/muscles/2/max_excitation", MYO_E_INVALID, p->muscles[2].max_excitation = -1e-9);
+    CASE("/muscles/0/max_excitation", MYO_E_INVALID, p->muscles[0].max_excitation = NAN);
+    OK_CASE(p->muscles[0].max_excitation = 0.0; p->muscles[1].max_excitation = 0.5);
+    OK_CASE(p->muscles[2].max_excitation = 1.0);
 
     CASE("/muscles/0/fatigue/kf", MYO_E_INVALID, p->muscles[0].fatigue.kf = 0.0);
     CASE("/muscles/0/fatigue/kf", MYO_E_INVALID, p->muscles[0].fatigue.kf = 10.5);
@@ -315,7 +354,7 @@ static void test_other_rules(void)
          p->discretization.omega0_rad_s = INFINITY);
     OK_CASE(p->discretization.method = MYO_METHOD_FOURIER; p->discretization.omega0_rad_s = 0.3);
 
-    CASE("/initial_state/kind", MYO_E_INVALID, p->initial_state.kind = (enum myo_initial_kind)2);
+    CASE("/initial_state/kind", MYO_E_INVALID, p->initial_state.kind = (enum myo_initial_kind)3);
     CASE("/initial_state/ramp_s", MYO_E_INVALID, p->initial_state.kind = MYO_INITIAL_REST;
          p->initial_state.ramp_s = 0.0);
     CASE("/initial_state/ramp_s", MYO_E_INVALID, p->initial_state.kind = MYO_INITIAL_REST;

@@ -3,6 +3,7 @@
  * Results section), the invariants of every returned trajectory, the exact re-simulation,
  * infeasibility, cancellation, the time limit and Ipopt's own derivative checker. */
 #include <fcntl.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 #include <unistd.h>
@@ -463,6 +464,251 @@ static void test_midpoint_fallback(void)
     myo_result_deinit(&r);
 }
 
+/* The FES example of api/examples/fes-limits.json: reverse recruitment, 60 N, BRA limited to a
+ * fraction of its stimulus and BRD not stimulated. Every method keeps every excitation within its
+ * limit, exactly as re-simulated (verification.max_excitation_excess), the limit binds somewhere
+ * (else this would test nothing), the muscle at 0 stays at rest, and a smaller feasible set
+ * costs activation (one optimum: the limited optimum cannot be lower). */
+static void limits(struct myo_problem *p, enum myo_objective_kind kind, double bra)
+{
+    paper(p, kind, 20.0);
+    p->load.weight_n = 60.0;
+    p->discretization.intervals = 200;
+    for (int i = 0; i < 3; i++)
+        p->muscles[i].recruitment.order = MYO_RECRUIT_REVERSE;
+    p->muscles[1].max_excitation = bra;
+    p->muscles[2].max_excitation = 0.0;
+}
+
+static void check_limited(const struct myo_result *r, const struct myo_problem *p, bool binds)
+{
+    CHECK(r->solver.status == MYO_OUTCOME_OPTIMAL && r->verification.passed);
+    CHECK(r->verification.max_excitation_excess <= MYO_EXCITATION_EXCESS_MAX);
+    double top[3] = {0, 0, 0};
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < r->n_samples; j++)
+            top[i] = fmax(top[i], r->muscles[i].excitation[j]);
+    printf("  %s, %s: %s, %d it, objective %.6g, largest u %.6f %.6f %.6f, excess %.2g\n",
+           myo_objective_kind_str(p->objective.kind), r->solver.method,
+           myo_outcome_str(r->solver.status), r->solver.iterations, r->solver.objective, top[0],
+           top[1], top[2], r->verification.max_excitation_excess);
+    for (int i = 0; i < 3; i++)
+        CHECK(top[i] <= p->muscles[i].max_excitation + MYO_EXCITATION_EXCESS_MAX);
+    if (binds)
+        CHECK(top[1] >= p->muscles[1].max_excitation - 1e-3);
+    for (int j = 0; j < r->n_samples; j++)
+        CHECK(r->muscles[2].force_n[j] <= 1e-3 && r->muscles[2].active[j] <= 1e-6);
+    check_invariants(r, 0);
+}
+
+static void test_stimulation_limits(void)
+{
+    struct myo_problem p;
+    struct myo_result r, free_r;
+    const enum myo_objective_kind kinds[3] = {MYO_OBJECTIVE_ACTIVATION, MYO_OBJECTIVE_FATIGUE,
+                                              MYO_OBJECTIVE_STATIC};
+    printf("stimulation limits (BRA <= 0.15, BRD off):\n");
+    for (int q = 0; q < 3; q++) {
+        limits(&p, kinds[q], 0.15);
+        CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+        check_limited(&r, &p, true);
+        check_invariants(&r, q == 2 ? 0 : 1e-6);
+        if (q == 0) {
+            limits(&p, kinds[q], 1.0);
+            p.muscles[2].max_excitation = 1.0;
+            CHECK(myo_solve(&p, NULL, &free_r, NULL) == MYO_OK);
+            CHECK(free_r.solver.status == MYO_OUTCOME_OPTIMAL);
+            CHECK(r.solver.objective >= free_r.solver.objective * (1.0 - 1e-7));
+            myo_result_deinit(&free_r);
+        }
+        myo_result_deinit(&r);
+    }
+    /* the paper's method: u(t_k) <= the limit at the nodes, the series applied clamped to it */
+    limits(&p, MYO_OBJECTIVE_ACTIVATION, 0.15);
+    p.discretization.method = MYO_METHOD_FOURIER;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    check_limited(&r, &p, true);
+    myo_result_deinit(&r);
+
+    /* limits that leave too little even fresh: infeasible at once, and the message says why */
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 10.0);
+    p.muscles[0].max_excitation = 0.2;
+    p.muscles[1].max_excitation = 0.2;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    CHECK(r.solver.status == MYO_OUTCOME_INFEASIBLE && r.solver.iterations == 0);
+    CHECK(strstr(r.solver.message, "within their stimulation limits") != NULL);
+    myo_result_deinit(&r);
+}
+
+/* A given initial state (initial_state.kind "given"). Given the state of rest (Ma = Mf = 0,
+ * Mr = 1) it is the same problem as kind "rest" and gives the same answer, bit for bit. Two
+ * solves chained, the second starting from the first one's final state, start exactly there:
+ * that state holds the load, so the ramp is flat and the verification counts from t = 0; and a
+ * tired start costs fatigue: the second 10 s accumulate more of it than a fresh 10 s. A tired
+ * patient at rest picks the load up along the ramp. */
+static void given_from(struct myo_problem *p, const struct myo_result *r, int j)
+{
+    p->initial_state.kind = MYO_INITIAL_GIVEN;
+    p->initial_state.n_given = r->n_muscles;
+    for (int i = 0; i < r->n_muscles; i++) {
+        p->initial_state.ma[i] = r->muscles[i].active[j];
+        p->initial_state.mr[i] = r->muscles[i].resting[j];
+        p->initial_state.mf[i] = r->muscles[i].fatigued[j];
+    }
+}
+
+static void test_given_state(void)
+{
+    struct myo_problem p;
+    struct myo_result rest, given, first, second;
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.discretization.intervals = 100;
+    p.initial_state.kind = MYO_INITIAL_REST;
+    CHECK(myo_solve(&p, NULL, &rest, NULL) == MYO_OK);
+    given_from(&p, &rest, 0);
+    CHECK(p.initial_state.ma[0] == 0.0 && p.initial_state.mr[0] == 1.0);
+    CHECK(myo_solve(&p, NULL, &given, NULL) == MYO_OK);
+    CHECK(rest.solver.status == MYO_OUTCOME_OPTIMAL && given.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(given.solver.iterations == rest.solver.iterations);
+    CHECK(given.solver.objective == rest.solver.objective && given.n_samples == rest.n_samples);
+    for (int j = 0; j < rest.n_samples; j++)
+        CHECK(given.muscles[1].excitation[j] == rest.muscles[1].excitation[j]);
+    CHECK(given.verification.settle_s == 1.0 && given.verification.passed);
+    myo_result_deinit(&rest);
+    myo_result_deinit(&given);
+
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 10.0);
+    p.discretization.intervals = 150;
+    CHECK(myo_solve(&p, NULL, &first, NULL) == MYO_OK);
+    given_from(&p, &first, first.n_samples - 1);
+    CHECK(myo_problem_validate(&p, NULL, NULL) == MYO_OK);
+    CHECK(myo_solve(&p, NULL, &second, NULL) == MYO_OK);
+    printf("chained: first (fresh) %s, int Mf^3 %.6f; second %s, %d it, int Mf^3 %.6f; %s\n",
+           myo_outcome_str(first.solver.status), first.indices.fatigue_s,
+           myo_outcome_str(second.solver.status), second.solver.iterations,
+           second.indices.fatigue_s, second.verification.message);
+    CHECK(second.solver.status == MYO_OUTCOME_OPTIMAL && second.verification.passed);
+    for (int i = 0; i < 3; i++) {
+        int last = first.n_samples - 1;
+        CHECK(second.muscles[i].active[0] == first.muscles[i].active[last]);
+        CHECK(second.muscles[i].fatigued[0] == first.muscles[i].fatigued[last]);
+        CHECK(second.muscles[i].resting[0] == first.muscles[i].resting[last]);
+    }
+    CHECK(second.verification.settle_s == 0.0);
+    CHECK(fabs(second.moment_residual_nm[0]) <= 1e-6 * second.demand_nm);
+    CHECK(second.indices.fatigue_s > first.indices.fatigue_s);
+    check_invariants(&second, 1e-6);
+    myo_result_deinit(&first);
+    myo_result_deinit(&second);
+
+    /* tired and at rest: the moment starts at 0 and ramps to the load */
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 8.0);
+    p.discretization.intervals = 150;
+    p.initial_state.kind = MYO_INITIAL_GIVEN;
+    p.initial_state.n_given = 3;
+    for (int i = 0; i < 3; i++) {
+        p.initial_state.ma[i] = 0.0;
+        p.initial_state.mf[i] = 0.1 + 0.05 * i;
+        p.initial_state.mr[i] = 1.0 - p.initial_state.mf[i];
+    }
+    CHECK(myo_solve(&p, NULL, &given, NULL) == MYO_OK);
+    CHECK(given.solver.status == MYO_OUTCOME_OPTIMAL && given.verification.passed);
+    CHECK(given.verification.settle_s == 1.0);
+    CHECK(fabs(given.moment_residual_nm[0]) <= 1e-9 * given.demand_nm);
+    CHECK(given.muscles[0].force_n[0] == 0.0);
+    CHECK(given.muscles[2].fatigued[0] == 0.2);
+    check_invariants(&given, 1e-6);
+    myo_result_deinit(&given);
+}
+
+/* Objective endurance (issue 17 item 1): the longest hold, a free final time. On the preset it
+ * holds longer than the static strategy (22.99 s) and at least the 24.4 s the issue asks for;
+ * the plan, re-simulated with the exact model, holds the load within the 1 % band up to
+ * endurance_s (the verification, over [0, endurance_s]), and a fixed-horizon fatigue solve of
+ * 1.01 endurance_s is infeasible; the upper bound does not move the answer (0.1 %). With
+ * reverse (FES) recruitment and a heavier load (170 N, where it ends) likewise. */
+static void test_endurance(void)
+{
+    struct myo_problem p;
+    struct myo_result r, r60, f;
+    paper(&p, MYO_OBJECTIVE_ENDURANCE, 40.0);
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    printf("endurance, normal: %s, %d it, %.2f s: %.4f s (static %.4f s); %s\n",
+           myo_outcome_str(r.solver.status), r.solver.iterations, r.solver.wall_time_s,
+           r.endurance_s, r.static_endurance_s, r.verification.message);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.endurance_reached);
+    CHECK(r.static_endurance_reached && fabs(r.static_endurance_s - 23.0) < 0.1);
+    CHECK(r.endurance_s >= 24.4 && r.endurance_s < 26.0);
+    CHECK(r.verification.passed && r.verification.max_relative_moment_error <= 0.01);
+    CHECK(r.time_s[r.n_samples - 1] == r.endurance_s && r.solver.objective == r.endurance_s);
+    check_invariants(&r, 1e-6);
+    paper(&p, MYO_OBJECTIVE_ENDURANCE, 60.0);
+    CHECK(myo_solve(&p, NULL, &r60, NULL) == MYO_OK);
+    printf("endurance, upper bound 60 s: %.4f s\n", r60.endurance_s);
+    CHECK(r60.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(fabs(r60.endurance_s - r.endurance_s) <= 1e-3 * r.endurance_s);
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 1.01 * r.endurance_s);
+    CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+    printf("fatigue at 1.01 x endurance: %s: %s\n", myo_outcome_str(f.solver.status),
+           f.solver.message);
+    CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+    myo_result_deinit(&r);
+    myo_result_deinit(&r60);
+    myo_result_deinit(&f);
+
+    paper(&p, MYO_OBJECTIVE_ENDURANCE, 60.0);
+    p.load.weight_n = 170.0;
+    for (int i = 0; i < 3; i++)
+        p.muscles[i].recruitment.order = MYO_RECRUIT_REVERSE;
+    CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+    printf("endurance, reverse, 170 N: %s, %d it, %.2f s: %.4f s (static %.4f s)\n",
+           myo_outcome_str(r.solver.status), r.solver.iterations, r.solver.wall_time_s,
+           r.endurance_s, r.static_endurance_s);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+    CHECK(r.endurance_s > r.static_endurance_s);
+    p.objective.kind = MYO_OBJECTIVE_FATIGUE;
+    p.horizon_s = 1.01 * r.endurance_s;
+    CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+    CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+    myo_result_deinit(&r);
+    myo_result_deinit(&f);
+
+    /* from rest (the ramp keeps its 1 s, the rest of the grid scales) and from a tired state
+     * at rest (Mf = 0.05): measured 25.26 s from rest (the ramp asks half the load on average
+     * for its second: longer than the 24.83 s held from t = 0) and 19.55 s tired; both longer
+     * than their static strategies, verified, and the 1.01 check infeasible */
+    double fresh = 0.0;
+    for (int q = 0; q < 2; q++) {
+        paper(&p, MYO_OBJECTIVE_ENDURANCE, 40.0);
+        p.initial_state.kind = q == 0 ? MYO_INITIAL_REST : MYO_INITIAL_GIVEN;
+        if (q == 1) {
+            p.initial_state.n_given = 3;
+            for (int i = 0; i < 3; i++) {
+                p.initial_state.ma[i] = 0.0;
+                p.initial_state.mf[i] = 0.05;
+                p.initial_state.mr[i] = 0.95;
+            }
+        }
+        CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+        printf("endurance, %s: %s, %d it, %.2f s: %.4f s (static %.4f s)\n",
+               myo_initial_kind_str(p.initial_state.kind), myo_outcome_str(r.solver.status),
+               r.solver.iterations, r.solver.wall_time_s, r.endurance_s, r.static_endurance_s);
+        CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+        CHECK(r.endurance_s > r.static_endurance_s);
+        if (q == 0)
+            fresh = r.endurance_s;
+        else
+            CHECK(r.endurance_s < fresh);
+        check_invariants(&r, 1e-6);
+        p.objective.kind = MYO_OBJECTIVE_FATIGUE;
+        p.horizon_s = 1.01 * r.endurance_s;
+        CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+        CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+        myo_result_deinit(&r);
+        myo_result_deinit(&f);
+    }
+}
+
 int main(void)
 {
     test_paper_direction();
@@ -471,6 +717,9 @@ int main(void)
     test_rest_and_output_grid();
     test_mesh_sequencing();
     test_midpoint_fallback();
+    test_stimulation_limits();
+    test_given_state();
+    test_endurance();
     test_linear_solvers();
     test_ipopt_derivative_checker();
     CHECK_DONE();
