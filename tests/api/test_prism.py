@@ -424,6 +424,12 @@ def open_daemon(run, d, strict, lax, examples):
     # a full queue (1 worker busy, 1 queued): 503 with Retry-After; cancel queued and running
     running = d.submit(BUSY)
     c.eq((d.wait_status(running, ("running",)) or {}).get("status"), "running", "long job runs")
+    # initial_state after_job: a job that is not there is 404, one without a final state 409
+    for path in (JOBS, SOLVE):
+        for jid, status in ((UNKNOWN, 404), (running, 409)):
+            via(strict, "POST", path, path, status,
+                body=dict(SMALL, initial_state={"kind": "after_job", "job": jid}),
+                what=f"POST {path}, after_job of a {'missing' if status == 404 else 'running'} job")
     queued = d.submit(SMALL)
     via(strict, "GET", JOB, fill(JOB, running), 200, what="a running job")
     for path in (JOBS, SOLVE):
