@@ -62,9 +62,13 @@ struct myo_store_event {
     size_t len;
 };
 
-/** One job as written or read. Strings are NUL-terminated; lengths exclude the NUL. In a
- *  record read from the store (myo_store_get, myo_store_load_pending), the store owns the
- *  strings and events: release with myo_store_record_free(). */
+/** One job as written or read. Strings without a length are NUL-terminated. A text with a
+ *  length (request, progress, result, an event's json) is written by that length: a record
+ *  given to the store need not end it with a NUL (the daemon's result is a slice of its final
+ *  event's text), except an event's json, which does. A record read from the store has every
+ *  text NUL-terminated, lengths excluding the NUL; there (myo_store_get,
+ *  myo_store_load_pending) the store owns the strings and events: release with
+ *  myo_store_record_free(). */
 struct myo_store_record {
     char id[MYO_JOB_ID_LEN + 1];
     const char *owner;    /* "" without access control */
