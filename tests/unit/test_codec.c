@@ -421,7 +421,7 @@ static void test_field_errors(void)
     EXPECT_MSG(PRESET_HEAD "\"horizon_s\":1e999}", MYO_E_INVALID, "/horizon_s", "finite");
     EXPECT_MSG(PRESET_HEAD "\"horizon_s\":-1e999}", MYO_E_INVALID, "/horizon_s", "finite");
     INVALID(PRESET_HEAD "\"horizon_s\":-0}", "/horizon_s");
-    INVALID(PRESET_HEAD "\"horizon_s\":1e-999}", "/horizon_s"); /* underflows to 0 */
+    INVALID(PRESET_HEAD "\"horizon_s\":1e-999}", "/horizon_s");   /* underflows to 0 */
     INVALID(PRESET_HEAD "\"horizon_s\":4.9e-324}", "/horizon_s"); /* issue #18: subnormal */
     INVALID(PRESET_HEAD "\"horizon_s\":20,\"discretization\":{\"method\":\"fourier\","
                         "\"omega0_rad_s\":1e308}}",
