@@ -33,6 +33,9 @@ extern "C" {
  * grid samples at least twice a period: order omega0 horizon_s / intervals <= pi. */
 #define MYO_HORIZON_MIN_S 1e-3
 #define MYO_INTERVAL_MIN_S 1e-6
+/** Hard ceiling of load.profile's phases (the configurable limit, myo_limits.max_phases, is
+ *  lower). */
+#define MYO_PHASES_MAX 256
 
 /** Three-compartment fatigue model rates (Xia & Frey-Law 2008; paper Table 1), all 1/s. */
 struct myo_fatigue_params {
@@ -167,6 +170,23 @@ struct myo_solver_settings {
     int sequence_min_intervals;
 };
 
+/** One phase of a task profile: the load held for duration_s, as a weight (paper eq. 1's w, N)
+ *  or as a fraction of load.weight_n; a phase whose weight is 0 is a rest, the muscles free. */
+struct myo_phase {
+    double duration_s;
+    double weight_n; /**< when by_fraction is false */
+    double fraction; /**< of load.weight_n, in [0, 1], when by_fraction is true */
+    bool by_fraction;
+};
+
+/** load.profile: the demand of eq. (14) piecewise constant in time (docs/model.md, "Task
+ *  profiles"). n_phases = 0 (the default) is the constant hold of load.weight_n. */
+struct myo_profile {
+    int n_phases;
+    bool repeat; /**< the phases repeat until the horizon */
+    struct myo_phase phases[MYO_PHASES_MAX];
+};
+
 struct myo_problem {
     int n_muscles;
     struct myo_muscle muscles[MYO_MUSCLES_MAX];
@@ -177,6 +197,7 @@ struct myo_problem {
     struct myo_initial_state initial_state;
     struct myo_output_settings output;
     struct myo_solver_settings solver;
+    struct myo_profile profile; /**< load.profile; n_phases = 0: the constant hold */
 };
 
 /** Operator-configurable ceilings that a request must respect (MYO_E_LIMIT otherwise). */
@@ -189,6 +210,7 @@ struct myo_limits {
     /** samples x muscles of the result (its size: about 120 bytes of JSON each), default
      *  250000; 0 is no limit */
     long max_output_values;
+    int max_phases; /**< phases of load.profile, default 64 (ceiling MYO_PHASES_MAX) */
 };
 
 /** Fills every default; n_muscles = 0. */
@@ -212,6 +234,9 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
 
 /** Demanded elbow moment w d sin(theta) of paper eq. (14), N m. */
 double myo_problem_demand_nm(const struct myo_problem *problem);
+
+/** The weight of phase j of the profile, N (its fraction of load.weight_n, or its weight_n). */
+double myo_phase_weight_n(const struct myo_problem *problem, int j);
 
 /** A named muscle set with its limb, e.g. "elbow-flexors". */
 struct myo_preset {

@@ -619,10 +619,72 @@ static void decode_muscles(struct dec *d, const cJSON *item, struct myo_problem 
     pb->n_muscles = n; /* 0 is reported by validation */
 }
 
-static void decode_load(struct dec *d, const cJSON *item, bool have_preset, struct myo_load *l)
+/* load.profile: {"phases": [{"duration_s", and "weight_n" or "fraction"}], "repeat"} */
+static void decode_profile(struct dec *d, const cJSON *item, struct myo_profile *pr)
+{
+    static const char *const keys[] = {"phases", "repeat"};
+    static const char *const phase_keys[] = {"duration_s", "weight_n", "fraction"};
+    const cJSON *m[COUNT(keys)];
+    if (!get_object(d, item, "/load/profile", keys, COUNT(keys), m))
+        return;
+    if (m[1] != NULL) {
+        if (cJSON_IsBool(m[1]))
+            pr->repeat = cJSON_IsTrue(m[1]);
+        else
+            derr(d, MYO_E_INVALID, "/load/profile/repeat", "expected true or false, got %s",
+                 type_name(m[1]));
+    }
+    need(d, m[0], "/load/profile/phases");
+    if (m[0] == NULL)
+        return;
+    if (!cJSON_IsArray(m[0])) {
+        derr(d, MYO_E_INVALID, "/load/profile/phases", "expected an array, got %s",
+             type_name(m[0]));
+        return;
+    }
+    int n = 0;
+    for (const cJSON *c = m[0]->child; c != NULL; c = c->next)
+        n++;
+    if (n == 0) {
+        derr(d, MYO_E_INVALID, "/load/profile/phases", "must list at least one phase");
+        return;
+    }
+    if (n > MYO_PHASES_MAX) {
+        derr(d, MYO_E_LIMIT, "/load/profile/phases", "must list at most %d phases, got %d",
+             MYO_PHASES_MAX, n);
+        return;
+    }
+    int j = 0;
+    for (const cJSON *c = m[0]->child; c != NULL; c = c->next, j++) {
+        char p[MYO_ERROR_POINTER_MAX], q[MYO_ERROR_POINTER_MAX];
+        ptr_index(p, sizeof p, "/load/profile/phases", j);
+        const cJSON *f[COUNT(phase_keys)];
+        struct myo_phase *ph = &pr->phases[j];
+        if (!get_object(d, c, p, phase_keys, COUNT(phase_keys), f))
+            continue;
+        need(d, f[0], PTR_KEY(q, p, "duration_s"));
+        get_double(d, f[0], PTR_KEY(q, p, "duration_s"), &ph->duration_s);
+        if (f[1] != NULL && f[2] != NULL) {
+            derr(d, MYO_E_INVALID, PTR_KEY(q, p, "fraction"),
+                 "give either weight_n or fraction (of load.weight_n), not both");
+        } else if (f[1] == NULL && f[2] == NULL) {
+            derr(d, MYO_E_INVALID, PTR_KEY(q, p, "weight_n"),
+                 "is required (or fraction, of load.weight_n; 0 is a rest)");
+        } else if (f[2] != NULL) {
+            ph->by_fraction = true;
+            get_double(d, f[2], PTR_KEY(q, p, "fraction"), &ph->fraction);
+        } else {
+            get_double(d, f[1], PTR_KEY(q, p, "weight_n"), &ph->weight_n);
+        }
+    }
+    pr->n_phases = n;
+}
+
+static void decode_load(struct dec *d, const cJSON *item, bool have_preset, struct myo_load *l,
+                        struct myo_profile *pr)
 {
     static const char *const keys[] = {"weight_n", "com_distance_m", "inertia_kgm2",
-                                       "elbow_angle_deg"};
+                                       "elbow_angle_deg", "profile"};
     const cJSON *m[COUNT(keys)];
     if (!get_object(d, item, "/load", keys, COUNT(keys), m))
         return;
@@ -634,6 +696,8 @@ static void decode_load(struct dec *d, const cJSON *item, bool have_preset, stru
     get_double(d, m[1], "/load/com_distance_m", &l->com_distance_m);
     get_double(d, m[2], "/load/inertia_kgm2", &l->inertia_kgm2);
     get_double(d, m[3], "/load/elbow_angle_deg", &l->elbow_angle_deg);
+    if (m[4] != NULL)
+        decode_profile(d, m[4], pr);
 }
 
 static void decode_objective(struct dec *d, const cJSON *item, struct myo_objective *o)
@@ -896,7 +960,7 @@ static void decode_root(struct dec *d, const cJSON *root, struct myo_problem *pb
         decode_muscles(d, m[K_MUSCLES], pb);
 
     if (m[K_LOAD] != NULL)
-        decode_load(d, m[K_LOAD], have_preset || m[K_PRESET] != NULL, &pb->load);
+        decode_load(d, m[K_LOAD], have_preset || m[K_PRESET] != NULL, &pb->load, &pb->profile);
     else if (m[K_PRESET] == NULL)
         derr(d, MYO_E_INVALID, "/load", "is required (or give a preset)");
 
@@ -1258,14 +1322,42 @@ static void write_muscle(struct jw *w, const struct myo_muscle *m)
     jw_end_object(w);
 }
 
-static void write_load(struct jw *w, const struct myo_load *l)
+static void write_profile(struct jw *w, const struct myo_profile *pr);
+
+/* the load object; pr (load.profile, NULL for none) inside it */
+static void write_load(struct jw *w, const struct myo_load *l, const struct myo_profile *pr)
 {
     jw_object(w, "load");
     jw_number(w, "weight_n", l->weight_n);
     jw_number(w, "com_distance_m", l->com_distance_m);
     jw_number(w, "inertia_kgm2", l->inertia_kgm2);
     jw_number(w, "elbow_angle_deg", l->elbow_angle_deg);
+    if (pr != NULL)
+        write_profile(w, pr);
     jw_end_object(w);
+}
+
+/* load.profile: written only when it has phases */
+static void write_profile(struct jw *w, const struct myo_profile *pr)
+{
+    int n = pr->n_phases > MYO_PHASES_MAX ? MYO_PHASES_MAX : pr->n_phases;
+    if (n > 0) {
+        jw_object(w, "profile");
+        jw_array(w, "phases");
+        for (int j = 0; j < n; j++) {
+            const struct myo_phase *ph = &pr->phases[j];
+            jw_object(w, NULL);
+            jw_number(w, "duration_s", ph->duration_s);
+            if (ph->by_fraction)
+                jw_number(w, "fraction", ph->fraction);
+            else
+                jw_number(w, "weight_n", ph->weight_n);
+            jw_end_object(w);
+        }
+        jw_end_array(w);
+        jw_bool(w, "repeat", pr->repeat);
+        jw_end_object(w);
+    }
 }
 
 /* The canonical request: every member written, in SPEC order, except those the decoder refuses
@@ -1284,7 +1376,7 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
     for (int i = 0; i < n; i++)
         write_muscle(&w, &p->muscles[i]);
     jw_end_array(&w);
-    write_load(&w, &p->load);
+    write_load(&w, &p->load, &p->profile);
     jw_object(&w, "objective");
     jw_string(&w, "kind", myo_objective_kind_str(p->objective.kind), SIZE_MAX);
     jw_int(&w, "exponent", p->objective.exponent);
@@ -1551,7 +1643,7 @@ char *myo_codec_encode_presets(struct myo_error *err)
         for (int k = 0; k < p->n_muscles; k++)
             write_muscle(&w, &p->muscles[k]);
         jw_end_array(&w);
-        write_load(&w, &p->load);
+        write_load(&w, &p->load, NULL);
         jw_end_object(&w);
     }
     jw_end_array(&w);

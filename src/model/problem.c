@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "model.h"
+#include "trajectory.h"
 
 /* Table 1 of the paper (Xia & Frey-Law 2008 rates; 95 kg male holding 10 kg at 90 deg). */
 #define TABLE1_KF 0.016
@@ -84,6 +85,7 @@ void myo_limits_default(struct myo_limits *limits)
     limits->max_time_limit_s = 600.0;
     limits->max_output_samples = 200001;
     limits->max_output_values = 250000;
+    limits->max_phases = 64;
 }
 
 void myo_limits_ceiling(struct myo_limits *limits)
@@ -94,11 +96,18 @@ void myo_limits_ceiling(struct myo_limits *limits)
     limits->max_time_limit_s = DBL_MAX;
     limits->max_output_samples = INT_MAX;
     limits->max_output_values = 0;
+    limits->max_phases = MYO_PHASES_MAX;
 }
 
 double myo_problem_demand_nm(const struct myo_problem *problem)
 {
     return myo_model_demand_nm(&problem->load);
+}
+
+double myo_phase_weight_n(const struct myo_problem *problem, int j)
+{
+    const struct myo_phase *ph = &problem->profile.phases[j];
+    return ph->by_fraction ? ph->fraction * problem->load.weight_n : ph->weight_n;
 }
 
 /* ---- presets ---------------------------------------------------------------------------- */
@@ -410,6 +419,87 @@ static void validate_given(struct vctx *v, const struct myo_problem *p, int n)
     }
 }
 
+/* load.profile (docs/model.md, "Task profiles"): every phase a duration and a weight or a
+ * fraction, the profile covering the horizon (repeated or not) within the configured limits,
+ * and few enough load steps that the grid has a node at each with intervals between. */
+static void validate_profile(struct vctx *v, const struct myo_problem *p,
+                             const struct myo_limits *lim, bool horizon_ok, bool intervals_ok)
+{
+    const struct myo_profile *pr = &p->profile;
+    char ptr[MYO_ERROR_POINTER_MAX], bx[32], bh[32];
+    int max_phases = lim->max_phases < MYO_PHASES_MAX ? lim->max_phases : MYO_PHASES_MAX;
+    if (pr->n_phases > max_phases) {
+        fail(v, MYO_E_LIMIT, "/load/profile/phases",
+             "must list at most %d phases (a configured limit), got %d", max_phases, pr->n_phases);
+        return;
+    }
+    bool ok = true;
+    double total = 0.0;
+    for (int j = 0; j < pr->n_phases; j++) {
+        const struct myo_phase *ph = &pr->phases[j];
+#define PTR(field) (snprintf(ptr, sizeof ptr, "/load/profile/phases/%d/" field, j), ptr)
+        ok = check_range(v, PTR("duration_s"), ph->duration_s, MYO_HORIZON_MIN_S,
+                         lim->max_horizon_s, CLOSED, MYO_E_LIMIT) &&
+             ok;
+        if (ph->by_fraction)
+            ok = check_range(v, PTR("fraction"), ph->fraction, 0.0, 1.0, CLOSED, MYO_E_INVALID) &&
+                 ok;
+        else
+            ok = check_range(v, PTR("weight_n"), ph->weight_n, 0.0, 1e5, CLOSED, MYO_E_INVALID) &&
+                 ok;
+#undef PTR
+        total += ph->duration_s;
+    }
+    if (!ok)
+        return;
+    if (total > lim->max_horizon_s) {
+        fail(v, MYO_E_LIMIT, "/load/profile/phases",
+             "last %s s in all, longer than the longest horizon of %s s (a configured limit)",
+             num(bx, total), num(bh, lim->max_horizon_s));
+        return;
+    }
+    if (!horizon_ok)
+        return;
+    if (!pr->repeat && total < p->horizon_s * (1.0 - 1e-12)) {
+        fail(v, MYO_E_INVALID, "/load/profile/phases",
+             "cover %s s, less than horizon_s = %s s: add a phase or set repeat to true",
+             num(bx, total), num(bh, p->horizon_s));
+        return;
+    }
+    if (!intervals_ok)
+        return;
+    /* a node at every step and at every transition's end, and at least two intervals a
+     * segment on average (the transcription holds the drive constant over an interval) */
+    double segments = myo_profile_segment_count(p, p->horizon_s);
+    if (!(2.0 * segments <= (double)p->discretization.intervals))
+        fail(v, MYO_E_LIMIT, "/discretization/intervals",
+             "the profile makes %s phases within the horizon, each needing grid intervals "
+             "(a node at every load step): use at least %s intervals, got %d",
+             num(bx, segments), num(bh, 2.0 * segments), p->discretization.intervals);
+    else if (myo_profile_breaks(p, p->horizon_s, NULL, 0) > p->discretization.intervals / 2)
+        fail(v, MYO_E_LIMIT, "/discretization/intervals",
+             "the profile's load steps, transitions and ramp make %d grid breaks: use at least "
+             "%d intervals, got %d",
+             myo_profile_breaks(p, p->horizon_s, NULL, 0),
+             2 * myo_profile_breaks(p, p->horizon_s, NULL, 0), p->discretization.intervals);
+    const struct myo_initial_state *s = &p->initial_state;
+    if ((s->kind == MYO_INITIAL_REST || s->kind == MYO_INITIAL_GIVEN) &&
+        myo_phase_weight_n(p, 0) > 0.0 && !(s->ramp_s < pr->phases[0].duration_s))
+        fail(v, MYO_E_INVALID, "/initial_state/ramp_s",
+             "the demand ramps up within the first phase of the profile: ramp_s must be shorter "
+             "than its %s s, got %s",
+             num(bx, pr->phases[0].duration_s), num(bh, s->ramp_s));
+    if (p->discretization.method == MYO_METHOD_FOURIER)
+        fail(v, MYO_E_UNSUPPORTED, "/load/profile",
+             "method \"fourier\" holds one constant load (a finite series cannot follow a step of "
+             "the demand); a task profile needs method \"collocation\"");
+    if (p->objective.kind == MYO_OBJECTIVE_ENDURANCE)
+        fail(v, MYO_E_UNSUPPORTED, "/load/profile",
+             "objective \"endurance\" is the longest constant hold (a free final time scales the "
+             "whole grid, which a profile fixed in time does not allow); with a profile use a "
+             "fixed horizon (\"activation\", \"fatigue\" or \"static_activation\")");
+}
+
 /* Samples the result will carry (see struct myo_output_settings). */
 static double sample_count(const struct myo_problem *p)
 {
@@ -520,6 +610,12 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
         fail(&v, MYO_E_INVALID, "/discretization/method",
              "must be \"collocation\" or \"fourier\", got enum value %d", (int)d->method);
     }
+
+    /* the task profile */
+    if (p->profile.n_phases > 0)
+        validate_profile(&v, p, &lim, horizon_ok, intervals_ok);
+    else if (p->profile.n_phases < 0)
+        fail(&v, MYO_E_INVALID, "/load/profile/phases", "must list at least one phase");
 
     /* initial state */
     const struct myo_initial_state *s = &p->initial_state;

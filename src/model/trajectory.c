@@ -90,8 +90,49 @@ void myo_traj_uniform_grid(struct myo_traj *traj, double horizon_s)
 
 #define RAMP_INTERVALS_MIN 16
 
+/* With a profile: the breaks of myo_profile_breaks() are nodes; piece i (between two breaks)
+ * gets its share of the N intervals by cumulative rounding, at least one, and the ramp at
+ * least as many as without a profile. The breaks are listed in traj->drive first (validation
+ * keeps them fewer than the intervals; drive has N n >= N entries). */
+static bool profile_ramp(const struct myo_problem *problem);
+
+static void profile_grid(struct myo_traj *traj, const struct myo_problem *problem, int need)
+{
+    int N = traj->intervals;
+    double T = problem->horizon_s, *b = traj->drive;
+    int M = myo_profile_breaks(problem, T, b, N - 1);
+    if (M > N - 1)
+        M = N - 1;
+    bool ramp = profile_ramp(problem);
+    int prev = 0;
+    double tprev = 0.0;
+    traj->t[0] = 0.0;
+    for (int i = 0; i <= M; i++) {
+        double tb = i < M ? b[i] : T;
+        int at = i < M ? (int)lround((double)N * tb / T) : N;
+        int lo = prev + 1, hi = N - (M - i);
+        if (i == 0 && ramp)
+            lo = prev + (need < N / 2 ? need : N / 2);
+        at = at < lo ? lo : at;
+        at = at > hi ? hi : at;
+        if (at < prev + 1)
+            at = prev + 1;
+        for (int k = prev + 1; k < at; k++)
+            traj->t[k] = tprev + (tb - tprev) * (double)(k - prev) / (double)(at - prev);
+        traj->t[at] = tb;
+        prev = at;
+        tprev = tb;
+    }
+    memset(traj->drive, 0, sizeof(double) * (size_t)N * (size_t)traj->n);
+}
+
 void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *problem)
 {
+    if (problem->profile.n_phases > 0 && traj->intervals >= 2) {
+        int need = (int)ceil(sqrt(0.4 / fmax(problem->solver.moment_band, MYO_MOMENT_BAND_MIN)));
+        profile_grid(traj, problem, need > RAMP_INTERVALS_MIN ? need : RAMP_INTERVALS_MIN);
+        return;
+    }
     int N = traj->intervals;
     double T = problem->horizon_s, ramp = problem->initial_state.ramp_s;
     /* a given state ramps from its own moment: the same grid as from rest */
@@ -159,13 +200,213 @@ double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle 
     return u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
 }
 
+/* ---- task profiles ------------------------------------------------------------------------ */
+
+double myo_phase_demand_nm(const struct myo_problem *problem, int j)
+{
+    struct myo_load l = problem->load;
+    l.weight_n = myo_phase_weight_n(problem, j);
+    return myo_model_demand_nm(&l); /* paper eq. (14) with the phase's weight */
+}
+
+double myo_demand_max_nm(const struct myo_problem *problem)
+{
+    if (problem->profile.n_phases <= 0)
+        return myo_model_demand_nm(&problem->load);
+    double d = 0.0;
+    for (int j = 0; j < problem->profile.n_phases; j++)
+        d = fmax(d, myo_phase_demand_nm(problem, j));
+    return d;
+}
+
+static double cycle_s(const struct myo_profile *pr)
+{
+    double c = 0.0;
+    for (int j = 0; j < pr->n_phases; j++)
+        c += pr->phases[j].duration_s;
+    return c;
+}
+
+/* Start of phase j of cycle c: the one formula of every step time (trajectory.h). */
+static double step_time(const struct myo_profile *pr, double cycle, long c, int j)
+{
+    double off = 0.0;
+    for (int q = 0; q < j; q++)
+        off += pr->phases[q].duration_s;
+    return (double)c * cycle + off;
+}
+
+/* The segment holding t: phase *j of cycle *c, [*start, *end). Without repeat t past the
+ * profile stays in the last phase. */
+static void locate(const struct myo_profile *pr, double t, long *c_out, int *j_out, double *start,
+                   double *end)
+{
+    int P = pr->n_phases;
+    double cycle = cycle_s(pr);
+    long c = 0;
+    if (pr->repeat && t > 0.0) {
+        c = (long)floor(t / cycle);
+        /* floor(t / cycle) may be one off the formula's own boundaries */
+        while (c > 0 && t < step_time(pr, cycle, c, 0))
+            c--;
+        while (t >= step_time(pr, cycle, c + 1, 0))
+            c++;
+    }
+    int j = 0;
+    double off = (double)c * cycle;
+    for (int q = 1; q < P; q++) {
+        off += pr->phases[q - 1].duration_s;
+        if (t >= off)
+            j = q;
+        else
+            break;
+    }
+    *c_out = c;
+    *j_out = j;
+    *start = step_time(pr, cycle, c, j);
+    *end = j + 1 < P ? step_time(pr, cycle, c, j + 1)
+                     : (pr->repeat ? step_time(pr, cycle, c + 1, 0) : INFINITY);
+}
+
+/* The phase before segment (c, j), or -1 for the first segment. */
+static int previous_phase(const struct myo_profile *pr, long c, int j)
+{
+    if (j > 0)
+        return j - 1;
+    return c > 0 ? pr->n_phases - 1 : -1;
+}
+
+/* locate() within the problem's horizon: a segment that starts closer than
+ * MYO_INTERVAL_MIN_S to the horizon is not part of it (myo_profile_segment_count()), so times
+ * there belong to the segment before it. */
+static void locate_in(const struct myo_problem *problem, double t, long *c, int *j, double *start,
+                      double *end)
+{
+    const struct myo_profile *pr = &problem->profile;
+    locate(pr, t, c, j, start, end);
+    if (*start > 0.0 && *start >= problem->horizon_s - MYO_INTERVAL_MIN_S) {
+        *end = *start;
+        if (*j > 0) {
+            (*j)--;
+        } else {
+            (*c)--;
+            *j = pr->n_phases - 1;
+        }
+        *start = step_time(pr, cycle_s(pr), *c, *j);
+    }
+}
+
+static bool ramps(const struct myo_problem *problem)
+{
+    const struct myo_initial_state *s = &problem->initial_state;
+    return s->kind == MYO_INITIAL_REST || s->kind == MYO_INITIAL_GIVEN;
+}
+
+/* The ramp of an initial rest or given state, with a profile: over ramp_s of the first phase,
+ * from the moment the state produces to the first phase's demand; none when it is a rest. */
+static bool profile_ramp(const struct myo_problem *problem)
+{
+    return ramps(problem) && myo_phase_demand_nm(problem, 0) > 0.0 &&
+           problem->initial_state.ramp_s < problem->horizon_s;
+}
+
+double myo_profile_segment_count(const struct myo_problem *problem, double horizon_s)
+{
+    const struct myo_profile *pr = &problem->profile;
+    if (pr->n_phases <= 0)
+        return 0.0;
+    double cycle = cycle_s(pr);
+    double full = pr->repeat ? floor(horizon_s / cycle) : 0.0;
+    if (!(full < 1e12))
+        return INFINITY;
+    double count = full * pr->n_phases;
+    for (int j = 0; j < pr->n_phases; j++)
+        if (step_time(pr, cycle, (long)full, j) < horizon_s - MYO_INTERVAL_MIN_S)
+            count += 1.0;
+    return count < 1.0 ? 1.0 : count;
+}
+
+/* Length of the transition at the start of segment (c, j), 0 when there is none: after a step
+ * between two loads that differ. */
+static double transition_s(const struct myo_problem *problem, long c, int j)
+{
+    int prev = previous_phase(&problem->profile, c, j);
+    if (prev < 0)
+        return 0.0;
+    double d0 = myo_phase_demand_nm(problem, prev), d1 = myo_phase_demand_nm(problem, j);
+    if (!(d0 > 0.0 && d1 > 0.0) || d0 == d1)
+        return 0.0;
+    return fmin(MYO_TRANSITION_S, 0.5 * problem->profile.phases[j].duration_s);
+}
+
+int myo_profile_breaks(const struct myo_problem *problem, double horizon_s, double *out, int max)
+{
+    const struct myo_profile *pr = &problem->profile;
+    if (pr->n_phases <= 0)
+        return 0;
+    double cycle = cycle_s(pr), limit = horizon_s - MYO_INTERVAL_MIN_S;
+    int count = 0;
+#define PUT(x)                                                                                     \
+    do {                                                                                           \
+        if (out != NULL && count < max)                                                            \
+            out[count] = (x);                                                                      \
+        count++;                                                                                   \
+    } while (0)
+    if (profile_ramp(problem))
+        PUT(problem->initial_state.ramp_s);
+    for (long c = 0;; c++) {
+        for (int j = 0; j < pr->n_phases; j++) {
+            double t = step_time(pr, cycle, c, j);
+            if (!(t < limit))
+                return count;
+            if (t > 0.0)
+                PUT(t);
+            double tr = transition_s(problem, c, j);
+            if (tr > 0.0 && t + tr < limit)
+                PUT(t + tr);
+        }
+        if (!pr->repeat)
+            return count;
+    }
+#undef PUT
+}
+
+bool myo_demand_range(const struct myo_problem *problem, double ta, double tb, double *lo,
+                      double *hi, double *ref)
+{
+    double tm = 0.5 * (ta + tb);
+    const struct myo_profile *pr = &problem->profile;
+    if (pr->n_phases <= 0 || (profile_ramp(problem) && tm < problem->initial_state.ramp_s)) {
+        *lo = *hi = myo_demand_at(problem, tm);
+        *ref = pr->n_phases <= 0 ? myo_model_demand_nm(&problem->load)
+                                 : myo_phase_demand_nm(problem, 0);
+        return true;
+    }
+    long c;
+    int j;
+    double start, end;
+    locate_in(problem, tm, &c, &j, &start, &end);
+    double d = myo_phase_demand_nm(problem, j);
+    *lo = *hi = *ref = d;
+    if (!(d > 0.0))
+        return false; /* a rest: the muscles free */
+    double tr = transition_s(problem, c, j);
+    if (tr > 0.0 && tm < start + tr) {
+        double d0 = myo_phase_demand_nm(problem, previous_phase(pr, c, j));
+        *lo = fmin(d0, d);
+        *hi = *ref = fmax(d0, d);
+    }
+    return true;
+}
+
 double myo_initial_moment_nm(const struct myo_problem *problem)
 {
     const struct myo_initial_state *s = &problem->initial_state;
     if (s->kind == MYO_INITIAL_REST)
         return 0.0;
     if (s->kind != MYO_INITIAL_GIVEN)
-        return myo_model_demand_nm(&problem->load);
+        return problem->profile.n_phases > 0 ? myo_phase_demand_nm(problem, 0)
+                                             : myo_model_demand_nm(&problem->load);
     double m = 0.0;
     for (int i = 0; i < problem->n_muscles; i++)
         m += myo_model_force(&problem->muscles[i], s->ma[i], s->mf[i]) *
@@ -173,8 +414,32 @@ double myo_initial_moment_nm(const struct myo_problem *problem)
     return m;
 }
 
+static double profile_demand_at(const struct myo_problem *problem, double t)
+{
+    const struct myo_profile *pr = &problem->profile;
+    long c;
+    int j;
+    double start, end;
+    locate_in(problem, t, &c, &j, &start, &end);
+    if (t == start) {
+        /* at a step the phase that ends holds on its closed interval, unless it is a rest */
+        int prev = previous_phase(pr, c, j);
+        if (prev >= 0 && myo_phase_demand_nm(problem, prev) > 0.0)
+            return myo_phase_demand_nm(problem, prev);
+    }
+    return myo_phase_demand_nm(problem, j);
+}
+
 double myo_demand_at(const struct myo_problem *problem, double t)
 {
+    if (problem->profile.n_phases > 0) {
+        double d = profile_demand_at(problem, t);
+        if (profile_ramp(problem) && t < problem->initial_state.ramp_s) {
+            double m0 = myo_initial_moment_nm(problem);
+            return m0 + (d - m0) * (t > 0.0 ? t / problem->initial_state.ramp_s : 0.0);
+        }
+        return d;
+    }
     double d = myo_model_demand_nm(&problem->load);
     const struct myo_initial_state *s = &problem->initial_state;
     if (s->kind == MYO_INITIAL_REST && t < s->ramp_s)

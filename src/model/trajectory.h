@@ -44,7 +44,9 @@ void myo_traj_uniform_grid(struct myo_traj *traj, double horizon_s);
 
 /** The collocation's grid for a problem: uniform, except that from rest the end of the demand
  * ramp is a node (the demand has a kink there that no held drive can follow inside an
- * interval), with the intervals uniform on either side of it. */
+ * interval), with the intervals uniform on either side of it. With a profile every break of
+ * myo_profile_breaks() is a node, the intervals shared between the pieces in proportion to
+ * their lengths, at least one each (traj->drive serves as scratch and is left zero). */
 void myo_traj_problem_grid(struct myo_traj *traj, const struct myo_problem *problem);
 
 /** Interval k with t in [t_k, t_k+1) (the last interval for t >= t_N). */
@@ -59,12 +61,49 @@ double myo_traj_excitation(const struct myo_traj *traj, const struct myo_muscle 
                            double t, int i);
 
 /** The demanded moment at time t (the ramp of an initial rest or given state, then
- *  w d sin theta), N m. */
+ *  w d sin theta), N m. With a profile, the demand of the phase at t; at a load step the phase
+ *  that ends there, unless it is a rest (then the one that starts): a loaded phase holds on
+ *  its closed interval. 0 in a rest phase. */
 double myo_demand_at(const struct myo_problem *problem, double t);
 
 /** The moment the initial state produces at t = 0 (rest: 0; holding: the demand; given: that
  *  of the given fractions), N m: where the ramp of myo_demand_at() starts. */
 double myo_initial_moment_nm(const struct myo_problem *problem);
+
+/* ---- task profiles (load.profile; docs/model.md, "Task profiles") ----
+ * The phases, repeated when profile.repeat, laid end to end from t = 0 and cut at the horizon:
+ * segment c P + j is phase j of cycle c, on [start, end). The step times are computed by one
+ * formula (cycle c x cycle length + the phase's offset), so a grid node placed at a step is
+ * exactly that number and every lookup below classifies it the same way. */
+
+/** How long after a step between two loads (neither a rest) the moment may move from the old
+ *  demand to the new one, s (cut to half the new phase when that is shorter). */
+#define MYO_TRANSITION_S 0.1
+
+/** Demanded moment of profile phase j (eq. 14 with the phase's weight), N m. */
+double myo_phase_demand_nm(const struct myo_problem *problem, int j);
+
+/** The largest demand of the request (the profile's loaded phases, or the constant hold), N m. */
+double myo_demand_max_nm(const struct myo_problem *problem);
+
+/** Segments of the profile inside [0, horizon_s] (0 without a profile); a segment starting
+ *  closer than MYO_INTERVAL_MIN_S to the horizon is dropped. Counted, not listed: it can be
+ *  large for a validation to refuse. */
+double myo_profile_segment_count(const struct myo_problem *problem, double horizon_s);
+
+/** The grid breaks of the profile within (0, horizon_s): the ramp's end, every load step and
+ *  the end of every transition, increasing, into out[0..max-1] (NULL: counted only); returns
+ *  how many there are. */
+int myo_profile_breaks(const struct myo_problem *problem, double horizon_s, double *out, int max);
+
+/** The moment the load asks for inside the grid interval (ta, tb), whose ends are breaks or lie
+ *  between breaks: [lo, hi] in N m, lo == hi except during a transition (lo and hi the two
+ *  demands) and equal to myo_demand_at() at the midpoint during a ramp. Returns false in a
+ *  rest phase: the muscles are free, no band. *ref is the demand a relative band is taken of:
+ *  the phase's (the larger of a transition's two; on the ramp, the first phase's). Without a
+ *  profile: myo_demand_at(midpoint), and ref the load's demand. */
+bool myo_demand_range(const struct myo_problem *problem, double ta, double tb, double *lo,
+                      double *hi, double *ref);
 
 /** Samples the trajectory onto the output grid and fills time_s, the muscle series, the moment
  *  residual, the indices and demand_nm of result (allocating its arrays). */

@@ -159,7 +159,7 @@ static int demand_unreachable(const struct myo_problem *problem, double *capacit
                myo_model_activation(&m->recruitment, fmin(1.0, m->max_excitation), NULL, NULL);
     }
     *capacity = cap;
-    return cap < myo_model_demand_nm(&problem->load);
+    return cap < myo_demand_max_nm(problem); /* a profile: its heaviest phase */
 }
 
 /* One NLP solve of the collocation transcription on traj's grid, from traj, into traj, with
@@ -461,7 +461,7 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
         report_set(sr, MYO_OUTCOME_INFEASIBLE,
                    "the muscles can produce at most %.4g N m when fresh%s; the load needs %.4g N m",
                    capacity, limited(problem) ? " within their stimulation limits" : "",
-                   myo_model_demand_nm(&problem->load));
+                   myo_demand_max_nm(problem));
     } else if (problem->objective.kind == MYO_OBJECTIVE_STATIC) {
         sr->method = "static";
         if (endurance >= 0.0)

@@ -47,6 +47,11 @@ struct myo_colloc {
     struct myo_hold_map *full_d1, *full_d2, *half_d1, *half_d2;
     double *demand_node; /* intervals + 1, scaled by the reference demand */
     double *demand_mid;  /* intervals */
+    /* the bounds of the moment rows, scaled like demand_node: at the midpoints the band (a
+     * task profile's, or demand_mid -+ mid_band), +-2e19 in a rest phase of a profile, where
+     * the muscles are free; node_free: the node's row is free (a rest) */
+    double *mid_lo, *mid_hi;
+    unsigned char *node_free;
     /* the reparametrization (see myo_colloc_new): x = T y + x_off */
     struct pull *tmap; /* x[out] += coef * y[in], grouped by out */
     int n_tmap;
@@ -224,20 +229,20 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
             g_l[r] = -2e19, g_u[r] = umax, r++; /* s + Ma_k+1 <= max_excitation */
         }
         if (!(k == 0 && c->skip_node0)) {
-            g_l[r] = c->demand_node[k];
-            g_u[r] = c->demand_node[k];
+            g_l[r] = c->node_free[k] ? -2e19 : c->demand_node[k];
+            g_u[r] = c->node_free[k] ? 2e19 : c->demand_node[k];
             r++;
         }
         if (c->use_mid) {
             /* the moment between nodes: a band, not an equality (see collocation.h), as a
              * fraction of the full demand (the rows are scaled by it), also during a ramp */
-            g_l[r] = c->demand_mid[k] - c->mid_band;
-            g_u[r] = c->demand_mid[k] + c->mid_band;
+            g_l[r] = c->mid_lo[k];
+            g_u[r] = c->mid_hi[k];
             r++;
         }
     }
-    g_l[r] = c->demand_node[N];
-    g_u[r] = c->demand_node[N];
+    g_l[r] = c->node_free[N] ? -2e19 : c->demand_node[N];
+    g_u[r] = c->node_free[N] ? 2e19 : c->demand_node[N];
     return 0;
 }
 
@@ -993,6 +998,9 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
     c->half = malloc(sizeof(struct myo_hold_map) * (size_t)N * (size_t)n);
     c->demand_node = malloc(sizeof(double) * ((size_t)N + 1));
     c->demand_mid = malloc(sizeof(double) * (size_t)N);
+    c->mid_lo = malloc(sizeof(double) * (size_t)N);
+    c->mid_hi = malloc(sizeof(double) * (size_t)N);
+    c->node_free = calloc((size_t)N + 1, 1);
     if (c->free_time) {
         size_t maps = sizeof(struct myo_hold_map) * (size_t)N * (size_t)n;
         c->hd = malloc(sizeof(double) * (size_t)N);
@@ -1004,7 +1012,7 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
     bool lost = c->free_time && (c->hd == NULL || c->full_d1 == NULL || c->full_d2 == NULL ||
                                  c->half_d1 == NULL || c->half_d2 == NULL);
     if (lost || c->h == NULL || c->full == NULL || c->half == NULL || c->demand_node == NULL ||
-        c->demand_mid == NULL) {
+        c->demand_mid == NULL || c->mid_lo == NULL || c->mid_hi == NULL || c->node_free == NULL) {
         myo_colloc_free(c);
         return myo_error_set(err, MYO_E_NOMEM, "", "no memory for a %d-interval transcription", N);
     }
@@ -1019,13 +1027,29 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
         if (m->max_excitation > 0.0 && m->max_excitation < 1.0)
             c->lim[c->n_lim++] = i;
     }
-    for (int k = 0; k <= N; k++)
+    /* a task profile (docs/model.md, "Task profiles"): the grid has a node at every load step
+     * and transition end (myo_traj_problem_grid); a node holds the demand of the phase that
+     * ends there unless that is a rest (myo_demand_at), a rest's rows are free, a transition's
+     * midpoints lie between its two demands, and the band is relative to the phase's demand */
+    bool profile = problem->profile.n_phases > 0;
+    for (int k = 0; k <= N; k++) {
         c->demand_node[k] = myo_demand_at(problem, grid->t[k]) / dref;
+        c->node_free[k] = profile && !(c->demand_node[k] > 0.0);
+    }
     for (int k = 0; k < N; k++) {
         c->h[k] = grid->t[k + 1] - grid->t[k];
         if (c->free_time)
             c->hd[k] = grid->t[k + 1] <= c->t_fixed ? 0.0 : c->h[k] / (c->t_ref - c->t_fixed);
         c->demand_mid[k] = myo_demand_at(problem, grid->t[k] + 0.5 * c->h[k]) / dref;
+        c->mid_lo[k] = c->demand_mid[k] - c->mid_band;
+        c->mid_hi[k] = c->demand_mid[k] + c->mid_band;
+        double lo, hi, ref;
+        if (profile && !myo_demand_range(problem, grid->t[k], grid->t[k + 1], &lo, &hi, &ref)) {
+            c->mid_lo[k] = -2e19, c->mid_hi[k] = 2e19;
+        } else if (profile) {
+            c->mid_lo[k] = (lo - c->mid_band * ref) / dref;
+            c->mid_hi[k] = (hi + c->mid_band * ref) / dref;
+        }
         for (int i = 0; i < n; i++) {
             myo_hold_map_compute(&problem->muscles[i].fatigue, c->h[k], &c->full[k * n + i]);
             myo_hold_map_compute(&problem->muscles[i].fatigue, 0.5 * c->h[k], &c->half[k * n + i]);
@@ -1094,6 +1118,9 @@ void myo_colloc_free(struct myo_colloc *c)
     free(c->half);
     free(c->demand_node);
     free(c->demand_mid);
+    free(c->mid_lo);
+    free(c->mid_hi);
+    free(c->node_free);
     free(c->tmap);
     free(c->x_off);
     free(c->keep);
@@ -1164,7 +1191,7 @@ void myo_colloc_fill_shortfall(const struct myo_colloc *c, double *x, const stru
         double sum = 0.0;
         for (int i = 0; i < n; i++)
             sum += moment(c, i, traj->ma[k * n + i], traj->mf[k * n + i], d, dd);
-        double gap = c->demand_node[k] - sum;
+        double gap = c->node_free[k] ? 0.0 : c->demand_node[k] - sum;
         x[isig(c, k)] = gap > 0.0 ? gap : 0.0;
     }
 }
@@ -1173,7 +1200,7 @@ double myo_colloc_midpoint_excess(const struct myo_colloc *c, const double *y)
 {
     if (!c->has_band)
         return -c->mid_band;
-    double *x = c->xb, d[2], dd[3], worst = 0.0;
+    double *x = c->xb, d[2], dd[3], worst = -c->mid_band; /* -band: no midpoint in a band */
     to_x(c, y, x);
     for (int k = 0; k < c->intervals; k++) {
         double sum = 0.0;
@@ -1182,9 +1209,9 @@ double myo_colloc_midpoint_excess(const struct myo_colloc *c, const double *y)
             mid_state(c, x, k, i, &ma, &mf);
             sum += moment(c, i, ma, mf, d, dd);
         }
-        worst = fmax(worst, fabs(sum - c->demand_mid[k]));
+        worst = fmax(worst, fmax(c->mid_lo[k] - sum, sum - c->mid_hi[k]));
     }
-    return worst - c->mid_band;
+    return worst;
 }
 
 double myo_colloc_shortfall(const struct myo_colloc *c, const double *x, int k)

@@ -74,11 +74,15 @@ static double excitation_excess(const struct myo_problem *problem, const struct 
 double myo_verify_settle_s(const struct myo_problem *problem)
 {
     const struct myo_initial_state *s = &problem->initial_state;
+    /* a profile that starts with a rest has no ramp: its first load starts from free muscles */
+    bool profile = problem->profile.n_phases > 0;
+    if (profile && !(myo_phase_demand_nm(problem, 0) > 0.0))
+        return 0.0;
     if (s->kind == MYO_INITIAL_REST)
         return 1.0;
     /* a given state that does not hold the load yet picks it up along a ramp, like one from
      * rest; one that holds it (a continued treatment) is checked from t = 0 */
-    double d = myo_model_demand_nm(&problem->load);
+    double d = profile ? myo_phase_demand_nm(problem, 0) : myo_model_demand_nm(&problem->load);
     if (s->kind == MYO_INITIAL_GIVEN &&
         fabs(myo_initial_moment_nm(problem) - d) > problem->solver.moment_band * d)
         return 1.0;
@@ -135,11 +139,14 @@ enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_t
     out->regime_switches = (int)stats.regime_switches;
     out->max_partition_error = stats.max_partition_error;
     double dfull = myo_model_demand_nm(&problem->load);
+    bool profile = problem->profile.n_phases > 0;
+    double worst_rel = 0.0;
     if (interval_error != NULL)
         memset(interval_error, 0, sizeof(double) * (size_t)N);
     for (int j = 0; j < n_out; j++) {
         double t = out_t[j];
         int k = j == n_out - 1 ? N - 1 : j / per;
+        bool node = j == n_out - 1 || j % per == 0;
         double moment = 0.0;
         for (int i = 0; i < n; i++) {
             const double *xs = out_x + (size_t)j * 3 * n + 3 * i;
@@ -152,13 +159,33 @@ enum myo_status myo_verify(const struct myo_problem *problem, const struct myo_t
             moment += myo_model_force(&problem->muscles[i], xs[0], xs[2]) *
                       problem->muscles[i].moment_arm_m;
         }
-        double res = fabs(moment - myo_demand_at(problem, t));
-        if (interval_error != NULL && res / dfull > interval_error[k])
-            interval_error[k] = res / dfull;
+        double res, ref = dfull;
+        if (!profile) {
+            res = fabs(moment - myo_demand_at(problem, t));
+        } else {
+            /* a task profile (docs/model.md): no band in a rest, the moment between the two
+             * demands during a transition, relative to the phase's demand */
+            double lo, hi;
+            double d = myo_demand_at(problem, t);
+            bool loaded =
+                node ? d > 0.0
+                     : myo_demand_range(problem, traj->t[k], traj->t[k + 1], &lo, &hi, &ref);
+            if (!loaded)
+                continue;
+            if (node)
+                ref = lo = hi = d;
+            else if (lo == hi)
+                lo = hi = d; /* the demand at t (on a ramp it is not the midpoint's) */
+            res = moment < lo ? lo - moment : (moment > hi ? moment - hi : 0.0);
+        }
+        if (interval_error != NULL && res / ref > interval_error[k])
+            interval_error[k] = res / ref;
         if (t >= out->settle_s && res > out->max_moment_residual_nm)
             out->max_moment_residual_nm = res;
+        if (t >= out->settle_s && res / ref > worst_rel)
+            worst_rel = res / ref;
     }
-    out->max_relative_moment_error = out->max_moment_residual_nm / dfull;
+    out->max_relative_moment_error = profile ? worst_rel : out->max_moment_residual_nm / dfull;
     out->max_excitation_excess = excitation_excess(problem, traj);
     myo_verification_judge(out, "", MOMENT_THRESHOLD, STATE_THRESHOLD, problem->solver.moment_band);
 done:
