@@ -9,6 +9,7 @@ unit_tests = {
   'fourier_solve' : [optimize_dep],
   'solve' : [optimize_dep],
   'host' : [optimize_dep],
+  'profile' : [optimize_dep, codec_dep, cjson_dep],
 }
 foreach name, deps : unit_tests
   t = executable('test_' + name, 'unit/test_' + name + '.c', dependencies : deps,

@@ -128,10 +128,13 @@ void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *tra
                 myo_hold_map_compute(fp, h, &map);
                 double ma0 = traj->ma[k * n + i], mr0 = 1.0 - ma0 - traj->mf[k * n + i];
                 double c = (target[i] - map.aa * ma0) / map.ac;
-                /* eq. (7) bounds the drive: C <= Ld Mr (all rested fibres), C >= -Lr Ma */
+                /* eq. (7) bounds the drive: C <= Ld Mr (all rested fibres), C >= -Lr Ma, and
+                 * that at the end of the interval too, where u = Ma(h) + C / Lr is smallest
+                 * (u >= 0: C >= -Lr aa Ma0 / (1 + Lr ac), the collocation's path row); it binds
+                 * where the demand falls faster than the muscles relax (a rest phase) */
                 c = fmin(c, fp->ld * fmax(mr0, 0.0));
                 c = fmin(c, c_cap[i]); /* the stimulation limit */
-                c = fmax(c, -fp->lr * ma0);
+                c = fmax(c, -fp->lr * map.aa * ma0 / (1.0 + fp->lr * map.ac));
                 traj->drive[k * n + i] = c;
             }
         }
