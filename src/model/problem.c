@@ -493,11 +493,6 @@ static void validate_profile(struct vctx *v, const struct myo_problem *p,
         fail(v, MYO_E_UNSUPPORTED, "/load/profile",
              "method \"fourier\" holds one constant load (a finite series cannot follow a step of "
              "the demand); a task profile needs method \"collocation\"");
-    if (p->objective.kind == MYO_OBJECTIVE_ENDURANCE)
-        fail(v, MYO_E_UNSUPPORTED, "/load/profile",
-             "objective \"endurance\" is the longest constant hold (a free final time scales the "
-             "whole grid, which a profile fixed in time does not allow); with a profile use a "
-             "fixed horizon (\"activation\", \"fatigue\" or \"static_activation\")");
 }
 
 /* Samples the result will carry (see struct myo_output_settings). */

@@ -371,6 +371,18 @@ int myo_profile_breaks(const struct myo_problem *problem, double horizon_s, doub
 #undef PUT
 }
 
+int myo_profile_segment_at(const struct myo_problem *problem, double t, double *start, double *end,
+                           double *hold_from)
+{
+    long c;
+    int j;
+    locate_in(problem, t, &c, &j, start, end);
+    *hold_from = *start + transition_s(problem, c, j);
+    if (c == 0 && j == 0 && profile_ramp(problem))
+        *hold_from = problem->initial_state.ramp_s;
+    return j;
+}
+
 bool myo_demand_range(const struct myo_problem *problem, double ta, double tb, double *lo,
                       double *hi, double *ref)
 {

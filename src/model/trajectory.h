@@ -96,6 +96,12 @@ double myo_profile_segment_count(const struct myo_problem *problem, double horiz
  *  how many there are. */
 int myo_profile_breaks(const struct myo_problem *problem, double horizon_s, double *out, int max);
 
+/** The segment of the profile at time t (within the horizon): its phase (the return value),
+ *  start, end (INFINITY for the last phase without repeat) and the end of its transition
+ *  (start when there is none; on the first segment, the end of the ramp). */
+int myo_profile_segment_at(const struct myo_problem *problem, double t, double *start, double *end,
+                           double *hold_from);
+
 /** The moment the load asks for inside the grid interval (ta, tb), whose ends are breaks or lie
  *  between breaks: [lo, hi] in N m, lo == hi except during a transition (lo and hi the two
  *  demands) and equal to myo_demand_at() at the midpoint during a ramp. Returns false in a

@@ -422,6 +422,276 @@ fail:
     return rc;
 }
 
+/* The node of traj nearest to t (a profile's breaks are nodes exactly). */
+static double nearest_node(const struct myo_traj *traj, double t)
+{
+    int k = myo_traj_segment(traj, t);
+    if (k + 1 <= traj->intervals && fabs(traj->t[k + 1] - t) < fabs(traj->t[k] - t))
+        k++;
+    return traj->t[k];
+}
+
+static double fresh_capacity(const struct myo_problem *problem)
+{
+    double cap = 0.0;
+    demand_unreachable(problem, &cap);
+    return cap;
+}
+
+/* Objective endurance with a task profile (issue 17 items 1 and 3; docs/model.md §5): how long
+ * the profile can be followed. A profile is fixed in absolute time, so the free final time of
+ * solve_endurance() cannot scale the whole grid; instead the search goes phase by phase. The
+ * static strategy fails in some segment m (or holds throughout: m is the last one); the grid of
+ * [0, t_ref] (t_ref in segment m) is fixed up to the segment's start (after its transition, or
+ * the ramp) and its tail scales with the free final time T <= the segment's end
+ * (myo_colloc_new_free_tail()): the tail's demand is constant. T inside the segment is the
+ * answer; T at its end means the whole segment is held, and the search moves to the next
+ * loaded segment (a rest between them is free, so it joins the fixed part), from this plan.
+ * When a segment cannot be taken up at all, the answer is the end of the last one held. Each
+ * round is one solve; the rounds share the iteration budget and the time limit. */
+static enum myo_status solve_endurance_profile(const struct myo_problem *problem,
+                                               const struct myo_solve_hooks *hooks, double start,
+                                               struct myo_result *result, struct myo_error *err)
+{
+    int n = problem->n_muscles, N = problem->discretization.intervals;
+    struct myo_solver_report *sr = &result->solver;
+    struct myo_traj traj, prev;
+    memset(&traj, 0, sizeof traj);
+    memset(&prev, 0, sizeof prev);
+    struct myo_colloc *c = NULL;
+    double *x = NULL;
+    enum myo_status rc = MYO_OK;
+    struct myo_problem *held = malloc(sizeof *held); /* the problem on [0, T] */
+    if (held == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for the problem");
+    *held = *problem;
+    double H = problem->horizon_s, e_static = -1.0, unused = -1.0;
+    rc = myo_traj_init(&traj, n, N, err);
+    if (rc != MYO_OK)
+        goto fail;
+    myo_traj_problem_grid(&traj, problem);
+    myo_static_strategy(problem, &traj, &e_static);
+    sr->method = "collocation";
+    /* "auto" is MUMPS here: T couples to the tail's intervals only, and the frontal ordering
+     * then carries a wide front (measured, the preset, 5 s on / 5 s off, 300 intervals: 59
+     * iterations in 17 s frontal, 67 in 2.0 s MUMPS; without a profile, where T couples to
+     * every interval, frontal is the faster: 80 in 1.9 s against 106 in 2.2 s) */
+    bool frontal = problem->solver.linear_solver == MYO_LINEAR_FRONTAL;
+    sr->linear_solver = frontal ? "frontal" : "mumps";
+    double capacity = fresh_capacity(problem);
+
+    /* The first segment searched: where the static strategy fails on the grid of [0, the
+     * segment's end] (N intervals), found from its failure on the whole bound's grid, so that
+     * neither depends on the bound (it is only an upper bound); a rest is skipped (the static
+     * strategy fails at the start of the load after it). Then what it holds is known. */
+    double seg_start = 0.0, seg_end = H, hold_from = 0.0;
+    int j = myo_profile_segment_at(problem, e_static >= 0.0 ? e_static : H, &seg_start, &seg_end,
+                                   &hold_from);
+    double known = e_static; /* the static plan holds [0, known] */
+    for (int it = 0; it < 16 && e_static >= 0.0; it++) {
+        if (!(myo_phase_demand_nm(problem, j) > 0.0))
+            j = myo_profile_segment_at(problem, seg_end, &seg_start, &seg_end, &hold_from);
+        held->horizon_s = fmin(seg_end, H);
+        myo_traj_problem_grid(&traj, held);
+        double e = -1.0;
+        myo_static_strategy(held, &traj, &e);
+        if (e < 0.0 && held->horizon_s >= H * (1.0 - 1e-12)) {
+            e_static = -1.0; /* it holds through the bound on this grid */
+            break;
+        }
+        double s1, e1, h1;
+        int j1 = myo_profile_segment_at(problem, e < 0.0 ? seg_end : e, &s1, &e1, &h1);
+        if (e >= 0.0)
+            e_static = e;
+        if (e >= 0.0 && s1 == seg_start)
+            break; /* it fails in this segment on its own grid */
+        j = j1, seg_start = s1, seg_end = e1, hold_from = h1;
+    }
+    if (e_static >= 0.0) {
+        j = myo_profile_segment_at(problem, e_static, &seg_start, &seg_end, &hold_from);
+        known = e_static;
+        if (!(myo_phase_demand_nm(problem, j) > 0.0)) {
+            known = seg_start; /* it failed at the start of the load after this rest */
+            j = myo_profile_segment_at(problem, seg_end, &seg_start, &seg_end, &hold_from);
+        }
+    } else {
+        j = myo_profile_segment_at(problem, H, &seg_start, &seg_end, &hold_from);
+    }
+    result->static_endurance_reached = e_static >= 0.0;
+    result->static_endurance_s = e_static;
+    bool have_prev = false, through = false, dropped = false;
+    double endurance = H, infeasible_from = INFINITY;
+    int back = 0;
+    for (;;) {
+        double h_m = fmin(seg_end, H);
+        if (hold_from >= seg_start + 0.5 * (h_m - seg_start))
+            hold_from = seg_start; /* a phase cut by the horizon inside its transition */
+        double t_ref = h_m;
+        if (!have_prev && e_static >= 0.0)
+            t_ref = fmin(h_m, fmax(e_static, hold_from + 0.25 * (h_m - hold_from)));
+        bool infeasible = myo_phase_demand_nm(problem, j) > capacity; /* even fresh */
+        double T = t_ref;
+        struct myo_nlp_report nr;
+        nr.outcome = MYO_OUTCOME_INFEASIBLE;
+        if (!infeasible) {
+            held->horizon_s = t_ref;
+            myo_traj_deinit(&traj);
+            rc = myo_traj_init(&traj, n, N, err);
+            if (rc != MYO_OK)
+                goto fail;
+            myo_traj_problem_grid(&traj, held);
+            if (have_prev)
+                interpolate(problem, &prev, &traj);
+            else
+                myo_static_strategy(held, &traj, &unused);
+            double t_fix = nearest_node(&traj, hold_from);
+            rc = myo_colloc_new_free_tail(held, &traj, t_fix, h_m, &c, err);
+            if (rc != MYO_OK)
+                goto fail;
+            const struct myo_nlp *nlp = myo_colloc_nlp(c);
+            x = malloc(sizeof(double) * (size_t)nlp->n);
+            if (x == NULL) {
+                rc = myo_error_set(err, MYO_E_NOMEM, "", "no memory for %d variables", nlp->n);
+                goto fail;
+            }
+            myo_colloc_pack(c, &traj, x);
+            struct myo_nlp_settings settings = {
+                .tolerance = problem->solver.tolerance,
+                .max_iterations = problem->solver.max_iterations - sr->iterations,
+                .iteration_offset = sr->iterations,
+                .deadline_s = start + problem->solver.time_limit_s,
+                .obj_scaling = 1.0, /* -T / t_ref: about -1 already */
+                .derivative_check = problem->solver.derivative_check,
+                .hooks = hooks,
+                .start_s = start,
+                .frontal = frontal,
+                .warm_start = have_prev,
+            };
+            rc = myo_nlp_solve(nlp, &settings, x, &nr, err);
+            if (rc != MYO_OK)
+                goto fail;
+            myo_colloc_unpack(c, x, &traj);
+            sr->iterations += nr.iterations;
+            sr->eval_time_s += nr.eval_time_s;
+            sr->constraint_violation = nr.constraint_violation;
+            sr->variables = nlp->n;
+            sr->constraints = nlp->m;
+            free(x);
+            x = NULL;
+            myo_colloc_free(c);
+            c = NULL;
+            T = traj.t[N];
+            infeasible = nr.outcome == MYO_OUTCOME_INFEASIBLE;
+            if (!infeasible && nr.outcome != MYO_OUTCOME_OPTIMAL &&
+                nr.outcome != MYO_OUTCOME_ACCEPTABLE) {
+                report_set(sr, nr.outcome, "in the phase from %.4g s: %s", seg_start, nr.message);
+                endurance = T;
+                break;
+            }
+        }
+        if (infeasible) {
+            /* The segment cannot be taken up. The static strategy holds the load at the nodes
+             * only, so it may reach further than any plan that keeps the band between them
+             * (measured: 170 N, 0.5 s on / 0.5 s off, static 16.27 s, fixed-horizon fatigue
+             * infeasible at 16.1 s): without a held plan yet, the search steps back to the
+             * load before; with one, it ends there. */
+            double ps = seg_start, pe = seg_end, ph = hold_from;
+            int pj = j;
+            bool stepped = false;
+            if (!have_prev && seg_start > 0.0 && back < 8) {
+                pj = myo_profile_segment_at(problem, seg_start * (1.0 - 1e-12), &ps, &pe, &ph);
+                if (!(myo_phase_demand_nm(problem, pj) > 0.0) && ps > 0.0)
+                    pj = myo_profile_segment_at(problem, ps * (1.0 - 1e-12), &ps, &pe, &ph);
+                stepped = ps < seg_start && myo_phase_demand_nm(problem, pj) > 0.0;
+            }
+            if (!stepped) {
+                dropped = true;
+                break;
+            }
+            infeasible_from = seg_start;
+            j = pj, seg_start = ps, seg_end = pe, hold_from = ph;
+            known = seg_start; /* at least the loads before this one, if it is held */
+            back++;
+            continue;
+        }
+        if (T < h_m * (1.0 - 1e-6)) {
+            endurance = T;
+            report_set(sr, nr.outcome,
+                       "the profile is followed for %.4g s at most, into the phase from %.4g s "
+                       "(the static strategy: %.4g s)",
+                       T, seg_start, e_static >= 0.0 ? e_static : H);
+            break;
+        }
+        if (h_m >= H * (1.0 - 1e-12)) {
+            through = true;
+            endurance = H;
+            report_set(sr, nr.outcome,
+                       "the profile is followed through the upper bound horizon_s, %.4g s (the "
+                       "static strategy: %.4g s)",
+                       H, e_static >= 0.0 ? e_static : H);
+            break;
+        }
+        /* the whole segment is held: on to the next load (a rest before it is free) */
+        myo_traj_deinit(&prev);
+        prev = traj;
+        memset(&traj, 0, sizeof traj);
+        have_prev = true;
+        known = h_m;
+        j = myo_profile_segment_at(problem, h_m, &seg_start, &seg_end, &hold_from);
+        if (!(myo_phase_demand_nm(problem, j) > 0.0) && seg_end < H - MYO_INTERVAL_MIN_S)
+            j = myo_profile_segment_at(problem, seg_end, &seg_start, &seg_end, &hold_from);
+        if (seg_start >= infeasible_from) {
+            dropped = true; /* the next load is the one found infeasible before */
+            break;
+        }
+    }
+    if (dropped) {
+        /* the segment cannot be taken up: the plan up to the last one held */
+        endurance = known;
+        report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                   "the profile is followed for %.4g s: the load of the phase from %.4g s cannot "
+                   "be taken up (the static strategy: %.4g s)",
+                   known, seg_start, e_static >= 0.0 ? e_static : H);
+        myo_traj_deinit(&traj);
+        if (have_prev) {
+            traj = prev;
+            memset(&prev, 0, sizeof prev);
+        } else {
+            held->horizon_s = known > MYO_HORIZON_MIN_S ? known : H;
+            rc = myo_traj_init(&traj, n, N, err);
+            if (rc != MYO_OK)
+                goto fail;
+            myo_traj_problem_grid(&traj, held);
+            myo_static_strategy(held, &traj, &unused);
+            sr->method = "static";
+        }
+    }
+    held->horizon_s = traj.t[traj.intervals];
+    result->endurance_reached = !through;
+    result->endurance_s = endurance;
+    sr->intervals = traj.intervals;
+    rc = myo_traj_fill_result(&traj, held, result, err);
+    if (rc != MYO_OK)
+        goto fail;
+    sr->objective = endurance;
+    rc = myo_verify(held, &traj, VERIFY_CHECKS, &result->verification, NULL, err);
+    if (rc != MYO_OK)
+        goto fail;
+    sr->wall_time_s = myo_nlp_now() - start;
+    myo_traj_deinit(&traj);
+    myo_traj_deinit(&prev);
+    free(held);
+    return MYO_OK;
+fail:
+    free(x);
+    myo_colloc_free(c);
+    myo_traj_deinit(&traj);
+    myo_traj_deinit(&prev);
+    free(held);
+    myo_result_deinit(result);
+    return rc;
+}
+
 enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
                           struct myo_result *result, struct myo_error *err)
 {
@@ -440,6 +710,8 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
     if (problem->discretization.method == MYO_METHOD_FOURIER)
         return myo_fourier_run(problem, hooks, result, err);
     double start = myo_nlp_now();
+    if (problem->objective.kind == MYO_OBJECTIVE_ENDURANCE && problem->profile.n_phases > 0)
+        return solve_endurance_profile(problem, hooks, start, result, err);
     if (problem->objective.kind == MYO_OBJECTIVE_ENDURANCE)
         return solve_endurance(problem, hooks, start, result, err);
     struct myo_traj traj, next;

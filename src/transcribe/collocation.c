@@ -961,7 +961,7 @@ static int outer_hess_values(void *self, const double *y, double sigma, const do
 
 static enum myo_status colloc_new(const struct myo_problem *problem, const struct myo_traj *grid,
                                   double shortfall_discount_s, bool midpoint_band, double t_max,
-                                  struct myo_colloc **out, struct myo_error *err)
+                                  double t_fixed, struct myo_colloc **out, struct myo_error *err)
 {
     bool shortfall = shortfall_discount_s > 0.0;
     int n = problem->n_muscles, N = grid->intervals;
@@ -984,6 +984,8 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
     if (problem->initial_state.kind != MYO_INITIAL_HOLDING &&
         problem->initial_state.ramp_s < c->t_ref)
         c->t_fixed = problem->initial_state.ramp_s;
+    if (t_fixed >= 0.0)
+        c->t_fixed = t_fixed; /* a task profile: the grid before the last phase held */
     c->t = grid->t;
     c->horizon_s = problem->horizon_s;
     c->use_mid = n >= 2 && !shortfall && midpoint_band;
@@ -1094,14 +1096,21 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
                                double shortfall_discount_s, bool midpoint_band,
                                struct myo_colloc **out, struct myo_error *err)
 {
-    return colloc_new(problem, grid, shortfall_discount_s, midpoint_band, 0.0, out, err);
+    return colloc_new(problem, grid, shortfall_discount_s, midpoint_band, 0.0, -1.0, out, err);
 }
 
 enum myo_status myo_colloc_new_free_time(const struct myo_problem *problem,
                                          const struct myo_traj *grid, double t_max,
                                          struct myo_colloc **out, struct myo_error *err)
 {
-    return colloc_new(problem, grid, 0.0, true, t_max, out, err);
+    return colloc_new(problem, grid, 0.0, true, t_max, -1.0, out, err);
+}
+
+enum myo_status myo_colloc_new_free_tail(const struct myo_problem *problem,
+                                         const struct myo_traj *grid, double t_fixed, double t_max,
+                                         struct myo_colloc **out, struct myo_error *err)
+{
+    return colloc_new(problem, grid, 0.0, true, t_max, t_fixed, out, err);
 }
 
 void myo_colloc_free(struct myo_colloc *c)

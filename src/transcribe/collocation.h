@@ -56,6 +56,13 @@ enum myo_status myo_colloc_new(const struct myo_problem *problem, const struct m
 enum myo_status myo_colloc_new_free_time(const struct myo_problem *problem,
                                          const struct myo_traj *grid, double t_max,
                                          struct myo_colloc **out, struct myo_error *err);
+/** The free final time with the grid fixed up to the node t_fixed (a node of traj): only the
+ *  intervals after it scale, h_k = (t_k+1 - t_k) (T - t_fixed) / (t_N - t_fixed), T in
+ *  [t_fixed + 0.05 (t_N - t_fixed), t_max]. Objective endurance with a task profile: the tail is
+ *  the last phase held, whose demand is constant (solve.c). */
+enum myo_status myo_colloc_new_free_tail(const struct myo_problem *problem,
+                                         const struct myo_traj *grid, double t_fixed, double t_max,
+                                         struct myo_colloc **out, struct myo_error *err);
 void myo_colloc_free(struct myo_colloc *colloc);
 
 const struct myo_nlp *myo_colloc_nlp(const struct myo_colloc *colloc);

@@ -111,14 +111,15 @@ static void test_validation(void)
     p.initial_state.ramp_s = 1.0;
     memset(&errors, 0, sizeof errors);
     CHECK(myo_problem_validate(&p, NULL, &errors) == MYO_OK);
-    /* what does not take a profile: the Fourier series, the free final time */
+    /* what does not take a profile: the Fourier series */
     p.initial_state.kind = MYO_INITIAL_HOLDING;
     p.objective.kind = MYO_OBJECTIVE_ACTIVATION;
     p.discretization.method = MYO_METHOD_FOURIER;
     expect_error(&p, "/load/profile", MYO_E_UNSUPPORTED);
     p.discretization.method = MYO_METHOD_COLLOCATION;
     p.objective.kind = MYO_OBJECTIVE_ENDURANCE;
-    expect_error(&p, "/load/profile", MYO_E_UNSUPPORTED);
+    memset(&errors, 0, sizeof errors);
+    CHECK(myo_problem_validate(&p, NULL, &errors) == MYO_OK);
 }
 
 static void decode_expect(const char *json, const char *pointer)
@@ -383,6 +384,60 @@ static void test_orders_and_starts(void)
     }
 }
 
+/* Objective endurance with a profile: how long "2 s on, 2 s off" of 170 N can be followed
+ * (continuously: 9.56 s, docs/reproduction.md). The plan holds the band up to endurance_s in
+ * the re-simulation; a fixed-horizon fatigue solve is optimal at 0.99 x and infeasible at
+ * 1.01 x endurance_s; the answer does not move with the upper bound. */
+static double endurance_of(double horizon, struct myo_result *r)
+{
+    struct myo_problem p;
+    struct myo_error e;
+    preset(&p, MYO_OBJECTIVE_ENDURANCE, horizon, 100);
+    p.load.weight_n = 170.0;
+    duty(&p, 2.0, 2.0);
+    CHECK(myo_solve(&p, NULL, r, &e) == MYO_OK);
+    printf("endurance, 2 s on / 2 s off at 170 N, bound %g s: %s, %s; static %.4g s\n", horizon,
+           myo_outcome_str(r->solver.status), r->solver.message, r->static_endurance_s);
+    return r->endurance_reached ? r->endurance_s : -1.0;
+}
+
+static void test_endurance(void)
+{
+    struct myo_result r;
+    double E = endurance_of(30.0, &r);
+    CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL);
+    CHECK(r.endurance_reached);
+    CHECK(r.static_endurance_reached && E >= r.static_endurance_s);
+    /* intermittent work lasts longer than the 9.56 s continuous hold, in wall time */
+    CHECK(E > 2.0 * 9.56 * 0.8 && E < 30.0);
+    CHECK(r.verification.passed);
+    CHECK(r.verification.max_relative_moment_error <= 0.01);
+    CHECK_CLOSE(r.time_s[r.n_samples - 1], E, 1e-9, 1e-9);
+    /* it ends in a loaded phase: a rest is always followed */
+    CHECK(fmod(E, 4.0) > 0.0 && fmod(E, 4.0) <= 2.0);
+    myo_result_deinit(&r);
+    if (under_valgrind())
+        return;
+    struct myo_result r2;
+    double E2 = endurance_of(60.0, &r2);
+    CHECK_CLOSE(E2, E, 0, 1e-3);
+    myo_result_deinit(&r2);
+    for (int side = 0; side < 2; side++) {
+        struct myo_problem p;
+        struct myo_error e;
+        preset(&p, MYO_OBJECTIVE_FATIGUE, (side == 0 ? 0.99 : 1.01) * E, 100);
+        p.load.weight_n = 170.0;
+        duty(&p, 2.0, 2.0);
+        CHECK(myo_solve(&p, NULL, &r, &e) == MYO_OK);
+        printf("fatigue at %.4g s: %s, %s\n", p.horizon_s, myo_outcome_str(r.solver.status),
+               r.solver.message);
+        CHECK(r.solver.status == (side == 0 ? MYO_OUTCOME_OPTIMAL : MYO_OUTCOME_INFEASIBLE));
+        if (side == 0)
+            CHECK(r.verification.passed);
+        myo_result_deinit(&r);
+    }
+}
+
 int main(void)
 {
     test_validation();
@@ -391,5 +446,6 @@ int main(void)
     test_one_phase();
     test_rest_recovers();
     test_orders_and_starts();
+    test_endurance();
     CHECK_DONE();
 }
