@@ -526,6 +526,11 @@ static enum myo_status solve_endurance_profile(const struct myo_problem *problem
         double h_m = fmin(seg_end, H);
         if (hold_from >= seg_start + 0.5 * (h_m - seg_start))
             hold_from = seg_start; /* a phase cut by the horizon inside its transition */
+        /* the reference grid's tail: from the static strategy's failure, at least a quarter
+         * of the segment (T may stretch it 4x); after a segment held whole, the whole next one
+         * (measured, 5 s on / 5 s off at 1200 intervals: from a quarter of it, with T down to
+         * 2 % of that, Ipopt did not finish in 60 s; from the whole one, with T >= 5 % of it,
+         * infeasibility was proven in 516 iterations) */
         double t_ref = h_m;
         if (!have_prev && e_static >= 0.0)
             t_ref = fmin(h_m, fmax(e_static, hold_from + 0.25 * (h_m - hold_from)));

@@ -43,6 +43,7 @@ struct myo_colloc {
      * and d1, d2 their derivatives in the step */
     bool free_time;
     double t_ref, t_max, t_fixed; /* t_fixed: the ramp's end, whose intervals do not scale */
+    double t_min_frac;            /* T >= t_fixed + t_min_frac (t_ref - t_fixed) */
     double *hd;                   /* h_k = hd_k (T - t_fixed) after the ramp, fixed on it */
     struct myo_hold_map *full_d1, *full_d2, *half_d1, *half_d2;
     double *demand_node; /* intervals + 1, scaled by the reference demand */
@@ -212,7 +213,8 @@ static int cb_bounds(void *self, double *x_l, double *x_u, double *g_l, double *
         for (int k = 0; k <= N; k++)
             x_l[isig(c, k)] = 0.0, x_u[isig(c, k)] = 1.0;
     if (c->free_time)
-        x_l[itime(c)] = c->t_fixed + 0.05 * (c->t_ref - c->t_fixed), x_u[itime(c)] = c->t_max;
+        x_l[itime(c)] = c->t_fixed + c->t_min_frac * (c->t_ref - c->t_fixed),
+        x_u[itime(c)] = c->t_max;
     int r = 0;
     for (int k = 0; k < N; k++) {
         for (int i = 0; i < n; i++) {
@@ -984,6 +986,7 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
     if (problem->initial_state.kind != MYO_INITIAL_HOLDING &&
         problem->initial_state.ramp_s < c->t_ref)
         c->t_fixed = problem->initial_state.ramp_s;
+    c->t_min_frac = 0.05;
     if (t_fixed >= 0.0)
         c->t_fixed = t_fixed; /* a task profile: the grid before the last phase held */
     c->t = grid->t;
