@@ -603,6 +603,19 @@ components:
                 objective: {kind: activation}
                 horizon_s: 5
                 discretization: {intervals: 50}
+            duty-cycle:
+              summary: "A task profile: 5 s on, 5 s off, the fatigue objective over 30 s (api/examples/duty-cycle.json)"
+              value:
+                preset: elbow-flexors
+                load:
+                  profile:
+                    phases:
+                      - {duration_s: 5, fraction: 1}
+                      - {duration_s: 5, fraction: 0}
+                    repeat: true
+                objective: {kind: fatigue}
+                horizon_s: 30
+                discretization: {intervals: 300}
             paper-fatigue:
               summary: The paper's fatigue simulation with every field given (api/examples/paper-fatigue.json)
               value:
