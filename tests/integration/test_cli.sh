@@ -91,6 +91,20 @@ for c in '"Ma":[0.3,0.3,0.3],"Mr":[0.6,0.7,0.6],"Mf":[0.1,0,0.2]}}|/initial_stat
             { bad "given: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
 done
 
+# Task profiles, rules the schema cannot say: longer than the configured limit of the horizon
+# (3600 s), not covering the horizon without repeat, too many load steps for the grid, a ramp
+# longer than the first phase.
+prof='{"preset":"elbow-flexors","objective":{"kind":"fatigue"},'
+for c in '"load":{"profile":{"phases":[{"duration_s":3000,"fraction":1},{"duration_s":3000,"fraction":0}]}},"horizon_s":30}|/load/profile/phases' \
+         '"load":{"profile":{"phases":[{"duration_s":5,"fraction":1},{"duration_s":5,"fraction":0}]}},"horizon_s":30}|/load/profile/phases' \
+         '"load":{"profile":{"phases":[{"duration_s":0.05,"fraction":1},{"duration_s":0.05,"weight_n":0}],"repeat":true}},"horizon_s":30}|/discretization/intervals' \
+         '"load":{"profile":{"phases":[{"duration_s":5,"fraction":1},{"duration_s":5,"fraction":0}],"repeat":true}},"horizon_s":30,"initial_state":{"kind":"rest","ramp_s":6}}|/initial_state/ramp_s'; do
+    echo "$prof${c%|*}" >"$tmp/profile.json"
+    run "validate profile ${c#*|}" 2 "$myoshare" validate "$tmp/profile.json" &&
+        { grep -qF "\"pointer\":\"${c#*|}\"" "$tmp/err" && grep -qF '"status":422' "$tmp/err" && ok ||
+            { bad "profile: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
+done
+
 # Malformed JSON: 400 with a byte offset; a missing file: exit 1.
 printf '{"preset": "elbow-flexors",' >"$tmp/trunc.json"
 run "validate truncated" 2 "$myoshare" validate "$tmp/trunc.json" &&
