@@ -252,11 +252,12 @@ static void locate(const struct myo_profile *pr, double t, long *c_out, int *j_o
         while (t >= step_time(pr, cycle, c + 1, 0))
             c++;
     }
+    /* the offsets summed as step_time() sums them, so that a step time compares equal */
     int j = 0;
-    double off = (double)c * cycle;
+    double off = 0.0;
     for (int q = 1; q < P; q++) {
         off += pr->phases[q - 1].duration_s;
-        if (t >= off)
+        if (t >= (double)c * cycle + off)
             j = q;
         else
             break;

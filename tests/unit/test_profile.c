@@ -242,6 +242,28 @@ static void test_grid_and_demand(void)
     CHECK_CLOSE(lo, 0.5 * d, 0, 1e-15);
     CHECK(lo == hi && ref == lo);
 
+    /* durations that are not binary fractions: every break found again as a segment's start
+     * or a transition's end, exactly (one formula for the step times) */
+    p.profile.n_phases = 0;
+    phase(&p, 0.3, 1.0);
+    phase(&p, 0.7, 0.0);
+    phase(&p, 0.1, 0.6);
+    p.profile.repeat = true;
+    p.horizon_s = 11.0;
+    double many[64];
+    nb = myo_profile_breaks(&p, 11.0, many, 64);
+    /* per cycle: the steps at 0.3 and 1.0 s into it, and from the second cycle its start and
+     * the end of the transition there (0.6 of the load, then all of it); the step at 11 s is
+     * the horizon's */
+    CHECK(nb == 38);
+    for (int q = 0; q < nb && q < 64; q++) {
+        double st, en, hf;
+        myo_profile_segment_at(&p, many[q], &st, &en, &hf);
+        CHECK(st == many[q] || hf == many[q]);
+        if (q > 0)
+            CHECK(many[q] > many[q - 1]);
+    }
+
     /* from rest: the ramp's end a node, the demand rising over it */
     duty(&p, 5.0, 5.0);
     p.horizon_s = 20.0;
