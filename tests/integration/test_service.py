@@ -306,6 +306,19 @@ def group_errors(c, exe, cli, root, s):
             c.ok(doc and any(e["pointer"] == case["pointer"] for e in doc.get("errors", [])),
                  f"invalid/{name}: pointer {case['pointer']}")
         check_problem(c, s, d.post("/v1/solve", {"preset": "nope"}), 422, "solve: invalid")
+        # 422: the task profile rules the schema cannot say, with their pointers
+        duty = [{"duration_s": 5, "fraction": 1}, {"duration_s": 5, "fraction": 0}]
+        for profile, pointer in (
+                ({"phases": [{"duration_s": 3000, "fraction": 1}, {"duration_s": 3000,
+                                                                   "weight_n": 0}]},
+                 "/load/profile/phases"),
+                ({"phases": duty}, "/load/profile/phases"),
+                ({"phases": [dict(p, duration_s=0.05) for p in duty], "repeat": True},
+                 "/discretization/intervals")):
+            req = dict(SMALL, load={"profile": profile}, horizon_s=30)
+            doc = check_problem(c, s, d.post("/v1/jobs", req), 422, f"profile {pointer}")
+            c.ok(doc and any(e["pointer"] == pointer for e in doc.get("errors", [])),
+                 f"profile: pointer {pointer}")
         # 413: over --max-body-bytes, refused before the body is read
         big = json.dumps(dict(SMALL, pad="x" * 5000))
         doc = check_problem(c, s, d.post("/v1/jobs", big), 413, "body over the limit")
@@ -471,7 +484,7 @@ def group_equivalence(c, exe, cli, root, s):
     tmp = mkdtemp("myoshared-eq-")
     requests = {"small": SMALL, "static": dict(SMALL, objective={"kind": "static_activation"})}
     for name in ("paper-activation.json", "paper-fatigue.json", "fes-reverse.json",
-                 "preset-rest.json", "paper-activation-fourier.json"):
+                 "preset-rest.json", "paper-activation-fourier.json", "duty-cycle.json"):
         with open(os.path.join(root, "api", "examples", name)) as f:
             requests[name] = json.load(f)
     d = Daemon(exe, ["--workers", "2"])
