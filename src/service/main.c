@@ -133,6 +133,8 @@ static const char usage[] =
     "                              beyond, 422 (--job-time-limit-s caps what is accepted)\n"
     "  --max-output-values N       samples x muscles of a job's result (default 250000);\n"
     "                              beyond, 422\n"
+    "  --max-phases N              phases of load.profile per job, 1-256 (default 64);\n"
+    "                              beyond, 422\n"
     "\n"
     "the job store (docs/operations.md, Job store):\n"
     "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
@@ -219,6 +221,10 @@ static bool parse_access_option(const char *name, const char *value, struct opti
         ok = parse_double(value, 0.001, 1e7, &o->limits.max_horizon_s);
     else if (strcmp(name, "--max-time-limit-s") == 0)
         ok = parse_double(value, 0.001, 86400, &o->limits.max_time_limit_s);
+    else if (strcmp(name, "--max-phases") == 0) {
+        ok = parse_long(value, 1, MYO_PHASES_MAX, &v);
+        o->limits.max_phases = (int)v;
+    }
     return ok;
 }
 
@@ -320,7 +326,7 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--data-dir",         "--store",
                                                   "--max-attempts",     "--retain-days",
                                                   "--retain-jobs",      NULL};
-        bool known = false;
+        bool known = strcmp(name, "--max-phases") == 0; /* takes a value too */
         for (int k = 0; takes_value[k] != NULL; k++)
             known = known || strcmp(name, takes_value[k]) == 0;
         if (!known)

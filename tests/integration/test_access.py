@@ -382,7 +382,7 @@ def group_limits(c, exe, cli, root, s):
                      "--rate-burst", "5", "--max-streams-per-client", "2",
                      "--heartbeat-s", "0.2", "--max-muscles", "2", "--max-intervals", "100",
                      "--max-horizon-s", "10", "--max-time-limit-s", "30",
-                     "--max-header-bytes", "4096"])
+                     "--max-header-bytes", "4096", "--max-phases", "2"])
     try:
         codes = [d.get("/v1/presets", headers=bearer(TOKEN_A)) for _ in range(20)]
         ok = [r for r in codes if r.status == 200]
@@ -412,7 +412,9 @@ def group_limits(c, exe, cli, root, s):
                    "horizon_s": 5}, "/muscles"),
                  (dict(SMALL, discretization={"intervals": 101}), "/discretization/intervals"),
                  (dict(SMALL, horizon_s=11), "/horizon_s"),
-                 (dict(SMALL, solver={"time_limit_s": 31}), "/solver/time_limit_s")]
+                 (dict(SMALL, solver={"time_limit_s": 31}), "/solver/time_limit_s"),
+                 (dict(SMALL, load={"profile": {"phases": [{"duration_s": 1, "fraction": 1}] * 3,
+                                                "repeat": True}}), "/load/profile/phases")]
         for body, pointer in cases:
             time.sleep(2.1)  # one request's worth of refill: this part is not about the rate
             r = d.post("/v1/jobs", body, headers=bearer(TOKEN_B))
