@@ -261,6 +261,10 @@ static enum myo_status sequence(const struct myo_problem *problem, struct myo_tr
         int N = sequence_levels[l];
         if ((long)N * SEQUENCE_RATIO_MIN > traj->intervals)
             break;
+        /* a task profile's breaks must all be nodes of the coarse grid too (validation asks
+         * two intervals a break of the request's grid) */
+        if (2 * myo_profile_breaks(problem, problem->horizon_s, NULL, 0) > N)
+            continue;
         rc = myo_traj_init(&cur, problem->n_muscles, N, err);
         if (rc != MYO_OK)
             goto done;
