@@ -16,6 +16,10 @@
  * A muscle's stimulation limit (max_excitation U in (0, 1)) adds two linear rows per interval,
  * s_k + Ma_k <= U and s_k + Ma_k+1 <= U, with the bounds Ma_k <= U: exactly u(t) <= U, since
  * u is monotone within an interval (collocation.c, "the stimulation limit rows").
+ * With a task profile (docs/model.md §1) the grid has a node at every load step; the moment
+ * rows take the demand of the phase (at a step, the one that ends there unless it is a rest),
+ * a rest's rows are free (-inf, inf: the muscles free), and a transition's midpoints lie
+ * between its two demands; every other row is unchanged.
  * Objectives use Simpson's rule on node and midpoint states. The optimizer sees the path rows
  * as bounds, through a linear change of variables (collocation.c, "the reparametrization"):
  * myo_colloc_nlp() and pack/unpack work in those variables. Built once per grid; evaluation

@@ -9,10 +9,12 @@
 #include <string.h>
 
 #include "check.h"
+#include "nlp_check.h"
 #include "model/model.h"
 #include "model/trajectory.h"
 #include "myoshare/codec.h"
 #include "myoshare/solve.h"
+#include "transcribe/collocation.h"
 
 static void preset(struct myo_problem *p, enum myo_objective_kind kind, double horizon, int n)
 {
@@ -273,6 +275,56 @@ static void test_grid_and_demand(void)
     CHECK_CLOSE(myo_demand_at(&p, 0.5), 0.5 * d, 0, 1e-12);
 }
 
+static double rnd(unsigned *s)
+{
+    *s = *s * 1103515245u + 12345u;
+    return (double)((*s >> 8) & 0xffff) / 65536.0;
+}
+
+/* The free tail (objective endurance with a profile): first and second derivatives against
+ * central differences at a random point, the grid fixed up to the last load step (5 s) and T
+ * in (5.5, 5.9); the rest's rows are free, the loads' rows those of their phase. */
+static void test_free_tail_derivatives(void)
+{
+    struct myo_problem p;
+    struct myo_traj grid;
+    struct myo_colloc *c = NULL;
+    int N = 24, n = 3;
+    preset(&p, MYO_OBJECTIVE_ENDURANCE, 6.0, N);
+    p.profile.n_phases = 0;
+    phase(&p, 2.0, 1.0);
+    phase(&p, 1.0, 0.0);
+    phase(&p, 2.0, 0.7);
+    phase(&p, 1.0, 0.6); /* a transition of 0.1 s at 5 s: the tail starts after it */
+    CHECK(myo_traj_init(&grid, n, N, NULL) == MYO_OK);
+    myo_traj_problem_grid(&grid, &p);
+    double st, en, hold_from;
+    myo_profile_segment_at(&p, 5.5, &st, &en, &hold_from);
+    CHECK(st == 5.0 && hold_from == 5.0 + MYO_TRANSITION_S);
+    bool node = false;
+    for (int k = 0; k <= N; k++)
+        node = node || grid.t[k] == hold_from;
+    CHECK(node);
+    CHECK(myo_colloc_new_free_tail(&p, &grid, hold_from, 6.0, &c, NULL) == MYO_OK);
+    if (c != NULL) {
+        const struct myo_nlp *nlp = myo_colloc_nlp(c);
+        double *x = malloc(sizeof(double) * nlp->n), *lam = malloc(sizeof(double) * nlp->m);
+        unsigned seed = 11;
+        for (int j = 0; j < nlp->n; j++)
+            x[j] = 0.1 + 0.3 * rnd(&seed);
+        for (int k = 0; k < N; k++)
+            for (int i = 0; i < n; i++)
+                x[k * 3 * n + 2 * n + i] = 0.02 * (rnd(&seed) - 0.5);
+        for (int j = 0; j < nlp->m; j++)
+            lam[j] = rnd(&seed) - 0.5;
+        x[3 * n * N + 2 * n] = 5.5 + 0.4 * rnd(&seed);
+        check_nlp_derivatives(nlp, x, lam, 0.7, 1e-7, 1e-7, 1e-6);
+        free(x), free(lam);
+        myo_colloc_free(c);
+    }
+    myo_traj_deinit(&grid);
+}
+
 /* A profile of one phase is the constant hold: the same transcription, the same optimum. */
 static void test_one_phase(void)
 {
@@ -465,6 +517,7 @@ int main(void)
     test_validation();
     test_codec();
     test_grid_and_demand();
+    test_free_tail_derivatives();
     test_one_phase();
     test_rest_recovers();
     test_orders_and_starts();
