@@ -379,6 +379,27 @@ static void share_result(struct myo_job *job)
     job->result = slice;
 }
 
+/* A job read back from the store whose result was stored only in its final event (save_final):
+ * the result is the slice after the event's first ,"result": key. What precedes that key in
+ * append_final's text (numbers, the id, the time, the status, the error's reason and its
+ * message, a JSON string in which every quote is escaped) cannot contain the key itself. */
+static void result_from_final(struct myo_job *job)
+{
+    static const char key[] = ",\"result\":";
+    if (job->result != NULL || job->n_log == 0 || job->log[job->n_log - 1].type != MYO_EVENT_RESULT)
+        return;
+    struct myo_blob *ev = job->log[job->n_log - 1].json;
+    size_t k = sizeof key - 1, off = 0;
+    while (off + k <= ev->len && memcmp(ev->text + off, key, k) != 0)
+        off++;
+    if (off + k > ev->len)
+        return;
+    off += k;
+    if (off + 1 >= ev->len || ev->text[ev->len - 1] != '}')
+        return;
+    job->result = myo_blob_slice(ev, off, ev->len - 1 - off);
+}
+
 /* The final event: its status, the error when failed, the result when there is one. */
 static void append_final(struct myo_job *job, double t)
 {
@@ -474,8 +495,9 @@ static bool save_final(struct myo_jobs *jobs, struct myo_job *job)
         .iterations = job->iterations,
         .progress = job->progress != NULL ? job->progress->text : NULL,
         .progress_len = job->progress != NULL ? job->progress->len : 0,
-        .result = job->result != NULL ? job->result->text : NULL,
-        .result_len = job->result != NULL ? job->result->len : 0,
+        /* a result shared with the final event is stored there only (result_from_final) */
+        .result = job->result != NULL && job->result->parent == NULL ? job->result->text : NULL,
+        .result_len = job->result != NULL && job->result->parent == NULL ? job->result->len : 0,
         .events = ev,
         .n_events = job->n_log,
     };
@@ -754,6 +776,7 @@ static struct myo_job *job_from_record(const struct myo_store_record *r)
         return NULL;
     }
     share_result(job);
+    result_from_final(job);
     /* numbers up to seq_reserved may have reached a client before a crash */
     job->next_seq = (last > r->seq_reserved ? last : r->seq_reserved) + 1;
     if (is_final(r->status))

@@ -15,8 +15,10 @@
  *   requeue   a running job back to queued (its worker died: bounded attempts; or the
  *             daemon stopped gracefully before it finished: that run does not count);
  *   cancel    cancel_requested of a running job (a restart then does not run it again);
- *   finish    the final state, the result or error, and the whole (thinned) event log: the
- *             iteration events are written here, once, in the transaction of the final event.
+ *   finish    the final state, the error, the result unless the final event holds it (jobs.c
+ *             passes NULL then, and reads it back from that event), and the whole (thinned)
+ *             event log: the iteration events are written here, once, in the transaction of
+ *             the final event.
  * A crash therefore loses at most the iteration events of the jobs in flight, never an
  * accepted job nor a final result that was committed. Reads: the pending jobs (queued and
  * running, in submission order) at start, one job by id (a finished job the table evicted),

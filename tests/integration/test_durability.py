@@ -491,14 +491,26 @@ def group_retention(c, exe, cli, root, s):
     d = Daemon(exe, ["--workers", "1", "--max-jobs", "2"], data_dir=data)
     try:
         c.ok(d.wait_ready(), "ready")
-        ids = []
+        ids, fresh = [], []
         for i in range(6):
             ids.append(d.submit(dict(SMALL, horizon_s=5 + i)))
-            d.wait_final(ids[-1])
+            fresh.append(d.wait_final(ids[-1]))
         # --max-jobs 2 caches two in memory; the others come back from the store
         c.ok(d.metrics()["myoshare_jobs_forgotten_total"] >= 3, "evicted from memory")
         doc = d.job(ids[0])
         c.eq(doc and doc["status"], "succeeded", "an evicted job is read from the store")
+        c.ok(doc and fresh[0] and doc.get("result") == fresh[0].get("result"),
+             "an evicted job's result read back equals the one served when it finished")
+        # the result is stored once, in the final event, not also in the jobs row (issue #18)
+        db = sqlite3.connect(f"file:{data}/myoshare.db?mode=ro", uri=True)
+        try:
+            in_rows = db.execute("SELECT count(*) FROM jobs WHERE result IS NOT NULL").fetchone()[0]
+            finals = db.execute("SELECT json FROM events WHERE type = 'result'").fetchall()
+        finally:
+            db.close()
+        c.eq(in_rows, 0, "no result is stored a second time in the jobs row")
+        c.ok(len(finals) == 6 and all(json.loads(f[0]).get("result", {}).get("indices")
+                                      for f in finals), "every final event holds its result")
         ev = events(d, ids[0])
         c.ok(ev and ev[0]["type"] == "queued" and ev[-1]["type"] == "result",
              "its event log too")
