@@ -223,7 +223,21 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
      * level while the depth grows). mark: -1 ordered, else the stamp of the last search. */
     for (int v = 0; v < n; v++)
         mark[v] = 0;
-    int ordered = 0, stamp = 0;
+    /* dense rows go last, outside the searches: one unknown coupled to every node (the free
+     * final time of objective endurance) puts every node two steps from every other, and an
+     * order of that graph has fronts as wide as the chain. Ordered last, each widens the front
+     * by one. Dense, as AMD counts it (Amestoy, Davis and Duff, SIAM J. Matrix Anal. Appl. 17,
+     * 1996; its default): more than 10 sqrt(n) neighbours, and at least 16 */
+    double dense_deg = 10.0 * sqrt((double)n);
+    int ndense = 0;
+    for (int v = 0; v < n; v++)
+        if (deg[v] >= 16 && deg[v] > dense_deg) {
+            mark[v] = -1;  /* not searched */
+            status[v] = 3; /* never a candidate of sloan() */
+            dist[v] = 0;   /* never given a distance */
+            ndense++;
+        }
+    int sparse = n - ndense, ordered = 0, stamp = 0;
     for (int start = 0; start < n; start++) {
         if (mark[start] < 0)
             continue;
@@ -263,10 +277,15 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
         for (int i = 0; i < reached; i++) {
             int w = queue[i];
             mark[w] = -1;
-            keep[n - 1 - (ordered + i)] = w; /* reversed */
+            keep[sparse - 1 - (ordered + i)] = w; /* reversed */
         }
         ordered += reached;
     }
+    for (int v = 0, j = sparse; v < n; v++)
+        if (deg[v] >= 16 && deg[v] > dense_deg) {
+            keep[j] = v;
+            order2[j++] = v;
+        }
 
     /* keep the order with the smaller work: Sloan's on chains, but reverse Cuthill-McKee is
      * the safer one on graphs Sloan's priorities were not made for */

@@ -451,6 +451,53 @@ static void test_front_stays_narrow(void)
     CHECK(fronts[1] <= 3 * 17);
 }
 
+/* The free-time transcription (objective endurance) adds one unknown, the final time, to
+ * every constraint row: an arrowhead on the chain. A search over the whole graph then finds
+ * every node two steps from every other, and the front took in the whole chain (measured: 5
+ * muscles, 300 intervals, 104 iterations 33.7 s against MUMPS's 2.0 s). Ordered last, the
+ * dense unknown widens the front by one, and the factorization stays exact. */
+static void add_arrow(struct triplets *t, int nodes, int nx, int nc, unsigned seed)
+{
+    int per = nx + nc, T = t->n++;
+    push(t, T, T, 1.5);
+    for (int k = 0; k + 1 < nodes; k++)
+        for (int c = 0; c < nc; c++)
+            push(t, k * per + c, T, 0.2 + 0.1 * rnd(&seed));
+}
+
+static void test_dense_row(void)
+{
+    struct triplets t;
+    int fronts[2];
+    for (int k = 0; k < 2; k++) {
+        kkt_chain(&t, 2000, 9, 8, 0.0, 0.0, false, false, 77u);
+        if (k == 1)
+            add_arrow(&t, 2000, 9, 8, 5u);
+        int *keep = malloc(sizeof(int) * MYO_FRONTAL_KEEP(t.n));
+        int *work = malloc(sizeof(int) * myo_frontal_analyse_work(t.n, t.nz));
+        struct myo_frontal_info info;
+        myo_frontal_analyse(t.n, t.nz, t.irn, t.icn, keep, work, &info);
+        CHECK(info.status == MYO_FRONTAL_OK && is_order(keep, t.n));
+        fronts[k] = info.max_front;
+        free(keep);
+        free(work);
+        struct run r = factor_and_solve(&t, 0.1, 1.0);
+        CHECK(r.info.status == MYO_FRONTAL_OK && r.resid < 1e-10);
+        release(&t);
+    }
+    printf("front: %d on the chain, %d with a dense row and column (2000 nodes)\n", fronts[0],
+           fronts[1]);
+    CHECK(fronts[1] <= fronts[0] + 1);
+    /* small enough for the dense eigenvalue count: the inertia is exact */
+    for (int trial = 0; trial < 6; trial++) {
+        kkt_chain(&t, 4 + trial, 3 + trial % 3, 2, trial % 2 ? -2.5 : 0.0, 0.0, trial % 2 == 0,
+                  false, 900u + (unsigned)trial);
+        add_arrow(&t, 4 + trial, 3 + trial % 3, 2, 31u + (unsigned)trial);
+        CHECK(check_against_jacobi(&t, 0.1, 1.0, "arrowhead chain") == 0);
+        release(&t);
+    }
+}
+
 int main(void)
 {
     test_kkt_chains();
@@ -458,5 +505,6 @@ int main(void)
     test_room();
     test_singular_and_bad_input();
     test_front_stays_narrow();
+    test_dense_row();
     CHECK_DONE();
 }
