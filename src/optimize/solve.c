@@ -422,6 +422,60 @@ fail:
     return rc;
 }
 
+/* A fixed-horizon request whose load the shortfall test says is not held through the horizon:
+ * the longest hold (solve_endurance) answers. When it is shorter than horizon_s, result is the
+ * answer (infeasible, endurance_s, the plan up to it, verified over [0, endurance_s]); when it
+ * did not converge, too (its message says so). When it reaches horizon_s, result is emptied
+ * but for the iterations spent, status optimal: the caller optimizes the request. */
+static enum myo_status longest_hold(const struct myo_problem *problem,
+                                    const struct myo_solve_hooks *hooks, double start,
+                                    double static_endurance, struct myo_result *result,
+                                    struct myo_error *err)
+{
+    struct myo_solver_report *sr = &result->solver;
+    int before = sr->iterations;
+    double before_eval = sr->eval_time_s;
+    struct myo_problem *longest = malloc(sizeof *longest);
+    if (longest == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for the problem");
+    *longest = *problem;
+    longest->objective.kind = MYO_OBJECTIVE_ENDURANCE;
+    myo_result_deinit(result);
+    myo_result_init(result);
+    enum myo_status rc = solve_endurance(longest, hooks, start, result, err);
+    free(longest);
+    if (rc != MYO_OK)
+        return rc;
+    sr->iterations += before;
+    sr->eval_time_s += before_eval;
+    bool converged = sr->status == MYO_OUTCOME_OPTIMAL || sr->status == MYO_OUTCOME_ACCEPTABLE;
+    if (converged && !result->endurance_reached) {
+        int iterations = sr->iterations;
+        double eval_s = sr->eval_time_s;
+        myo_result_deinit(result);
+        myo_result_init(result);
+        sr->iterations = iterations;
+        sr->eval_time_s = eval_s;
+        sr->method = "collocation";
+        sr->status = MYO_OUTCOME_OPTIMAL;
+        return MYO_OK;
+    }
+    if (converged) {
+        report_set(sr, MYO_OUTCOME_INFEASIBLE,
+                   "the load can be held for %.4g s at most, not %.4g s (the static strategy: "
+                   "%.4g s): the plan returned holds it that long",
+                   result->endurance_s, problem->horizon_s, static_endurance);
+    } else if (strcmp(sr->method, "static") != 0) {
+        char why[sizeof sr->message];
+        snprintf(why, sizeof why, "%s", sr->message);
+        report_set(sr, sr->status, "while seeking the longest hold: %s", why);
+        result->endurance_reached = false; /* not a proven limit */
+    }
+    sr->objective = problem->objective.kind == MYO_OBJECTIVE_FATIGUE ? result->indices.fatigue_s
+                                                                     : result->indices.activation_s;
+    return MYO_OK;
+}
+
 enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
                           struct myo_result *result, struct myo_error *err)
 {
@@ -495,15 +549,20 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
                 goto finished;
             }
             if (held >= 0.0) {
-                /* the static strategy is a proven lower bound on how long it can be held */
-                held = fmax(held, endurance);
-                report_set(sr, MYO_OUTCOME_INFEASIBLE,
-                           "the load can be held for about %.4g s, not %.4g s (the static "
-                           "strategy: %.4g s)",
-                           held, problem->horizon_s, endurance);
-                result->endurance_reached = true;
-                result->endurance_s = held;
-                goto finished;
+                /* the shortfall says it cannot be held through: how long it can, and the plan
+                 * that does, is the longest hold (objective endurance, horizon_s its upper
+                 * bound). The shortfall problem alone answered a time that moved with the
+                 * horizon and a plan that dipped below the demand between nodes (issue 17) */
+                rc = longest_hold(problem, hooks, start, endurance, result, err);
+                if (rc != MYO_OK) {
+                    myo_traj_deinit(&traj);
+                    return rc;
+                }
+                if (result->solver.status != MYO_OUTCOME_OPTIMAL) { /* the answer */
+                    myo_traj_deinit(&traj);
+                    return MYO_OK;
+                }
+                /* held through the horizon after all: optimize it (iterations counted) */
             }
         }
         /* activation is sequenced only near the endurance limit, where its optimum turns

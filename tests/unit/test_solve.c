@@ -334,7 +334,7 @@ cancel:
     myo_result_deinit(&r);
 
     /* activation near the endurance limit (the static strategy fails at 23 s) is sequenced:
-     * the shortfall test, the 30-interval level and the fine grid are three Ipopt solves */
+     * the longest-hold test, the 30-interval level and the fine grid are three Ipopt solves */
     paper(&p, MYO_OBJECTIVE_ACTIVATION, 24.0);
     p.discretization.intervals = 100;
     p.solver.sequence_min_intervals = 90;
@@ -652,6 +652,20 @@ static void test_endurance(void)
     printf("fatigue at 1.01 x endurance: %s: %s\n", myo_outcome_str(f.solver.status),
            f.solver.message);
     CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+    /* a fixed horizon beyond the limit answers with the longest hold and its plan, whatever
+     * the objective and the horizon: the same endurance_s (0.1 %), a plan up to it that the
+     * re-simulation holds within the band (the verification over [0, endurance_s]) */
+    CHECK(f.endurance_reached && fabs(f.endurance_s - r.endurance_s) <= 1e-3 * r.endurance_s);
+    CHECK(f.time_s[f.n_samples - 1] == f.endurance_s);
+    CHECK(f.verification.passed && f.verification.max_relative_moment_error <= 0.01);
+    check_invariants(&f, 1e-6);
+    myo_result_deinit(&f);
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 35.0);
+    CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+    printf("activation at 35 s: %s: %s\n", myo_outcome_str(f.solver.status), f.solver.message);
+    CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+    CHECK(f.endurance_reached && fabs(f.endurance_s - r.endurance_s) <= 1e-3 * r.endurance_s);
+    CHECK(f.time_s[f.n_samples - 1] == f.endurance_s && f.verification.passed);
     myo_result_deinit(&r);
     myo_result_deinit(&r60);
     myo_result_deinit(&f);
