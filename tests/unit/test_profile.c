@@ -506,8 +506,13 @@ static void test_endurance(void)
         printf("fatigue at %.4g s: %s, %s\n", p.horizon_s, myo_outcome_str(r.solver.status),
                r.solver.message);
         CHECK(r.solver.status == (side == 0 ? MYO_OUTCOME_OPTIMAL : MYO_OUTCOME_INFEASIBLE));
-        if (side == 0)
-            CHECK(r.verification.passed);
+        CHECK(r.verification.passed);
+        /* past the limit the answer is the same endurance and the plan up to it */
+        if (side == 1) {
+            CHECK(r.endurance_reached);
+            CHECK_CLOSE(r.endurance_s, E, 0, 1e-3);
+            CHECK_CLOSE(r.time_s[r.n_samples - 1], r.endurance_s, 1e-9, 1e-9);
+        }
         myo_result_deinit(&r);
     }
 }
