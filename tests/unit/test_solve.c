@@ -660,15 +660,17 @@ static void test_endurance(void)
     CHECK(f.verification.passed && f.verification.max_relative_moment_error <= 0.01);
     check_invariants(&f, 1e-6);
     myo_result_deinit(&f);
-    paper(&p, MYO_OBJECTIVE_ACTIVATION, 35.0);
-    CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
-    printf("activation at 35 s: %s: %s\n", myo_outcome_str(f.solver.status), f.solver.message);
-    CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
-    CHECK(f.endurance_reached && fabs(f.endurance_s - r.endurance_s) <= 1e-3 * r.endurance_s);
-    CHECK(f.time_s[f.n_samples - 1] == f.endurance_s && f.verification.passed);
+    if (!under_valgrind()) { /* two more solves: 30 s under valgrind */
+        paper(&p, MYO_OBJECTIVE_ACTIVATION, 35.0);
+        CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
+        printf("activation at 35 s: %s: %s\n", myo_outcome_str(f.solver.status), f.solver.message);
+        CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
+        CHECK(f.endurance_reached && fabs(f.endurance_s - r.endurance_s) <= 1e-3 * r.endurance_s);
+        CHECK(f.time_s[f.n_samples - 1] == f.endurance_s && f.verification.passed);
+        myo_result_deinit(&f);
+    }
     myo_result_deinit(&r);
     myo_result_deinit(&r60);
-    myo_result_deinit(&f);
 
     paper(&p, MYO_OBJECTIVE_ENDURANCE, 60.0);
     p.load.weight_n = 170.0;
