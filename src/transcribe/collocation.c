@@ -1052,8 +1052,9 @@ static enum myo_status colloc_new(const struct myo_problem *problem, const struc
         if (profile && !myo_demand_range(problem, grid->t[k], grid->t[k + 1], &lo, &hi, &ref)) {
             c->mid_lo[k] = -2e19, c->mid_hi[k] = 2e19;
         } else if (profile) {
-            c->mid_lo[k] = (lo - c->mid_band * ref) / dref;
-            c->mid_hi[k] = (hi + c->mid_band * ref) / dref;
+            /* written so that a phase of the load's own weight gives the very bounds above */
+            c->mid_lo[k] = lo / dref - c->mid_band * (ref / dref);
+            c->mid_hi[k] = hi / dref + c->mid_band * (ref / dref);
         }
         for (int i = 0; i < n; i++) {
             myo_hold_map_compute(&problem->muscles[i].fatigue, c->h[k], &c->full[k * n + i]);
