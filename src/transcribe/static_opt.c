@@ -133,6 +133,12 @@ void myo_static_strategy(const struct myo_problem *problem, struct myo_traj *tra
                  * (u >= 0: C >= -Lr aa Ma0 / (1 + Lr ac), the collocation's path row); it binds
                  * where the demand falls faster than the muscles relax (a rest phase) */
                 c = fmin(c, fp->ld * fmax(mr0, 0.0));
+                /* ... and C <= Ld Mr at the end of the interval too, where Mr is smallest while C
+                 * > 0 (u <= 1 - Mf: the collocation's path row s <= 1 - Ma_k+1 - Mf_k+1); it
+                 * binds where the load is taken up in one interval (after a rest) */
+                double mf0 = traj->mf[k * n + i];
+                c = fmin(c, fmax(0.0, (1.0 - (map.aa + map.fa) * ma0 - map.ff * mf0) /
+                                          (1.0 / fp->ld + map.ac + map.fc)));
                 c = fmin(c, c_cap[i]); /* the stimulation limit */
                 c = fmax(c, -fp->lr * map.aa * ma0 / (1.0 + fp->lr * map.ac));
                 traj->drive[k * n + i] = c;

@@ -364,7 +364,7 @@ static void check_limits(void)
         myo_traj_uniform_grid(&t, p.horizon_s);
         myo_static_strategy(&p, &t, &endurance[lim]);
         double d = myo_model_demand_nm(&p.load), worst = -1.0, brd = 0.0;
-        double held = endurance[lim] < 0.0 ? p.horizon_s : endurance[lim];
+        double held = endurance[lim] < 0.0 ? p.horizon_s : endurance[lim], short_rel = 0.0;
         for (int k = 0; k < 300; k++) {
             for (int i = 0; i < 3; i++)
                 for (int end = 0; end < 2; end++)
@@ -377,14 +377,18 @@ static void check_limits(void)
                 for (int i = 0; i < 3; i++)
                     mom += myo_model_force(&p.muscles[i], t.ma[k * 3 + i], t.mf[k * 3 + i]) *
                            p.muscles[i].moment_arm_m;
-                /* to round-off; within 2e-4 of it once muscles approach saturation (from
-                 * 17 s on without limits: the drive bound Ld Mr taken at the start of an
-                 * interval, measured 6e-5 of the demand, an existing property of the strategy) */
-                CHECK_CLOSE(mom, d, (t.t[k] < 15.0 ? 1e-6 : 2e-4) * d, 0);
+                /* to round-off; within 5e-4 of it once muscles approach saturation (from
+                 * 17 s on without limits: the drive bound Ld Mr holds at the end of an interval,
+                 * where Mr is smallest, as the transcription's path row, so the drive that would
+                 * reach the target may be cut; measured 2.3e-4 of the demand, 6e-5 when the
+                 * bound was taken at the start and the plan left u above 1 - Mf there) */
+                CHECK_CLOSE(mom, d, (t.t[k] < 15.0 ? 1e-6 : 5e-4) * d, 0);
+                short_rel = fmax(short_rel, fabs(mom - d) / d);
             }
         }
-        printf("static strategy, %s: endurance %.3f s, largest u - max_excitation %.3g\n",
-               what[lim], endurance[lim], worst);
+        printf("static strategy, %s: endurance %.3f s, largest u - max_excitation %.3g, moment "
+               "off the demand by %.2g of it at most\n",
+               what[lim], endurance[lim], worst, short_rel);
         CHECK(worst <= 1e-12);
         if (lim == 2)
             CHECK(brd == 0.0);
