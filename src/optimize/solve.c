@@ -599,7 +599,7 @@ static enum myo_status solve_endurance_profile(const struct myo_problem *problem
         if (infeasible) {
             /* The segment cannot be taken up. The static strategy holds the load at the nodes
              * only, so it may reach further than any plan that keeps the band between them
-             * (measured: 170 N, 0.5 s on / 0.5 s off, static 16.27 s, fixed-horizon fatigue
+             * (measured: 170 N, 0.5 s on / 0.5 s off, static 16.45 s, fixed-horizon fatigue
              * infeasible at 16.1 s): without a held plan yet, the search steps back to the
              * load before; with one, it ends there. */
             double ps = seg_start, pe = seg_end, ph = hold_from;
