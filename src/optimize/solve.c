@@ -522,6 +522,7 @@ static enum myo_status solve_endurance_profile(const struct myo_problem *problem
     result->static_endurance_reached = e_static >= 0.0;
     result->static_endurance_s = e_static;
     bool have_prev = false, through = false, dropped = false;
+    enum myo_outcome undecided = MYO_OUTCOME_OPTIMAL; /* else a round's outcome, see below */
     double endurance = H, infeasible_from = INFINITY;
     int back = 0;
     for (;;) {
@@ -591,6 +592,14 @@ static enum myo_status solve_endurance_profile(const struct myo_problem *problem
             infeasible = nr.outcome == MYO_OUTCOME_INFEASIBLE;
             if (!infeasible && nr.outcome != MYO_OUTCOME_OPTIMAL &&
                 nr.outcome != MYO_OUTCOME_ACCEPTABLE) {
+                if (have_prev) {
+                    /* undecided (the budget, a cancellation): the plan held so far is the
+                     * answer, a lower bound, with the outcome (measured, 5 s on / 5 s off at
+                     * 1200 intervals: T at its lower bound in the phase from 50 s, neither
+                     * converging nor proven infeasible in 649 iterations) */
+                    undecided = nr.outcome;
+                    break;
+                }
                 report_set(sr, nr.outcome, "in the phase from %.4g s: %s", seg_start, nr.message);
                 endurance = T;
                 break;
@@ -651,6 +660,16 @@ static enum myo_status solve_endurance_profile(const struct myo_problem *problem
             dropped = true; /* the next load is the one found infeasible before */
             break;
         }
+    }
+    if (undecided != MYO_OUTCOME_OPTIMAL) {
+        endurance = known;
+        report_set(sr, undecided,
+                   "the profile is followed for %.4g s at least; the phase from %.4g s was not "
+                   "decided (%s)",
+                   known, seg_start, myo_outcome_str(undecided));
+        myo_traj_deinit(&traj);
+        traj = prev;
+        memset(&prev, 0, sizeof prev);
     }
     if (dropped) {
         /* the segment cannot be taken up: the plan up to the last one held */
