@@ -158,7 +158,8 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 # job table runs without a store (memory only), but links the store's code.
 if microhttpd_dep.found() and gnutls_dep.found()
   fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/http/http.c', '../src/jobs/jobs.c',
-    '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c',
+    '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c', '../src/http/page.c',
+    page_embedded,
     '../src/store/job.c', '../src/store/store.c', '../src/store/store_sqlite.c',
     '../src/store/store_pg.c']
   fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep, pq_dep]

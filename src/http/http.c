@@ -27,6 +27,14 @@
  * (myo_limits). libmicrohttpd's timeout being one of inactivity, a watchdog thread gives
  * every request a deadline to arrive whole (struct conn). TLS is libmicrohttpd's (GnuTLS),
  * with the PEM texts read by main.c.
+ *
+ * The planning page (issue #20, page.h) is served at / from memory, to anyone (it holds no
+ * data; the API calls it makes carry the token), with a strict Content-Security-Policy. CORS
+ * for the front-ends of other origins (--cors-origin): begin() compares the Origin header
+ * with the allowed list; a preflight (OPTIONS with Access-Control-Request-Method) from an
+ * allowed origin is answered 204 before authorize(), since browsers send it without
+ * credentials, and every answer to an allowed origin carries Access-Control-Allow-Origin
+ * (queue()). An origin not listed gets no CORS header, which makes its browser refuse.
  */
 #include "http.h"
 
@@ -49,6 +57,7 @@
 
 #include "log/log.h"
 #include "myoshare/codec.h"
+#include "page.h"
 #include "render.h"
 
 #define STREAM_BLOCK ((size_t)64 << 10)
@@ -91,6 +100,9 @@ struct myo_http {
     pthread_mutex_t decode_lock;
     pthread_cond_t decode_cond;
     int decoding;
+    /* the planning page and CORS (issue #20) */
+    struct myo_page *page;
+    char **cors; /* the allowed origins, copied; NULL-terminated */
 };
 
 #define DECODES_AT_ONCE 4
@@ -120,6 +132,7 @@ enum route {
     ROUTE_JOB,
     ROUTE_EVENTS,
     ROUTE_SOLVE,
+    ROUTE_PAGE, /* a file of the planning page (page.h) */
 };
 
 struct req {
@@ -143,6 +156,11 @@ struct req {
     bool stream_slot;               /* holds one of the client's stream slots */
     bool loopback;                  /* the client's address is a loopback one */
     bool close;                     /* answer with Connection: close (a framing refusal) */
+    /* the planning page and CORS (issue #20) */
+    const struct myo_page_file *file; /* ROUTE_PAGE: the file */
+    bool preflight;                   /* a CORS preflight from an allowed origin: 204 */
+    bool cors_vary;                   /* CORS is configured: every answer varies by Origin */
+    char cors_origin[256];            /* the request's Origin, when it is an allowed one */
 };
 
 struct stream {
@@ -371,7 +389,17 @@ static enum MHD_Result queue(struct MHD_Connection *c, struct req *r, int status
 {
     if (resp == NULL)
         return MHD_NO;
-    MHD_add_response_header(resp, "Cache-Control", "no-store");
+    if (MHD_get_response_header(resp, "Cache-Control") == NULL)
+        MHD_add_response_header(resp, "Cache-Control", "no-store");
+    MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
+    /* CORS (issue #20): an allowed origin may read the answer and the two headers a client
+     * acts on; any other origin gets no CORS header at all, so its browser hides the answer */
+    if (r->cors_vary)
+        MHD_add_response_header(resp, "Vary", "Origin");
+    if (r->cors_origin[0] != '\0') {
+        MHD_add_response_header(resp, "Access-Control-Allow-Origin", r->cors_origin);
+        MHD_add_response_header(resp, "Access-Control-Expose-Headers", "Location, Retry-After");
+    }
     if (r->close)
         MHD_add_response_header(resp, "Connection", "close");
     deadline_set(c, 0); /* the request is in: no deadline while it is answered */
@@ -646,8 +674,8 @@ static void authorize(struct MHD_Connection *c, struct req *r, struct myo_http *
 {
     r->owner[0] = '\0';
     snprintf(r->client, sizeof r->client, "ip:%s", r->remote);
-    if (r->route == ROUTE_LIVEZ)
-        return;
+    if (r->route == ROUTE_LIVEZ || r->route == ROUTE_PAGE)
+        return; /* the page holds no data: it is what a person types the token into */
     if (h->cfg.auth != NULL || h->cfg.metrics_auth != NULL) {
         /* the value without the whitespace around it; a longer one is no token of ours */
         char buf[1024];
@@ -1180,10 +1208,72 @@ done:
     return rc;
 }
 
+/* ---- the planning page and CORS (issue #20) ---- */
+
+/* The page's document may run only its own scripts and styles and talk only to its own
+ * origin (docs/security.md, The planning page). */
+#define PAGE_CSP                                                                                   \
+    "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; connect-src "        \
+    "'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'"
+
+static enum MHD_Result on_page(struct MHD_Connection *c, struct req *r)
+{
+    const struct myo_page_file *f = r->file;
+    struct MHD_Response *resp =
+        MHD_create_response_from_buffer(f->len, (void *)f->data, MHD_RESPMEM_PERSISTENT);
+    if (resp == NULL)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Content-Type", f->type);
+    /* revalidated on every load (no ETag: a reload costs the page's 150 kB on loopback) */
+    MHD_add_response_header(resp, "Cache-Control", "no-cache");
+    MHD_add_response_header(resp, "Cross-Origin-Resource-Policy", "same-origin");
+    if (f->html) {
+        MHD_add_response_header(resp, "Content-Security-Policy", PAGE_CSP);
+        MHD_add_response_header(resp, "X-Frame-Options", "DENY");
+        MHD_add_response_header(resp, "Referrer-Policy", "no-referrer");
+        MHD_add_response_header(resp, "Cross-Origin-Opener-Policy", "same-origin");
+    }
+    return queue(c, r, 200, resp);
+}
+
+/* The answer to a CORS preflight from an allowed origin: which methods the path takes and
+ * which request headers a client may send; a browser caches it for Max-Age seconds. */
+static enum MHD_Result on_preflight(struct MHD_Connection *c, struct req *r)
+{
+    struct MHD_Response *resp =
+        MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+    if (resp == NULL)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Access-Control-Allow-Methods", allowed_methods(r->route));
+    MHD_add_response_header(resp, "Access-Control-Allow-Headers",
+                            "Authorization, Content-Type, Idempotency-Key, Last-Event-ID");
+    MHD_add_response_header(resp, "Access-Control-Max-Age", "600");
+    return queue(c, r, 204, resp);
+}
+
+/* The request's Origin into r->cors_origin when it is one of --cors-origin (exactly, as
+ * browsers serialize it: scheme://host[:port]). */
+static void cors_check(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    r->cors_origin[0] = '\0';
+    r->cors_vary = h->cors[0] != NULL;
+    const char *origin = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Origin");
+    if (origin == NULL)
+        return;
+    for (char **o = h->cors; *o != NULL; o++) {
+        if (strcmp(*o, origin) == 0) {
+            snprintf(r->cors_origin, sizeof r->cors_origin, "%s", origin);
+            return;
+        }
+    }
+}
+
 /* Answers a request without a body (everything but the two POSTs). */
 static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct myo_http *h,
                                 const char *method)
 {
+    if (r->preflight)
+        return on_preflight(c, r);
     if (r->deny != 0)
         return deny(c, r, h);
     if (r->route == ROUTE_NONE)
@@ -1204,6 +1294,8 @@ static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct 
         return on_job(c, r, h, method);
     case ROUTE_EVENTS:
         return on_events(c, r, h, method);
+    case ROUTE_PAGE:
+        return on_page(c, r);
     case ROUTE_JOBS:
     case ROUTE_SOLVE:
     case ROUTE_NONE:
@@ -1314,10 +1406,19 @@ static enum MHD_Result begin(struct MHD_Connection *c, struct req *r, struct myo
                              const char *url, const char *method)
 {
     r->route = parse_route(url, r->id);
+    if (r->route == ROUTE_NONE && (r->file = myo_page_find(h->page, url)) != NULL)
+        r->route = ROUTE_PAGE;
+    cors_check(c, r, h);
     bool answered = false;
     enum MHD_Result rc = check_head(c, r, h, &answered);
     if (answered)
         return rc;
+    /* a preflight carries no credentials: answered before authorize() (a request of any other
+     * origin goes on and is answered as any OPTIONS is: 405, without CORS headers) */
+    r->preflight =
+        strcmp(method, "OPTIONS") == 0 && r->cors_origin[0] != '\0' && r->route != ROUTE_NONE &&
+        r->route != ROUTE_PAGE &&
+        MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Access-Control-Request-Method") != NULL;
     authorize(c, r, h);
     if (is_upload(r))
         return begin_post(c, r, h);
@@ -1575,6 +1676,10 @@ static void free_http(struct myo_http *h)
         free(h->tls_key);
     }
     free(h->presets);
+    myo_page_free(h->page);
+    for (char **o = h->cors; o != NULL && *o != NULL; o++)
+        free(*o);
+    free(h->cors);
     free(h);
 }
 
@@ -1605,6 +1710,37 @@ static enum myo_status access_setup(struct myo_http *h, const struct myo_http_co
         myo_limits_default(&h->cfg.limits);
     if (myo_clients_new(&cfg->clients, &h->clients) != MYO_OK)
         return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    return MYO_OK;
+}
+
+/* The page's files (page.h) and a copy of the CORS origins. */
+static enum myo_status page_cors_setup(struct myo_http *h, const struct myo_http_config *cfg,
+                                       struct myo_error *err)
+{
+    size_t n = 0;
+    while (cfg->cors_origins != NULL && cfg->cors_origins[n] != NULL)
+        n++;
+    h->cors = calloc(n + 1, sizeof *h->cors);
+    if (h->cors == NULL)
+        return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    for (size_t i = 0; i < n; i++)
+        if ((h->cors[i] = strdup(cfg->cors_origins[i])) == NULL)
+            return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    h->cfg.cors_origins = NULL; /* the caller's: not kept */
+    const char *missing = NULL;
+    enum myo_status st = myo_page_new(cfg->asset_dir, &h->page, &missing, err);
+    if (st != MYO_OK)
+        return st;
+    h->cfg.asset_dir = myo_page_asset_dir(h->page);
+    if (missing != NULL) {
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_WARN,
+                      "the page's charting library is missing: the page cannot plot (install "
+                      "libjs-dygraphs, or give --asset-dir)");
+        myo_log_str(&l, "asset_dir", h->cfg.asset_dir);
+        myo_log_str(&l, "file", missing);
+        myo_log_end(&l);
+    }
     return MYO_OK;
 }
 
@@ -1643,6 +1779,10 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
         return err != NULL ? err->code : MYO_E_INTERNAL;
     }
     h->presets_len = strlen(h->presets);
+    if (page_cors_setup(h, cfg, err) != MYO_OK) {
+        free_http(h);
+        return err != NULL ? err->code : MYO_E_INTERNAL;
+    }
 
     struct sockaddr_storage ss;
     socklen_t sl = 0;
@@ -1715,6 +1855,16 @@ bool myo_http_loopback(const struct myo_http *h)
 void myo_http_set_draining(struct myo_http *h)
 {
     atomic_store(&h->draining, true);
+}
+
+const char *myo_http_asset_dir(const struct myo_http *h)
+{
+    return myo_page_asset_dir(h->page);
+}
+
+size_t myo_http_page_bytes(const struct myo_http *h)
+{
+    return myo_page_bytes(h->page);
 }
 
 long myo_http_streams(struct myo_http *h)

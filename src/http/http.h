@@ -2,8 +2,8 @@
  *
  * Ownership: the server borrows the job table, the pool and the token set (all must outlive
  * it) and owns its listening socket, connection threads, the deadline watchdog thread, the
- * per-client table and the cached presets document. The configuration (and the TLS PEM
- * texts) is copied.
+ * per-client table, the cached presets document and the page's files (page.h). The configuration
+ * (and the TLS PEM texts) is copied.
  */
 #ifndef MYO_HTTP_HTTP_H
 #define MYO_HTTP_HTTP_H
@@ -36,6 +36,11 @@ struct myo_http_config {
     /* /metrics: NULL, or the tokens that alone may read it (borrowed); without them and with
      * auth, /metrics is for loopback clients only */
     struct myo_auth *metrics_auth;
+    /* ---- the planning page and CORS (issue #20; docs/operations.md, docs/security.md) ---- */
+    /* origins (scheme://host[:port]) whose pages may call the API from a browser; NULL-
+     * terminated, copied; NULL or empty: no CORS headers at all */
+    const char *const *cors_origins;
+    const char *asset_dir; /* the page's charting library; NULL: the built-in default */
 };
 
 struct myo_http;
@@ -51,6 +56,9 @@ bool myo_http_loopback(const struct myo_http *http);
 void myo_http_set_draining(struct myo_http *http);
 /** Event streams open now. */
 long myo_http_streams(struct myo_http *http);
+/** The directory the page's charting library was read from, and the page's size in bytes. */
+const char *myo_http_asset_dir(const struct myo_http *http);
+size_t myo_http_page_bytes(const struct myo_http *http);
 /** Stops listening, closes every connection (a waiting stream must be woken first with
  *  myo_jobs_stop()), joins the threads and frees. NULL is fine. */
 void myo_http_stop(struct myo_http *http);

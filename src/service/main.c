@@ -38,10 +38,16 @@
 #define MYO_VERSION "0.1.0"
 #endif
 
+#ifndef MYO_ASSET_DIR
+#define MYO_ASSET_DIR "/usr/share/javascript/dygraphs"
+#endif
+
 #define STREAM_FLUSH_WAIT_S 5.0
 #define MAINTAIN_INTERVAL_S 10.0
 
 enum { EXIT_OK = 0, EXIT_FAIL = 1, EXIT_USAGE = 2 };
+
+#define CORS_ORIGINS_MAX 32
 
 struct options {
     const char *listen;
@@ -77,6 +83,10 @@ struct options {
     long max_attempts;
     double retain_days;
     long retain_jobs;
+    /* the planning page and CORS (issue #20) */
+    const char *cors_origins[CORS_ORIGINS_MAX + 1]; /* NULL-terminated */
+    int n_cors;
+    const char *asset_dir; /* NULL: the built-in default */
 };
 
 static const char usage[] =
@@ -147,6 +157,12 @@ static const char usage[] =
     "  --retain-days D             finished jobs are deleted D days after they finished\n"
     "                              (default 7)\n"
     "  --retain-jobs N             finished jobs kept in the store at most (default 10000)\n"
+    "\n"
+    "the planning page at / and other front-ends (docs/operations.md, The planning page):\n"
+    "  --asset-dir DIR             where the page's charting library (Debian's libjs-dygraphs)\n"
+    "                              is (default " MYO_ASSET_DIR ")\n"
+    "  --cors-origin ORIGIN        let the pages of ORIGIN (scheme://host[:port]) call the API\n"
+    "                              from a browser; repeatable (default: no other origin)\n"
     "  -h, --help                  this help\n"
     "  --version                   print the version\n"
     "\n"
@@ -220,6 +236,34 @@ static bool parse_access_option(const char *name, const char *value, struct opti
     else if (strcmp(name, "--max-time-limit-s") == 0)
         ok = parse_double(value, 0.001, 86400, &o->limits.max_time_limit_s);
     return ok;
+}
+
+/* A CORS origin as browsers send it: http or https, a host, maybe a port; no path, no
+ * trailing slash (an Origin header never has one, so such a value would match nothing). */
+static bool origin_valid(const char *s)
+{
+    const char *host = strncmp(s, "http://", 7) == 0    ? s + 7
+                       : strncmp(s, "https://", 8) == 0 ? s + 8
+                                                        : NULL;
+    if (host == NULL || *host == '\0' || strlen(s) > 255)
+        return false;
+    for (const char *p = host; *p != '\0'; p++)
+        if (*p <= ' ' || *p > '~' || strchr("/?#@\\", *p) != NULL)
+            return false;
+    return true;
+}
+
+static bool parse_page_option(const char *name, const char *value, struct options *o)
+{
+    if (strcmp(name, "--asset-dir") == 0) {
+        o->asset_dir = value;
+        return *value != '\0';
+    }
+    if (o->n_cors >= CORS_ORIGINS_MAX || !origin_valid(value))
+        return false;
+    o->cors_origins[o->n_cors++] = value;
+    o->cors_origins[o->n_cors] = NULL;
+    return true;
 }
 
 /* A whole (small) file as a NUL-terminated string: TLS certificate and key. */
@@ -319,7 +363,8 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--max-horizon-s",    "--max-time-limit-s",
                                                   "--data-dir",         "--store",
                                                   "--max-attempts",     "--retain-days",
-                                                  "--retain-jobs",      NULL};
+                                                  "--retain-jobs",      "--asset-dir",
+                                                  "--cors-origin",      NULL};
         bool known = false;
         for (int k = 0; takes_value[k] != NULL; k++)
             known = known || strcmp(name, takes_value[k]) == 0;
@@ -376,7 +421,9 @@ static int parse_options(int argc, char **argv, struct options *o)
         else if (strcmp(name, "--log-level") == 0) {
             ok = myo_log_parse_level(value, &o->log_level);
             o->log_level_name = value;
-        } else
+        } else if (strcmp(name, "--asset-dir") == 0 || strcmp(name, "--cors-origin") == 0)
+            ok = parse_page_option(name, value, o);
+        else
             ok = parse_access_option(name, value, o);
         if (!ok) {
             char what[96];
@@ -606,7 +653,9 @@ int main(int argc, char **argv)
                                  (size_t)o.max_header_bytes,
                                  {o.rate_limit, o.rate_burst, (int)o.max_streams},
                                  o.limits,
-                                 metrics_auth};
+                                 metrics_auth,
+                                 o.cors_origins,
+                                 o.asset_dir};
     if (myo_http_start(&hc, jobs, pool, &http, &err) != MYO_OK) {
         log_error("cannot start the HTTP server", &err);
         goto out;
@@ -646,6 +695,10 @@ int main(int argc, char **argv)
                             : "no --auth-tokens and --insecure-no-auth: OPEN to "
                               "the network");
         myo_log_bool(&l, "tls", tls_cert != NULL);
+        /* the planning page (issue #20): url is where a person opens it */
+        myo_log_str(&l, "asset_dir", myo_http_asset_dir(http));
+        myo_log_int(&l, "page_bytes", (long)myo_http_page_bytes(http));
+        myo_log_int(&l, "cors_origins", o.n_cors);
         myo_log_end(&l);
     }
 
