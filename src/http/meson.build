@@ -4,7 +4,7 @@
 # files in page/ are compiled in by embed.py, the charting library is read from --asset-dir).
 # Neither library is passed on.
 http_deps = [jobs_dep, log_dep, codec_dep, microhttpd_dep, gnutls_dep, threads_dep, m_dep]
-page_sources = files('page/index.html', 'page/app.js', 'page/app.css')
+page_sources = files('page/index.html', 'page/app.js', 'page/app.css', 'page/favicon.svg')
 page_embedded = custom_target('page_embedded', output : 'page_embedded.c',
   input : ['embed.py'] + page_sources,
   command : [find_program('python3'), '@INPUT0@', '@OUTPUT@', page_sources])
