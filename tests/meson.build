@@ -142,6 +142,15 @@ if microhttpd_dep.found() and gnutls_dep.found()
       myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
       suite : 'schema', is_parallel : false, timeout : 600)
   endif
+  # issue #20: the planning page in Debian's chromium, headless, through playwright-core
+  # (tests/browser/page.test.js; deploy/install-deps.sh installs both; skipped without them,
+  # failed without them when CI=true). Screenshots and the page's timings: build/tests/browser.
+  foreach group : ['page', 'token', 'cors']
+    test('browser_' + group, find_program('sh'), args : [files('browser/run.sh'), group,
+      myoshared_exe, meson.project_source_root(), meson.current_build_dir() / 'browser'],
+      env : ['MYO_TEST_SLOW=' + (get_option('b_sanitize') == 'none' ? '1' : '4')],
+      suite : 'browser', is_parallel : false, timeout : 600)
+  endforeach
   test('systemd_unit', bash_prog, args : [files('deploy/test_systemd.sh'), myoshared_exe,
     meson.project_source_root()], suite : 'integration')
   # `meson test -C build --benchmark service`: wrk load on 127.0.0.1, ~1 minute

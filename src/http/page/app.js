@@ -912,6 +912,7 @@
         add(plot(box, 'Moment against demand', ['t', 'moment', 'demand', 'residual'],
             columns(t, [moment, demand, residual]), {
                 ylabel: 'moment [N m]', y2label: 'residual [N m]',
+                valueRange: [0, 1.25 * Math.max.apply(null, moment.concat(demand).map(Math.abs).concat([1e-9]))],
                 series: { residual: { axis: 'y2' }, demand: { strokePattern: [6, 3] } },
                 colors: [COLORS[0], COLORS[6], COLORS[1]],
             }));
@@ -927,6 +928,8 @@
     }
 
     /* ---------------------------------------------------------------- start */
+
+    myo.buildRequest = buildRequest;
 
     function start() {
         withoutLegendPlugin();
