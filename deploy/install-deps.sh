@@ -9,9 +9,11 @@ set -eu
 
 # GnuTLS: TLS (through libmicrohttpd) and the SHA-256 of bearer tokens (src/http/auth.c);
 # libsqlite3-0: the daemon's job store; sqlite3 (the shell): online backups of it
-# (docs/operations.md); libpq5: the PostgreSQL job store (--store, src/store/store_pg.c)
+# (docs/operations.md); libpq5: the PostgreSQL job store (--store, src/store/store_pg.c);
+# libjs-dygraphs: the charting library of the planning page at / (the daemon serves it from
+# /usr/share/javascript/dygraphs, --asset-dir)
 run_pkgs="coinor-libipopt1v5 libcjson1 libmicrohttpd12 libgnutls30 libopenblas0-serial libsqlite3-0 sqlite3
-libpq5"
+libpq5 libjs-dygraphs"
 build_pkgs="meson ninja-build pkg-config gcc coinor-libipopt-dev libcjson-dev libmicrohttpd-dev
 libgnutls28-dev libsqlite3-dev libpq-dev"
 # tests: schema validation (Debian's python3 + jsonschema), sanitizers (clang runtime),
@@ -29,9 +31,13 @@ libgnutls28-dev libsqlite3-dev libpq-dev"
 # (store_pg, pg_*), each on a throwaway server of its own (tests/pg/pg_cluster.sh). Debian
 # starts a cluster of its own on port 5432 when it installs the package; the tests do not
 # use it.
+# chromium (Debian's): the browser tests of the planning page (tests/browser/page.test.js),
+# which drive it headless through playwright-core, installed below from the npm registry with
+# the two tools above (Node.js >= 20.19 as for them); playwright never downloads a browser of
+# its own (--ignore-scripts, and the tests name /usr/bin/chromium).
 test_pkgs="python3 python3-jsonschema python3-yaml valgrind clang libclang-rt-14-dev curl
 clang-format wrk slowhttptest openssl python3-numpy python3-scipy python3-matplotlib jq
-postgresql-15"
+postgresql-15 chromium"
 
 case "${1:-}" in
 --run) pkgs="$run_pkgs" ;;
@@ -58,18 +64,23 @@ if [ -z "${1:-}" ] && command -v npm >/dev/null 2>&1 && command -v node >/dev/nu
     node -e 'const [a, b] = process.versions.node.split(".").map(Number);
              process.exit(a > 20 || (a === 20 && b >= 19) ? 0 : 1)'; then
     tools=$(cd "$(dirname "$0")/.." && pwd)/tools
-    # One npm install for both: a --no-save install removes what an earlier one put there.
+    # One npm install for all three: a --no-save install removes what an earlier one put there.
     # Prism 5.16.0 declares node >= 24.18 but runs on Node.js 20 (its test passes on 20.20;
     # npm only warns). --ignore-scripts and SCARF_ANALYTICS=false: the one install script in either
-    # tree is @scarf/scarf's, which reports the installation to scarf.sh.
+    # tree is @scarf/scarf's, which reports the installation to scarf.sh. playwright-core
+    # (the browser tests) has no install script; it drives Debian's chromium and never
+    # downloads a browser.
+    pw=$(node -p 'require(process.argv[1]).version' \
+        "$tools/node_modules/playwright-core/package.json" 2>/dev/null || true)
     if ! "$tools/node_modules/.bin/redocly" --version 2>/dev/null | grep -qx 2.77.0 ||
-        ! "$tools/node_modules/.bin/prism" --version 2>/dev/null | grep -qx 5.16.0; then
-        echo "installing @redocly/cli 2.77.0 and @stoplight/prism-cli 5.16.0 into $tools" >&2
+        ! "$tools/node_modules/.bin/prism" --version 2>/dev/null | grep -qx 5.16.0 ||
+        [ "$pw" != 1.66.1 ]; then
+        echo "installing @redocly/cli 2.77.0, @stoplight/prism-cli 5.16.0 and playwright-core 1.66.1 into $tools" >&2
         mkdir -p "$tools"
         SCARF_ANALYTICS=false npm install --prefix "$tools" --no-audit --no-fund --no-save \
             --no-update-notifier --ignore-scripts --loglevel=error \
-            @redocly/cli@2.77.0 @stoplight/prism-cli@5.16.0 >&2 ||
-            echo "warning: @redocly/cli and Prism not installed; the OpenAPI lint and contract tests will be skipped" >&2
+            @redocly/cli@2.77.0 @stoplight/prism-cli@5.16.0 playwright-core@1.66.1 >&2 ||
+            echo "warning: @redocly/cli, Prism and playwright-core not installed; the OpenAPI lint, contract and browser tests will be skipped (and the browser tests fail with CI=true)" >&2
     fi
 fi
 echo "dependencies present" >&2
