@@ -120,6 +120,12 @@ if microhttpd_dep.found() and gnutls_dep.found()
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 600)
     endforeach
+    # issue #20: CORS (--cors-origin) and the planning page's files (tests/integration/test_page.py)
+    foreach group : ['cors', 'page']
+      test('page_' + group, python3_sys, args : [files('integration/test_page.py'), group,
+        myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+        suite : 'integration', is_parallel : false, timeout : 300)
+    endforeach
     # issue #4: the job store (crashes, faults, idempotency, retention); store_faults mounts
     # tmpfs file systems when run as root
     foreach group : ['daemon_kill', 'worker_kill', 'store_faults', 'idempotency', 'retention']
