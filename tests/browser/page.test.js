@@ -327,8 +327,17 @@ async function groupPage(browser) {
         const negTab = await page.evaluate(() => document.querySelectorAll('[tabindex^="-"]:not(#summary)').length);
         eq(negTab, 0, 'no control taken out of the tab order');
 
-        /* the paper's fatigue scenario, typed in */
+        /* what a newcomer gets without typing anything: the paper's fatigue scenario */
         const paper = JSON.parse(fs.readFileSync(path.join(root, 'api/examples/paper-fatigue.json'), 'utf8'));
+        const first = await pageRequest(page);
+        eq([first.muscles.map((m) => [m.name, m.f0max_n, m.moment_arm_m, m.fatigue, m.recruitment]),
+            first.load, first.objective, first.horizon_s, first.initial_state.kind,
+            first.discretization.method, first.discretization.intervals || 300],
+        [paper.muscles.map((m) => [m.name, m.f0max_n, m.moment_arm_m, m.fatigue, m.recruitment]),
+            paper.load, paper.objective, paper.horizon_s, paper.initial_state.kind,
+            paper.discretization.method, paper.discretization.intervals],
+        'the page opens on the paper\'s fatigue scenario (api/examples/paper-fatigue.json)');
+        /* ... and the same typed in, as a person would */
         await fillPlan(page, paper);
         const sent = await pageRequest(page);
         eq(sent.muscles.map((m) => [m.name, m.f0max_n, m.moment_arm_m]),
@@ -395,9 +404,11 @@ async function groupPage(browser) {
             const s = window.myoshare.slots.a;
             return s !== null && s.id !== id;
         }, fatigueId, { timeout: 120000 * SLOW });
+        let b = await slotInfo(page, 'b');
+        eq(b.job, fatigueId, 'the plan before moved to B');
         await page.click(`#jobs tr[data-job="${fatigueId}"] button:has-text("in B")`);
         await page.waitForFunction((id) => document.querySelector('#slot-b .slot-body').dataset.job === id, fatigueId);
-        const b = await slotInfo(page, 'b');
+        b = await slotInfo(page, 'b');
         eq(b.series, a.series, 'result B: the fatigue job, the same plots');
         const boxA = await page.locator('#slot-a').boundingBox();
         const boxB = await page.locator('#slot-b').boundingBox();

@@ -516,6 +516,7 @@
     /* ---------------------------------------------------------------- submit, follow, cancel */
 
     let current = null; /* the job being followed: {id, lastSeq, stopped, conn} */
+    let lineAt = 0;     /* when the last event line was complete */
 
     async function submit(ev) {
         ev.preventDefault();
@@ -599,6 +600,7 @@
                     while ((k = buf.indexOf('\n')) >= 0) {
                         const line = buf.slice(0, k).trim();
                         buf = buf.slice(k + 1);
+                        lineAt = performance.now(); /* a result's arrival: before its parse */
                         if (line !== '' && onEvent(me, JSON.parse(line)))
                             ended = true;
                     }
@@ -649,8 +651,12 @@
             noteJob(me.id, { status: ev.status });
             progressPlot(me.iterations);
             if (ev.type === 'result' && ev.result) {
-                myo.timings = { resultArrived: performance.now() };
+                myo.timings = { resultArrived: lineAt };
                 setState('done: ' + ev.result.solver.status);
+                /* the plan before moves to B: solving again compares the two */
+                const prev = myo.slots.a;
+                if (prev !== null && prev.id !== me.id)
+                    showResult('b', prev.job, prev.result);
                 showResult('a', { id: me.id, status: ev.status }, ev.result);
             } else if (ev.type === 'failed') {
                 setState('failed: ' + (ev.error ? ev.error.message : ''));
@@ -846,7 +852,7 @@
         box.textContent = '';
         box.dataset.job = job.id;
         const graphs = [];
-        myo.slots[slot] = { id: job.id, result: res, graphs: graphs };
+        myo.slots[slot] = { id: job.id, job: job, result: res, graphs: graphs };
 
         const sv = res.solver || {};
         const ix = res.indices || {};
