@@ -648,8 +648,6 @@
             me.iterations.push([me.iterations.length, ev.objective, Math.max(ev.inf_pr, 1e-16)]);
             scheduleProgress(me);
         } else if (FINAL.indexOf(ev.type) >= 0) {
-            noteJob(me.id, { status: ev.status });
-            progressPlot(me.iterations);
             if (ev.type === 'result' && ev.result) {
                 myo.timings = { resultArrived: lineAt };
                 setState('done: ' + ev.result.solver.status);
@@ -663,6 +661,9 @@
             } else {
                 setState('cancelled');
             }
+            /* after the result's plots: they are what the user waits for */
+            noteJob(me.id, { status: ev.status });
+            progressPlot(me.iterations);
             return true;
         }
         return false;
