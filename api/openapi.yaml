@@ -62,6 +62,21 @@ info:
       draining after SIGTERM, the job store cannot commit (`Retry-After: 5`), or too many
       bodies are being received at once (`Retry-After: 1`). A retry with the
       `Idempotency-Key` of a job accepted before is `200` with that job even then.
+    * CORS (docs/operations.md, Other front-ends: CORS): a daemon started with
+      `--cors-origin ORIGIN` (repeatable; none by default) lets the pages of those origins call
+      this API from a browser. A preflight (`OPTIONS` with `Access-Control-Request-Method`)
+      from an allowed origin is `204`, before authentication, with
+      `Access-Control-Allow-Methods` (the path's methods), `Access-Control-Allow-Headers:
+      Authorization, Content-Type, Idempotency-Key, Last-Event-ID` and
+      `Access-Control-Max-Age: 600`; every answer to it carries `Access-Control-Allow-Origin`
+      (the origin) and `Access-Control-Expose-Headers: Location, Retry-After`, and every
+      answer `Vary: Origin`. An origin not listed gets no CORS header (its `OPTIONS` is
+      answered like any other: `405`, or `401` with tokens). Every answer carries
+      `X-Content-Type-Options: nosniff`.
+    * `GET /` (and `/app.js`, `/app.css`, `/favicon.svg`, `/lib/dygraph.min.js`,
+      `/lib/dygraph.min.css`) is the planning page, a browser front-end of this API served
+      to anyone (it holds no data), under a strict Content-Security-Policy; it is not part of
+      the API and not described here (docs/operations.md, The planning page).
 
     Operations (flags, limits, signals, logs, metrics): docs/operations.md.
   license:
