@@ -211,11 +211,14 @@ async function shot(page, name) {
     await page.screenshot({ path: path.join(outdir, `${group}-${name}.png`), fullPage: true });
 }
 
+async function openDetails(page) {
+    if (!(await page.locator('details').evaluate((el) => el.open)))
+        await page.click('details summary');
+}
+
 /* Types a request document into the form, the way a person would. */
 async function fillPlan(page, req) {
-    const details = page.locator('details');
-    if (!(await details.evaluate((el) => el.open)))
-        await page.click('details summary');
+    await openDetails(page);
     if (req.preset) {
         await page.selectOption('#preset', req.preset);
     } else {
@@ -431,6 +434,40 @@ async function groupPage(browser) {
         const got = JSON.parse(fs.readFileSync(file, 'utf8'));
         eq(got.id, fatigueId, 'the downloaded JSON is the job');
         eq(got.result.time_s.length, doc.result.time_s.length, 'the downloaded result is whole');
+
+        /* given fibre fractions: the table's Ma, Mr, Mf columns */
+        await page.selectOption('#initial_kind', 'given');
+        ok(await page.isVisible('#m-0-Ma') && !(await page.isVisible('#after_job')),
+            'the Ma(0), Mr(0), Mf(0) columns appear for a given state');
+        const fr = [[0.3, 0.6, 0.1], [0.2, 0.8, 0], [0.1, 0.85, 0.05]];
+        for (const [i, [ma, mr, mf]] of fr.entries()) {
+            await page.fill(`#m-${i}-Ma`, String(ma));
+            await page.fill(`#m-${i}-Mr`, String(mr));
+            await page.fill(`#m-${i}-Mf`, String(mf));
+        }
+        await page.fill('#ramp_s', '0.5');
+        eq((await pageRequest(page)).initial_state, { kind: 'given', ramp_s: 0.5,
+            Ma: fr.map((x) => x[0]), Mr: fr.map((x) => x[1]), Mf: fr.map((x) => x[2]) },
+        'the given state the page sends');
+        /* the next plan where the fatigue job ended (after_job), solved */
+        await page.selectOption('#initial_kind', 'after_job');
+        await page.selectOption('#after_job', fatigueId);
+        await page.selectOption('#objective_kind', 'activation');
+        await page.fill('#horizon_s', '5');
+        await openDetails(page);
+        await page.fill('#intervals', '50');
+        eq((await pageRequest(page)).initial_state, { kind: 'after_job', job: fatigueId },
+            'the after_job state the page sends');
+        await page.click('#submit');
+        await page.waitForFunction((id) => {
+            const s = window.myoshare.slots.a;
+            return s !== null && s.id !== id;
+        }, fatigueId, { timeout: 120000 * SLOW });
+        const next = await jobDoc(d, (await slotInfo(page, 'a')).job, {});
+        const ended = doc.result.muscles.map((m) => m.fatigued[m.fatigued.length - 1]);
+        const began = next.result.muscles.map((m) => m.fatigued[0]);
+        ok(began.every((v, i) => Math.abs(v - ended[i]) < 1e-6),
+            `the next plan starts where the fatigue job ended: Mf ${JSON.stringify(began)} vs ${JSON.stringify(ended)}`);
 
         /* cancel a running job */
         const long = JSON.parse(fs.readFileSync(path.join(root, 'api/examples/cancel/fine-grid-fatigue.json'), 'utf8'));
