@@ -185,12 +185,49 @@ paths:
         '500': {$ref: '#/components/responses/Internal'}
         '503': {$ref: '#/components/responses/Unavailable'}
     get:
-      tags: [not-allowed]
-      operationId: listJobsNotAllowed
-      summary: No job listing
+      tags: [jobs]
+      operationId: listJobs
+      summary: List my jobs
       description: |
-        There is no list of jobs: keep the ids from the `202` answers (or the `queued`
-        events). `405`, `Allow: POST`.
+        The caller's own jobs (those its token created; without `--auth-tokens`, every job),
+        newest first: id, status and timestamps, as long as retention keeps them. Read a job
+        with `GET /v1/jobs/{id}`. The planning page's "My jobs".
+      parameters:
+        - name: limit
+          in: query
+          required: false
+          description: At most this many jobs, 1 to 200 (default 50); anything else is `400`.
+          schema: {type: integer, minimum: 1, maximum: 200, default: 50}
+      responses:
+        '200':
+          description: The jobs, newest first.
+          content:
+            application/json:
+              schema:
+                $ref: './schemas/service.schema.json#/$defs/job_list'
+        '400':
+          description: '`limit` is not an integer from 1 to 200.'
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+        '500': {$ref: '#/components/responses/Internal'}
+    head:
+      tags: [jobs]
+      operationId: headJobs
+      summary: The job list's headers
+      description: '`GET /v1/jobs` without the body.'
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+        '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '429': {$ref: '#/components/responses/HeadTooManyRequests'}
+    delete:
+      tags: [not-allowed]
+      operationId: deleteJobsNotAllowed
+      summary: Jobs are cancelled one at a time
+      description: |
+        `DELETE /v1/jobs/{id}` cancels one job. `405`, `Allow: GET, HEAD, POST`.
       responses:
         '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
@@ -772,11 +809,13 @@ components:
       description: This path does not take this method.
       headers:
         Allow:
-          description: The methods the path takes, `POST` or `GET, HEAD` or `GET, HEAD, DELETE`.
+          description: |
+            The methods the path takes: `POST`, `GET, HEAD`, `GET, HEAD, DELETE` or
+            `GET, HEAD, POST`.
           required: true
           schema:
             type: string
-            enum: ['POST', 'GET, HEAD', 'GET, HEAD, DELETE']
+            enum: ['POST', 'GET, HEAD', 'GET, HEAD, DELETE', 'GET, HEAD, POST']
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}

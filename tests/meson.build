@@ -120,8 +120,9 @@ if microhttpd_dep.found() and gnutls_dep.found()
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 600)
     endforeach
-    # issue #20: CORS (--cors-origin) and the planning page's files (tests/integration/test_page.py)
-    foreach group : ['cors', 'page']
+    # issue #20: CORS (--cors-origin), the planning page's files and GET /v1/jobs
+    # (tests/integration/test_page.py)
+    foreach group : ['cors', 'page', 'list']
       test('page_' + group, python3_sys, args : [files('integration/test_page.py'), group,
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 300)

@@ -23,7 +23,8 @@
  * known bearer token is 401 whatever its route (but /livez); then the client's token bucket
  * (keyed by its token's digest, or its address without tokens) may make it 429. A job is
  * found only by its owner (find_own_job(): another owner's job is 404). Event streams take a
- * per-client slot, given back when the stream is freed. The per-job limits are the decoder's
+ * per-client slot, given back when the stream is freed. GET /v1/jobs lists the caller's own
+ * jobs from the store (myo_jobs_list_owned). The per-job limits are the decoder's
  * (myo_limits). libmicrohttpd's timeout being one of inactivity, a watchdog thread gives
  * every request a deadline to arrive whole (struct conn). TLS is libmicrohttpd's (GnuTLS),
  * with the PEM texts read by main.c.
@@ -314,6 +315,7 @@ static const char *allowed_methods(enum route r)
 {
     switch (r) {
     case ROUTE_JOBS:
+        return "GET, HEAD, POST";
     case ROUTE_SOLVE:
         return "POST";
     case ROUTE_JOB:
@@ -328,6 +330,7 @@ static bool method_allowed(enum route r, const char *m)
     bool get = strcmp(m, "GET") == 0 || strcmp(m, "HEAD") == 0;
     switch (r) {
     case ROUTE_JOBS:
+        return get || strcmp(m, "POST") == 0;
     case ROUTE_SOLVE:
         return strcmp(m, "POST") == 0;
     case ROUTE_JOB:
@@ -862,6 +865,32 @@ static enum MHD_Result on_job(struct MHD_Connection *c, struct req *r, struct my
     return json(c, r, status, body, len);
 }
 
+#define LIST_DEFAULT 50
+#define LIST_MAX 200
+
+/* GET /v1/jobs (issue #20): the caller's own jobs, newest first, ?limit=N of them. */
+static enum MHD_Result on_list(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    uint64_t limit = LIST_DEFAULT;
+    const char *ql = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "limit");
+    if (ql != NULL && (!parse_u64(ql, &limit) || limit < 1 || limit > LIST_MAX))
+        return problem1(c, r, 400, MYO_E_INVALID, "", "the query parameter 'limit' is invalid",
+                        "limit must be an integer from 1 to 200");
+    struct myo_job_summary *list = calloc(limit, sizeof *list);
+    if (list == NULL)
+        return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    long n = myo_jobs_list_owned(h->jobs, r->owner, list, (long)limit);
+    if (n < 0) {
+        free(list);
+        return problem(c, r, 500, "the job store cannot be read (see the daemon's log)", NULL, 0,
+                       NULL);
+    }
+    size_t len = 0;
+    char *body = myo_render_job_list(list, n, &len);
+    free(list);
+    return json(c, r, 200, body, len);
+}
+
 static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct myo_http *h,
                                  const char *method)
 {
@@ -1297,6 +1326,7 @@ static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct 
     case ROUTE_PAGE:
         return on_page(c, r);
     case ROUTE_JOBS:
+        return on_list(c, r, h);
     case ROUTE_SOLVE:
     case ROUTE_NONE:
         break;

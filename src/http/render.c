@@ -145,6 +145,22 @@ char *myo_render_job(const struct myo_job_view *v, size_t *len)
     return myo_buf_take(&b, len);
 }
 
+char *myo_render_job_list(const struct myo_job_summary *jobs, long n, size_t *len)
+{
+    struct myo_buf b = {0};
+    myo_buf_puts(&b, "{\"jobs\":[");
+    for (long i = 0; i < n; i++) {
+        myo_buf_printf(&b, "%s{\"id\":\"%s\",\"status\":\"%s\"", i > 0 ? "," : "", jobs[i].id,
+                       myo_job_status_str(jobs[i].status));
+        put_time(&b, "created_at", jobs[i].created_at);
+        put_time(&b, "started_at", jobs[i].started_at);
+        put_time(&b, "finished_at", jobs[i].finished_at);
+        myo_buf_puts(&b, "}");
+    }
+    myo_buf_puts(&b, "]}");
+    return myo_buf_take(&b, len);
+}
+
 char *myo_render_submitted(const char *id, size_t *len)
 {
     struct myo_buf b = {0};

@@ -34,6 +34,8 @@ void myo_buf_free(struct myo_buf *b);
 
 /** GET /v1/jobs/{id}. */
 char *myo_render_job(const struct myo_job_view *view, size_t *len);
+/** GET /v1/jobs: {"jobs": [{"id", "status", "created_at", "started_at", "finished_at"}]}. */
+char *myo_render_job_list(const struct myo_job_summary *jobs, long n, size_t *len);
 /** The 202 answer of POST /v1/jobs: {"id","status"}. */
 char *myo_render_submitted(const char *id, size_t *len);
 

@@ -839,6 +839,52 @@ static struct myo_job *find(struct myo_jobs *jobs, const char *id, const char *o
     return job;
 }
 
+struct list_fill {
+    struct myo_job_summary *out;
+    long n, max;
+};
+
+static void list_one(void *user, const struct myo_store_summary *s)
+{
+    struct list_fill *f = user;
+    if (f->n >= f->max)
+        return;
+    struct myo_job_summary *o = &f->out[f->n++];
+    memcpy(o->id, s->id, sizeof o->id);
+    o->status = s->status;
+    o->created_at = s->created_at;
+    o->started_at = s->started_at;
+    o->finished_at = s->finished_at;
+}
+
+long myo_jobs_list_owned(struct myo_jobs *jobs, const char *owner, struct myo_job_summary *out,
+                         long max)
+{
+    if (jobs->cfg.store == NULL || max <= 0)
+        return 0;
+    struct list_fill f = {out, 0, max};
+    struct myo_error err;
+    myo_error_clear(&err);
+    /* the store first, without the lock (it has its own); then the table's newer state */
+    if (myo_store_list_owned(jobs->cfg.store, owner != NULL ? owner : "", max, list_one, &f,
+                             &err) != MYO_OK) {
+        log_store_error("job store: cannot list the jobs", NULL, &err);
+        count_store_error(jobs);
+        return -1;
+    }
+    pthread_mutex_lock(&jobs->lock);
+    for (long i = 0; i < f.n; i++) {
+        const struct myo_job *job = lookup_locked(jobs, out[i].id);
+        if (job == NULL)
+            continue;
+        out[i].status = job->status;
+        out[i].started_at = job->started_at;
+        out[i].finished_at = job->finished_at;
+    }
+    pthread_mutex_unlock(&jobs->lock);
+    return f.n;
+}
+
 struct myo_job *myo_jobs_find(struct myo_jobs *jobs, const char *id)
 {
     return find(jobs, id, NULL);

@@ -151,6 +151,18 @@ struct myo_job_view {
     struct myo_blob *result;   /* the result JSON when one was produced, or NULL */
 };
 void myo_jobs_view(struct myo_jobs *jobs, struct myo_job *job, struct myo_job_view *view);
+
+/** One job of an owner's listing (GET /v1/jobs, issue #20). */
+struct myo_job_summary {
+    char id[MYO_JOB_ID_LEN + 1];
+    enum myo_job_status status;
+    double created_at, started_at, finished_at; /* seconds since the epoch; 0: not yet */
+};
+/** The owner's jobs, newest first, at most max, into out (max entries): as the store has
+ *  them, with the state of the job table for those it holds (newer while a save is pending).
+ *  Their count; -1 when the store cannot be read (logged); 0 without a store. */
+long myo_jobs_list_owned(struct myo_jobs *jobs, const char *owner, struct myo_job_summary *out,
+                         long max);
 void myo_job_view_deinit(struct myo_job_view *view);
 
 /** One entry of a job's event log: the JSON object of the event (without a newline). */

@@ -118,6 +118,13 @@ enum myo_status myo_store_get_owned(struct myo_store *s, const char *id, const c
     return s->ops->get(s->b, id, owner, out, err);
 }
 
+enum myo_status myo_store_list_owned(struct myo_store *s, const char *owner, long max,
+                                     void (*fn)(void *user, const struct myo_store_summary *sum),
+                                     void *user, struct myo_error *err)
+{
+    return s->ops->list_owned(s->b, owner, max, fn, user, err);
+}
+
 enum myo_status myo_store_prune(struct myo_store *s, double now, double max_age_s,
                                 long max_finished, void (*fn)(void *user, const char *id),
                                 void *user, long *deleted, struct myo_error *err)

@@ -152,6 +152,18 @@ enum myo_status myo_store_get_owned(struct myo_store *store, const char *id, con
                                     struct myo_store_record **out, struct myo_error *err);
 void myo_store_record_free(struct myo_store_record *rec);
 
+/** One job of a listing: what GET /v1/jobs shows of it (issue #20). */
+struct myo_store_summary {
+    char id[MYO_JOB_ID_LEN + 1];
+    enum myo_job_status status;
+    double created_at, started_at, finished_at; /* 0: not yet */
+};
+/** The owner's jobs, newest first, at most max: fn(user, summary) for each, with a summary
+ *  valid during the call. Another owner's jobs are not read. */
+enum myo_status myo_store_list_owned(struct myo_store *store, const char *owner, long max,
+                                     void (*fn)(void *user, const struct myo_store_summary *s),
+                                     void *user, struct myo_error *err);
+
 /** Deletes finished jobs that finished before now - max_age_s, and the oldest finished jobs
  *  beyond max_finished; fn(user, id) is called for each deleted job. *deleted counts them. */
 enum myo_status myo_store_prune(struct myo_store *store, double now, double max_age_s,

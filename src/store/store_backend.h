@@ -32,6 +32,9 @@ struct myo_store_ops {
     /* owner NULL: any owner's job; else only that owner's (another's is not read) */
     enum myo_status (*get)(void *b, const char *id, const char *owner,
                            struct myo_store_record **out, struct myo_error *err);
+    enum myo_status (*list_owned)(void *b, const char *owner, long max,
+                                  void (*fn)(void *user, const struct myo_store_summary *s),
+                                  void *user, struct myo_error *err);
     enum myo_status (*prune)(void *b, double now, double max_age_s, long max_finished,
                              void (*fn)(void *user, const char *id), void *user, long *deleted,
                              struct myo_error *err);

@@ -782,6 +782,50 @@ done:
     return rc;
 }
 
+/* The owner's jobs, newest first (GET /v1/jobs). */
+static enum myo_status pg_list_owned(void *b, const char *owner, long max,
+                                     void (*fn)(void *user, const struct myo_store_summary *sum),
+                                     void *user, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err))
+        goto done;
+    struct params p = {.n = 0};
+    p_text(&p, owner);
+    p_int(&p, max);
+    myo_error_clear(err);
+    PGresult *res = first_query(s,
+                                "SELECT id, status, created_at, coalesce(started_at, 0), "
+                                "coalesce(finished_at, 0) FROM jobs WHERE owner = $1 "
+                                "ORDER BY seq DESC LIMIT $2",
+                                p.n, p.v, err);
+    if (res == NULL) {
+        if (err->message[0] == '\0')
+            pg_error(s, err, "cannot list the jobs");
+        goto done;
+    }
+    rc = MYO_OK;
+    for (int i = 0; i < PQntuples(res); i++) {
+        struct myo_store_summary sum;
+        const char *id = PQgetvalue(res, i, 0);
+        int code = myo_store_parse_status(PQgetvalue(res, i, 1));
+        if (strlen(id) != MYO_JOB_ID_LEN || code < 0)
+            continue; /* a row of no job this daemon knows: not listed */
+        memcpy(sum.id, id, MYO_JOB_ID_LEN + 1);
+        sum.status = (enum myo_job_status)code;
+        sum.created_at = strtod(PQgetvalue(res, i, 2), NULL);
+        sum.started_at = strtod(PQgetvalue(res, i, 3), NULL);
+        sum.finished_at = strtod(PQgetvalue(res, i, 4), NULL);
+        fn(user, &sum);
+    }
+    PQclear(res);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
 static enum myo_status pg_prune(void *b, double now, double max_age_s, long max_finished,
                                 void (*fn)(void *user, const char *id), void *user, long *deleted,
                                 struct myo_error *err)
@@ -868,6 +912,7 @@ static const struct myo_store_ops pg_ops = {
     .finish = pg_finish,
     .load_pending = pg_load_pending,
     .get = pg_get,
+    .list_owned = pg_list_owned,
     .prune = pg_prune,
     .rewrite_requests = pg_rewrite_requests,
 };

@@ -629,6 +629,47 @@ done:
     return rc;
 }
 
+/* The owner's jobs, newest first (GET /v1/jobs): a scan of the jobs table, which retention
+ * bounds (--retain-jobs finished jobs and the live ones). */
+static enum myo_status sq_list_owned(void *b, const char *owner, long max,
+                                     void (*fn)(void *user, const struct myo_store_summary *sum),
+                                     void *user, struct myo_error *err)
+{
+    struct sqlite_store *s = b;
+    enum myo_status rc = MYO_OK;
+    pthread_mutex_lock(&s->lock);
+    sqlite3_stmt *st = prepare(s, "SELECT id, status, created_at, coalesce(started_at, 0), "
+                                  "coalesce(finished_at, 0) FROM jobs WHERE owner=? "
+                                  "ORDER BY seq DESC LIMIT ?");
+    if (st == NULL) {
+        rc = db_error(s, err, "cannot list the jobs");
+        goto done;
+    }
+    sqlite3_bind_text(st, 1, owner, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 2, max);
+    int step;
+    while ((step = sqlite3_step(st)) == SQLITE_ROW) {
+        struct myo_store_summary sum;
+        const char *id = (const char *)sqlite3_column_text(st, 0);
+        const char *status = (const char *)sqlite3_column_text(st, 1);
+        int code = status != NULL ? myo_store_parse_status(status) : -1;
+        if (id == NULL || strlen(id) != MYO_JOB_ID_LEN || code < 0)
+            continue; /* a row of no job this daemon knows: not listed */
+        memcpy(sum.id, id, MYO_JOB_ID_LEN + 1);
+        sum.status = (enum myo_job_status)code;
+        sum.created_at = sqlite3_column_double(st, 2);
+        sum.started_at = sqlite3_column_double(st, 3);
+        sum.finished_at = sqlite3_column_double(st, 4);
+        fn(user, &sum);
+    }
+    if (step != SQLITE_DONE)
+        rc = db_error(s, err, "cannot list the jobs");
+    sqlite3_finalize(st);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
 static enum myo_status sq_prune(void *b, double now, double max_age_s, long max_finished,
                                 void (*fn)(void *user, const char *id), void *user, long *deleted,
                                 struct myo_error *err)
@@ -741,6 +782,7 @@ static const struct myo_store_ops sqlite_ops = {
     .finish = sq_finish,
     .load_pending = sq_load_pending,
     .get = sq_get,
+    .list_owned = sq_list_owned,
     .prune = sq_prune,
     .rewrite_requests = sq_rewrite_requests,
 };

@@ -342,6 +342,13 @@ def open_daemon(run, d, strict, lax, examples):
     job = ids["quick"]
 
     via(strict, "GET", JOB, fill(JOB, job), 200)
+    # the caller's jobs (issue #20): the examples' among them, newest first
+    r = via(strict, "GET", JOBS, JOBS, 200, what="GET /v1/jobs")
+    listed = [j["id"] for j in r.json().get("jobs", [])] if r.status == 200 else []
+    c.ok(set(ids.values()) <= set(listed), "GET /v1/jobs lists the jobs submitted")
+    r = via(strict, "GET", JOBS, JOBS + "?limit=1", 200, what="GET /v1/jobs?limit=1")
+    c.eq(len(r.json().get("jobs", [])) if r.status == 200 else None, 1, "?limit=1: one job")
+    via(lax, "GET", JOBS, JOBS + "?limit=0", 400, what="GET /v1/jobs?limit=0")
     events = run.ndjson(via(strict, "GET", EVENTS, fill(EVENTS, job), 200), "events NDJSON")
     sse = run.sse(via(strict, "GET", EVENTS, fill(EVENTS, job), 200,
                       headers={"Accept": "text/event-stream"}, what="events SSE"), "events SSE")
@@ -365,6 +372,7 @@ def open_daemon(run, d, strict, lax, examples):
            get_type="text/event-stream", what="HEAD events, SSE")
     direct(d, "HEAD", EVENTS, fill(EVENTS, job) + "?after=x", 400)
     direct(d, "HEAD", EVENTS, fill(EVENTS, UNKNOWN), 404)
+    direct(d, "HEAD", JOBS, JOBS, 200, get_type="application/json")
     for path, ctype in (("/v1/presets", "application/json"), ("/livez", "application/json"),
                         ("/readyz", "application/json"), ("/metrics", "text/plain")):
         direct(d, "HEAD", path, path, 200, get_type=ctype)

@@ -53,8 +53,11 @@ if (!group || !exe || !root || !outdir) {
     console.error('usage: page.test.js GROUP MYOSHARED SOURCE_ROOT OUTDIR');
     process.exit(99);
 }
-if (process.env.MYO_TEST_VALGRIND)
-    skip('under valgrind the daemon is ~30x slower: a browser test there measures nothing');
+if (process.env.MYO_TEST_VALGRIND) {
+    /* a reason, not a missing tool: skipped in CI too */
+    console.log('SKIP: under valgrind the daemon is ~30x slower: a browser test there measures nothing');
+    process.exit(77);
+}
 if (!fs.existsSync(CHROMIUM))
     skip(`${CHROMIUM} is missing (Debian package chromium)`);
 let chromium;
@@ -146,6 +149,13 @@ async function startDaemon(args) {
         await sleep(50);
     }
     return d;
+}
+
+/* Stops the daemon: exit 0 after its drain, and no sanitizer report in its log. */
+async function finish(d) {
+    eq(await d.stop(), 0, 'daemon exit status');
+    const bad = d.logText().split('\n').filter((l) => /Sanitizer|runtime error:/.test(l));
+    eq(bad, [], 'sanitizer reports in the daemon\'s log');
 }
 
 /* A plain HTTP request from the test itself (not the browser): {status, headers, body}. */
@@ -511,7 +521,7 @@ async function groupPage(browser) {
         eq(rec.errors, [], 'console errors');
     } finally {
         await page.context().close();
-        eq(await d.stop(), 0, 'daemon exit status');
+        await finish(d);
     }
 }
 
@@ -567,7 +577,7 @@ async function groupToken(browser) {
         eq(rec.errors, [], 'console errors');
     } finally {
         await page.context().close();
-        eq(await d.stop(), 0, 'daemon exit status');
+        await finish(d);
     }
 }
 
@@ -698,7 +708,7 @@ async function groupCors(browser) {
             await c.close();
         allowed.srv.close();
         refused.srv.close();
-        eq(await d.stop(), 0, 'daemon exit status');
+        await finish(d);
     }
 }
 

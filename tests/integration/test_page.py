@@ -19,14 +19,18 @@ usage: test_page.py GROUP MYOSHARED MYOSHARE SOURCE_ROOT
          --auth-tokens (the API still does); POST / is 405; a --asset-dir without the library
          still starts (a warning in the log, the library 404); the start line names the
          asset directory and the page's size
+  list   GET /v1/jobs: a token's own jobs only, newest first, ?limit=, a bad limit 400, HEAD,
+         without a token 401, the state of a running job, the same list after a restart
+         (from the store)
 """
 import os
 import subprocess
 import sys
+import time
 
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from service_lib import SLOW, SMALL, Daemon, check_problem, main, mkdtemp  # noqa: E402
+from service_lib import LONG, SLOW, SMALL, Daemon, check_problem, main, mkdtemp  # noqa: E402
 
 TOKEN = "page-cors-5e2b7d90c4a1f386"
 ORIGIN_A = "http://127.0.0.1:9"
@@ -78,7 +82,7 @@ def group_cors(c, exe, cli, root, s):
         c.eq(listening_line(d).get("cors_origins"), 2, "start line: CORS origins")
         fake = "0123456789abcdef0123456789abcdef"
         # preflights: before authentication, per path
-        for path, methods, asked in [("/v1/jobs", "POST", "POST"),
+        for path, methods, asked in [("/v1/jobs", "GET, HEAD, POST", "POST"),
                                      (f"/v1/jobs/{fake}", "GET, HEAD, DELETE", "DELETE"),
                                      (f"/v1/jobs/{fake}/events", "GET, HEAD", "GET"),
                                      ("/v1/solve", "POST", "POST"),
@@ -105,7 +109,7 @@ def group_cors(c, exe, cli, root, s):
         # an OPTIONS without Access-Control-Request-Method is no preflight
         r = d.request("OPTIONS", "/v1/jobs", headers=bearer({"Origin": ORIGIN_A}))
         check_problem(c, s, r, 405, "OPTIONS that is no preflight")
-        c.eq(r.header("Allow"), "POST", "OPTIONS that is no preflight: Allow")
+        c.eq(r.header("Allow"), "GET, HEAD, POST", "OPTIONS that is no preflight: Allow")
         # a near miss of an allowed origin is another origin
         for near in (ORIGIN_A + "/", ORIGIN_A.upper(), "http://127.0.0.1:90", "null"):
             r = d.request("OPTIONS", "/v1/jobs", headers={"Origin": near,
@@ -279,7 +283,81 @@ def group_page(c, exe, cli, root, s):
     c.eq(p.returncode, 2, "--asset-dir '': a usage error")
 
 
-GROUPS = {"cors": group_cors, "page": group_page}
+# ------------------------------------------------------------------ list
+def group_list(c, exe, cli, root, s):
+    tmp = mkdtemp("myoshare-list-")
+    tokens = os.path.join(tmp, "tokens")
+    other = "page-list-other-0b7c2e94d51a"
+    with open(tokens, "w") as f:
+        f.write(f"{TOKEN}\n{other}\n")
+    os.chmod(tokens, 0o600)
+    d = Daemon(exe, ["--workers", "1", "--auth-tokens", tokens])
+    long_id, mine = None, []
+    try:
+        c.ok(d.wait_ready_auth(TOKEN), "ready")
+        r = d.get("/v1/jobs", headers=bearer())
+        c.eq((r.status, r.json()), (200, {"jobs": []}), "no jobs yet")
+        for i in range(3):
+            r = d.post("/v1/jobs", dict(SMALL, horizon_s=2 + i), headers=bearer())
+            c.eq(r.status, 202, f"submit {i}")
+            mine.append(r.json()["id"])
+        r = d.post("/v1/jobs", SMALL, headers={"Authorization": f"Bearer {other}"})
+        theirs = r.json()["id"]
+        for j in mine + [theirs]:
+            d.wait_final_auth(j, TOKEN if j in mine else other)
+        r = d.get("/v1/jobs", headers=bearer())
+        c.eq(r.status, 200, "GET /v1/jobs")
+        c.eq(r.header("Content-Type"), "application/json", "its type")
+        doc = r.json()
+        errs = s.errors(doc, "service.schema.json", "job_list")
+        c.ok(not errs, f"the list is a job_list (service.schema.json): {errs}")
+        c.eq([j["id"] for j in doc["jobs"]], mine[::-1], "the token's jobs, newest first, only")
+        c.ok(all(j["status"] == "succeeded" and j["finished_at"] is not None
+                 for j in doc["jobs"]), "their final state")
+        for j in doc["jobs"]:
+            one = d.job_auth(j["id"], TOKEN)
+            c.eq([j["status"], j["created_at"], j["started_at"], j["finished_at"]],
+                 [one["status"], one["created_at"], one["started_at"], one["finished_at"]],
+                 f"the listing agrees with GET /v1/jobs/{j['id']}")
+        r = d.get("/v1/jobs", headers={"Authorization": f"Bearer {other}"})
+        c.eq([j["id"] for j in r.json()["jobs"]], [theirs], "the other token sees its own only")
+        r = d.get("/v1/jobs?limit=2", headers=bearer())
+        c.eq([j["id"] for j in r.json()["jobs"]], mine[:0:-1], "?limit=2: the newest two")
+        for bad in ("0", "201", "-1", "x", "1.5", ""):
+            check_problem(c, s, d.get(f"/v1/jobs?limit={bad}", headers=bearer()), 400,
+                          f"?limit={bad}")
+        check_problem(c, s, d.get("/v1/jobs"), 401, "GET /v1/jobs without a token")
+        h = d.request("HEAD", "/v1/jobs", headers=bearer())
+        c.eq((h.status, h.body, h.header("Content-Type")), (200, b"", "application/json"), "HEAD")
+        # a running job is listed running (the table's state, not only the store's)
+        long_id = d.post("/v1/jobs", LONG, headers=bearer()).json()["id"]
+        deadline = time.monotonic() + 60 * SLOW
+        st = None
+        while time.monotonic() < deadline and st != "running":
+            st = d.get("/v1/jobs?limit=1", headers=bearer()).json()["jobs"][0]["status"]
+            time.sleep(0.05)
+        c.eq(st, "running", "the long job is listed running")
+        d.request("DELETE", f"/v1/jobs/{long_id}", headers=bearer())
+        d.wait_final_auth(long_id, TOKEN)
+        top = d.get("/v1/jobs?limit=1", headers=bearer()).json()["jobs"][0]
+        c.eq((top["id"], top["status"]), (long_id, "cancelled"), "... then cancelled")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+    # after a restart on the same store: the list comes from the store
+    d2 = Daemon(exe, ["--workers", "1", "--auth-tokens", tokens], data_dir=d.data_dir)
+    try:
+        c.ok(d2.wait_ready_auth(TOKEN), "ready after the restart")
+        r = d2.get("/v1/jobs", headers=bearer())
+        c.eq([j["id"] for j in r.json()["jobs"]], [long_id] + mine[::-1],
+             "after a restart: the same list, from the store")
+    finally:
+        c.eq(d2.stop(), 0, "exit status after the restart")
+        d2.check_logs(c)
+
+
+GROUPS = {"cors": group_cors, "page": group_page, "list": group_list}
 
 if __name__ == "__main__":
     sys.exit(main(GROUPS, sys.argv))

@@ -67,6 +67,25 @@ static void on_pruned(void *user, const char *id)
     pruned++;
 }
 
+/* GET /v1/jobs's listing: what the store hands out, in order */
+static struct myo_store_summary listed[8];
+static int n_listed;
+static void on_listed(void *user, const struct myo_store_summary *sum)
+{
+    (void)user;
+    if (n_listed < 8)
+        listed[n_listed] = *sum;
+    n_listed++;
+}
+
+static int list(struct myo_store *s, const char *owner, long max)
+{
+    struct myo_error err;
+    n_listed = 0;
+    memset(listed, 0, sizeof listed);
+    return myo_store_list_owned(s, owner, max, on_listed, NULL, &err) == MYO_OK ? n_listed : -1;
+}
+
 /* A "later version" of the canonical form: {"a":9} gains a field with its default. */
 static int rewrite_calls;
 static char *later_canonical(void *user, const char *request, size_t len)
@@ -185,6 +204,17 @@ static void test_store(void)
     }
     CHECK(myo_store_get(s, "ffffffffffffffffffffffffffffffff", &got, &err) == MYO_OK &&
           got == NULL);
+
+    /* an owner's listing (GET /v1/jobs): its jobs only, newest first, at most max */
+    CHECK(list(s, "", 10) == 2);
+    CHECK(strcmp(listed[0].id, id_of(2)) == 0 && listed[0].status == MYO_JOB_QUEUED);
+    CHECK(listed[0].created_at == 102 && listed[0].started_at == 0 && listed[0].finished_at == 0);
+    CHECK(strcmp(listed[1].id, id_of(0)) == 0 && listed[1].status == MYO_JOB_SUCCEEDED);
+    CHECK(listed[1].created_at == 100 && listed[1].started_at == 110 &&
+          listed[1].finished_at == 120);
+    CHECK(list(s, "", 1) == 1 && strcmp(listed[0].id, id_of(2)) == 0);
+    CHECK(list(s, "someone-else", 10) == 1 && strcmp(listed[0].id, id_of(1)) == 0);
+    CHECK(list(s, "nobody", 10) == 0);
 
     /* job 2 starts, then its worker dies: queued again with its attempts */
     CHECK(myo_store_started(s, id_of(2), 111, 1, 0, NULL, &err) == MYO_OK);

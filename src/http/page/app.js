@@ -8,8 +8,9 @@
  * which, unlike EventSource, can send the Authorization header; a dropped connection is
  * resumed with Last-Event-ID from the last event seen. Results are drawn with dygraphs
  * (Debian's libjs-dygraphs, served by the daemon from --asset-dir). The token lives in
- * sessionStorage (this tab only), the list of submitted jobs in localStorage (the API has no
- * job listing). Nothing here may set inline styles through HTML (the page's
+ * sessionStorage (this tab only). "My jobs" is GET /v1/jobs (the token's own jobs); what
+ * each was (objective, horizon, muscles) is remembered in localStorage for the jobs submitted
+ * from this browser. Nothing here may set inline styles through HTML (the page's
  * Content-Security-Policy forbids them): legends are built as DOM nodes.
  */
 'use strict';
@@ -409,6 +410,8 @@
         localStorage.setItem(JOBS_KEY, JSON.stringify(list.slice(0, 50)));
     }
 
+    let serverJobs = null; /* GET /v1/jobs, once read: the token's own jobs */
+
     function noteJob(id, fields) {
         const list = loadJobs();
         let j = list.find((x) => x.id === id);
@@ -418,7 +421,35 @@
         }
         Object.assign(j, fields);
         saveJobs(list);
+        if (serverJobs !== null) {
+            let s = serverJobs.find((x) => x.id === id);
+            if (s === undefined && fields.status !== 'not found') {
+                s = { id: id, created_at: j.at };
+                serverJobs.unshift(s);
+            }
+            if (s !== undefined && fields.status)
+                s.status = fields.status;
+        }
         renderJobs();
+    }
+
+    async function refreshJobs() {
+        const r = await api('GET', '/v1/jobs?limit=50');
+        if (r.ok && r.doc && Array.isArray(r.doc.jobs)) {
+            serverJobs = r.doc.jobs;
+            renderJobs();
+        }
+    }
+
+    /* The rows of "My jobs": the server's list with what this browser remembers of each. */
+    function jobRows() {
+        const local = loadJobs();
+        if (serverJobs === null)
+            return local;
+        return serverJobs.map((s) => {
+            const l = local.find((x) => x.id === s.id) || {};
+            return { id: s.id, at: s.created_at || l.at, status: s.status, label: l.label || '' };
+        });
     }
 
     function actionButton(text, label, fn) {
@@ -431,7 +462,7 @@
     }
 
     function renderJobs() {
-        const list = loadJobs();
+        const list = jobRows();
         const body = $('jobs').tBodies[0];
         body.textContent = '';
         const after = $('after_job');
@@ -951,7 +982,11 @@
                 sessionStorage.setItem(TOKEN_KEY, t);
             $('token').removeAttribute('aria-invalid');
             $('token-error').textContent = '';
-            loadPresets();
+            serverJobs = null;
+            loadPresets().then((ok) => {
+                if (ok)
+                    refreshJobs();
+            });
         });
         $('preset').addEventListener('change', () => {
             if ($('preset').value !== '')
@@ -979,7 +1014,10 @@
                 'daemon\'s --asset-dir must hold dygraph.min.js, Debian package libjs-dygraphs)');
         updateVisibility();
         renderJobs();
-        loadPresets();
+        loadPresets().then((ok) => {
+            if (ok)
+                refreshJobs();
+        });
     }
 
     if (document.readyState === 'loading')
