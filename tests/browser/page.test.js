@@ -528,11 +528,12 @@ async function groupPage(browser) {
 /* ------------------------------------------------------------------ group token */
 
 const TOKEN = 'page-test-3c1f9a7e5b20d846';
+const TOKEN2 = 'page-test-other-51d0e7a9c3b2';
 
 async function groupToken(browser) {
     const tmp = mkdtemp('myoshare-token-');
     const tokens = path.join(tmp, 'tokens');
-    fs.writeFileSync(tokens, TOKEN + '\n', { mode: 0o600 });
+    fs.writeFileSync(tokens, TOKEN + '\n' + TOKEN2 + '\n', { mode: 0o600 });
     const d = await startDaemon(['--auth-tokens', tokens]);
     const { page, rec } = await openPage(browser, null);
     try {
@@ -574,6 +575,26 @@ async function groupToken(browser) {
         await other.goto(d.url + '/');
         eq(await other.inputValue('#token'), '', 'another tab does not have the token');
         await other.close();
+        /* another browser (no localStorage of this one): My jobs comes from GET /v1/jobs, the
+         * token's own jobs; another token's list does not have them */
+        for (const [tok, want] of [[TOKEN, [a.job]], [TOKEN2, []]]) {
+            const fresh = await openPage(browser, d.url + '/');
+            fresh.rec.allowed.push(/status of 401/);
+            await fresh.page.fill('#token', tok);
+            await fresh.page.press('#token', 'Tab');
+            await fresh.page.waitForFunction(() => document.getElementById('m-0-name') !== null);
+            await fresh.page.waitForFunction(() => window.myoshare.listed > 0);
+            const rows = await fresh.page.evaluate(() => Array.from(
+                document.querySelectorAll('#jobs tbody tr')).map((tr) => tr.dataset.job));
+            eq(rows, want, `My jobs of ${tok === TOKEN ? 'the token' : 'another token'} in another browser`);
+            if (tok === TOKEN) {
+                await fresh.page.click(`#jobs tr[data-job="${a.job}"] button:has-text("open in A")`);
+                await fresh.page.waitForFunction((id) => document.querySelector('#slot-a .slot-body').dataset.job === id, a.job);
+                eq((await slotInfo(fresh.page, 'a')).series, a.series, 'reopened in another browser');
+            }
+            eq(fresh.rec.errors, [], 'console errors (another browser)');
+            await fresh.context.close();
+        }
         eq(rec.errors, [], 'console errors');
     } finally {
         await page.context().close();

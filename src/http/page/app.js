@@ -31,6 +31,7 @@
         drop: null,         /* drops the current event stream's connection (to test resuming) */
         presets: [],
         slots: { a: null, b: null },
+        listed: 0,          /* times "My jobs" was read from GET /v1/jobs */
     };
 
     /* ---------------------------------------------------------------- API */
@@ -438,6 +439,7 @@
         if (r.ok && r.doc && Array.isArray(r.doc.jobs)) {
             serverJobs = r.doc.jobs;
             renderJobs();
+            myo.listed++;
         }
     }
 
