@@ -1253,7 +1253,7 @@ static enum MHD_Result on_page(struct MHD_Connection *c, struct req *r)
     if (resp == NULL)
         return MHD_NO;
     MHD_add_response_header(resp, "Content-Type", f->type);
-    /* revalidated on every load (no ETag: a reload costs the page's 150 kB on loopback) */
+    /* revalidated on every load (no ETag: a reload costs the page's 190 kB, from memory) */
     MHD_add_response_header(resp, "Cache-Control", "no-cache");
     MHD_add_response_header(resp, "Cross-Origin-Resource-Policy", "same-origin");
     if (f->html) {
@@ -1444,7 +1444,7 @@ static enum MHD_Result begin(struct MHD_Connection *c, struct req *r, struct myo
     if (answered)
         return rc;
     /* a preflight carries no credentials: answered before authorize() (a request of any other
-     * origin goes on and is answered as any OPTIONS is: 405, without CORS headers) */
+     * origin goes on and is answered as any OPTIONS is: 405, or 401 with tokens) */
     r->preflight =
         strcmp(method, "OPTIONS") == 0 && r->cors_origin[0] != '\0' && r->route != ROUTE_NONE &&
         r->route != ROUTE_PAGE &&

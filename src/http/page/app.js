@@ -895,14 +895,16 @@
         summaryRow(dl, 'job', job.id);
         summaryRow(dl, 'solver', (sv.status || '') + ', ' + (sv.iterations || 0) + ' iterations, ' +
             fmt(sv.wall_time_s, 3) + ' s');
+        if (sv.message)
+            summaryRow(dl, 'in words', sv.message);
         summaryRow(dl, 'objective', fmt(sv.objective));
         summaryRow(dl, 'fatigue index Σ∫Mf^' + ix.exponent + ' dt', fmt(ix.fatigue_s) + ' s');
         summaryRow(dl, 'activation index Σ∫a^' + ix.exponent + ' dt', fmt(ix.activation_s) + ' s');
         summaryRow(dl, 'endurance', res.endurance_s === null || res.endurance_s === undefined
             ? 'held through the horizon' : fmt(res.endurance_s) + ' s');
-        if (res.static_endurance_s !== undefined)
-            summaryRow(dl, 'static strategy endurance', res.static_endurance_s === null
-                ? 'held through the horizon' : fmt(res.static_endurance_s) + ' s');
+        /* a number for the endurance objective only (null otherwise, or when it holds) */
+        if (typeof res.static_endurance_s === 'number')
+            summaryRow(dl, 'static strategy endurance', fmt(res.static_endurance_s) + ' s');
         const ver = res.verification || {};
         summaryRow(dl, 'verification', (ver.passed ? 'passed' : 'NOT passed') +
             ', max moment residual ' + fmt(ver.max_moment_residual_nm) + ' N m');
