@@ -340,6 +340,23 @@ async function groupPage(browser) {
         const negTab = await page.evaluate(() => document.querySelectorAll('[tabindex^="-"]:not(#summary)').length);
         eq(negTab, 0, 'no control taken out of the tab order');
 
+        /* the keyboard alone: Tab from the token field reaches the muscle table, the load,
+         * the objective and Solve, each focused control visible */
+        await page.focus('#token');
+        const order = [];
+        for (let i = 0; i < 120 && order.indexOf('submit') < 0; i++) {
+            await page.keyboard.press('Tab');
+            order.push(await page.evaluate(() => {
+                const el = document.activeElement;
+                const r = el.getBoundingClientRect();
+                return (r.width > 0 && r.height > 0 ? '' : 'INVISIBLE:') + (el.id || el.tagName);
+            }));
+        }
+        ok(['preset', 'm-0-name', 'm-2-moment_arm_m', 'weight_n', 'horizon_s', 'objective_kind',
+            'initial_kind', 'submit'].every((id) => order.indexOf(id) >= 0),
+        `Tab reaches every part of the form: ${order.join(' ')}`);
+        eq(order.filter((x) => x.startsWith('INVISIBLE:')), [], 'no invisible control in the tab order');
+
         /* what a newcomer gets without typing anything: the paper's fatigue scenario */
         const paper = JSON.parse(fs.readFileSync(path.join(root, 'api/examples/paper-fatigue.json'), 'utf8'));
         const first = await pageRequest(page);
