@@ -8,7 +8,7 @@
  * the whole answer is read until the server closes, and checked:
  *   - it is a sequence of well-formed HTTP/1.x responses (status line, headers, a body framed
  *     by Content-Length or chunked encoding), and the server closes within 10 s;
- *   - every 4xx/5xx of ours (marked by Cache-Control: no-store) is an
+ *   - every 4xx/5xx of ours (marked by Cache-Control: no-store; no-cache for the page) is an
  *     application/problem+json object whose "status" is the response's status; a 401 carries
  *     WWW-Authenticate: Bearer realm="myoshare", a 405 an Allow header, a 429 a Retry-After;
  *     every 200/202 JSON body parses;
@@ -130,6 +130,8 @@ static void start(void)
         .auth = auth,
         .max_header_bytes = 8192,
         .clients = {2000, 2000, 2},
+        /* CORS (issue #20): the preflight and the allowed-origin headers are reached too */
+        .cors_origins = (const char *const[]){"http://front.example", NULL},
     };
     myo_limits_default(&hc.limits);
     hc.limits.max_muscles = 8;
@@ -399,7 +401,9 @@ static void check_answer(const uint8_t *a, size_t n)
         size_t blen = 0;
         if (!read_body(&p, end, &h, &body, &blen))
             die("a response body that does not match its framing", a, n);
-        bool ours = h.cache_control != NULL && header_is(h.cache_control, h.cc_len, "no-store");
+        /* no-cache: the planning page's files (issue #20) */
+        bool ours = h.cache_control != NULL && (header_is(h.cache_control, h.cc_len, "no-store") ||
+                                                header_is(h.cache_control, h.cc_len, "no-cache"));
         if (ours && h.status >= 400)
             check_problem(&h, body, blen, a, n);
         else if (!ours && h.status >= 200 && h.status < 400)
