@@ -1,5 +1,6 @@
 /* tests/unit/test_service.c — the daemon's modules without HTTP or processes: the pipe frame
- * parser, the job table (queue, cancel, events, thinning, forgetting, waiting), the documents.
+ * parser, the job table (queue, cancel, events, thinning, forgetting, waiting), the documents,
+ * the planning page's files (page.h).
  */
 #include <pthread.h>
 #include <stdint.h>
@@ -8,6 +9,7 @@
 
 #include "check.h"
 #include "http/auth.h"
+#include "http/page.h"
 #include "http/render.h"
 #include "jobs/jobs.h"
 #include "jobs/worker.h"
@@ -427,6 +429,66 @@ static void test_auth(void)
     myo_jobs_free(jobs);
 }
 
+/* The planning page's files (issue #20): the compiled-in ones, the library read from a
+ * directory by its two fixed names, nothing else. */
+static void test_page(void)
+{
+    char dir[] = "/tmp/myoshare-page-XXXXXX";
+    CHECK(mkdtemp(dir) != NULL);
+    struct myo_page *p = NULL;
+    const char *missing = "unset";
+    struct myo_error err;
+    CHECK(myo_page_new(dir, &p, &missing, &err) == MYO_OK && p != NULL);
+    if (p == NULL)
+        return;
+    CHECK(missing != NULL && strcmp(missing, "dygraph.min.js") == 0);
+    CHECK(strcmp(myo_page_asset_dir(p), dir) == 0);
+    const struct myo_page_file *f = myo_page_find(p, "/");
+    CHECK(f != NULL && f->html && strstr(f->type, "text/html") == f->type);
+    CHECK(f != NULL && f->len > 100 && memcmp(f->data, "<!DOCTYPE html>", 15) == 0);
+    CHECK(myo_page_find(p, "/index.html") == f);
+    const struct myo_page_file *js = myo_page_find(p, "/app.js");
+    CHECK(js != NULL && !js->html && strncmp(js->type, "text/javascript", 15) == 0);
+    CHECK(myo_page_find(p, "/lib/dygraph.min.js") == NULL); /* not in the directory */
+    CHECK(myo_page_find(p, "/app.js/") == NULL && myo_page_find(p, "/lib/") == NULL);
+    size_t embedded = 0;
+    for (size_t i = 0; i < myo_page_embedded_count; i++)
+        embedded += myo_page_embedded[i].len;
+    CHECK(myo_page_bytes(p) == embedded);
+    myo_page_free(p);
+
+    /* the two library files, by their names: served at /lib/, their bytes counted */
+    char path[256];
+    const char *names[] = {"dygraph.min.js", "dygraph.min.css", "dygraph.js"};
+    for (int i = 0; i < 3; i++) {
+        snprintf(path, sizeof path, "%s/%s", dir, names[i]);
+        FILE *out = fopen(path, "w");
+        CHECK(out != NULL);
+        if (out != NULL) {
+            fprintf(out, "/* %s */", names[i]);
+            fclose(out);
+        }
+    }
+    CHECK(myo_page_new(dir, &p, &missing, &err) == MYO_OK && p != NULL);
+    if (p != NULL) {
+        CHECK(missing == NULL);
+        f = myo_page_find(p, "/lib/dygraph.min.js");
+        CHECK(f != NULL && f->len == strlen("/* dygraph.min.js */") &&
+              memcmp(f->data, "/* dygraph.min.js */", f->len) == 0);
+        CHECK(myo_page_find(p, "/lib/dygraph.min.css") != NULL);
+        CHECK(myo_page_find(p, "/lib/dygraph.js") == NULL); /* only the two named */
+        CHECK(myo_page_bytes(p) ==
+              embedded + strlen("/* dygraph.min.js */") + strlen("/* dygraph.min.css */"));
+        myo_page_free(p);
+    }
+    for (int i = 0; i < 3; i++) {
+        snprintf(path, sizeof path, "%s/%s", dir, names[i]);
+        unlink(path);
+    }
+    rmdir(dir);
+    myo_page_free(NULL);
+}
+
 int main(void)
 {
     test_frames();
@@ -435,5 +497,6 @@ int main(void)
     test_waiting();
     test_render();
     test_auth();
+    test_page();
     CHECK_DONE();
 }
