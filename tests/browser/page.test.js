@@ -384,7 +384,7 @@ async function groupPage(browser) {
         /* a dropped connection is resumed from the last event seen */
         const seenBefore = await page.evaluate(() => window.myoshare.seen.length);
         const finishedEarly = await page.evaluate(() => {
-            if (window.myoshare.drop === null)
+            if (window.myoshare.drop === null || window.myoshare.finalSeen)
                 return true;
             window.myoshare.drop();
             return false;

@@ -28,6 +28,7 @@
         timings: {},        /* resultArrived, firstPlot, plotsDone: performance.now() values */
         seen: [],           /* seq of every event received, in order */
         resumes: 0,         /* reconnections after a dropped stream */
+        finalSeen: false,   /* the followed job's final event has arrived */
         drop: null,         /* drops the current event stream's connection (to test resuming) */
         presets: [],
         slots: { a: null, b: null },
@@ -590,6 +591,7 @@
         const me = { id: id, lastSeq: 0, stopped: false, conn: null, iterations: [] };
         current = me;
         myo.seen = [];
+        myo.finalSeen = false;
         $('progress').hidden = false;
         $('cancel').disabled = false;
         for (const k of ['p-iter', 'p-obj', 'p-inf'])
@@ -681,6 +683,7 @@
             me.iterations.push([me.iterations.length, ev.objective, Math.max(ev.inf_pr, 1e-16)]);
             scheduleProgress(me);
         } else if (FINAL.indexOf(ev.type) >= 0) {
+            myo.finalSeen = true;
             if (ev.type === 'result' && ev.result) {
                 myo.timings = { resultArrived: lineAt };
                 setState('done: ' + ev.result.solver.status);
