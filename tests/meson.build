@@ -121,6 +121,13 @@ if microhttpd_dep.found() and gnutls_dep.found()
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 600)
     endforeach
+    # issue #20: CORS (--cors-origin), the planning page's files and GET /v1/jobs
+    # (tests/integration/test_page.py)
+    foreach group : ['cors', 'page', 'list']
+      test('page_' + group, python3_sys, args : [files('integration/test_page.py'), group,
+        myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+        suite : 'integration', is_parallel : false, timeout : 300)
+    endforeach
     # issue #4: the job store (crashes, faults, idempotency, retention); store_faults mounts
     # tmpfs file systems when run as root
     foreach group : ['daemon_kill', 'worker_kill', 'store_faults', 'idempotency', 'retention']
@@ -143,6 +150,15 @@ if microhttpd_dep.found() and gnutls_dep.found()
       myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
       suite : 'schema', is_parallel : false, timeout : 600)
   endif
+  # issue #20: the planning page in Debian's chromium, headless, through playwright-core
+  # (tests/browser/page.test.js; deploy/install-deps.sh installs both; skipped without them,
+  # failed without them when CI=true). Screenshots and the page's timings: build/tests/browser.
+  foreach group : ['page', 'token', 'cors']
+    test('browser_' + group, find_program('sh'), args : [files('browser/run.sh'), group,
+      myoshared_exe, meson.project_source_root(), meson.current_build_dir() / 'browser'],
+      env : ['MYO_TEST_SLOW=' + (get_option('b_sanitize') == 'none' ? '1' : '4')],
+      suite : 'browser', is_parallel : false, timeout : 600)
+  endforeach
   test('systemd_unit', bash_prog, args : [files('deploy/test_systemd.sh'), myoshared_exe,
     meson.project_source_root()], suite : 'integration')
   # `meson test -C build --benchmark service`: wrk load on 127.0.0.1, ~1 minute
@@ -159,7 +175,8 @@ test('openapi', bash_prog, args : [files('api/lint.sh'), meson.project_source_ro
 # job table runs without a store (memory only), but links the store's code.
 if microhttpd_dep.found() and gnutls_dep.found()
   fuzz_http_srcs = ['fuzz/fuzz_http.c', '../src/http/http.c', '../src/jobs/jobs.c',
-    '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c',
+    '../src/log/log.c', '../src/http/render.c', '../src/http/auth.c', '../src/http/page.c',
+    page_embedded,
     '../src/store/job.c', '../src/store/store.c', '../src/store/store_sqlite.c',
     '../src/store/store_pg.c']
   fuzz_http_deps = [microhttpd_dep, gnutls_dep, threads_dep, cjson_dep, m_dep, sqlite_dep, pq_dep]
