@@ -53,6 +53,38 @@ struct myo_recruitment {
     double b; /**< B of eq. (3), default 0.5 */
 };
 
+/** What a stimulation channel modulates to grade the excitation u. */
+enum myo_stim_quantity {
+    MYO_STIM_PULSE_WIDTH = 0, /**< pulse width in us (the current fixed) */
+    MYO_STIM_CURRENT,         /**< pulse amplitude in mA (the pulse width fixed) */
+};
+
+/* The ranges a channel may take (myo_problem_validate; docs/model.md, "Stimulation
+ * schedules"): pulse frequencies of FES, the pulse widths and currents of surface and
+ * implanted stimulators with a margin, and the stimulator's update rate. */
+#define MYO_STIM_FREQUENCY_MAX_HZ 200.0
+#define MYO_STIM_PULSE_WIDTH_MAX_US 1000.0
+#define MYO_STIM_CURRENT_MAX_MA 200.0
+#define MYO_STIM_RATE_MAX_HZ 1000.0
+#define MYO_STIM_RATE_DEFAULT_HZ 50.0
+/** An excitation at or below this is "off" (no pulse, value 0): the optimizer's feasibility
+ *  tolerance (MYO_EXCITATION_EXCESS_MAX), so a muscle the plan leaves at rest does not get
+ *  threshold pulses from round-off. */
+#define MYO_STIM_OFF_MAX 1e-6
+
+/** muscles[i].stimulation: the channel that stimulates the muscle. The stimulator sends u = 0
+ *  (at or below MYO_STIM_OFF_MAX) as no pulse (value 0) and u in (0, 1] as
+ *  threshold + u (saturation - threshold), the linear recruitment curve of FES practice. */
+struct myo_stimulation {
+    bool enabled;               /**< the muscle has a channel (the JSON member is present) */
+    char channel[MYO_NAME_MAX]; /**< its name, or its number in decimal (channel_is_number) */
+    bool channel_is_number;
+    double frequency_hz;             /**< pulse frequency, (0, MYO_STIM_FREQUENCY_MAX_HZ] */
+    enum myo_stim_quantity quantity; /**< what is modulated */
+    double threshold;                /**< the value where force begins (u -> 0+), us or mA */
+    double saturation;               /**< the value of full recruitment (u = 1), > threshold */
+};
+
 struct myo_muscle {
     char name[MYO_NAME_MAX];
     double f0max_n;      /**< peak isometric force at rest, F0max of eq. (8) */
@@ -66,6 +98,8 @@ struct myo_muscle {
     double max_excitation;
     struct myo_fatigue_params fatigue;
     struct myo_recruitment recruitment;
+    /** Optional stimulation channel; the result then carries its schedule (result.h). */
+    struct myo_stimulation stimulation;
 };
 
 /** The forearm of paper eq. (1) and Table 1. */
@@ -131,6 +165,9 @@ struct myo_initial_state {
 struct myo_output_settings {
     /** Spacing of the returned samples; 0 (default) returns one sample per grid node. */
     double sample_interval_s;
+    /** The stimulator's update rate, Hz, for the schedules of the muscles' channels: one value
+     *  per channel every 1 / rate s; in (0, MYO_STIM_RATE_MAX_HZ], default 50. */
+    double stimulation_rate_hz;
 };
 
 /** solver.linear_solver: what factorizes the optimizer's KKT systems. */

@@ -93,11 +93,34 @@ struct myo_verification {
     /** max over muscles and time of u_i(t) - max_excitation_i, 0 when every excitation keeps
      *  its stimulation limit; passed needs it <= MYO_EXCITATION_EXCESS_MAX */
     double max_excitation_excess;
-    int steps;                        /**< integrator steps */
-    int regime_switches;              /**< located switches of C */
-    bool passed; /**< both errors within their thresholds, and no excitation above its limit
-                      by more than MYO_EXCITATION_EXCESS_MAX */
+    int steps;           /**< integrator steps */
+    int regime_switches; /**< located switches of C */
+    bool passed;         /**< both errors within their thresholds, and no excitation above its limit
+                              by more than MYO_EXCITATION_EXCESS_MAX */
     char message[MYO_VERIFICATION_MESSAGE_MAX]; /**< the verdict in words, thresholds named */
+};
+
+/** The schedule of one stimulation channel (the muscle's request member stimulation): the value
+ *  the stimulator sends at each update instant of struct myo_stimulation_set. */
+struct myo_channel_schedule {
+    char channel[MYO_NAME_MAX]; /**< as requested: a name, or a number in decimal */
+    bool channel_is_number;
+    int muscle;                      /**< index into myo_result.muscles */
+    double frequency_hz;             /**< the pulse frequency, copied from the request */
+    enum myo_stim_quantity quantity; /**< pulse width (us) or current (mA) */
+    double *excitation;              /**< u at the update instants, [0, 1] */
+    double *value;                   /**< what is sent: 0 (off) or the linear map of u */
+};
+
+/** The stimulation schedules, sampled at the stimulator's update rate: instants j / rate_hz,
+ *  j = 0 .. n_samples - 1, up to the end of the returned plan. n_channels = 0 (and NULL
+ *  arrays) when no muscle has a channel. */
+struct myo_stimulation_set {
+    double rate_hz;
+    int n_samples;
+    double *time_s;
+    int n_channels;
+    struct myo_channel_schedule channels[MYO_MUSCLES_MAX];
 };
 
 struct myo_result {
@@ -118,7 +141,29 @@ struct myo_result {
     bool static_endurance_reached;
     double static_endurance_s;
     struct myo_verification verification;
+    /** The muscles' stimulation schedules (myo_result_fill_stimulation) */
+    struct myo_stimulation_set stimulation;
 };
+
+/** The value a channel sends for excitation u: 0 (no pulse) for u <= MYO_STIM_OFF_MAX, else
+ *  threshold + u (saturation - threshold), u clamped to 1 (docs/model.md, "Stimulation
+ *  schedules"). */
+double myo_stimulation_value(const struct myo_stimulation *stim, double u);
+
+/** The update instants of the schedules for a plan that ends at end_s: count, and (when times
+ *  != NULL) j / rate_hz for j = 0 .. count - 1, the last at or before end_s (within a relative
+ *  1e-9). */
+int myo_stimulation_times(double rate_hz, double end_s, double *times);
+
+/** Excitations of every muscle at time t of the returned plan (u[0 .. n_muscles - 1]). */
+typedef void (*myo_excitation_fn)(void *ctx, double t, double *u);
+
+/** Fills result->stimulation for the muscles of problem that have a channel: the update
+ *  instants up to end_s, the excitation there (from excitation(ctx, t, u)) and the channel's
+ *  value (myo_stimulation_value). The arrays are owned by the result (myo_result_deinit). */
+enum myo_status myo_result_fill_stimulation(const struct myo_problem *problem, double end_s,
+                                            myo_excitation_fn excitation, void *ctx,
+                                            struct myo_result *result, struct myo_error *err);
 
 /** Zeroes a result so that deinit is safe. */
 void myo_result_init(struct myo_result *result);

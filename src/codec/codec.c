@@ -563,11 +563,75 @@ static void decode_recruitment(struct dec *d, const cJSON *item, const char *ptr
     get_double(d, m[2], PTR_KEY(p, ptr, "b"), &r->b);
 }
 
+/* {"threshold": .., "saturation": ..} of a channel's pulse width or current */
+static void decode_stim_range(struct dec *d, const cJSON *item, const char *ptr,
+                              struct myo_stimulation *st)
+{
+    static const char *const keys[] = {"threshold", "saturation"};
+    const cJSON *m[COUNT(keys)];
+    char p[MYO_ERROR_POINTER_MAX];
+    if (!get_object(d, item, ptr, keys, COUNT(keys), m))
+        return;
+    need(d, m[0], PTR_KEY(p, ptr, "threshold"));
+    get_double(d, m[0], p, &st->threshold);
+    need(d, m[1], PTR_KEY(p, ptr, "saturation"));
+    get_double(d, m[1], p, &st->saturation);
+}
+
+/* muscles[i].stimulation: {"channel": name or number, "frequency_hz", and one of
+ * "pulse_width_us" or "current_ma"}; validation checks the values (problem.c). */
+static void decode_stimulation(struct dec *d, const cJSON *item, const char *ptr,
+                               struct myo_stimulation *st)
+{
+    static const char *const keys[] = {"channel", "frequency_hz", "pulse_width_us", "current_ma"};
+    const cJSON *m[COUNT(keys)];
+    char p[MYO_ERROR_POINTER_MAX], b[32];
+    if (!get_object(d, item, ptr, keys, COUNT(keys), m))
+        return;
+    st->enabled = true;
+    need(d, m[0], PTR_KEY(p, ptr, "channel"));
+    if (cJSON_IsNumber(m[0])) {
+        double v = m[0]->valuedouble;
+        if (!isfinite(v) || v != floor(v) || v < 0.0 || v > 1e6)
+            derr(d, MYO_E_INVALID, p, "a channel number must be an integer in [0, 1000000], got %s",
+                 numtxt(b, v));
+        else {
+            snprintf(st->channel, sizeof st->channel, "%.0f", v);
+            st->channel_is_number = true;
+        }
+    } else if (m[0] != NULL) {
+        const char *name = cJSON_IsString(m[0]) ? m[0]->valuestring : NULL;
+        if (name == NULL)
+            derr(d, MYO_E_INVALID, p, "expected a string (a name) or an integer, got %s",
+                 type_name(m[0]));
+        else if (strlen(name) >= MYO_NAME_MAX)
+            derr(d, MYO_E_INVALID, p, "must be shorter than %d characters, got %zu bytes",
+                 MYO_NAME_MAX, strlen(name));
+        else
+            memcpy(st->channel, name, strlen(name) + 1);
+    }
+    need(d, m[1], PTR_KEY(p, ptr, "frequency_hz"));
+    get_double(d, m[1], p, &st->frequency_hz);
+    if (m[2] != NULL && m[3] != NULL) {
+        derr(d, MYO_E_INVALID, PTR_KEY(p, ptr, "current_ma"),
+             "give either pulse_width_us or current_ma (what the stimulator modulates), not both");
+    } else if (m[2] != NULL) {
+        st->quantity = MYO_STIM_PULSE_WIDTH;
+        decode_stim_range(d, m[2], PTR_KEY(p, ptr, "pulse_width_us"), st);
+    } else if (m[3] != NULL) {
+        st->quantity = MYO_STIM_CURRENT;
+        decode_stim_range(d, m[3], PTR_KEY(p, ptr, "current_ma"), st);
+    } else {
+        derr(d, MYO_E_INVALID, PTR_KEY(p, ptr, "pulse_width_us"),
+             "is required (or current_ma): the modulated quantity at threshold and saturation");
+    }
+}
+
 static void decode_muscle(struct dec *d, const cJSON *item, const char *ptr, struct myo_muscle *mu)
 {
     static const char *const keys[] = {
-        "name",    "f0max_n",     "moment_arm_m",  "fibre_length_norm", "fibre_velocity_norm",
-        "fatigue", "recruitment", "max_excitation"};
+        "name",    "f0max_n",     "moment_arm_m",   "fibre_length_norm", "fibre_velocity_norm",
+        "fatigue", "recruitment", "max_excitation", "stimulation"};
     const cJSON *m[COUNT(keys)];
     char p[MYO_ERROR_POINTER_MAX];
     myo_muscle_default(mu);
@@ -594,6 +658,12 @@ static void decode_muscle(struct dec *d, const cJSON *item, const char *ptr, str
     if (m[6] != NULL)
         decode_recruitment(d, m[6], PTR_KEY(p, ptr, "recruitment"), &mu->recruitment);
     get_double(d, m[7], PTR_KEY(p, ptr, "max_excitation"), &mu->max_excitation);
+    if (m[8] != NULL) {
+        int before = d->errors.count;
+        decode_stimulation(d, m[8], PTR_KEY(p, ptr, "stimulation"), &mu->stimulation);
+        if (d->errors.count != before)
+            mu->stimulation.enabled = false; /* its validation would only repeat the errors */
+    }
 }
 
 static void decode_muscles(struct dec *d, const cJSON *item, struct myo_problem *pb)
@@ -823,11 +893,12 @@ static void decode_initial(struct dec *d, const cJSON *item, const struct myo_pr
 
 static void decode_output(struct dec *d, const cJSON *item, struct myo_output_settings *o)
 {
-    static const char *const keys[] = {"sample_interval_s"};
+    static const char *const keys[] = {"sample_interval_s", "stimulation_rate_hz"};
     const cJSON *m[COUNT(keys)];
     if (!get_object(d, item, "/output", keys, COUNT(keys), m))
         return;
     get_double(d, m[0], "/output/sample_interval_s", &o->sample_interval_s);
+    get_double(d, m[1], "/output/stimulation_rate_hz", &o->stimulation_rate_hz);
 }
 
 static void decode_solver(struct dec *d, const cJSON *item, struct myo_solver_settings *s)
@@ -1235,6 +1306,33 @@ static char *jw_finish(struct jw *w, struct myo_error *err)
 
 /* ================================ 5. encoders ================================ */
 
+/* A channel's name, or its number (as the request gave it). */
+static void write_channel(struct jw *w, const char *channel, bool is_number)
+{
+    if (is_number) {
+        jw_number(w, "channel", strtod(channel, NULL));
+    } else {
+        jw_string(w, "channel", channel, MYO_NAME_MAX);
+    }
+}
+
+static const char *stim_quantity_key(enum myo_stim_quantity q)
+{
+    return q == MYO_STIM_CURRENT ? "current_ma" : "pulse_width_us";
+}
+
+static void write_stimulation(struct jw *w, const struct myo_stimulation *st)
+{
+    jw_object(w, "stimulation");
+    write_channel(w, st->channel, st->channel_is_number);
+    jw_number(w, "frequency_hz", st->frequency_hz);
+    jw_object(w, stim_quantity_key(st->quantity));
+    jw_number(w, "threshold", st->threshold);
+    jw_number(w, "saturation", st->saturation);
+    jw_end_object(w);
+    jw_end_object(w);
+}
+
 static void write_muscle(struct jw *w, const struct myo_muscle *m)
 {
     jw_object(w, NULL);
@@ -1255,6 +1353,8 @@ static void write_muscle(struct jw *w, const struct myo_muscle *m)
     jw_number(w, "b", m->recruitment.b);
     jw_end_object(w);
     jw_number(w, "max_excitation", m->max_excitation);
+    if (m->stimulation.enabled)
+        write_stimulation(w, &m->stimulation);
     jw_end_object(w);
 }
 
@@ -1315,6 +1415,7 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
     jw_end_object(&w);
     jw_object(&w, "output");
     jw_number(&w, "sample_interval_s", p->output.sample_interval_s);
+    jw_number(&w, "stimulation_rate_hz", p->output.stimulation_rate_hz);
     jw_end_object(&w);
     jw_object(&w, "solver");
     jw_number(&w, "tolerance", p->solver.tolerance);
@@ -1325,6 +1426,36 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
     jw_end_object(&w);
     jw_end_object(&w);
     return jw_finish(&w, err);
+}
+
+/* "stimulation" (absent without channels): {"rate_hz", "time_s", "channels": [{"channel",
+ * "muscle", "frequency_hz", "quantity", "unit", "excitation", "value"}]}. */
+static void write_stimulation_set(struct jw *w, const struct myo_result *r)
+{
+    const struct myo_stimulation_set *set = &r->stimulation;
+    if (set->n_channels <= 0)
+        return; /* absent: a result without channels is the one of SPEC §3 */
+    int ns = set->n_samples;
+    jw_object(w, "stimulation");
+    jw_number(w, "rate_hz", set->rate_hz);
+    jw_numbers(w, "time_s", set->time_s, ns);
+    jw_array(w, "channels");
+    for (int c = 0; c < set->n_channels && c < MYO_MUSCLES_MAX; c++) {
+        const struct myo_channel_schedule *ch = &set->channels[c];
+        bool pw = ch->quantity != MYO_STIM_CURRENT;
+        jw_object(w, NULL);
+        write_channel(w, ch->channel, ch->channel_is_number);
+        int mi = ch->muscle >= 0 && ch->muscle < r->n_muscles ? ch->muscle : 0;
+        jw_string(w, "muscle", r->muscles[mi].name, MYO_NAME_MAX);
+        jw_number(w, "frequency_hz", ch->frequency_hz);
+        jw_string(w, "quantity", pw ? "pulse_width" : "current", SIZE_MAX);
+        jw_string(w, "unit", pw ? "us" : "mA", SIZE_MAX);
+        jw_numbers(w, "excitation", ch->excitation, ns);
+        jw_numbers(w, "value", ch->value, ns);
+        jw_end_object(w);
+    }
+    jw_end_array(w);
+    jw_end_object(w);
 }
 
 char *myo_codec_encode_result(const struct myo_result *result, struct myo_error *err)
@@ -1342,6 +1473,11 @@ char *myo_codec_encode_result(const struct myo_result *result, struct myo_error 
             missing = missing || s->excitation == NULL || s->active == NULL || s->resting == NULL ||
                       s->fatigued == NULL || s->activation == NULL || s->force_n == NULL;
         }
+        const struct myo_stimulation_set *set = &r->stimulation;
+        missing = missing || set->n_channels < 0 || set->n_channels > MYO_MUSCLES_MAX ||
+                  (set->n_channels > 0 && (set->n_samples < 0 || set->time_s == NULL));
+        for (int c = 0; !missing && c < set->n_channels; c++)
+            missing = set->channels[c].excitation == NULL || set->channels[c].value == NULL;
         if (missing) {
             myo_error_set(err, MYO_E_INTERNAL, "", "result has %d samples but an array is NULL",
                           ns);
@@ -1415,6 +1551,8 @@ char *myo_codec_encode_result(const struct myo_result *result, struct myo_error 
         jw_number(&w, "static_endurance_s", r->static_endurance_s);
     else
         jw_null(&w, "static_endurance_s");
+
+    write_stimulation_set(&w, r);
 
     const struct myo_verification *v = &r->verification;
     jw_object(&w, "verification");

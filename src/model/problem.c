@@ -67,6 +67,7 @@ void myo_problem_default(struct myo_problem *problem)
     problem->initial_state.kind = MYO_INITIAL_HOLDING;
     problem->initial_state.ramp_s = 1.0;
     problem->output.sample_interval_s = 0.0; /* one sample per grid node */
+    problem->output.stimulation_rate_hz = MYO_STIM_RATE_DEFAULT_HZ;
     problem->solver.tolerance = 1e-8;
     problem->solver.max_iterations = 3000;
     problem->solver.time_limit_s = 60.0;
@@ -370,6 +371,62 @@ static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
 #undef PTR
 }
 
+/* muscles[i].stimulation: a channel name like a muscle's, or a number; a pulse frequency; and
+ * threshold < saturation of the modulated quantity within what stimulators deliver. */
+static void validate_stimulation(struct vctx *v, const struct myo_problem *p, int i)
+{
+    const struct myo_stimulation *st = &p->muscles[i].stimulation;
+    char ptr[MYO_ERROR_POINTER_MAX];
+    if (!st->enabled)
+        return;
+#define PTR(field) (snprintf(ptr, sizeof ptr, "/muscles/%d/stimulation/" field, i), ptr)
+    const char *name = st->channel;
+    if (memchr(name, '\0', MYO_NAME_MAX) == NULL) {
+        fail(v, MYO_E_INVALID, PTR("channel"), "must be shorter than %d characters", MYO_NAME_MAX);
+    } else if (name[0] == '\0') {
+        fail(v, MYO_E_INVALID, PTR("channel"), "must not be empty");
+    } else {
+        bool ok = true;
+        for (const char *c = name; *c != '\0' && ok; c++)
+            ok = name_char_ok(*c);
+        if (!ok)
+            fail(v, MYO_E_INVALID, PTR("channel"),
+                 "may contain only letters, digits, '_', '.' and '-'");
+        for (int j = 0; ok && j < i; j++) {
+            const struct myo_stimulation *o = &p->muscles[j].stimulation;
+            if (o->enabled && strncmp(o->channel, name, MYO_NAME_MAX) == 0) {
+                fail(v, MYO_E_INVALID, PTR("channel"),
+                     "duplicates the channel of /muscles/%d (\"%s\"): one channel stimulates "
+                     "one muscle",
+                     j, name);
+                break;
+            }
+        }
+    }
+    check_range(v, PTR("frequency_hz"), st->frequency_hz, 0.0, MYO_STIM_FREQUENCY_MAX_HZ, OPEN_LO,
+                MYO_E_INVALID);
+    bool pw = st->quantity == MYO_STIM_PULSE_WIDTH;
+    if (!pw && st->quantity != MYO_STIM_CURRENT) {
+        fail(v, MYO_E_INVALID, PTR(""), "unknown stimulation quantity %d", (int)st->quantity);
+        return;
+    }
+    double top = pw ? MYO_STIM_PULSE_WIDTH_MAX_US : MYO_STIM_CURRENT_MAX_MA;
+    const char *q = pw ? "pulse_width_us" : "current_ma";
+    char pt[MYO_ERROR_POINTER_MAX], ps[MYO_ERROR_POINTER_MAX];
+    snprintf(pt, sizeof pt, "/muscles/%d/stimulation/%s/threshold", i, q);
+    snprintf(ps, sizeof ps, "/muscles/%d/stimulation/%s/saturation", i, q);
+    bool t_ok = check_range(v, pt, st->threshold, 0.0, top, CLOSED, MYO_E_INVALID);
+    bool s_ok = check_range(v, ps, st->saturation, 0.0, top, OPEN_LO, MYO_E_INVALID);
+    if (t_ok && s_ok && !(st->saturation > st->threshold)) {
+        char bt[32], bs[32];
+        fail(v, MYO_E_INVALID, ps,
+             "must be above the threshold (%s): the excitation runs from threshold (u -> 0+) to "
+             "saturation (u = 1), got %s",
+             num(bt, st->threshold), num(bs, st->saturation));
+    }
+#undef PTR
+}
+
 /* A given initial state (initial_state.kind "given"): one value per muscle of each fraction,
  * each a fraction, the three summing to 1, and Ma within the muscle's stimulation limit (the
  * limit keeps Ma <= max_excitation at all times, docs/model.md). */
@@ -443,6 +500,11 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
     int n = p->n_muscles < 0 ? 0 : p->n_muscles > MYO_MUSCLES_MAX ? MYO_MUSCLES_MAX : p->n_muscles;
     for (int i = 0; i < n; i++)
         validate_muscle(&v, p, i);
+    int n_channels = 0;
+    for (int i = 0; i < n; i++) {
+        validate_stimulation(&v, p, i);
+        n_channels += p->muscles[i].stimulation.enabled ? 1 : 0;
+    }
 
     /* load, paper eq. (1) and Table 1 */
     check_range(&v, "/load/weight_n", p->load.weight_n, 0.0, 1e5, OPEN_LO, MYO_E_INVALID);
@@ -546,13 +608,34 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
     } else if (horizon_ok && intervals_ok) {
         double count = sample_count(p);
         double values = count * (n > 0 ? n : 1);
+        bool values_ok = true;
         if (lim.max_output_values > 0 && count <= (double)lim.max_output_samples &&
             values > (double)lim.max_output_values) {
+            values_ok = false;
             /* the size of the result: issue #18 (3 muscles, 100001 samples: 37 MiB) */
             fail(&v, MYO_E_LIMIT, "/output/sample_interval_s",
                  "gives %s samples of %d muscles, %s values: more than the limit of %ld "
                  "(a configured limit; a larger sample_interval_s returns fewer)",
                  num(bx, count), n, num(bh, values), lim.max_output_values);
+        }
+        double rate = p->output.stimulation_rate_hz;
+        if (n_channels > 0 && values_ok && count <= (double)lim.max_output_samples &&
+            isfinite(rate) && rate > 0.0 && rate <= MYO_STIM_RATE_MAX_HZ) {
+            /* the schedules are part of the result's size: one value per channel and update */
+            double sc = floor(p->horizon_s * rate * (1.0 + 1e-9)) + 1.0;
+            double sv = sc * n_channels;
+            char bs[32], br[32];
+            if (sc > (double)lim.max_output_samples)
+                fail(&v, MYO_E_LIMIT, "/output/stimulation_rate_hz",
+                     "gives %s updates over the horizon, more than the limit of %d samples "
+                     "(a configured limit; a lower rate returns fewer)",
+                     num(bs, sc), lim.max_output_samples);
+            else if (lim.max_output_values > 0 && values + sv > (double)lim.max_output_values)
+                fail(&v, MYO_E_LIMIT, "/output/stimulation_rate_hz",
+                     "gives %s updates of %d channels, %s values, beside %s of the samples: "
+                     "more than the limit of %ld (a configured limit; a lower rate returns "
+                     "fewer)",
+                     num(bs, sc), n_channels, num(br, sv), num(bh, values), lim.max_output_values);
         }
         if (count > (double)lim.max_output_samples) {
             if (si == 0.0)
@@ -565,6 +648,9 @@ enum myo_status myo_problem_validate(const struct myo_problem *problem,
                      lim.max_output_samples);
         }
     }
+
+    check_range(&v, "/output/stimulation_rate_hz", p->output.stimulation_rate_hz, 0.0,
+                MYO_STIM_RATE_MAX_HZ, OPEN_LO, MYO_E_INVALID);
 
     /* solver */
     check_range(&v, "/solver/tolerance", p->solver.tolerance, 1e-12, 1e-2, CLOSED, MYO_E_INVALID);

@@ -36,5 +36,10 @@ void myo_result_deinit(struct myo_result *result)
         free(s->activation);
         free(s->force_n);
     }
+    free(result->stimulation.time_s);
+    for (int c = 0; c < MYO_MUSCLES_MAX; c++) {
+        free(result->stimulation.channels[c].excitation);
+        free(result->stimulation.channels[c].value);
+    }
     memset(result, 0, sizeof *result);
 }

@@ -206,6 +206,21 @@ int myo_output_times(const struct myo_problem *problem, const struct myo_traj *t
     return count + (extra ? 1 : 0);
 }
 
+/* The excitations of the trajectory at t, as the result's samples have them: at a node, those of
+ * the interval that starts there (myo_traj_segment). */
+struct traj_excitation_ctx {
+    const struct myo_traj *traj;
+    const struct myo_muscle *muscles;
+};
+
+static void traj_excitation(void *ctx, double t, double *u)
+{
+    const struct traj_excitation_ctx *c = ctx;
+    int k = myo_traj_segment(c->traj, t);
+    for (int i = 0; i < c->traj->n; i++)
+        u[i] = myo_traj_excitation(c->traj, c->muscles, k, t, i);
+}
+
 enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct myo_problem *problem,
                                      struct myo_result *result, struct myo_error *err)
 {
@@ -260,7 +275,9 @@ enum myo_status myo_traj_fill_result(const struct myo_traj *traj, const struct m
         result->indices.activation_s += ja;
     }
     result->demand_nm = myo_model_demand_nm(&problem->load);
-    return MYO_OK;
+    struct traj_excitation_ctx ectx = {traj, problem->muscles};
+    return myo_result_fill_stimulation(problem, traj->t[traj->intervals], traj_excitation, &ectx,
+                                       result, err);
 }
 
 enum myo_status myo_result_alloc_samples(const struct myo_problem *problem, int count,

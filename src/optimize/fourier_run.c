@@ -54,6 +54,12 @@ static void applied(const struct sim_ctx *ctx, double t, double *u)
     }
 }
 
+/* myo_excitation_fn for the stimulation schedules: the series at t, as the result's samples */
+static void applied_at(void *user, double t, double *u)
+{
+    applied(user, t, u);
+}
+
 static int excitation(int segment, double t, double *u, void *user)
 {
     applied(user, t, u);
@@ -282,6 +288,9 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
     if (rc != MYO_OK)
         goto fail;
 
+    rc = myo_result_fill_stimulation(problem, grid.t[N], applied_at, &ctx, result, err);
+    if (rc != MYO_OK)
+        goto fail;
     result->demand_nm = myo_model_demand_nm(&problem->load);
     result->exponent = problem->objective.exponent;
     for (int i = 0; i < n; i++) {

@@ -1123,6 +1123,73 @@ static void test_locale(void)
     setlocale(LC_NUMERIC, "C");
 }
 
+/* muscles[].stimulation and output.stimulation_rate_hz: decoding errors with their pointers,
+ * a channel number and a name, both quantities, and exact round trips. */
+#define STIM(body) ONE_MUSCLE(",\"stimulation\":" body)
+static void test_stimulation(void)
+{
+    static struct myo_problem p;
+    OK(STIM("{\"channel\":3,\"frequency_hz\":30,\"pulse_width_us\":{\"threshold\":80,"
+            "\"saturation\":350}}"),
+       &p);
+    const struct myo_stimulation *st = &p.muscles[0].stimulation;
+    CHECK(st->enabled && st->channel_is_number && strcmp(st->channel, "3") == 0);
+    CHECK(st->quantity == MYO_STIM_PULSE_WIDTH && st->threshold == 80 && st->saturation == 350);
+    CHECK(st->frequency_hz == 30 && p.output.stimulation_rate_hz == 50);
+    check_round_trip(&p, __LINE__);
+    struct myo_error err;
+    char *s = myo_codec_encode_request(&p, &err);
+    CHECK(s != NULL &&
+          strstr(s, "\"stimulation\":{\"channel\":3,\"frequency_hz\":30,"
+                    "\"pulse_width_us\":{\"threshold\":80,\"saturation\":350}}") != NULL);
+    CHECK(s != NULL && strstr(s, "\"stimulation_rate_hz\":50}") != NULL);
+    free(s);
+    OK("{\"muscles\":[{\"name\":\"BIC\",\"f0max_n\":849.29,\"moment_arm_m\":0.0483,"
+       "\"stimulation\":{\"channel\":\"left-biceps\",\"frequency_hz\":25.5,\"current_ma\":{"
+       "\"threshold\":0,\"saturation\":0.30000000000000004}}}],\"load\":{\"weight_n\":20,"
+       "\"com_distance_m\":0.279},\"objective\":{\"kind\":\"activation\"},\"horizon_s\":5,"
+       "\"output\":{\"stimulation_rate_hz\":33.3}}",
+       &p);
+    CHECK(st->enabled && !st->channel_is_number && strcmp(st->channel, "left-biceps") == 0);
+    CHECK(st->quantity == MYO_STIM_CURRENT && st->saturation == 0.30000000000000004);
+    CHECK(p.output.stimulation_rate_hz == 33.3);
+    check_round_trip(&p, __LINE__);
+
+    const char *pw = "\"pulse_width_us\":{\"threshold\":80,\"saturation\":350}";
+    char b[512];
+#define STIM_CASE(ptr, fmt, ...)                                                                   \
+    do {                                                                                           \
+        snprintf(b, sizeof b, STIM(fmt), __VA_ARGS__);                                             \
+        INVALID(b, ptr);                                                                           \
+    } while (0)
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":-1,\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":1.5,\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":true,\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":\"\",\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/frequency_hz", "{\"channel\":1,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/frequency_hz", "{\"channel\":1,\"frequency_hz\":-3,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us", "{\"channel\":1,\"frequency_hz\":30%s}", "");
+    STIM_CASE("/muscles/0/stimulation/current_ma",
+              "{\"channel\":1,\"frequency_hz\":30,%s,\"current_ma\":{\"threshold\":1,"
+              "\"saturation\":2}}",
+              pw);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us/saturation",
+              "{\"channel\":1,\"frequency_hz\":30,\"pulse_width_us\":{\"threshold\":%d}}", 80);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us/saturation",
+              "{\"channel\":1,\"frequency_hz\":30,\"pulse_width_us\":{\"threshold\":%d,"
+              "\"saturation\":80}}",
+              300);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us/width",
+              "{\"channel\":1,\"frequency_hz\":30,\"pulse_width_us\":{\"width\":%d}}", 80);
+    STIM_CASE("/muscles/0/stimulation/amplitude", "{\"channel\":1,\"amplitude\":%d}", 3);
+#undef STIM_CASE
+    INVALID(PRESET_HEAD "\"horizon_s\":20,\"output\":{\"stimulation_rate_hz\":0}}",
+            "/output/stimulation_rate_hz");
+    INVALID(PRESET_HEAD "\"horizon_s\":20,\"output\":{\"stimulation_rate_hz\":\"50\"}}",
+            "/output/stimulation_rate_hz");
+}
+
 int main(void)
 {
     test_decode_valid();
@@ -1132,6 +1199,7 @@ int main(void)
     test_structure_errors();
     test_field_errors();
     test_round_trip();
+    test_stimulation();
     test_after_job();
     test_encode_result();
     test_encode_speed();

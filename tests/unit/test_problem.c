@@ -1,5 +1,6 @@
 /* tests/unit/test_problem.c — problem defaults, presets and every validation rule. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "check.h"
@@ -433,6 +434,68 @@ static void test_combinations(void)
     CHECK(myo_problem_validate(&p, &lim, NULL) == MYO_E_LIMIT);
 }
 
+/* muscles[].stimulation and output.stimulation_rate_hz (docs/model.md, stimulation
+ * schedules): every rule, with its pointer. */
+static void channel(struct myo_problem *p, int i, const char *name, double thr, double sat)
+{
+    struct myo_stimulation *st = &p->muscles[i].stimulation;
+    st->enabled = true;
+    snprintf(st->channel, sizeof st->channel, "%s", name);
+    st->frequency_hz = 30.0;
+    st->quantity = MYO_STIM_PULSE_WIDTH;
+    st->threshold = thr;
+    st->saturation = sat;
+}
+
+static void test_stimulation_rules(void)
+{
+    OK_CASE(channel(p, 0, "1", 80, 350); channel(p, 2, "ch-3", 0, 1000));
+    OK_CASE(channel(p, 1, "2", 10, 200); p->muscles[1].stimulation.quantity = MYO_STIM_CURRENT);
+    const char *sat = "/muscles/1/stimulation/pulse_width_us/saturation";
+    const char *thr = "/muscles/1/stimulation/pulse_width_us/threshold";
+    CASE(sat, MYO_E_INVALID, channel(p, 1, "2", 300, 200));
+    CASE(sat, MYO_E_INVALID, channel(p, 1, "2", 300, 300));
+    CASE(thr, MYO_E_INVALID, channel(p, 1, "2", -1, 300));
+    CASE(thr, MYO_E_INVALID, channel(p, 1, "2", NAN, 300));
+    CASE(sat, MYO_E_INVALID, channel(p, 1, "2", 100, INFINITY));
+    CASE(sat, MYO_E_INVALID, channel(p, 1, "2", 100, 1000.5));
+    CASE("/muscles/1/stimulation/current_ma/saturation", MYO_E_INVALID,
+         channel(p, 1, "2", 10, 200.5);
+         p->muscles[1].stimulation.quantity = MYO_STIM_CURRENT);
+    CASE("/muscles/1/stimulation/current_ma/saturation", MYO_E_INVALID, channel(p, 1, "2", 10, 5);
+         p->muscles[1].stimulation.quantity = MYO_STIM_CURRENT);
+    CASE("/muscles/1/stimulation/frequency_hz", MYO_E_INVALID, channel(p, 1, "2", 10, 50);
+         p->muscles[1].stimulation.frequency_hz = 0.0);
+    CASE("/muscles/1/stimulation/frequency_hz", MYO_E_INVALID, channel(p, 1, "2", 10, 50);
+         p->muscles[1].stimulation.frequency_hz = 201.0);
+    CASE("/muscles/1/stimulation/frequency_hz", MYO_E_INVALID, channel(p, 1, "2", 10, 50);
+         p->muscles[1].stimulation.frequency_hz = NAN);
+    CASE("/muscles/1/stimulation/channel", MYO_E_INVALID, channel(p, 1, "", 10, 50));
+    CASE("/muscles/1/stimulation/channel", MYO_E_INVALID, channel(p, 1, "a b", 10, 50));
+    CASE("/muscles/2/stimulation/channel", MYO_E_INVALID, channel(p, 0, "7", 10, 50);
+         channel(p, 2, "7", 10, 50));
+    /* a channel on a muscle that is not stimulated is allowed: its schedule is all 0 */
+    OK_CASE(channel(p, 2, "3", 10, 50); p->muscles[2].max_excitation = 0.0);
+
+    CASE("/output/stimulation_rate_hz", MYO_E_INVALID, p->output.stimulation_rate_hz = 0.0);
+    CASE("/output/stimulation_rate_hz", MYO_E_INVALID, p->output.stimulation_rate_hz = -5.0);
+    CASE("/output/stimulation_rate_hz", MYO_E_INVALID, p->output.stimulation_rate_hz = 1000.5);
+    CASE("/output/stimulation_rate_hz", MYO_E_INVALID, p->output.stimulation_rate_hz = NAN);
+    OK_CASE(p->output.stimulation_rate_hz = 1000.0); /* no channel: no schedule to count */
+    /* the output cap counts the updates: 301 samples x 3 muscles + 20001 updates x 2 channels
+     * (20 s at 1000 Hz) = 40905 values */
+    OK_CASE(channel(p, 0, "1", 10, 50); channel(p, 1, "2", 10, 50);
+            p->output.stimulation_rate_hz = 1000.0);
+    CASE("/output/stimulation_rate_hz", MYO_E_LIMIT, channel(p, 0, "1", 10, 50);
+         channel(p, 1, "2", 10, 50); p->output.stimulation_rate_hz = 1000.0;
+         lim->max_output_values = 40904);
+    OK_CASE(channel(p, 0, "1", 10, 50); p->output.stimulation_rate_hz = 1000.0;
+            p->horizon_s = 200.0; p->discretization.intervals = 2000);
+    CASE("/output/stimulation_rate_hz", MYO_E_LIMIT, channel(p, 0, "1", 10, 50);
+         p->output.stimulation_rate_hz = 1000.0; p->horizon_s = 200.0;
+         lim->max_output_samples = 200000);
+}
+
 int main(void)
 {
     test_defaults();
@@ -441,5 +504,6 @@ int main(void)
     test_muscle_rules();
     test_other_rules();
     test_combinations();
+    test_stimulation_rules();
     CHECK_DONE();
 }

@@ -709,6 +709,56 @@ static void test_endurance(void)
     }
 }
 
+/* The stimulation schedules against their closed form: with the output samples at the update
+ * instants (sample_interval_s = 1 / rate), every update's value is the linear map of the
+ * result's own excitation there (docs/model.md, stimulation schedules), for the collocation's
+ * held drive and the Fourier series alike. */
+static void test_stimulation_schedule(void)
+{
+    for (int method = 0; method < 2; method++) {
+        struct myo_problem p;
+        struct myo_result r;
+        paper(&p, MYO_OBJECTIVE_FATIGUE, 5.0);
+        p.discretization.intervals = 50;
+        if (method == 1) {
+            p.discretization.method = MYO_METHOD_FOURIER;
+            p.discretization.order = 3;
+        }
+        for (int i = 0; i < 3; i++)
+            p.muscles[i].recruitment.order = MYO_RECRUIT_REVERSE;
+        p.muscles[0].stimulation =
+            (struct myo_stimulation){true, "1", true, 30.0, MYO_STIM_PULSE_WIDTH, 80.0, 350.0};
+        p.muscles[2].stimulation =
+            (struct myo_stimulation){true, "brd", false, 25.0, MYO_STIM_CURRENT, 12.0, 45.0};
+        p.output.stimulation_rate_hz = 8.0;
+        p.output.sample_interval_s = 0.125;
+        CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+        CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+        const struct myo_stimulation_set *set = &r.stimulation;
+        CHECK(r.n_samples == 41 && set->n_samples == 41 && set->n_channels == 2);
+        CHECK(set->channels[0].muscle == 0 && set->channels[1].muscle == 2);
+        int nonzero = 0;
+        for (int c = 0; c < set->n_channels && set->n_samples == r.n_samples; c++) {
+            const struct myo_channel_schedule *ch = &set->channels[c];
+            const struct myo_stimulation *st = &p.muscles[ch->muscle].stimulation;
+            for (int j = 0; j < set->n_samples; j++) {
+                double u = r.muscles[ch->muscle].excitation[j];
+                double want =
+                    u <= 1e-6 ? 0.0 : st->threshold + u * (st->saturation - st->threshold);
+                CHECK_CLOSE(set->time_s[j], j / 8.0, 1e-15, 0);
+                CHECK_CLOSE(r.time_s[j], set->time_s[j], 1e-12, 0);
+                CHECK_CLOSE(ch->excitation[j], u, 1e-12, 0);
+                CHECK_CLOSE(ch->value[j], want, 1e-9, 1e-12);
+                CHECK(ch->value[j] == 0.0 ||
+                      (ch->value[j] >= st->threshold && ch->value[j] <= st->saturation));
+                nonzero += ch->value[j] > 0.0;
+            }
+        }
+        CHECK(nonzero > 40); /* the plan stimulates: the check above is not all zeros */
+        myo_result_deinit(&r);
+    }
+}
+
 int main(void)
 {
     test_paper_direction();
@@ -718,6 +768,7 @@ int main(void)
     test_mesh_sequencing();
     test_midpoint_fallback();
     test_stimulation_limits();
+    test_stimulation_schedule();
     test_given_state();
     test_endurance();
     test_linear_solvers();
