@@ -8,8 +8,9 @@ info:
     horizon — stores and queues them, solves them with Ipopt in a pool of worker processes
     and streams the progress and the result back.
 
-    * Every request and response body is JSON, except `/metrics` (Prometheus text) and the
-      event streams (NDJSON or Server-Sent Events).
+    * Every request and response body is JSON, except `/metrics` (Prometheus text), the
+      event streams (NDJSON or Server-Sent Events) and a result asked for as CSV or OpenSim
+      `.sto` (`GET /v1/jobs/{id}/result`).
     * Every 4xx and 5xx answer of the daemon is an RFC 9457 problem document
       (`application/problem+json`, `problem.schema.json`); validation failures list one
       `{pointer, message}` per bad field, the pointer being the RFC 6901 path in the request
@@ -53,7 +54,8 @@ info:
       `--max-streams-per-client` open event streams, beyond which the answer is `429` with
       `Retry-After` (`/livez` and `401` answers count against nothing); per job
       `--max-muscles`, `--max-intervals`, `--max-horizon-s`, `--max-time-limit-s`,
-      `--max-output-values` (samples x muscles of the result) (`422` with the pointer of
+      `--max-output-values` (samples x muscles of the result, plus stimulation updates x
+      channels) (`422` with the pointer of
       the field); a request head larger than `--max-header-bytes` is `431`; a request must
       arrive whole within `--connection-timeout-s`; request bodies being received at once
       are bounded in bytes (beyond, `503` with `Retry-After: 1`).
@@ -327,6 +329,104 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '429': {$ref: '#/components/responses/TooManyRequests'}
 
+  /v1/jobs/{id}/result:
+    parameters:
+      - $ref: '#/components/parameters/JobId'
+    get:
+      tags: [jobs]
+      operationId: getJobResult
+      summary: Read a job's result (JSON, CSV or OpenSim .sto)
+      description: |
+        The result of a job alone, in the representation asked for (docs/api.md, Result
+        exports): `Accept: application/json` (the default, also for no `Accept`, `*/*` and
+        `application/*`) the result document (`result.schema.json`), `text/csv` (also
+        `text/*`) a table of one row per sample (`time_s`, then `M.excitation`, `M.active`,
+        `M.resting`, `M.fatigued`, `M.activation`, `M.force_n` per muscle `M`, then
+        `moment_residual_nm`; RFC 4180, CRLF), `application/vnd.opensim.sto` OpenSim's
+        storage format, version 1 (the excitations and states; tab-separated). The highest
+        `q` wins, ties in that order; `?format=` overrides `Accept`, for download links. The
+        numbers are the JSON's, written with the same shortest round-trip text.
+      parameters:
+        - $ref: '#/components/parameters/ResultFormat'
+        - $ref: '#/components/parameters/ResultAccept'
+      responses:
+        '200':
+          description: |
+            The result. CSV and `.sto`, and any answer to `?format=`, are downloads
+            (`Content-Disposition: attachment; filename="ID.csv"`, `.sto`, `.json`).
+          headers:
+            Content-Disposition:
+              description: '`attachment; filename="ID.FORMAT"` for CSV, `.sto` and `?format=`.'
+              schema: {type: string, pattern: '^attachment; filename="[0-9a-f]{32}\.(json|csv|sto)"$'}
+            Vary:
+              description: '`Accept`: the representation depends on it.'
+              schema: {type: string, const: Accept}
+          content:
+            application/json:
+              schema:
+                $ref: './schemas/result.schema.json'
+            text/csv:
+              schema:
+                type: string
+                description: A header row of column names (units in the names), then one row per sample.
+            application/vnd.opensim.sto:
+              schema:
+                type: string
+                description: |
+                  `myoshare_excitations_and_states`, `version=1`, `nRows=N`, `nColumns=M`,
+                  `inDegrees=no`, `endheader`, the tab-separated labels (`time` first), then N
+                  rows of M tab-separated numbers.
+        '400':
+          description: '`format` is not `json`, `csv` or `sto`.'
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '406':
+          description: |
+            No representation matches `Accept` (`text/html`, or every offer at `q=0`); use
+            one of the three, or `?format=`.
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '409':
+          description: |
+            The job has no result (yet): it is queued or running, or it ended without one
+            (failed, or cancelled before a result). `detail` says which.
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+        '500': {$ref: '#/components/responses/Internal'}
+    head:
+      tags: [jobs]
+      operationId: headJobResult
+      summary: Whether a job's result can be read, and as what
+      description: '`GET /v1/jobs/{id}/result` without the body: the status and headers only.'
+      parameters:
+        - $ref: '#/components/parameters/ResultFormat'
+        - $ref: '#/components/parameters/ResultAccept'
+      responses:
+        '200': {$ref: '#/components/responses/HeadOk'}
+        '400': {$ref: '#/components/responses/HeadProblem'}
+        '401': {$ref: '#/components/responses/HeadUnauthorized'}
+        '404': {$ref: '#/components/responses/HeadProblem'}
+        '406': {$ref: '#/components/responses/HeadProblem'}
+        '409': {$ref: '#/components/responses/HeadProblem'}
+        '429': {$ref: '#/components/responses/HeadTooManyRequests'}
+    delete:
+      tags: [not-allowed]
+      operationId: deleteJobResultNotAllowed
+      summary: A result cannot be deleted
+      description: |
+        A result is part of its job; retention deletes both (`DELETE /v1/jobs/{id}` cancels
+        a job that has none yet). `405`, `Allow: GET, HEAD`.
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+
   /v1/solve:
     post:
       tags: [jobs]
@@ -571,6 +671,20 @@ components:
       description: SSE resume, the same as `after` (`after` wins when both are given).
       schema: {type: string, pattern: '^[0-9]+$'}
       example: '42'
+    ResultFormat:
+      name: format
+      in: query
+      description: The representation, whatever `Accept` says (for download links).
+      schema: {type: string, enum: [json, csv, sto]}
+      example: csv
+    ResultAccept:
+      name: Accept
+      in: header
+      description: |
+        `application/json` (default), `text/csv` or `application/vnd.opensim.sto`, with
+        `q` values; wildcards as RFC 9110 §12.5.1.
+      schema: {type: string}
+      example: text/csv
     StreamAccept:
       name: Accept
       in: header

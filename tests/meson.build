@@ -104,7 +104,7 @@ if microhttpd_dep.found() and gnutls_dep.found()
       + ':print_suppressions=0',
       'MYO_TEST_SLOW=' + (get_option('b_sanitize') == 'none' ? '1' : '4')]
     foreach group : ['api', 'stream', 'errors', 'equivalence', 'concurrency', 'faults', 'drain',
-        'retry', 'refuse']
+        'retry', 'refuse', 'exports']
       test('service_' + group, python3_sys, args : [files('integration/test_service.py'), group,
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 900)

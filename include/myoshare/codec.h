@@ -12,6 +12,7 @@
 #ifndef MYOSHARE_CODEC_H
 #define MYOSHARE_CODEC_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "myoshare/problem.h"
@@ -67,6 +68,30 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
 
 /** Encodes a result as the `result` object of SPEC §3 (compact JSON). */
 char *myo_codec_encode_result(const struct myo_result *result, struct myo_error *err);
+
+/** What myo_codec_export_result() renders. */
+enum myo_export_format {
+    /** RFC 4180 CSV (CRLF line ends): a header row time_s, then for every muscle M
+     *  M.excitation, M.active, M.resting, M.fatigued, M.activation, M.force_n, then
+     *  moment_residual_nm; one row per sample. */
+    MYO_EXPORT_CSV = 0,
+    /** OpenSim storage (.sto), version 1: the header (name, version=1, nRows, nColumns,
+     *  inDegrees=no, endheader), the tab-separated labels time, then for every muscle M
+     *  M.excitation, M.activation, M.active, M.resting, M.fatigued; one row per sample. */
+    MYO_EXPORT_STO,
+};
+
+/** Renders a result document (the JSON text of myo_codec_encode_result(), len bytes) as CSV or
+ *  .sto; the numbers are written as the JSON has them (the same shortest round-trip text), so
+ *  a value reads back equal. Returns the NUL-terminated text (its length in *out_len when not
+ *  NULL), or NULL with err set: MYO_E_PARSE for a text that is not a result (pointer of the
+ *  offending member), MYO_E_NOMEM. Memory: the arrays of the result as doubles (8 bytes a
+ *  number) and the output, never a JSON tree. */
+char *myo_codec_export_result(const char *json, size_t len, enum myo_export_format format,
+                              size_t *out_len, struct myo_error *err);
+
+/** The format named "csv" or "sto"; false for any other name. */
+bool myo_codec_export_format(const char *name, enum myo_export_format *format);
 
 /** Encodes one progress record: {"iteration":..,"pass":..,"objective":..,"inf_pr":..,
  *  "inf_du":..,"elapsed_s":..}. */

@@ -1,12 +1,13 @@
-/* src/cli/myoshare.c — the command-line program: solve, validate, presets.
+/* src/cli/myoshare.c — the command-line program: solve, validate, presets, export.
  *
  * DESIGN: a thin shell around the library. `solve` runs the very call the daemon's workers run
  * (myo_codec_decode_request, myo_solve, myo_codec_encode_result) and prints the result as one
- * JSON line on stdout; problems with the input go to stderr as an RFC 9457 document. It owns
- * one flag, set by SIGINT/SIGTERM, that the progress hook turns into a cancelled solve (a second
- * signal kills the process the default way). Exit codes: 0 a solve happened (whatever its
- * outcome) or the command succeeded, 2 invalid input or usage, 1 anything else. Only main()
- * decides the exit status.
+ * JSON line on stdout (or, with --format csv|sto, that JSON rendered by
+ * myo_codec_export_result, as the service renders a job's stored result); problems with the input
+ * go to stderr as an RFC 9457 document. It owns one flag, set by SIGINT/SIGTERM, that the progress
+ * hook turns into a cancelled solve (a second signal kills the process the default way). Exit
+ * codes: 0 a solve happened (whatever its outcome) or the command succeeded, 2 invalid input or
+ * usage, 1 anything else. Only main() decides the exit status.
  */
 #include <errno.h>
 #include <signal.h>
@@ -36,7 +37,11 @@ static const char usage_main[] =
     "Solves the muscle force-sharing problem with a muscle-fatigue model.\n"
     "\n"
     "commands:\n"
-    "  solve FILE|- [--progress]  solve a JSON request, print the result as one JSON line\n"
+    "  solve FILE|- [--progress] [--format json|csv|sto]\n"
+    "                             solve a JSON request, print the result (one JSON line, or\n"
+    "                             a CSV or OpenSim .sto table)\n"
+    "  export FILE|- --format csv|sto\n"
+    "                             print a result (JSON, as solve prints it) as a table\n"
     "  validate FILE|-            check a request, print its canonical form\n"
     "  presets                    print the built-in muscle presets\n"
     "\n"
@@ -50,15 +55,29 @@ static const char usage_main[] =
     "             1 any other failure (a message on stderr)\n";
 
 static const char usage_solve[] =
-    "usage: myoshare solve FILE|- [--progress]\n"
+    "usage: myoshare solve FILE|- [--progress] [--format json|csv|sto]\n"
     "\n"
     "Reads a request (SPEC §3, api/schemas/request.schema.json) from FILE or stdin ('-'),\n"
     "solves it and prints the result as one JSON line on stdout. The exit status is 0 whenever\n"
     "a result was produced: read solver.status for how the solve ended. SIGINT cancels the\n"
     "solve (status \"cancelled\"); a second SIGINT kills it.\n"
     "\n"
-    "  --progress   one JSON line per optimizer iteration on stderr\n"
-    "  -h, --help   this help\n";
+    "  --progress        one JSON line per optimizer iteration on stderr\n"
+    "  --format FORMAT   json (default): the result document (api/schemas/result.schema.json);\n"
+    "                    csv: one row per sample, columns time_s, then M.excitation, M.active,\n"
+    "                    M.resting, M.fatigued, M.activation, M.force_n for every muscle M,\n"
+    "                    then moment_residual_nm (RFC 4180, CRLF line ends);\n"
+    "                    sto: OpenSim storage, version 1 (time, then M.excitation,\n"
+    "                    M.activation, M.active, M.resting, M.fatigued), tab-separated\n"
+    "                    (the solver's status and the schedules are in the JSON only)\n"
+    "  -h, --help        this help\n";
+
+static const char usage_export[] =
+    "usage: myoshare export FILE|- --format csv|sto\n"
+    "\n"
+    "Reads a result document (the JSON line of `myoshare solve`, or the result of a job) from\n"
+    "FILE or stdin ('-') and prints it as `solve --format csv|sto` would. Exit 2 when the\n"
+    "input is not a result document (an RFC 9457 problem document on stderr).\n";
 
 static const char usage_validate[] =
     "usage: myoshare validate FILE|-\n"
@@ -223,9 +242,36 @@ static void install_signals(void)
     sigaction(SIGTERM, &sa, NULL);
 }
 
+/* Renders a result document as the table format names and prints it on stdout. Returns 0, 2
+ * when the text is not a result (a problem document on stderr), 1 otherwise. */
+static int print_table(const char *json, size_t len, const char *format)
+{
+    enum myo_export_format f = MYO_EXPORT_CSV;
+    myo_codec_export_format(format, &f);
+    struct myo_error err;
+    size_t n = 0;
+    char *table = myo_codec_export_result(json, len, f, &n, &err);
+    if (table == NULL) {
+        if (err.code == MYO_E_PARSE) {
+            struct myo_error_list errors = {0};
+            myo_error_list_add(&errors, err.code, err.pointer, "%s", err.message);
+            print_problem(422, "Unprocessable Content", "the input is not a result document",
+                          &errors);
+            return EXIT_USAGE;
+        }
+        fprintf(stderr, "myoshare: cannot render the result: %s\n", err.message);
+        return EXIT_FAIL;
+    }
+    int rc = fwrite(table, 1, n, stdout) == n && fflush(stdout) == 0 ? EXIT_OK : EXIT_FAIL;
+    if (rc != EXIT_OK)
+        fprintf(stderr, "myoshare: cannot write the result: %s\n", strerror(errno));
+    free(table);
+    return rc;
+}
+
 static int cmd_solve(int argc, char **argv)
 {
-    const char *path = NULL;
+    const char *path = NULL, *format = "json";
     bool progress = false;
     for (int i = 0; i < argc; i++) {
         if (is_help(argv[i])) {
@@ -233,6 +279,13 @@ static int cmd_solve(int argc, char **argv)
             return EXIT_OK;
         } else if (strcmp(argv[i], "--progress") == 0) {
             progress = true;
+        } else if (strcmp(argv[i], "--format") == 0) {
+            if (i + 1 == argc)
+                return usage_error(usage_solve, "--format needs json, csv or sto", NULL);
+            format = argv[++i];
+            enum myo_export_format f;
+            if (strcmp(format, "json") != 0 && !myo_codec_export_format(format, &f))
+                return usage_error(usage_solve, "unknown format (json, csv or sto)", format);
         } else if (argv[i][0] == '-' && argv[i][1] != '\0') {
             return usage_error(usage_solve, "unknown option", argv[i]);
         } else if (path == NULL) {
@@ -275,10 +328,51 @@ static int cmd_solve(int argc, char **argv)
                 myo_status_str(err.code), err.pointer[0] ? err.pointer : "/", err.message);
         return EXIT_FAIL;
     }
-    rc = put_line(stdout, json) == 0 ? EXIT_OK : EXIT_FAIL;
-    if (rc != EXIT_OK)
-        fprintf(stderr, "myoshare: cannot write the result: %s\n", strerror(errno));
+    if (strcmp(format, "json") == 0) {
+        rc = put_line(stdout, json) == 0 ? EXIT_OK : EXIT_FAIL;
+        if (rc != EXIT_OK)
+            fprintf(stderr, "myoshare: cannot write the result: %s\n", strerror(errno));
+        free(json);
+        return rc;
+    }
+    rc = print_table(json, strlen(json), format);
     free(json);
+    return rc == EXIT_USAGE ? EXIT_FAIL : rc; /* our own result is a result document */
+}
+
+static int cmd_export(int argc, char **argv)
+{
+    const char *path = NULL, *format = NULL;
+    for (int i = 0; i < argc; i++) {
+        if (is_help(argv[i])) {
+            fputs(usage_export, stdout);
+            return EXIT_OK;
+        } else if (strcmp(argv[i], "--format") == 0) {
+            if (i + 1 == argc)
+                return usage_error(usage_export, "--format needs csv or sto", NULL);
+            format = argv[++i];
+            enum myo_export_format f;
+            if (!myo_codec_export_format(format, &f))
+                return usage_error(usage_export, "unknown format (csv or sto)", format);
+        } else if (argv[i][0] == '-' && argv[i][1] != '\0') {
+            return usage_error(usage_export, "unknown option", argv[i]);
+        } else if (path == NULL) {
+            path = argv[i];
+        } else {
+            return usage_error(usage_export, "unexpected argument", argv[i]);
+        }
+    }
+    if (path == NULL)
+        return usage_error(usage_export, "export needs a FILE (or - for stdin)", NULL);
+    if (format == NULL)
+        return usage_error(usage_export, "export needs --format csv or sto", NULL);
+    char *text = NULL;
+    size_t len = 0;
+    int rc = read_request(path, &text, &len);
+    if (rc != EXIT_OK)
+        return rc;
+    rc = print_table(text, len, format);
+    free(text);
     return rc;
 }
 
@@ -357,6 +451,8 @@ int main(int argc, char **argv)
         rc = cmd_validate(argc - 2, argv + 2);
     } else if (strcmp(cmd, "presets") == 0) {
         rc = cmd_presets(argc - 2, argv + 2);
+    } else if (strcmp(cmd, "export") == 0) {
+        rc = cmd_export(argc - 2, argv + 2);
     } else if (cmd[0] == '-') {
         rc = usage_error(usage_main, "unknown option", cmd);
     } else {

@@ -120,6 +120,7 @@ enum route {
     ROUTE_JOB,
     ROUTE_EVENTS,
     ROUTE_SOLVE,
+    ROUTE_RESULT, /* /v1/jobs/{id}/result */
 };
 
 struct req {
@@ -288,6 +289,8 @@ static enum route parse_route(const char *url, char id[MYO_JOB_ID_LEN + 1])
         return ROUTE_JOB;
     if (strcmp(slash, "/events") == 0)
         return ROUTE_EVENTS;
+    if (strcmp(slash, "/result") == 0)
+        return ROUTE_RESULT;
     id[0] = '\0';
     return ROUTE_NONE;
 }
@@ -411,6 +414,8 @@ static const char *reason_phrase(int status)
         return "Not Found";
     case 405:
         return "Method Not Allowed";
+    case 406:
+        return "Not Acceptable";
     case 409:
         return "Conflict";
     case 411:
@@ -878,6 +883,164 @@ static enum MHD_Result on_events(struct MHD_Connection *c, struct req *r, struct
     return start_stream(c, r, h, job, sse, false, after, 200, NULL);
 }
 
+/* ---- GET /v1/jobs/{id}/result: the result document, or it as CSV or OpenSim .sto ---- */
+
+/* The representations of a result, in the order of preference of equal q values. */
+static const struct {
+    const char *type; /* the media type an Accept range is matched against */
+    const char *content_type;
+    const char *name; /* ?format= and the file name's extension */
+} result_formats[] = {
+    {CT_JSON, CT_JSON, "json"},
+    {"text/csv", "text/csv; charset=utf-8; header=present", "csv"},
+    {"application/vnd.opensim.sto", "application/vnd.opensim.sto", "sto"},
+};
+#define RESULT_FORMATS ((int)(sizeof result_formats / sizeof result_formats[0]))
+
+/* How well the media range range (type/subtype, '*' wildcards) matches type: 3 exact, 2
+ * type/wildcard, 1 the full wildcard, 0 not at all. */
+static int range_match(const char *range, const char *type)
+{
+    if (strcmp(range, "*/*") == 0)
+        return 1;
+    const char *slash = strchr(type, '/');
+    size_t tl = (size_t)(slash - type);
+    size_t rl = strlen(range);
+    if (rl == tl + 2 && strncasecmp(range, type, tl) == 0 && range[tl] == '/' &&
+        range[tl + 1] == '*')
+        return 2;
+    return streq_ci(range, type) ? 3 : 0;
+}
+
+/* The representation an Accept header asks for (RFC 9110 §12.5.1): for each, the q of the most
+ * specific range that matches it; the highest q > 0 wins, ties in result_formats' order. No
+ * Accept: JSON. -1 when none is acceptable. */
+static int negotiate_result(const char *accept)
+{
+    if (accept == NULL || *accept == '\0')
+        return 0;
+    double q[RESULT_FORMATS];
+    int spec[RESULT_FORMATS];
+    for (int f = 0; f < RESULT_FORMATS; f++) {
+        q[f] = 0.0;
+        spec[f] = 0;
+    }
+    const char *p = accept;
+    while (*p != '\0') {
+        while (*p == ' ' || *p == '\t' || *p == ',')
+            p++;
+        size_t n = strcspn(p, ",");
+        char item[128];
+        snprintf(item, sizeof item, "%.*s", (int)(n < sizeof item ? n : sizeof item - 1), p);
+        p += n;
+        char *semi = strchr(item, ';');
+        double qv = 1.0;
+        if (semi != NULL) {
+            *semi = '\0';
+            for (char *t = semi + 1; *t != '\0'; t++) {
+                while (*t == ' ' || *t == '\t')
+                    t++;
+                if ((t[0] == 'q' || t[0] == 'Q') && t[1] == '=') {
+                    char *end = NULL;
+                    qv = strtod(t + 2, &end);
+                    if (end == t + 2 || !(qv >= 0.0) || qv > 1.0)
+                        qv = 0.0; /* malformed: not a preference to honour */
+                    break;
+                }
+                t = strchr(t, ';');
+                if (t == NULL)
+                    break;
+            }
+        }
+        size_t k = strlen(item);
+        while (k > 0 && (item[k - 1] == ' ' || item[k - 1] == '\t'))
+            item[--k] = '\0';
+        for (int f = 0; f < RESULT_FORMATS; f++) {
+            int m = range_match(item, result_formats[f].type);
+            if (m > spec[f]) {
+                spec[f] = m;
+                q[f] = qv;
+            }
+        }
+    }
+    int best = -1;
+    for (int f = 0; f < RESULT_FORMATS; f++)
+        if (q[f] > 0.0 && (best < 0 || q[f] > q[best]))
+            best = f;
+    return best;
+}
+
+static enum MHD_Result on_result(struct MHD_Connection *c, struct req *r, struct myo_http *h)
+{
+    const char *qf = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "format");
+    int f = -1;
+    if (qf != NULL) {
+        for (int k = 0; k < RESULT_FORMATS; k++)
+            if (strcmp(qf, result_formats[k].name) == 0)
+                f = k;
+        if (f < 0)
+            return problem1(c, r, 400, MYO_E_INVALID, "", "the query parameter 'format' is invalid",
+                            "format must be json, csv or sto");
+    }
+    struct myo_job *job = find_own_job(h, r);
+    if (job == NULL)
+        return not_found_job(c, r);
+    struct myo_job_view v;
+    myo_jobs_view(h->jobs, job, &v);
+    myo_jobs_unref(h->jobs, job);
+    if (v.result == NULL) {
+        char detail[128];
+        if (v.status < MYO_JOB_SUCCEEDED)
+            snprintf(detail, sizeof detail, "the job is %s: it has no result yet",
+                     myo_job_status_str(v.status));
+        else
+            snprintf(detail, sizeof detail, "the job has %s without a result",
+                     myo_job_status_str(v.status));
+        myo_job_view_deinit(&v);
+        return problem(c, r, 409, detail, NULL, 0, NULL);
+    }
+    if (f < 0)
+        f = negotiate_result(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Accept"));
+    if (f < 0) {
+        myo_job_view_deinit(&v);
+        return problem(c, r, 406,
+                       "no representation of a result matches Accept: application/json, "
+                       "text/csv or application/vnd.opensim.sto (or ?format=json|csv|sto)",
+                       NULL, 0, NULL);
+    }
+    char *body = NULL;
+    size_t len = 0;
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (f == 0) {
+        body = malloc(v.result->len + 1);
+        if (body != NULL) {
+            memcpy(body, v.result->text, v.result->len);
+            body[v.result->len] = '\0';
+            len = v.result->len;
+        }
+    } else {
+        body = myo_codec_export_result(v.result->text, v.result->len,
+                                       f == 1 ? MYO_EXPORT_CSV : MYO_EXPORT_STO, &len, &err);
+    }
+    myo_job_view_deinit(&v);
+    if (body == NULL)
+        return problem(c, r, 500,
+                       err.code == MYO_E_PARSE ? "the stored result cannot be rendered"
+                                               : "out of memory",
+                       NULL, 0, NULL);
+    struct MHD_Response *resp = heap_response(body, len, result_formats[f].content_type);
+    if (resp == NULL)
+        return problem(c, r, 500, "out of memory", NULL, 0, NULL);
+    MHD_add_response_header(resp, "Vary", "Accept");
+    if (f != 0 || qf != NULL) {
+        char cd[96];
+        snprintf(cd, sizeof cd, "attachment; filename=\"%s.%s\"", r->id, result_formats[f].name);
+        MHD_add_response_header(resp, "Content-Disposition", cd);
+    }
+    return queue(c, r, 200, resp);
+}
+
 /* Whether a body declared with this Content-Type is read: application/json, in any case and
  * with any parameters (RFC 8259 defines none; a charset changes nothing, the body must be
  * UTF-8), or no Content-Type at all (RFC 9110 §8.3 lets the recipient examine the data: it is
@@ -1204,6 +1367,8 @@ static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct 
         return on_job(c, r, h, method);
     case ROUTE_EVENTS:
         return on_events(c, r, h, method);
+    case ROUTE_RESULT:
+        return on_result(c, r, h);
     case ROUTE_JOBS:
     case ROUTE_SOLVE:
     case ROUTE_NONE:

@@ -58,6 +58,8 @@ UNKNOWN = "0123456789abcdef0123456789abcdef"  # a well-formed id that no job has
 # is full and while the daemon drains, however fast the machine; cancelled or cut by --grace-s
 BUSY = dict(LONG, discretization={"intervals": 6000})
 JOBS, SOLVE, JOB, EVENTS = "/v1/jobs", "/v1/solve", "/v1/jobs/{id}", "/v1/jobs/{id}/events"
+RESULT = "/v1/jobs/{id}/result"
+STO = "application/vnd.opensim.sto"
 
 
 def bearer(token):
@@ -357,6 +359,25 @@ def open_daemon(run, d, strict, lax, examples):
     via(lax, "GET", EVENTS, fill(EVENTS, job), 400, headers={"Last-Event-ID": "y"},
         what="events, Last-Event-ID: y")
 
+    # the result alone: JSON, CSV, .sto by Accept and ?format= (issue #17); 406, 400, 404
+    via(strict, "GET", RESULT, fill(RESULT, job), 200, what="result, JSON")
+    for accept in ("text/csv", STO):
+        r = via(strict, "GET", RESULT, fill(RESULT, job), 200, headers={"Accept": accept},
+                what=f"result, Accept: {accept}")
+        c.eq(base_type(r.header("Content-Type")), accept, f"result as {accept}")
+    via(strict, "GET", RESULT, fill(RESULT, job) + "?format=csv", 200, what="result ?format=csv")
+    via(lax, "GET", RESULT, fill(RESULT, job), 406, headers={"Accept": "text/html"},
+        what="result, Accept: text/html")
+    via(lax, "GET", RESULT, fill(RESULT, job) + "?format=xlsx", 400)
+    via(strict, "GET", RESULT, fill(RESULT, UNKNOWN), 404)
+    direct(d, "HEAD", RESULT, fill(RESULT, job), 200, get_type="application/json")
+    direct(d, "HEAD", RESULT, fill(RESULT, job), 200, headers={"Accept": "text/csv"},
+           get_type="text/csv", what="HEAD result, CSV")
+    direct(d, "HEAD", RESULT, fill(RESULT, job) + "?format=xlsx", 400)
+    direct(d, "HEAD", RESULT, fill(RESULT, job), 406, headers={"Accept": "text/html"},
+           what="HEAD result, Accept: text/html")
+    direct(d, "HEAD", RESULT, fill(RESULT, UNKNOWN), 404)
+
     # HEAD: straight to the daemon (Prism cannot take a HEAD answer of a JSON type)
     direct(d, "HEAD", JOB, fill(JOB, job), 200, get_type="application/json")
     direct(d, "HEAD", JOB, fill(JOB, UNKNOWN), 404)
@@ -430,6 +451,9 @@ def open_daemon(run, d, strict, lax, examples):
             via(strict, "POST", path, path, status,
                 body=dict(SMALL, initial_state={"kind": "after_job", "job": jid}),
                 what=f"POST {path}, after_job of a {'missing' if status == 404 else 'running'} job")
+    # a running job has no result yet
+    via(strict, "GET", RESULT, fill(RESULT, running), 409, what="the result of a running job")
+    direct(d, "HEAD", RESULT, fill(RESULT, running), 409, what="HEAD result of a running job")
     queued = d.submit(SMALL)
     via(strict, "GET", JOB, fill(JOB, running), 200, what="a running job")
     for path in (JOBS, SOLVE):
@@ -469,7 +493,7 @@ def auth_daemon(run, d, strict):
     via(strict, "GET", JOB, fill(JOB, job), 200, headers=bearer(ALICE), what="alice reads it")
     run.ndjson(via(strict, "GET", EVENTS, fill(EVENTS, job), 200, headers=bearer(ALICE),
                    what="alice streams it"), "alice's events")
-    for method, template in (("GET", JOB), ("DELETE", JOB), ("GET", EVENTS)):
+    for method, template in (("GET", JOB), ("DELETE", JOB), ("GET", EVENTS), ("GET", RESULT)):
         via(strict, method, template, fill(template, job), 404, headers=bearer(BOB),
             what=f"bob: {method} {template} of alice's job")
     via(strict, "GET", "/livez", "/livez", 200, what="/livez without a token")

@@ -1,6 +1,8 @@
 #!/bin/bash
-# tests/integration/test_cli.sh — the myoshare CLI without solving: validate every example and
-# every invalid example, presets, usage and exit codes (suite 'integration').
+# tests/integration/test_cli.sh — the myoshare CLI: validate every example and every invalid
+# example, presets, usage and exit codes, and the exports (solve --format csv|sto and export,
+# on one small solve of a tenth of a second), parsed and compared with the JSON (suite
+# 'integration').
 #
 # usage: test_cli.sh MYOSHARE SOURCE_ROOT
 set -u
@@ -91,6 +93,72 @@ for c in '"Ma":[0.3,0.3,0.3],"Mr":[0.6,0.7,0.6],"Mf":[0.1,0,0.2]}}|/initial_stat
             { bad "given: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
 done
 
+# Stimulation channels: the rules the schema cannot say (saturation above threshold, one channel
+# per muscle, the output cap counting the updates), with their pointers.
+stim='{"muscles":[{"name":"BIC","f0max_n":849.29,"moment_arm_m":0.0483,"stimulation":{"channel":1,"frequency_hz":30,'
+for c in '"pulse_width_us":{"threshold":300,"saturation":200}}}],"horizon_s":5|/muscles/0/stimulation/pulse_width_us/saturation' \
+         '"current_ma":{"threshold":20,"saturation":20}}}],"horizon_s":5|/muscles/0/stimulation/current_ma/saturation' \
+         '"current_ma":{"threshold":2,"saturation":20}}},{"name":"BRA","f0max_n":583.76,"moment_arm_m":0.0303,"stimulation":{"channel":1,"frequency_hz":30,"current_ma":{"threshold":2,"saturation":20}}}],"horizon_s":5|/muscles/1/stimulation/channel' \
+         '"current_ma":{"threshold":2,"saturation":20}}}],"horizon_s":3600,"output":{"stimulation_rate_hz":1000}|/output/stimulation_rate_hz'; do
+    echo "$stim${c%|*},\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},\"objective\":{\"kind\":\"fatigue\"}}" >"$tmp/stim.json"
+    run "validate stimulation ${c#*|}" 2 "$myoshare" validate "$tmp/stim.json" &&
+        { grep -qF "\"pointer\":\"${c#*|}\"" "$tmp/err" && grep -qF '"status":422' "$tmp/err" && ok ||
+            { bad "stimulation: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
+done
+
+# Exports: one small solve with stimulation channels; CSV and .sto parsed and compared value by
+# value with the JSON; `export` of the JSON gives the same bytes as `solve --format`; the
+# schedule is the linear map of the excitation (docs/model.md, stimulation schedules).
+"$py" - "$root/api/examples/fes-schedule.json" "$tmp/small.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+r["horizon_s"] = 2
+r["discretization"]["intervals"] = 20
+json.dump(r, open(sys.argv[2], "w"))
+PY
+check_py=$root/tests/integration/export_check.py
+if run "solve --format json" 0 "$myoshare" solve "$tmp/small.json" --format json; then
+    cp "$tmp/out" "$tmp/small.result.json"
+    [ "$(wc -l <"$tmp/out")" -eq 1 ] && ok || bad "solve --format json: not one line"
+    if [ $have_schema -eq 1 ]; then
+        "$py" "$validate_py" --instance "$root/api/schemas/result.schema.json" "$tmp/out" &&
+            ok || bad "the result with schedules fails result.schema.json"
+    fi
+    "$py" - "$tmp/small.json" "$tmp/small.result.json" <<'PY' && ok || bad "the schedule is not the linear map of the excitation"
+import json, sys
+req, res = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+st = res["stimulation"]
+rate = req["output"]["stimulation_rate_hz"]
+n = int(2 * rate + 1e-9) + 1
+assert st["rate_hz"] == rate and len(st["time_s"]) == n, (st["rate_hz"], len(st["time_s"]))
+assert all(abs(t - j / rate) < 1e-12 for j, t in enumerate(st["time_s"]))
+assert [c["muscle"] for c in st["channels"]] == [m["name"] for m in req["muscles"]]
+for c, m in zip(st["channels"], req["muscles"]):
+    s = m["stimulation"]
+    q = "pulse_width_us" if "pulse_width_us" in s else "current_ma"
+    assert c["channel"] == s["channel"] and c["frequency_hz"] == s["frequency_hz"]
+    assert c["quantity"] == q.split("_")[0] + ("_width" if q == "pulse_width_us" else "")
+    assert c["unit"] == ("us" if q == "pulse_width_us" else "mA")
+    lo, hi = s[q]["threshold"], s[q]["saturation"]
+    assert len(c["excitation"]) == len(c["value"]) == n
+    for u, v in zip(c["excitation"], c["value"]):
+        want = 0.0 if u <= 1e-6 else lo + u * (hi - lo)
+        assert abs(v - want) <= 1e-9 * max(1.0, hi), (u, v, want)
+PY
+    for fmt in csv sto; do
+        run "solve --format $fmt" 0 "$myoshare" solve "$tmp/small.json" --format $fmt || continue
+        cp "$tmp/out" "$tmp/small.$fmt"
+        "$py" "$check_py" "$tmp/small.result.json" "$tmp/small.$fmt" $fmt >"$tmp/check" &&
+            ok || { bad "solve --format $fmt differs from the JSON"; cat "$tmp/check"; }
+        run "export --format $fmt" 0 "$myoshare" export "$tmp/small.result.json" --format $fmt &&
+            { cmp -s "$tmp/out" "$tmp/small.$fmt" && ok || bad "export --format $fmt differs from solve --format $fmt"; }
+        run "export --format $fmt from stdin" 0 "$myoshare" export - --format $fmt <"$tmp/small.result.json"
+    done
+fi
+echo '{"time_s":[0,1],"muscles":[]}' >"$tmp/notresult.json"
+run "export of a non-result" 2 "$myoshare" export "$tmp/notresult.json" --format csv &&
+    { grep -qF '"pointer":"/moment_residual_nm"' "$tmp/err" && ok || bad "export of a non-result: no pointer"; }
+
 # Malformed JSON: 400 with a byte offset; a missing file: exit 1.
 printf '{"preset": "elbow-flexors",' >"$tmp/trunc.json"
 run "validate truncated" 2 "$myoshare" validate "$tmp/trunc.json" &&
@@ -141,6 +209,11 @@ usage_error "solve no file" solve
 usage_error "solve two files" solve a.json b.json
 usage_error "validate no file" validate
 usage_error "presets extra argument" presets extra
+usage_error "solve unknown format" solve "$root/api/examples/paper-activation.json" --format xml
+usage_error "solve --format without a value" solve "$root/api/examples/paper-activation.json" --format
+usage_error "export without --format" export "$root/api/examples/paper-activation.json"
+usage_error "export --format json" export - --format json
+usage_error "export no file" export --format csv
 
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -21,6 +21,12 @@ issue #18 (hostile edges):
   refuse       requests the solver cannot take are refused with a pointer (a horizon of
                4.9e-324 s, a Fourier omega0_rad_s of 1e308, intervals shorter than 1 us) and a
                result larger than --max-output-values (samples x muscles) is 422
+issue #17 (stimulation schedules and exports):
+  exports      GET /v1/jobs/{id}/result: the JSON document, CSV and OpenSim .sto by Accept and
+               ?format=, parsed and compared value by value with the JSON and byte for byte
+               with `myoshare solve --format`; 406, 400, 409 (no result yet), 404 (unknown and
+               another token's job), 405, HEAD; the schedules in the result; a rate whose
+               updates exceed --max-output-values is 422
 """
 import json
 import os
@@ -841,10 +847,145 @@ def group_refuse(c, exe, cli, root, s):
         d.check_logs(c)
 
 
+def group_exports(c, exe, cli, root, s):
+    from export_check import check_csv, check_sto
+    tmp = mkdtemp("myoshare-exports-")
+    tokens = os.path.join(tmp, "tokens")
+    ta, tb = "exports-a-5b1e9c3d7f20", "exports-b-8e6d4c2a0f13"
+    with open(tokens, "w") as f:
+        f.write(f"{ta}\n{tb}\n")
+    os.chmod(tokens, 0o600)
+    A = {"Authorization": f"Bearer {ta}"}
+    B = {"Authorization": f"Bearer {tb}"}
+    with open(os.path.join(root, "api", "examples", "fes-schedule.json")) as f:
+        req = json.load(f)
+    req["horizon_s"] = 2
+    req["discretization"]["intervals"] = 20
+    d = Daemon(exe, ["--workers", "1", "--auth-tokens", tokens, "--max-output-values", "4000"])
+    try:
+        c.ok(d.wait_ready_auth(ta), "ready")
+        r = d.request("POST", "/v1/jobs", req, {**A, "Content-Type": "application/json"})
+        c.eq(r.status, 202, "submit with stimulation channels")
+        jid = r.json()["id"]
+        doc = d.wait_final_auth(jid, ta)
+        c.eq(doc["status"], "succeeded", "job succeeded")
+        result = doc["result"]
+        st = result.get("stimulation", {})
+        c.eq([ch["muscle"] for ch in st.get("channels", [])], ["BIC", "BRA", "BRD"],
+             "a schedule per channel")
+        c.eq(len(st.get("time_s", [])), 41, "2 s at 20 Hz: 41 updates")
+        path = f"/v1/jobs/{jid}/result"
+
+        r = d.get(path, A)
+        c.eq(r.status, 200, "result: 200")
+        c.eq(r.header("Content-Type"), "application/json", "result: JSON by default")
+        c.eq(r.json(), result, "result: the job's result document")
+        c.eq(r.header("Content-Disposition"), None, "result: JSON inline")
+        c.eq(r.header("Vary"), "Accept", "result: Vary")
+        errs = s.errors(r.json(), "result.schema.json")
+        c.ok(not errs, f"result: schema: {errs}")
+        for accept in ("*/*", "application/*", "application/json, text/csv;q=0.9"):
+            r = d.get(path, {**A, "Accept": accept})
+            c.eq((r.status, r.header("Content-Type")), (200, "application/json"),
+                 f"Accept: {accept}")
+
+        cli_csv = subprocess.run([cli, "solve", "-", "--format", "csv"],
+                                 input=json.dumps(req).encode(), capture_output=True,
+                                 check=True).stdout
+        csv_ct = "text/csv; charset=utf-8; header=present"
+        for accept in ("text/csv", "text/*", "text/csv;q=0.5, application/json;q=0.4",
+                       "application/json;q=0, text/csv"):
+            r = d.get(path, {**A, "Accept": accept})
+            c.eq((r.status, r.header("Content-Type")), (200, csv_ct), f"Accept: {accept}")
+        c.eq(r.header("Content-Disposition"), f'attachment; filename="{jid}.csv"',
+             "csv: Content-Disposition")
+        try:
+            c.eq(check_csv(result, r.body.decode()), 21, "csv: every row equals the JSON")
+        except AssertionError as e:
+            c.ok(False, f"csv: {e}")
+        c.ok(r.body == cli_csv, "csv: the same bytes as myoshare solve --format csv")
+
+        sto_ct = "application/vnd.opensim.sto"
+        r = d.get(path, {**A, "Accept": "text/csv;q=0.5, application/vnd.opensim.sto"})
+        c.eq((r.status, r.header("Content-Type")), (200, sto_ct), "Accept: sto preferred")
+        c.eq(r.header("Content-Disposition"), f'attachment; filename="{jid}.sto"',
+             "sto: Content-Disposition")
+        try:
+            c.eq(check_sto(result, r.body.decode()), 21, "sto: every row equals the JSON")
+        except AssertionError as e:
+            c.ok(False, f"sto: {e}")
+
+        # the query overrides Accept (download links)
+        r = d.get(path + "?format=csv", {**A, "Accept": "application/json"})
+        c.eq((r.status, r.header("Content-Type")), (200, csv_ct), "?format=csv over Accept")
+        r = d.get(path + "?format=sto", {**A, "Accept": "text/html"})
+        c.eq((r.status, r.header("Content-Type")), (200, sto_ct), "?format=sto over Accept")
+        r = d.get(path + "?format=json", A)
+        c.eq((r.status, r.header("Content-Type")), (200, "application/json"), "?format=json")
+        c.eq(r.header("Content-Disposition"), f'attachment; filename="{jid}.json"',
+             "?format=json: a download")
+        r = d.request("HEAD", path, headers={**A, "Accept": "text/csv"})
+        c.eq((r.status, r.header("Content-Type"), r.body), (200, csv_ct, b""), "HEAD result")
+
+        # refusals
+        for accept in ("text/html", "application/json;q=0", "image/*, text/plain"):
+            r = d.get(path, {**A, "Accept": accept})
+            check_problem(c, s, r, 406, f"Accept: {accept}")
+        r = d.get(path + "?format=xlsx", A)
+        check_problem(c, s, r, 400, "?format=xlsx")
+        r = d.get(path, B)
+        p404 = check_problem(c, s, r, 404, "another token's job")
+        r = d.get(f"/v1/jobs/{'0' * 32}/result", A)
+        c.eq(check_problem(c, s, r, 404, "unknown job").get("detail"), p404.get("detail"),
+             "a foreign job is answered like an unknown one")
+        r = d.request("DELETE", path, headers=A)
+        check_problem(c, s, r, 405, "DELETE result")
+        c.eq(r.header("Allow"), "GET, HEAD", "DELETE result: Allow")
+
+        # no result yet: a queued job behind a long one, and one cancelled before it ran
+        r = d.request("POST", "/v1/jobs", LONG, A)
+        c.eq(r.status, 202, f"submit a long job: {r.body[:200]!r}")
+        long_id = r.json()["id"]
+        r = d.request("POST", "/v1/jobs", SMALL, A)
+        c.eq(r.status, 202, "submit a job behind it")
+        q_id = r.json()["id"]
+        r = d.get(f"/v1/jobs/{q_id}/result", A)
+        state = d.job_auth(q_id, ta)["status"]
+        if r.status == 409:
+            check_problem(c, s, r, 409, "a queued job's result")
+        else:
+            c.eq(state, "succeeded", f"result {r.status} of a job that is {state}")
+        r = d.request("DELETE", f"/v1/jobs/{q_id}", headers=A)
+        doc = d.wait_final_auth(q_id, ta)
+        if doc["status"] == "cancelled" and doc.get("result") is None:
+            r = d.get(f"/v1/jobs/{q_id}/result", A)
+            doc409 = check_problem(c, s, r, 409, "a cancelled job's result")
+            c.ok("cancelled" in doc409.get("detail", ""), f"409 says why: {doc409}")
+        d.request("DELETE", f"/v1/jobs/{long_id}", headers=A)
+        d.wait_final_auth(long_id, ta)
+
+        # the updates count towards --max-output-values: 21 samples x 3 + 41 x 3 fits 4000,
+        # at 1000 Hz (2001 updates x 3 channels) it does not
+        big = dict(req, output={"stimulation_rate_hz": 1000})
+        r = d.request("POST", "/v1/jobs", big, A)
+        doc = check_problem(c, s, r, 422, "a rate past --max-output-values")
+        c.ok(any(e["pointer"] == "/output/stimulation_rate_hz" for e in doc.get("errors", [])),
+             f"422 names /output/stimulation_rate_hz: {doc}")
+        bad = json.loads(json.dumps(req))
+        bad["muscles"][1]["stimulation"]["pulse_width_us"] = {"threshold": 400, "saturation": 100}
+        r = d.request("POST", "/v1/jobs", bad, A)
+        doc = check_problem(c, s, r, 422, "saturation below threshold")
+        c.ok(any(e["pointer"] == "/muscles/1/stimulation/pulse_width_us/saturation"
+                 for e in doc.get("errors", [])), f"422 names the saturation: {doc}")
+    finally:
+        c.eq(d.stop(), 0, "exit status")
+        d.check_logs(c)
+
+
 GROUPS = {"api": group_api, "stream": group_stream, "errors": group_errors,
           "equivalence": group_equivalence, "concurrency": group_concurrency,
           "faults": group_faults, "drain": group_drain, "retry": group_retry,
-          "refuse": group_refuse}
+          "refuse": group_refuse, "exports": group_exports}
 
 if __name__ == "__main__":
     sys.exit(main(GROUPS, sys.argv))
