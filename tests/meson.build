@@ -40,8 +40,8 @@ if get_option('fuzz').enabled()
   endif
   # the library sources compiled again, instrumented for coverage
   executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
-    '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
-    '../src/model/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
+    '../src/codec/export.c', '../src/model/problem.c', '../src/model/model.c',
+    '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
 endif

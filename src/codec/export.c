@@ -10,6 +10,7 @@
  * round-trip formatting (number.h), so a CSV cell reads back as the very double the JSON holds.
  */
 #include <locale.h>
+#include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -162,6 +163,10 @@ static bool number(struct rd *r, double *out, const char *ptr)
     *out = k > 0 ? strtod(text, &end) : 0.0;
     if (k == 0 || end == NULL || *end != '\0') {
         rd_fail(r, ptr, "expected a number");
+        return false;
+    }
+    if (!isfinite(*out)) {
+        rd_fail(r, ptr, "a number beyond the range of a double");
         return false;
     }
     return true;

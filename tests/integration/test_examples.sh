@@ -55,6 +55,22 @@ if req["objective"]["kind"] == "endurance" and res["endurance_s"] is not None:
     end = res["endurance_s"]  # the plan up to the longest hold
 assert abs(res["time_s"][-1] - end) < 1e-6 * end + 1e-9, "time_s does not end at the horizon (or endurance_s)"
 assert len(res["indices"]["per_muscle"]) == len(res["muscles"])
+# stimulation channels: one schedule each, at the requested rate up to the end of the plan, the
+# linear map of the excitation (docs/model.md, stimulation schedules)
+chans = [m for m in req.get("muscles", []) if "stimulation" in m]
+assert ("stimulation" in res) == bool(chans), "a schedule without a channel, or none with one"
+if chans:
+    st = res["stimulation"]
+    rate = req.get("output", {}).get("stimulation_rate_hz", 50)
+    ns = int(res["time_s"][-1] * rate * (1 + 1e-9)) + 1
+    assert st["rate_hz"] == rate and len(st["time_s"]) == ns, (rate, len(st["time_s"]), ns)
+    assert [c["muscle"] for c in st["channels"]] == [m["name"] for m in chans]
+    for c, m in zip(st["channels"], chans):
+        q = m["stimulation"].get("pulse_width_us") or m["stimulation"]["current_ma"]
+        assert len(c["excitation"]) == len(c["value"]) == ns
+        for u, v in zip(c["excitation"], c["value"]):
+            want = 0 if u <= 1e-6 else q["threshold"] + u * (q["saturation"] - q["threshold"])
+            assert abs(v - want) <= 1e-9 * q["saturation"], (c["channel"], u, v, want)
 print(f'  {res["solver"]["status"]}, {res["solver"]["iterations"]} iterations, '
       f'objective {res["solver"]["objective"]:.6g}, fatigue_s {res["indices"]["fatigue_s"]:.4g}, '
       f'activation_s {res["indices"]["activation_s"]:.4g}, verification passed: {res["verification"]["passed"]}')

@@ -1190,6 +1190,178 @@ static void test_stimulation(void)
             "/output/stimulation_rate_hz");
 }
 
+/* A copy of len bytes in an exact-size heap block (ASan sees any over-read). */
+static char *exact_copy(const char *s, size_t len)
+{
+    char *c = malloc(len > 0 ? len : 1);
+    memcpy(c, s, len);
+    return c;
+}
+
+static char *export_n(const char *json, size_t len, enum myo_export_format f, size_t *n,
+                      struct myo_error *err)
+{
+    char *copy = exact_copy(json, len);
+    char *out = myo_codec_export_result(copy, len, f, n, err);
+    free(copy);
+    return out;
+}
+
+/* The next cell of a CSV row or .sto line, as a double that must be bitwise the expected one. */
+static int cell_is(const char **p, char sep, double want)
+{
+    char *end = NULL;
+    double got = strtod(*p, &end);
+    int ok = end != *p && (*end == sep || *end == '\r' || *end == '\n') &&
+             memcmp(&got, &want, sizeof got) == 0;
+    if (!ok)
+        fprintf(stderr, "cell %.30s: want %.17g\n", *p, want);
+    *p = *end == sep ? end + 1 : end;
+    return ok;
+}
+
+/* Result exports (codec.h): CSV and .sto of a result whose numbers are the hardest to print
+ * (-0, 5e-324, DBL_MAX, 0.1 + 0.2), read back bitwise; the stimulation schedules encoded;
+ * every truncation of a result and other malformed input refused with a pointer. */
+static void test_export(void)
+{
+    static struct myo_result r;
+    struct myo_error err;
+    fill_result(&r);
+    /* two channels (pointers into static storage: never deinit) */
+    static double st_t[3] = {0, 0.02, 0.04}, st_u[2][3] = {{0, 0.5, 1}, {0.25, 0, 1e-7}},
+                  st_v[2][3] = {{0, 215, 350}, {20.25, 0, 0}};
+    r.stimulation.rate_hz = 50;
+    r.stimulation.n_samples = 3;
+    r.stimulation.time_s = st_t;
+    r.stimulation.n_channels = 2;
+    r.stimulation.channels[0] =
+        (struct myo_channel_schedule){"7", true, 0, 30, MYO_STIM_PULSE_WIDTH, st_u[0], st_v[0]};
+    r.stimulation.channels[1] =
+        (struct myo_channel_schedule){"left-arm", false, 2, 25, MYO_STIM_CURRENT, st_u[1], st_v[1]};
+    char *json = myo_codec_encode_result(&r, &err);
+    CHECK(json != NULL);
+    if (json == NULL)
+        return;
+    CHECK(strstr(json, "\"stimulation\":{\"rate_hz\":50,\"time_s\":[0,0.02,0.04],\"channels\":["
+                       "{\"channel\":7,\"muscle\":\"M0\",\"frequency_hz\":30,\"quantity\":"
+                       "\"pulse_width\",\"unit\":\"us\",\"excitation\":[0,0.5,1],\"value\":[0,215,"
+                       "350]},{\"channel\":\"left-arm\",\"muscle\":\"M2\",\"frequency_hz\":25,"
+                       "\"quantity\":\"current\",\"unit\":\"mA\",\"excitation\":[0.25,0,1e-07],"
+                       "\"value\":[20.25,0,0]}]}") != NULL);
+    size_t len = strlen(json), n = 0;
+
+    char *csv = export_n(json, len, MYO_EXPORT_CSV, &n, &err);
+    CHECK(csv != NULL && n == strlen(csv));
+    if (csv != NULL) {
+        const char *head = "time_s,M0.excitation,M0.active,M0.resting,M0.fatigued,M0.activation,"
+                           "M0.force_n,M1.excitation,M1.active,M1.resting,M1.fatigued,"
+                           "M1.activation,M1.force_n,M2.excitation,M2.active,M2.resting,"
+                           "M2.fatigued,M2.activation,M2.force_n,moment_residual_nm\r\n";
+        CHECK(strncmp(csv, head, strlen(head)) == 0);
+        const char *p = csv + strlen(head);
+        int rows = 0;
+        for (int j = 0; j < NS && *p != '\0'; j++, rows++) {
+            CHECK(cell_is(&p, ',', r.time_s[j]));
+            for (int i = 0; i < 3; i++) {
+                const struct myo_muscle_series *m = &r.muscles[i];
+                const double *v[6] = {m->excitation, m->active,     m->resting,
+                                      m->fatigued,   m->activation, m->force_n};
+                for (int q = 0; q < 6; q++)
+                    CHECK(cell_is(&p, ',', v[q][j]));
+            }
+            CHECK(cell_is(&p, ',', r.moment_residual_nm[j]));
+            CHECK(p[0] == '\r' && p[1] == '\n');
+            p += 2;
+        }
+        CHECK(rows == NS && *p == '\0');
+        CHECK(strstr(csv, "0.30000000000000004") && strstr(csv, "4.94065645841247e-324") && strstr(csv, ",-0,"));
+        free(csv);
+    }
+
+    char *sto = export_n(json, len, MYO_EXPORT_STO, &n, &err);
+    CHECK(sto != NULL);
+    if (sto != NULL) {
+        const char *head = "myoshare_excitations_and_states\nversion=1\nnRows=7\nnColumns=16\n"
+                           "inDegrees=no\nendheader\ntime\tM0.excitation\tM0.activation\t"
+                           "M0.active\tM0.resting\tM0.fatigued\tM1.excitation";
+        CHECK(strncmp(sto, head, strlen(head)) == 0);
+        const char *p = strstr(sto, "M2.fatigued\n");
+        CHECK(p != NULL);
+        p = p != NULL ? p + strlen("M2.fatigued\n") : sto + strlen(sto);
+        int rows = 0;
+        for (int j = 0; j < NS && *p != '\0'; j++, rows++) {
+            CHECK(cell_is(&p, '\t', r.time_s[j]));
+            for (int i = 0; i < 3; i++) {
+                const struct myo_muscle_series *m = &r.muscles[i];
+                const double *v[5] = {m->excitation, m->activation, m->active, m->resting,
+                                      m->fatigued};
+                for (int q = 0; q < 5; q++)
+                    CHECK(cell_is(&p, '\t', v[q][j]));
+            }
+            CHECK(*p == '\n');
+            p++;
+        }
+        CHECK(rows == NS && *p == '\0');
+        free(sto);
+    }
+
+    /* every proper prefix is refused (and read within its bytes: ASan) */
+    for (size_t k = 0; k < len; k++) {
+        char *out = export_n(json, k, k % 2 ? MYO_EXPORT_CSV : MYO_EXPORT_STO, NULL, &err);
+        CHECK(out == NULL && err.code == MYO_E_PARSE);
+        free(out);
+    }
+    free(json);
+
+    /* not results, with the pointer of what is wrong */
+    static const struct {
+        const char *json, *pointer;
+    } bad[] = {
+        {"", ""},
+        {"[1,2]", ""},
+        {"{\"time_s\":[0,1]}", "/moment_residual_nm"},
+        {"{\"time_s\":[],\"moment_residual_nm\":[],\"muscles\":[]}", "/time_s"},
+        {"{\"time_s\":[0,1],\"moment_residual_nm\":[0]}", "/moment_residual_nm"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0],\"muscles\":[{\"name\":\"A\"}]}",
+         "/muscles/0/excitation"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0],\"muscles\":[{\"excitation\":[0]}]}",
+         "/muscles/0/name"},
+        {"{\"time_s\":[0,\"x\"],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[0],\"time_s\":[0],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0],\"x\":\"unterminated}", "/x"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0]} {}", ""},
+        {"{\"time_s\":[1e999999],\"moment_residual_nm\":[0]}", "/time_s"},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        char *out = export_n(bad[k].json, strlen(bad[k].json), MYO_EXPORT_CSV, NULL, &err);
+        bool ok = out == NULL && err.code == MYO_E_PARSE &&
+                  (bad[k].pointer[0] == '\0' || strcmp(err.pointer, bad[k].pointer) == 0);
+        if (!ok) {
+            fprintf(stderr, "export of %s: got %s at '%s': %s\n", bad[k].json,
+                    out ? "a table" : myo_status_str(err.code), err.pointer, err.message);
+            check_failures++;
+        }
+        free(out);
+    }
+    /* skipped members of any depth cost no stack: 100000 nested arrays */
+    size_t deep = 100000;
+    char *d = malloc(2 * deep + 64);
+    size_t k = (size_t)sprintf(d, "{\"x\":");
+    memset(d + k, '[', deep);
+    memset(d + k + deep, ']', deep);
+    k += 2 * deep;
+    k += (size_t)sprintf(d + k, ",\"time_s\":[0],\"moment_residual_nm\":[-0],\"muscles\":[]}");
+    char *out = export_n(d, k, MYO_EXPORT_CSV, &n, &err);
+    CHECK(out != NULL && strcmp(out, "time_s,moment_residual_nm\r\n0,-0\r\n") == 0);
+    free(out);
+    free(d);
+    enum myo_export_format f;
+    CHECK(myo_codec_export_format("csv", &f) && f == MYO_EXPORT_CSV);
+    CHECK(myo_codec_export_format("sto", &f) && f == MYO_EXPORT_STO);
+    CHECK(!myo_codec_export_format("json", &f) && !myo_codec_export_format(NULL, &f));
+}
+
 int main(void)
 {
     test_decode_valid();
@@ -1200,6 +1372,7 @@ int main(void)
     test_field_errors();
     test_round_trip();
     test_stimulation();
+    test_export();
     test_after_job();
     test_encode_result();
     test_encode_speed();

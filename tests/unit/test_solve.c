@@ -681,6 +681,10 @@ static void test_endurance(void)
     for (int q = 0; q < 2; q++) {
         paper(&p, MYO_OBJECTIVE_ENDURANCE, 40.0);
         p.initial_state.kind = q == 0 ? MYO_INITIAL_REST : MYO_INITIAL_GIVEN;
+        /* a channel: its schedule covers the plan, up to endurance_s, not the upper bound */
+        p.muscles[1].stimulation =
+            (struct myo_stimulation){true, "2", true, 40.0, MYO_STIM_PULSE_WIDTH, 50.0, 250.0};
+        p.output.stimulation_rate_hz = 40.0;
         if (q == 1) {
             p.initial_state.n_given = 3;
             for (int i = 0; i < 3; i++) {
@@ -700,6 +704,12 @@ static void test_endurance(void)
         else
             CHECK(r.endurance_s < fresh);
         check_invariants(&r, 1e-6);
+        const struct myo_stimulation_set *set = &r.stimulation;
+        CHECK(set->n_channels == 1 && set->channels[0].muscle == 1);
+        CHECK(set->n_samples == (int)floor(r.endurance_s * 40.0) + 1);
+        CHECK(set->n_samples > 0 && set->time_s[set->n_samples - 1] <= r.endurance_s &&
+              set->time_s[set->n_samples - 1] > r.endurance_s - 1.0 / 40.0);
+        p.muscles[1].stimulation.enabled = false;
         p.objective.kind = MYO_OBJECTIVE_FATIGUE;
         p.horizon_s = 1.01 * r.endurance_s;
         CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
