@@ -344,8 +344,11 @@ paths:
         `M.resting`, `M.fatigued`, `M.activation`, `M.force_n` per muscle `M`, then
         `moment_residual_nm`; RFC 4180, CRLF), `application/vnd.opensim.sto` OpenSim's
         storage format, version 1 (the excitations and states; tab-separated). The highest
-        `q` wins, ties in that order; `?format=` overrides `Accept`, for download links. The
-        numbers are the JSON's, written with the same shortest round-trip text.
+        `q` wins, ties in that order; `?format=` overrides `Accept`, for download links.
+        `?format=schedule` (by the query only) gives the stimulation schedules as CSV
+        (`time_s`, then `C.pulse_width_us` or `C.current_ma` per channel `C`; one row per
+        update), what a stimulator is sent. The numbers are the JSON's, written with the same
+        shortest round-trip text.
       parameters:
         - $ref: '#/components/parameters/ResultFormat'
         - $ref: '#/components/parameters/ResultAccept'
@@ -353,11 +356,12 @@ paths:
         '200':
           description: |
             The result. CSV and `.sto`, and any answer to `?format=`, are downloads
-            (`Content-Disposition: attachment; filename="ID.csv"`, `.sto`, `.json`).
+            (`Content-Disposition: attachment; filename="ID.csv"`, `.sto`, `.json`,
+            `.schedule.csv`).
           headers:
             Content-Disposition:
               description: '`attachment; filename="ID.FORMAT"` for CSV, `.sto` and `?format=`.'
-              schema: {type: string, pattern: '^attachment; filename="[0-9a-f]{32}\.(json|csv|sto)"$'}
+              schema: {type: string, pattern: '^attachment; filename="[0-9a-f]{32}\.(json|csv|sto|schedule\.csv)"$'}
             Vary:
               description: '`Accept`: the representation depends on it.'
               schema: {type: string, const: Accept}
@@ -368,7 +372,9 @@ paths:
             text/csv:
               schema:
                 type: string
-                description: A header row of column names (units in the names), then one row per sample.
+                description: |
+                  A header row of column names (units in the names), then one row per sample
+                  (for `?format=schedule`: one row per stimulator update).
             application/vnd.opensim.sto:
               schema:
                 type: string
@@ -377,7 +383,7 @@ paths:
                   `inDegrees=no`, `endheader`, the tab-separated labels (`time` first), then N
                   rows of M tab-separated numbers.
         '400':
-          description: '`format` is not `json`, `csv` or `sto`.'
+          description: '`format` is not `json`, `csv`, `sto` or `schedule`.'
           content:
             application/problem+json:
               schema: {$ref: '#/components/schemas/Problem'}
@@ -393,7 +399,9 @@ paths:
         '409':
           description: |
             The job has no result (yet): it is queued or running, or it ended without one
-            (failed, or cancelled before a result). `detail` says which.
+            (failed, or cancelled before a result); or `?format=schedule` of a result without
+            stimulation schedules (no muscle of the request has a channel). `detail` says
+            which.
           content:
             application/problem+json:
               schema: {$ref: '#/components/schemas/Problem'}
@@ -674,8 +682,10 @@ components:
     ResultFormat:
       name: format
       in: query
-      description: The representation, whatever `Accept` says (for download links).
-      schema: {type: string, enum: [json, csv, sto]}
+      description: |
+        The representation, whatever `Accept` says (for download links); `schedule` (the
+        stimulation schedules as CSV) only this way.
+      schema: {type: string, enum: [json, csv, sto, schedule]}
       example: csv
     ResultAccept:
       name: Accept

@@ -79,18 +79,22 @@ enum myo_export_format {
      *  inDegrees=no, endheader), the tab-separated labels time, then for every muscle M
      *  M.excitation, M.activation, M.active, M.resting, M.fatigued; one row per sample. */
     MYO_EXPORT_STO,
+    /** The stimulation schedules as CSV (RFC 4180, CRLF): a header row time_s, then for every
+     *  channel C C.pulse_width_us or C.current_ma; one row per update (result stimulation);
+     *  MYO_E_PARSE, pointer /stimulation, for a result without channels. */
+    MYO_EXPORT_SCHEDULE,
 };
 
-/** Renders a result document (the JSON text of myo_codec_encode_result(), len bytes) as CSV or
- *  .sto; the numbers are written as the JSON has them (the same shortest round-trip text), so
- *  a value reads back equal. Returns the NUL-terminated text (its length in *out_len when not
- *  NULL), or NULL with err set: MYO_E_PARSE for a text that is not a result (pointer of the
- *  offending member), MYO_E_NOMEM. Memory: the arrays of the result as doubles (8 bytes a
- *  number) and the output, never a JSON tree. */
+/** Renders a result document (the JSON text of myo_codec_encode_result(), len bytes) as CSV,
+ *  .sto or the schedules' CSV; the numbers are written as the JSON has them (the same shortest
+ * round-trip text), so a value reads back equal. Returns the NUL-terminated text (its length in
+ * *out_len when not NULL), or NULL with err set: MYO_E_PARSE for a text that is not a result
+ * (pointer of the offending member), MYO_E_NOMEM. Memory: the arrays of the result as doubles (8
+ * bytes a number) and the output, never a JSON tree. */
 char *myo_codec_export_result(const char *json, size_t len, enum myo_export_format format,
                               size_t *out_len, struct myo_error *err);
 
-/** The format named "csv" or "sto"; false for any other name. */
+/** The format named "csv", "sto" or "schedule"; false for any other name. */
 bool myo_codec_export_format(const char *name, enum myo_export_format *format);
 
 /** Encodes one progress record: {"iteration":..,"pass":..,"objective":..,"inf_pr":..,

@@ -2,7 +2,7 @@
  *
  * DESIGN: a thin shell around the library. `solve` runs the very call the daemon's workers run
  * (myo_codec_decode_request, myo_solve, myo_codec_encode_result) and prints the result as one
- * JSON line on stdout (or, with --format csv|sto, that JSON rendered by
+ * JSON line on stdout (or, with --format csv|sto|schedule, that JSON rendered by
  * myo_codec_export_result, as the service renders a job's stored result); problems with the input
  * go to stderr as an RFC 9457 document. It owns one flag, set by SIGINT/SIGTERM, that the progress
  * hook turns into a cancelled solve (a second signal kills the process the default way). Exit
@@ -37,10 +37,10 @@ static const char usage_main[] =
     "Solves the muscle force-sharing problem with a muscle-fatigue model.\n"
     "\n"
     "commands:\n"
-    "  solve FILE|- [--progress] [--format json|csv|sto]\n"
+    "  solve FILE|- [--progress] [--format json|csv|sto|schedule]\n"
     "                             solve a JSON request, print the result (one JSON line, or\n"
-    "                             a CSV or OpenSim .sto table)\n"
-    "  export FILE|- --format csv|sto\n"
+    "                             a CSV or OpenSim .sto table, or the stimulation schedules)\n"
+    "  export FILE|- --format csv|sto|schedule\n"
     "                             print a result (JSON, as solve prints it) as a table\n"
     "  validate FILE|-            check a request, print its canonical form\n"
     "  presets                    print the built-in muscle presets\n"
@@ -55,7 +55,7 @@ static const char usage_main[] =
     "             1 any other failure (a message on stderr)\n";
 
 static const char usage_solve[] =
-    "usage: myoshare solve FILE|- [--progress] [--format json|csv|sto]\n"
+    "usage: myoshare solve FILE|- [--progress] [--format json|csv|sto|schedule]\n"
     "\n"
     "Reads a request (SPEC §3, api/schemas/request.schema.json) from FILE or stdin ('-'),\n"
     "solves it and prints the result as one JSON line on stdout. The exit status is 0 whenever\n"
@@ -69,15 +69,20 @@ static const char usage_solve[] =
     "                    then moment_residual_nm (RFC 4180, CRLF line ends);\n"
     "                    sto: OpenSim storage, version 1 (time, then M.excitation,\n"
     "                    M.activation, M.active, M.resting, M.fatigued), tab-separated\n"
-    "                    (the solver's status and the schedules are in the JSON only)\n"
+    "                    schedule: the stimulation schedules as CSV (time_s, then\n"
+    "                    C.pulse_width_us or C.current_ma per channel C; one row per\n"
+    "                    update at output.stimulation_rate_hz); needs a muscle with a\n"
+    "                    stimulation channel (exit 2 otherwise, before solving)\n"
+    "                    (the solver's status and indices are in the JSON only)\n"
     "  -h, --help        this help\n";
 
 static const char usage_export[] =
-    "usage: myoshare export FILE|- --format csv|sto\n"
+    "usage: myoshare export FILE|- --format csv|sto|schedule\n"
     "\n"
     "Reads a result document (the JSON line of `myoshare solve`, or the result of a job) from\n"
-    "FILE or stdin ('-') and prints it as `solve --format csv|sto` would. Exit 2 when the\n"
-    "input is not a result document (an RFC 9457 problem document on stderr).\n";
+    "FILE or stdin ('-') and prints it as `solve --format csv|sto|schedule` would. Exit 2\n"
+    "when the input is not a result document, or has no schedules for --format schedule\n"
+    "(an RFC 9457 problem document on stderr).\n";
 
 static const char usage_validate[] =
     "usage: myoshare validate FILE|-\n"
@@ -255,7 +260,9 @@ static int print_table(const char *json, size_t len, const char *format)
         if (err.code == MYO_E_PARSE) {
             struct myo_error_list errors = {0};
             myo_error_list_add(&errors, err.code, err.pointer, "%s", err.message);
-            print_problem(422, "Unprocessable Content", "the input is not a result document",
+            print_problem(422, "Unprocessable Content",
+                          "the input cannot be rendered as that table (not a result document, "
+                          "or, for the schedule, one without stimulation channels)",
                           &errors);
             return EXIT_USAGE;
         }
@@ -281,11 +288,12 @@ static int cmd_solve(int argc, char **argv)
             progress = true;
         } else if (strcmp(argv[i], "--format") == 0) {
             if (i + 1 == argc)
-                return usage_error(usage_solve, "--format needs json, csv or sto", NULL);
+                return usage_error(usage_solve, "--format needs json, csv, sto or schedule", NULL);
             format = argv[++i];
             enum myo_export_format f;
             if (strcmp(format, "json") != 0 && !myo_codec_export_format(format, &f))
-                return usage_error(usage_solve, "unknown format (json, csv or sto)", format);
+                return usage_error(usage_solve, "unknown format (json, csv, sto or schedule)",
+                                   format);
         } else if (argv[i][0] == '-' && argv[i][1] != '\0') {
             return usage_error(usage_solve, "unknown option", argv[i]);
         } else if (path == NULL) {
@@ -301,6 +309,20 @@ static int cmd_solve(int argc, char **argv)
     int rc = load_request(path, &problem);
     if (rc != EXIT_OK)
         return rc;
+    if (strcmp(format, "schedule") == 0) {
+        bool channel = false;
+        for (int i = 0; i < problem.n_muscles; i++)
+            channel = channel || problem.muscles[i].stimulation.enabled;
+        if (!channel) {
+            struct myo_error_list errors = {0};
+            myo_error_list_add(&errors, MYO_E_INVALID, "/muscles",
+                               "--format schedule needs a muscle with a stimulation channel "
+                               "(muscles[].stimulation)");
+            print_problem(422, "Unprocessable Content", "the request has no stimulation channel",
+                          &errors);
+            return EXIT_USAGE;
+        }
+    }
 
     install_signals();
     struct myo_solve_hooks hooks = {on_progress, &progress};
@@ -349,11 +371,11 @@ static int cmd_export(int argc, char **argv)
             return EXIT_OK;
         } else if (strcmp(argv[i], "--format") == 0) {
             if (i + 1 == argc)
-                return usage_error(usage_export, "--format needs csv or sto", NULL);
+                return usage_error(usage_export, "--format needs csv, sto or schedule", NULL);
             format = argv[++i];
             enum myo_export_format f;
             if (!myo_codec_export_format(format, &f))
-                return usage_error(usage_export, "unknown format (csv or sto)", format);
+                return usage_error(usage_export, "unknown format (csv, sto or schedule)", format);
         } else if (argv[i][0] == '-' && argv[i][1] != '\0') {
             return usage_error(usage_export, "unknown option", argv[i]);
         } else if (path == NULL) {
@@ -365,7 +387,7 @@ static int cmd_export(int argc, char **argv)
     if (path == NULL)
         return usage_error(usage_export, "export needs a FILE (or - for stdin)", NULL);
     if (format == NULL)
-        return usage_error(usage_export, "export needs --format csv or sto", NULL);
+        return usage_error(usage_export, "export needs --format csv, sto or schedule", NULL);
     char *text = NULL;
     size_t len = 0;
     int rc = read_request(path, &text, &len);

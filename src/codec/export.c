@@ -2,9 +2,10 @@
  * myoshare/codec.h, myo_codec_export_result).
  *
  * DESIGN: pure string building, no I/O. The input is the result JSON (the CLI's stdout line, the
- * service's stored result), read by a small pull reader that keeps only what the tables need
- * (time_s, the muscles' six series, moment_residual_nm) as arrays of doubles and skips every
- * other member without building a tree: a result may hold 250000 samples x muscles (the
+ * service's stored result), read by a small pull reader that keeps only what the table needs
+ * (time_s, the muscles' six series, moment_residual_nm; or, for the schedule, the stimulation
+ * update times and the channels' values) as arrays of doubles and skips every other member
+ * without building a tree: a result may hold 250000 samples x muscles (the
  * default --max-output-values), about 1.5 million numbers, which as a cJSON tree would take some
  * 120 MB, as doubles 12 MB. The numbers are written back with the JSON encoder's own shortest
  * round-trip formatting (number.h), so a CSV cell reads back as the very double the JSON holds.
@@ -44,10 +45,23 @@ struct rd {
     char ptr[MYO_ERROR_POINTER_MAX];
 };
 
+/* A channel of the stimulation schedules. */
+struct rchannel {
+    char label[MYO_NAME_MAX + 24]; /* "channel.pulse_width_us" */
+    char unit[8];
+    bool labelled;
+    struct dvec value;
+};
+
 struct table {
+    bool schedule; /* MYO_EXPORT_SCHEDULE: read the schedules, skip the samples */
     struct dvec time, residual;
     int n_muscles;
     struct rmuscle m[MYO_MUSCLES_MAX];
+    bool stim_seen;
+    struct dvec stime;
+    int n_channels;
+    struct rchannel ch[MYO_MUSCLES_MAX];
 };
 
 static void rd_fail(struct rd *r, const char *ptr, const char *why)
@@ -251,6 +265,96 @@ static void muscle(struct rd *r, struct rmuscle *m, const char *ptr)
     need(r, '}', ptr);
 }
 
+/* A channel's name, or its number as written, into out. */
+static void name_or_number(struct rd *r, char *out, size_t cap, const char *ptr)
+{
+    ws(r);
+    if (r->pos < r->n && r->s[r->pos] == '"') {
+        string(r, out, cap, ptr);
+        return;
+    }
+    size_t k = 0;
+    while (r->pos < r->n && strchr("0123456789", r->s[r->pos]) != NULL) {
+        if (k + 1 < cap)
+            out[k++] = r->s[r->pos];
+        r->pos++;
+    }
+    out[k] = '\0';
+    if (k == 0)
+        rd_fail(r, ptr, "expected a channel name or number");
+}
+
+static void channel(struct rd *r, struct rchannel *c, const char *ptr)
+{
+    char key[64], p[MYO_ERROR_POINTER_MAX], name[MYO_NAME_MAX] = "";
+    need(r, '{', ptr);
+    if (r->bad || eat(r, '}'))
+        return;
+    do {
+        string(r, key, sizeof key, ptr);
+        need(r, ':', ptr);
+        if (r->bad)
+            return;
+        join(p, sizeof p, ptr, key);
+        if (strcmp(key, "channel") == 0) {
+            name_or_number(r, name, sizeof name, p);
+            c->labelled = name[0] != '\0' && strpbrk(name, ",\"\r\n\t") == NULL;
+        } else if (strcmp(key, "unit") == 0) {
+            string(r, c->unit, sizeof c->unit, p);
+        } else if (strcmp(key, "value") == 0) {
+            numbers(r, &c->value, p);
+        } else {
+            skip(r, p);
+        }
+    } while (!r->bad && eat(r, ','));
+    need(r, '}', ptr);
+    const char *q = strcmp(c->unit, "us") == 0   ? "pulse_width_us"
+                    : strcmp(c->unit, "mA") == 0 ? "current_ma"
+                                                 : NULL;
+    if (!r->bad && q == NULL)
+        rd_fail(r, ptr, "a channel's unit is \"us\" or \"mA\"");
+    else if (!r->bad && !c->labelled)
+        rd_fail(r, ptr, "a channel has a name or number");
+    else if (!r->bad)
+        snprintf(c->label, sizeof c->label, "%s.%s", name, q);
+}
+
+static void stimulation(struct rd *r, struct table *t, const char *ptr)
+{
+    char key[64], p[MYO_ERROR_POINTER_MAX];
+    t->stim_seen = true;
+    need(r, '{', ptr);
+    if (r->bad || eat(r, '}'))
+        return;
+    do {
+        string(r, key, sizeof key, ptr);
+        need(r, ':', ptr);
+        if (r->bad)
+            return;
+        join(p, sizeof p, ptr, key);
+        if (strcmp(key, "time_s") == 0) {
+            numbers(r, &t->stime, p);
+        } else if (strcmp(key, "channels") == 0 && t->n_channels == 0) {
+            need(r, '[', p);
+            if (r->bad || eat(r, ']'))
+                continue;
+            do {
+                char cp[MYO_ERROR_POINTER_MAX];
+                snprintf(cp, sizeof cp, "/stimulation/channels/%d", t->n_channels);
+                if (t->n_channels == MYO_MUSCLES_MAX) {
+                    rd_fail(r, cp, "more channels than a result can have");
+                    return;
+                }
+                channel(r, &t->ch[t->n_channels++], cp);
+            } while (!r->bad && eat(r, ','));
+            need(r, ']', p);
+        } else {
+            skip(r, p);
+        }
+    } while (!r->bad && eat(r, ','));
+    need(r, '}', ptr);
+}
+
 static void document(struct rd *r, struct table *t)
 {
     char key[64], p[MYO_ERROR_POINTER_MAX];
@@ -264,7 +368,14 @@ static void document(struct rd *r, struct table *t)
         if (r->bad)
             return;
         join(p, sizeof p, "", key);
-        if (strcmp(key, "time_s") == 0) {
+        if (t->schedule) {
+            ws(r);
+            bool null = r->pos < r->n && r->s[r->pos] == 'n'; /* as absent */
+            if (strcmp(key, "stimulation") == 0 && !t->stim_seen && !null)
+                stimulation(r, t, p);
+            else
+                skip(r, p);
+        } else if (strcmp(key, "time_s") == 0) {
             numbers(r, &t->time, p);
         } else if (strcmp(key, "moment_residual_nm") == 0) {
             numbers(r, &t->residual, p);
@@ -299,6 +410,26 @@ static void check(struct rd *r, const struct table *t)
     char p[MYO_ERROR_POINTER_MAX];
     if (r->bad)
         return;
+    if (t->schedule) {
+        if (!t->stim_seen) {
+            rd_fail(r, "/stimulation",
+                    "the result has no stimulation schedules (no muscle of its request has a "
+                    "channel)");
+            return;
+        }
+        if (!t->stime.seen || t->stime.n == 0 || t->n_channels == 0) {
+            rd_fail(r, "/stimulation", "a schedule has update times and channels");
+            return;
+        }
+        for (int c = 0; c < t->n_channels; c++) {
+            if (!t->ch[c].value.seen || t->ch[c].value.n != t->stime.n) {
+                snprintf(p, sizeof p, "/stimulation/channels/%d/value", c);
+                rd_fail(r, p, "missing, or not as long as stimulation/time_s");
+                return;
+            }
+        }
+        return;
+    }
     if (!t->time.seen || t->time.n == 0) {
         rd_fail(r, "/time_s", "a result has at least one sample");
         return;
@@ -421,10 +552,31 @@ static void render_sto(struct out *o, const struct table *t)
     }
 }
 
+static void render_schedule(struct out *o, const struct table *t)
+{
+    puts_(o, "time_s");
+    for (int c = 0; c < t->n_channels; c++) {
+        put(o, ",", 1);
+        puts_(o, t->ch[c].label);
+    }
+    puts_(o, "\r\n");
+    for (size_t j = 0; j < t->stime.n && !o->oom; j++) {
+        num(o, t->stime.v[j]);
+        for (int c = 0; c < t->n_channels; c++) {
+            put(o, ",", 1);
+            num(o, t->ch[c].value.v[j]);
+        }
+        put(o, "\r\n", 2);
+    }
+}
+
 static void table_free(struct table *t)
 {
     free(t->time.v);
     free(t->residual.v);
+    free(t->stime.v);
+    for (int c = 0; c < MYO_MUSCLES_MAX; c++)
+        free(t->ch[c].value.v);
     for (int i = 0; i < MYO_MUSCLES_MAX; i++)
         for (int q = 0; q < N_SERIES; q++)
             free(t->m[i].s[q].v);
@@ -434,7 +586,7 @@ static void table_free(struct table *t)
 char *myo_codec_export_result(const char *json, size_t len, enum myo_export_format format,
                               size_t *out_len, struct myo_error *err)
 {
-    if (format != MYO_EXPORT_CSV && format != MYO_EXPORT_STO) {
+    if (format != MYO_EXPORT_CSV && format != MYO_EXPORT_STO && format != MYO_EXPORT_SCHEDULE) {
         myo_error_set(err, MYO_E_INTERNAL, "", "unknown export format %d", (int)format);
         return NULL;
     }
@@ -444,6 +596,7 @@ char *myo_codec_export_result(const char *json, size_t len, enum myo_export_form
         return NULL;
     }
     struct rd r = {json, json != NULL ? len : 0, 0, false, false, "", ""};
+    t->schedule = format == MYO_EXPORT_SCHEDULE;
     /* a BOM is not part of a result the encoder wrote, but costs nothing to allow */
     if (r.n >= 3 && memcmp(json, "\xEF\xBB\xBF", 3) == 0)
         r.pos = 3;
@@ -452,6 +605,10 @@ char *myo_codec_export_result(const char *json, size_t len, enum myo_export_form
     if (r.bad) {
         if (r.oom)
             myo_error_set(err, MYO_E_NOMEM, "", "out of memory reading the result");
+        else if (t->schedule && !t->stim_seen && strcmp(r.ptr, "/stimulation") == 0)
+            myo_error_set(err, MYO_E_PARSE, r.ptr,
+                          "the result has no stimulation schedules (no muscle of its request "
+                          "has a channel)");
         else
             myo_error_set(err, MYO_E_PARSE, r.ptr, "not a result document: %s", r.why);
         table_free(t);
@@ -459,7 +616,8 @@ char *myo_codec_export_result(const char *json, size_t len, enum myo_export_form
     }
     struct out o = {0};
     /* about 20 bytes a number */
-    size_t cells = t->time.n * (size_t)(2 + N_SERIES * t->n_muscles);
+    size_t cells = t->schedule ? t->stime.n * (size_t)(1 + t->n_channels)
+                               : t->time.n * (size_t)(2 + N_SERIES * t->n_muscles);
     o.cap = cells * 20 + 1024;
     o.p = malloc(o.cap);
     if (o.p == NULL)
@@ -468,8 +626,10 @@ char *myo_codec_export_result(const char *json, size_t len, enum myo_export_form
         o.p[0] = '\0';
     if (format == MYO_EXPORT_CSV)
         render_csv(&o, t);
-    else
+    else if (format == MYO_EXPORT_STO)
         render_sto(&o, t);
+    else
+        render_schedule(&o, t);
     table_free(t);
     if (o.oom) {
         free(o.p);
@@ -490,6 +650,8 @@ bool myo_codec_export_format(const char *name, enum myo_export_format *format)
         *format = MYO_EXPORT_CSV;
     else if (strcmp(name, "sto") == 0)
         *format = MYO_EXPORT_STO;
+    else if (strcmp(name, "schedule") == 0)
+        *format = MYO_EXPORT_SCHEDULE;
     else
         return false;
     return true;

@@ -894,8 +894,11 @@ static const struct {
     {CT_JSON, CT_JSON, "json"},
     {"text/csv", "text/csv; charset=utf-8; header=present", "csv"},
     {"application/vnd.opensim.sto", "application/vnd.opensim.sto", "sto"},
+    /* by ?format= only: Accept: text/csv is the result's own table */
+    {NULL, "text/csv; charset=utf-8; header=present", "schedule"},
 };
 #define RESULT_FORMATS ((int)(sizeof result_formats / sizeof result_formats[0]))
+#define RESULT_NEGOTIATED 3 /* the first three: by Accept */
 
 /* How well the media range range (type/subtype, '*' wildcards) matches type: 3 exact, 2
  * type/wildcard, 1 the full wildcard, 0 not at all. */
@@ -919,9 +922,9 @@ static int negotiate_result(const char *accept)
 {
     if (accept == NULL || *accept == '\0')
         return 0;
-    double q[RESULT_FORMATS];
-    int spec[RESULT_FORMATS];
-    for (int f = 0; f < RESULT_FORMATS; f++) {
+    double q[RESULT_NEGOTIATED];
+    int spec[RESULT_NEGOTIATED];
+    for (int f = 0; f < RESULT_NEGOTIATED; f++) {
         q[f] = 0.0;
         spec[f] = 0;
     }
@@ -955,7 +958,7 @@ static int negotiate_result(const char *accept)
         size_t k = strlen(item);
         while (k > 0 && (item[k - 1] == ' ' || item[k - 1] == '\t'))
             item[--k] = '\0';
-        for (int f = 0; f < RESULT_FORMATS; f++) {
+        for (int f = 0; f < RESULT_NEGOTIATED; f++) {
             int m = range_match(item, result_formats[f].type);
             if (m > spec[f]) {
                 spec[f] = m;
@@ -964,7 +967,7 @@ static int negotiate_result(const char *accept)
         }
     }
     int best = -1;
-    for (int f = 0; f < RESULT_FORMATS; f++)
+    for (int f = 0; f < RESULT_NEGOTIATED; f++)
         if (q[f] > 0.0 && (best < 0 || q[f] > q[best]))
             best = f;
     return best;
@@ -980,7 +983,7 @@ static enum MHD_Result on_result(struct MHD_Connection *c, struct req *r, struct
                 f = k;
         if (f < 0)
             return problem1(c, r, 400, MYO_E_INVALID, "", "the query parameter 'format' is invalid",
-                            "format must be json, csv or sto");
+                            "format must be json, csv, sto or schedule");
     }
     struct myo_job *job = find_own_job(h, r);
     if (job == NULL)
@@ -1020,10 +1023,18 @@ static enum MHD_Result on_result(struct MHD_Connection *c, struct req *r, struct
             len = v.result->len;
         }
     } else {
-        body = myo_codec_export_result(v.result->text, v.result->len,
-                                       f == 1 ? MYO_EXPORT_CSV : MYO_EXPORT_STO, &len, &err);
+        enum myo_export_format ef = f == 1   ? MYO_EXPORT_CSV
+                                    : f == 2 ? MYO_EXPORT_STO
+                                             : MYO_EXPORT_SCHEDULE;
+        body = myo_codec_export_result(v.result->text, v.result->len, ef, &len, &err);
     }
     myo_job_view_deinit(&v);
+    if (body == NULL && f == 3 && err.code == MYO_E_PARSE &&
+        strcmp(err.pointer, "/stimulation") == 0)
+        return problem(c, r, 409,
+                       "the job's result has no stimulation schedules: no muscle of its request "
+                       "has a stimulation channel",
+                       NULL, 0, NULL);
     if (body == NULL)
         return problem(c, r, 500,
                        err.code == MYO_E_PARSE ? "the stored result cannot be rendered"
@@ -1035,7 +1046,8 @@ static enum MHD_Result on_result(struct MHD_Connection *c, struct req *r, struct
     MHD_add_response_header(resp, "Vary", "Accept");
     if (f != 0 || qf != NULL) {
         char cd[96];
-        snprintf(cd, sizeof cd, "attachment; filename=\"%s.%s\"", r->id, result_formats[f].name);
+        snprintf(cd, sizeof cd, "attachment; filename=\"%s.%s\"", r->id,
+                 f == 3 ? "schedule.csv" : result_formats[f].name);
         MHD_add_response_header(resp, "Content-Disposition", cd);
     }
     return queue(c, r, 200, resp);

@@ -366,6 +366,8 @@ def open_daemon(run, d, strict, lax, examples):
                 what=f"result, Accept: {accept}")
         c.eq(base_type(r.header("Content-Type")), accept, f"result as {accept}")
     via(strict, "GET", RESULT, fill(RESULT, job) + "?format=csv", 200, what="result ?format=csv")
+    via(strict, "GET", RESULT, fill(RESULT, job) + "?format=schedule", 409,
+        what="the schedules of a result without channels")
     via(lax, "GET", RESULT, fill(RESULT, job), 406, headers={"Accept": "text/html"},
         what="result, Accept: text/html")
     via(lax, "GET", RESULT, fill(RESULT, job) + "?format=xlsx", 400)

@@ -3,7 +3,8 @@
  * Any input must decode to MYO_OK or to a listed error, never crash. A valid request, encoded
  * back to canonical JSON, must decode again to the very same struct (memcmp: the decoder
  * zeroes padding and unused slots) and encode to the very same text. The same input read as
- * a result document by the exporter (CSV and .sto) must render or be refused as MYO_E_PARSE.
+ * a result document by the exporter (CSV, .sto, the schedules) must render or be refused as
+ * MYO_E_PARSE.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -22,11 +23,11 @@ static void die(const char *what, const char *text)
 
 static void export_both(const uint8_t *data, size_t size)
 {
-    for (int f = 0; f < 2; f++) {
+    for (int f = 0; f < 3; f++) {
         struct myo_error err;
         size_t n = 0;
-        char *t = myo_codec_export_result((const char *)data, size, (enum myo_export_format)f, &n,
-                                          &err);
+        char *t =
+            myo_codec_export_result((const char *)data, size, (enum myo_export_format)f, &n, &err);
         if (t == NULL && err.code != MYO_E_PARSE && err.code != MYO_E_NOMEM)
             die("an export fails with MYO_E_PARSE", err.message);
         if (t != NULL && strlen(t) != n)

@@ -1,8 +1,8 @@
 #!/usr/bin/python3
-"""Checks a CSV or OpenSim .sto export of a result against the result's JSON, value by value
+"""Checks a CSV, OpenSim .sto or schedule export of a result against the result's JSON, value by value
 (docs/api.md, "Result exports"). Used by test_cli.sh and test_service.py.
 
-  export_check.py RESULT.json TABLE csv|sto     exit 1 with the first difference
+  export_check.py RESULT.json TABLE csv|sto|schedule     exit 1 with the first difference
 """
 import csv
 import io
@@ -72,12 +72,26 @@ def check_sto(result, text):
     return len(rows)
 
 
+def check_schedule(result, text):
+    header, rows = parse_csv(text)
+    st = result["stimulation"]
+    want = ["time_s"] + [f"{c['channel']}." + ("pulse_width_us" if c["unit"] == "us" else
+                                               "current_ma") for c in st["channels"]]
+    assert header == want, f"schedule header {header} != {want}"
+    assert len(rows) == len(st["time_s"]), f"{len(rows)} rows, {len(st['time_s'])} updates"
+    for j, row in enumerate(rows):
+        expect = [st["time_s"][j]] + [c["value"][j] for c in st["channels"]]
+        assert row == expect, f"row {j}: {row} != JSON {expect}"
+    return len(rows)
+
+
 def main():
     result = json.load(open(sys.argv[1]))
     text = open(sys.argv[2], newline="").read()
     fmt = sys.argv[3]
     try:
-        n = check_csv(result, text) if fmt == "csv" else check_sto(result, text)
+        check = {"csv": check_csv, "sto": check_sto, "schedule": check_schedule}[fmt]
+        n = check(result, text)
     except (AssertionError, ValueError, KeyError) as e:
         print(f"FAIL {fmt}: {e}")
         return 1

@@ -106,8 +106,8 @@ for c in '"pulse_width_us":{"threshold":300,"saturation":200}}}],"horizon_s":5|/
             { bad "stimulation: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
 done
 
-# Exports: one small solve with stimulation channels; CSV and .sto parsed and compared value by
-# value with the JSON; `export` of the JSON gives the same bytes as `solve --format`; the
+# Exports: one small solve with stimulation channels; CSV, .sto and the schedule CSV parsed and
+# compared value by value with the JSON; `export` of the JSON gives the same bytes as `solve --format`; the
 # schedule is the linear map of the excitation (docs/model.md, stimulation schedules).
 "$py" - "$root/api/examples/fes-schedule.json" "$tmp/small.json" <<'PY'
 import json, sys
@@ -145,7 +145,7 @@ for c, m in zip(st["channels"], req["muscles"]):
         want = 0.0 if u <= 1e-6 else lo + u * (hi - lo)
         assert abs(v - want) <= 1e-9 * max(1.0, hi), (u, v, want)
 PY
-    for fmt in csv sto; do
+    for fmt in csv sto schedule; do
         run "solve --format $fmt" 0 "$myoshare" solve "$tmp/small.json" --format $fmt || continue
         cp "$tmp/out" "$tmp/small.$fmt"
         "$py" "$check_py" "$tmp/small.result.json" "$tmp/small.$fmt" $fmt >"$tmp/check" &&
@@ -214,6 +214,8 @@ usage_error "solve --format without a value" solve "$root/api/examples/paper-act
 usage_error "export without --format" export "$root/api/examples/paper-activation.json"
 usage_error "export --format json" export - --format json
 usage_error "export no file" export --format csv
+run "solve --format schedule without a channel" 2 "$myoshare" solve "$root/api/examples/paper-activation.json" --format schedule &&
+    { [ ! -s "$tmp/out" ] && grep -qF '"pointer":"/muscles"' "$tmp/err" && ok || bad "schedule without a channel: no problem document"; }
 
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

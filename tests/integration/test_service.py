@@ -848,7 +848,7 @@ def group_refuse(c, exe, cli, root, s):
 
 
 def group_exports(c, exe, cli, root, s):
-    from export_check import check_csv, check_sto
+    from export_check import check_csv, check_schedule, check_sto
     tmp = mkdtemp("myoshare-exports-")
     tokens = os.path.join(tmp, "tokens")
     ta, tb = "exports-a-5b1e9c3d7f20", "exports-b-8e6d4c2a0f13"
@@ -924,6 +924,30 @@ def group_exports(c, exe, cli, root, s):
         c.eq((r.status, r.header("Content-Type")), (200, "application/json"), "?format=json")
         c.eq(r.header("Content-Disposition"), f'attachment; filename="{jid}.json"',
              "?format=json: a download")
+        # the schedules, by ?format= only
+        r = d.get(path + "?format=schedule", {**A, "Accept": "text/csv"})
+        c.eq((r.status, r.header("Content-Type")), (200, csv_ct), "?format=schedule")
+        c.eq(r.header("Content-Disposition"), f'attachment; filename="{jid}.schedule.csv"',
+             "schedule: Content-Disposition")
+        try:
+            c.eq(check_schedule(result, r.body.decode()), 41, "schedule: every row equals the JSON")
+        except AssertionError as e:
+            c.ok(False, f"schedule: {e}")
+        cli_sched = subprocess.run([cli, "solve", "-", "--format", "schedule"],
+                                   input=json.dumps(req).encode(), capture_output=True,
+                                   check=True).stdout
+        c.ok(r.body == cli_sched, "schedule: the same bytes as myoshare solve --format schedule")
+        r = d.request("POST", "/v1/jobs", SMALL, A)
+        c.eq(r.status, 202, "submit a job without channels")
+        plain = r.json()["id"]
+        c.eq((d.wait_final_auth(plain, ta) or {}).get("status"), "succeeded", "it succeeds")
+        r = d.get(f"/v1/jobs/{plain}/result?format=schedule", A)
+        doc = check_problem(c, s, r, 409, "the schedule of a job without channels")
+        c.ok("no stimulation" in doc.get("detail", ""), f"409 says why: {doc}")
+        r = d.get(f"/v1/jobs/{plain}/result", {**A, "Accept": "text/csv"})
+        c.eq(r.status, 200, "its CSV")
+        c.ok("stimulation" not in d.get(f"/v1/jobs/{plain}/result", A).json(),
+             "no stimulation member without channels")
         r = d.request("HEAD", path, headers={**A, "Accept": "text/csv"})
         c.eq((r.status, r.header("Content-Type"), r.body), (200, csv_ct, b""), "HEAD result")
 

@@ -1275,7 +1275,8 @@ static void test_export(void)
             p += 2;
         }
         CHECK(rows == NS && *p == '\0');
-        CHECK(strstr(csv, "0.30000000000000004") && strstr(csv, "4.94065645841247e-324") && strstr(csv, ",-0,"));
+        CHECK(strstr(csv, "0.30000000000000004") && strstr(csv, "4.94065645841247e-324") &&
+              strstr(csv, ",-0,"));
         free(csv);
     }
 
@@ -1306,9 +1307,23 @@ static void test_export(void)
         free(sto);
     }
 
+    char *sched = export_n(json, len, MYO_EXPORT_SCHEDULE, &n, &err);
+    CHECK(sched != NULL && strcmp(sched, "time_s,7.pulse_width_us,left-arm.current_ma\r\n"
+                                         "0,0,20.25\r\n0.02,215,0\r\n0.04,350,0\r\n") == 0);
+    free(sched);
+    r.stimulation.n_channels = 0; /* without channels: no "stimulation", no schedule */
+    char *plain = myo_codec_encode_result(&r, &err);
+    CHECK(plain != NULL && strstr(plain, "stimulation") == NULL);
+    if (plain != NULL) {
+        sched = export_n(plain, strlen(plain), MYO_EXPORT_SCHEDULE, &n, &err);
+        CHECK(sched == NULL && err.code == MYO_E_PARSE && strcmp(err.pointer, "/stimulation") == 0);
+        free(sched);
+        free(plain);
+    }
+    r.stimulation.n_channels = 2;
     /* every proper prefix is refused (and read within its bytes: ASan) */
     for (size_t k = 0; k < len; k++) {
-        char *out = export_n(json, k, k % 2 ? MYO_EXPORT_CSV : MYO_EXPORT_STO, NULL, &err);
+        char *out = export_n(json, k, (enum myo_export_format)(k % 3), NULL, &err);
         CHECK(out == NULL && err.code == MYO_E_PARSE);
         free(out);
     }
@@ -1359,6 +1374,7 @@ static void test_export(void)
     enum myo_export_format f;
     CHECK(myo_codec_export_format("csv", &f) && f == MYO_EXPORT_CSV);
     CHECK(myo_codec_export_format("sto", &f) && f == MYO_EXPORT_STO);
+    CHECK(myo_codec_export_format("schedule", &f) && f == MYO_EXPORT_SCHEDULE);
     CHECK(!myo_codec_export_format("json", &f) && !myo_codec_export_format(NULL, &f));
 }
 
