@@ -1321,8 +1321,9 @@ static void test_export(void)
         free(plain);
     }
     r.stimulation.n_channels = 2;
-    /* every proper prefix is refused (and read within its bytes: ASan) */
-    for (size_t k = 0; k < len; k++) {
+    /* every proper prefix is refused (and read within its bytes: ASan); under valgrind every
+     * 11th, which still cuts every kind of token */
+    for (size_t k = 0; k < len; k += under_valgrind() ? 11 : 1) {
         char *out = export_n(json, k, (enum myo_export_format)(k % 3), NULL, &err);
         CHECK(out == NULL && err.code == MYO_E_PARSE);
         free(out);
