@@ -115,12 +115,25 @@ struct myo_channel_schedule {
 /** The stimulation schedules, sampled at the stimulator's update rate: instants j / rate_hz,
  *  j = 0 .. n_samples - 1, up to the end of the returned plan. n_channels = 0 (and NULL
  *  arrays) when no muscle has a channel. */
+/** The schedules as a stimulator delivers them, re-simulated with the exact model: every
+ *  channel's excitation held from one update to the next (sample-and-hold; an update that is
+ *  off sends no pulse, u = 0), a muscle without a channel following the plan (docs/model.md,
+ *  stimulation schedules). */
+struct myo_schedule_check {
+    double max_relative_moment_error; /**< max |sum F R - demand| / demand after settle_s */
+    double moment_error_threshold;    /**< passed needs the error within it: 1 % */
+    double settle_s;                  /**< as verification.settle_s */
+    bool passed;
+    char message[MYO_VERIFICATION_MESSAGE_MAX];
+};
+
 struct myo_stimulation_set {
     double rate_hz;
     int n_samples;
     double *time_s;
     int n_channels;
     struct myo_channel_schedule channels[MYO_MUSCLES_MAX];
+    struct myo_schedule_check delivered; /**< valid when n_channels > 0 */
 };
 
 struct myo_result {

@@ -1431,7 +1431,8 @@ char *myo_codec_encode_request(const struct myo_problem *problem, struct myo_err
 }
 
 /* "stimulation" (absent without channels): {"rate_hz", "time_s", "channels": [{"channel",
- * "muscle", "frequency_hz", "quantity", "unit", "excitation", "value"}]}. */
+ * "muscle", "frequency_hz", "quantity", "unit", "excitation", "value"}], "delivered":
+ * {"max_relative_moment_error", "moment_error_threshold", "settle_s", "passed", "message"}}. */
 static void write_stimulation_set(struct jw *w, const struct myo_result *r)
 {
     const struct myo_stimulation_set *set = &r->stimulation;
@@ -1457,6 +1458,14 @@ static void write_stimulation_set(struct jw *w, const struct myo_result *r)
         jw_end_object(w);
     }
     jw_end_array(w);
+    const struct myo_schedule_check *d = &set->delivered;
+    jw_object(w, "delivered");
+    jw_number(w, "max_relative_moment_error", d->max_relative_moment_error);
+    jw_number(w, "moment_error_threshold", d->moment_error_threshold);
+    jw_number(w, "settle_s", d->settle_s);
+    jw_bool(w, "passed", d->passed);
+    jw_string(w, "message", d->message, sizeof d->message);
+    jw_end_object(w);
     jw_end_object(w);
 }
 

@@ -60,6 +60,13 @@ static void applied_at(void *user, double t, double *u)
     applied(user, t, u);
 }
 
+/* myo_plan_fn: the series is smooth, t_ref does not matter */
+static void applied_plan(void *user, double t, double t_ref, double *u)
+{
+    (void)t_ref;
+    applied(user, t, u);
+}
+
 static int excitation(int segment, double t, double *u, void *user)
 {
     applied(user, t, u);
@@ -289,6 +296,9 @@ enum myo_status myo_fourier_run(const struct myo_problem *problem,
         goto fail;
 
     rc = myo_result_fill_stimulation(problem, grid.t[N], applied_at, &ctx, result, err);
+    if (rc != MYO_OK)
+        goto fail;
+    rc = myo_verify_schedule(problem, grid.t, N, applied_plan, &ctx, result, err);
     if (rc != MYO_OK)
         goto fail;
     result->demand_nm = myo_model_demand_nm(&problem->load);

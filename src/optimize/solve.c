@@ -407,6 +407,9 @@ static enum myo_status solve_endurance(const struct myo_problem *problem,
     rc = myo_verify(held, &traj, VERIFY_CHECKS, &result->verification, NULL, err);
     if (rc != MYO_OK)
         goto fail;
+    rc = myo_verify_schedule_traj(held, &traj, result, err); /* the schedules as delivered */
+    if (rc != MYO_OK)
+        goto fail;
     sr->wall_time_s = myo_nlp_now() - start;
     free(x);
     myo_colloc_free(c);
@@ -617,6 +620,9 @@ finished:
         result->endurance_s = endurance;
     }
     rc = myo_verify(problem, &traj, VERIFY_CHECKS, &result->verification, NULL, err);
+    if (rc != MYO_OK)
+        goto fail;
+    rc = myo_verify_schedule_traj(problem, &traj, result, err); /* the schedules as delivered */
     if (rc != MYO_OK)
         goto fail;
     sr->wall_time_s = myo_nlp_now() - start;

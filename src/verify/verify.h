@@ -25,4 +25,22 @@ double myo_verify_settle_s(const struct myo_problem *problem);
 void myo_verification_judge(struct myo_verification *v, const char *what, double threshold,
                             double state_threshold, double band);
 
+/** The plan's excitations u[0 .. n-1] at time t, from the piece of the plan that holds t_ref
+ *  (a time strictly inside the current segment: at a break of the plan, where u may jump, t is
+ *  an end of the segment and t_ref says which side). */
+typedef void (*myo_plan_fn)(void *ctx, double t, double t_ref, double *u);
+
+/** Re-simulates result->stimulation as delivered (struct myo_schedule_check) from the result's
+ *  first sample, on segments that break at every update and at every break of the plan
+ *  (plan_breaks[0 .. n_plan_intervals], which end where the schedule does), and fills
+ *  result->stimulation.delivered. Nothing to do without channels. */
+enum myo_status myo_verify_schedule(const struct myo_problem *problem, const double *plan_breaks,
+                                    int n_plan_intervals, myo_plan_fn plan, void *ctx,
+                                    struct myo_result *result, struct myo_error *err);
+
+/** myo_verify_schedule() for a plan given as a trajectory (collocation, static strategy). */
+enum myo_status myo_verify_schedule_traj(const struct myo_problem *problem,
+                                         const struct myo_traj *traj, struct myo_result *result,
+                                         struct myo_error *err);
+
 #endif

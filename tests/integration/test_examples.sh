@@ -65,6 +65,9 @@ if chans:
     ns = int(res["time_s"][-1] * rate * (1 + 1e-9)) + 1
     assert st["rate_hz"] == rate and len(st["time_s"]) == ns, (rate, len(st["time_s"]), ns)
     assert [c["muscle"] for c in st["channels"]] == [m["name"] for m in chans]
+    d = st["delivered"]
+    assert d["passed"] == (d["max_relative_moment_error"] <= d["moment_error_threshold"]), d
+    assert d["passed"], f"the schedules as delivered do not hold the load: {d['message']}"
     for c, m in zip(st["channels"], chans):
         q = m["stimulation"].get("pulse_width_us") or m["stimulation"]["current_ma"]
         assert len(c["excitation"]) == len(c["value"]) == ns

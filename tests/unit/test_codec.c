@@ -1239,16 +1239,20 @@ static void test_export(void)
         (struct myo_channel_schedule){"7", true, 0, 30, MYO_STIM_PULSE_WIDTH, st_u[0], st_v[0]};
     r.stimulation.channels[1] =
         (struct myo_channel_schedule){"left-arm", false, 2, 25, MYO_STIM_CURRENT, st_u[1], st_v[1]};
+    r.stimulation.delivered = (struct myo_schedule_check){0.0025, 0.01, 1, true, "ok"};
     char *json = myo_codec_encode_result(&r, &err);
     CHECK(json != NULL);
     if (json == NULL)
         return;
-    CHECK(strstr(json, "\"stimulation\":{\"rate_hz\":50,\"time_s\":[0,0.02,0.04],\"channels\":["
-                       "{\"channel\":7,\"muscle\":\"M0\",\"frequency_hz\":30,\"quantity\":"
-                       "\"pulse_width\",\"unit\":\"us\",\"excitation\":[0,0.5,1],\"value\":[0,215,"
-                       "350]},{\"channel\":\"left-arm\",\"muscle\":\"M2\",\"frequency_hz\":25,"
-                       "\"quantity\":\"current\",\"unit\":\"mA\",\"excitation\":[0.25,0,1e-07],"
-                       "\"value\":[20.25,0,0]}]}") != NULL);
+    CHECK(strstr(json,
+                 "\"stimulation\":{\"rate_hz\":50,\"time_s\":[0,0.02,0.04],\"channels\":["
+                 "{\"channel\":7,\"muscle\":\"M0\",\"frequency_hz\":30,\"quantity\":"
+                 "\"pulse_width\",\"unit\":\"us\",\"excitation\":[0,0.5,1],\"value\":[0,215,"
+                 "350]},{\"channel\":\"left-arm\",\"muscle\":\"M2\",\"frequency_hz\":25,"
+                 "\"quantity\":\"current\",\"unit\":\"mA\",\"excitation\":[0.25,0,1e-07],"
+                 "\"value\":[20.25,0,0]}],\"delivered\":{\"max_relative_moment_error\":0.0025,"
+                 "\"moment_error_threshold\":0.01,\"settle_s\":1,\"passed\":true,\"message\":"
+                 "\"ok\"}}") != NULL);
     size_t len = strlen(json), n = 0;
 
     char *csv = export_n(json, len, MYO_EXPORT_CSV, &n, &err);

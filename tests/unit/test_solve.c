@@ -765,7 +765,31 @@ static void test_stimulation_schedule(void)
             }
         }
         CHECK(nonzero > 40); /* the plan stimulates: the check above is not all zeros */
+        /* the schedules as delivered (held between updates), re-simulated: passed at 8 Hz; the
+         * hold's error is first order in 1 / rate, so it shrinks about 6x from 8 to 50 Hz
+         * (collocation: the plan itself is exact), and at 1000 Hz it is the plan's own error
+         * (Fourier: its band) */
+        const struct myo_schedule_check *d = &set->delivered;
+        CHECK(d->passed && d->moment_error_threshold == 0.01 && strstr(d->message, "8 Hz"));
+        double e8 = d->max_relative_moment_error, v = r.verification.max_relative_moment_error;
+        printf("schedule as delivered, %s: %.3g at 8 Hz (the plan: %.3g)\n",
+               method ? "fourier" : "collocation", e8, v);
         myo_result_deinit(&r);
+        const double rates[2][2] = {{2.0, 50.0}, {1000.0, 0.0}};
+        double e[2] = {0.0, 0.0};
+        for (int k = 0; k < 2 && rates[method][k] > 0.0; k++) {
+            p.output.stimulation_rate_hz = rates[method][k];
+            p.output.sample_interval_s = 0.0;
+            CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+            e[k] = r.stimulation.delivered.max_relative_moment_error;
+            printf("  at %g Hz: %.3g\n", rates[method][k], e[k]);
+            myo_result_deinit(&r);
+        }
+        if (method == 0) {
+            CHECK(e[0] > e8 && e8 > 3.0 * e[1] && v < 1e-5);
+        } else {
+            CHECK(fabs(e[0] - v) <= 1e-4 && e8 >= e[0]);
+        }
     }
 }
 
