@@ -169,8 +169,9 @@ if microhttpd_dep.found() and gnutls_dep.found()
     env : ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'],
     timeout : 300)
   if get_option('fuzz').enabled()
-    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/model/problem.c',
-      '../src/model/model.c', '../src/model/status.c', '../src/model/result.c',
+    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/codec/export.c',
+      '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
+      '../src/model/result.c', '../src/model/stimulation.c',
       dependencies : fuzz_http_deps, include_directories : inc,
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'])
