@@ -86,11 +86,12 @@ enum myo_export_format {
 };
 
 /** Renders a result document (the JSON text of myo_codec_encode_result(), len bytes) as CSV,
- *  .sto or the schedules' CSV; the numbers are written as the JSON has them (the same shortest
- * round-trip text), so a value reads back equal. Returns the NUL-terminated text (its length in
- * *out_len when not NULL), or NULL with err set: MYO_E_PARSE for a text that is not a result
- * (pointer of the offending member), MYO_E_NOMEM. Memory: the arrays of the result as doubles (8
- * bytes a number) and the output, never a JSON tree. */
+ *  .sto or the schedules' CSV; the numbers are written as the JSON has them (their text is
+ *  copied: the encoder's shortest round-trip text), so a value reads back equal. Returns the
+ *  NUL-terminated text (its length in *out_len when not NULL), or NULL with err set:
+ *  MYO_E_PARSE for a text that is not a result (pointer of the offending member), MYO_E_NOMEM.
+ *  Memory: 8 bytes a number of the table (where its text is) and the output, never a JSON
+ *  tree. */
 char *myo_codec_export_result(const char *json, size_t len, enum myo_export_format format,
                               size_t *out_len, struct myo_error *err);
 

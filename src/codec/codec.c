@@ -31,8 +31,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "number.h"
-
 /* The request is at most 4 levels deep; anything much deeper is hostile. */
 #define JSON_DEPTH_MAX 64
 /* cJSON 1.7.15 copies at most 63 characters of a number before calling strtod. */
@@ -1706,11 +1704,4 @@ char *myo_codec_encode_presets(struct myo_error *err)
     jw_end_array(&w);
     jw_end_object(&w);
     return jw_finish(&w, err);
-}
-
-/* ================================ 6. for the exports ================================ */
-
-int myo_codec_format_double(char out[32], double x)
-{
-    return fmt_double(out, x);
 }

@@ -1352,6 +1352,16 @@ static void test_export(void)
         {"{\"time_s\":[0],\"moment_residual_nm\":[0],\"x\":\"unterminated}", "/x"},
         {"{\"time_s\":[0],\"moment_residual_nm\":[0]} {}", ""},
         {"{\"time_s\":[1e999999],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[01],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[1.],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[-],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[.5],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[1e],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[+1],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[0x1],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[1000000000000000000000000000000000000000000000000000000000000000000],"
+         "\"moment_residual_nm\":[0]}",
+         "/time_s"},
     };
     for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
         char *out = export_n(bad[k].json, strlen(bad[k].json), MYO_EXPORT_CSV, NULL, &err);
