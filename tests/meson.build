@@ -41,8 +41,8 @@ if get_option('fuzz').enabled()
   endif
   # the library sources compiled again, instrumented for coverage
   executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
-    '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
-    '../src/model/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
+    '../src/codec/export.c', '../src/model/problem.c', '../src/model/model.c',
+    '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
 endif
@@ -105,7 +105,7 @@ if microhttpd_dep.found() and gnutls_dep.found()
       + ':print_suppressions=0',
       'MYO_TEST_SLOW=' + (get_option('b_sanitize') == 'none' ? '1' : '4')]
     foreach group : ['api', 'stream', 'errors', 'equivalence', 'concurrency', 'faults', 'drain',
-        'retry', 'refuse']
+        'retry', 'refuse', 'exports']
       test('service_' + group, python3_sys, args : [files('integration/test_service.py'), group,
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 900)
@@ -187,8 +187,9 @@ if microhttpd_dep.found() and gnutls_dep.found()
     env : ['LSAN_OPTIONS=suppressions=' + meson.current_source_dir() / 'lsan.supp'],
     timeout : 300)
   if get_option('fuzz').enabled()
-    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/model/problem.c',
-      '../src/model/model.c', '../src/model/status.c', '../src/model/result.c',
+    executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/codec/export.c',
+      '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
+      '../src/model/result.c', '../src/model/stimulation.c',
       dependencies : fuzz_http_deps, include_directories : inc,
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'])

@@ -1123,6 +1123,276 @@ static void test_locale(void)
     setlocale(LC_NUMERIC, "C");
 }
 
+/* muscles[].stimulation and output.stimulation_rate_hz: decoding errors with their pointers,
+ * a channel number and a name, both quantities, and exact round trips. */
+#define STIM(body) ONE_MUSCLE(",\"stimulation\":" body)
+static void test_stimulation(void)
+{
+    static struct myo_problem p;
+    OK(STIM("{\"channel\":3,\"frequency_hz\":30,\"pulse_width_us\":{\"threshold\":80,"
+            "\"saturation\":350}}"),
+       &p);
+    const struct myo_stimulation *st = &p.muscles[0].stimulation;
+    CHECK(st->enabled && st->channel_is_number && strcmp(st->channel, "3") == 0);
+    CHECK(st->quantity == MYO_STIM_PULSE_WIDTH && st->threshold == 80 && st->saturation == 350);
+    CHECK(st->frequency_hz == 30 && p.output.stimulation_rate_hz == 50);
+    check_round_trip(&p, __LINE__);
+    struct myo_error err;
+    char *s = myo_codec_encode_request(&p, &err);
+    CHECK(s != NULL &&
+          strstr(s, "\"stimulation\":{\"channel\":3,\"frequency_hz\":30,"
+                    "\"pulse_width_us\":{\"threshold\":80,\"saturation\":350}}") != NULL);
+    CHECK(s != NULL && strstr(s, "\"stimulation_rate_hz\":50}") != NULL);
+    free(s);
+    OK("{\"muscles\":[{\"name\":\"BIC\",\"f0max_n\":849.29,\"moment_arm_m\":0.0483,"
+       "\"stimulation\":{\"channel\":\"left-biceps\",\"frequency_hz\":25.5,\"current_ma\":{"
+       "\"threshold\":0,\"saturation\":0.30000000000000004}}}],\"load\":{\"weight_n\":20,"
+       "\"com_distance_m\":0.279},\"objective\":{\"kind\":\"activation\"},\"horizon_s\":5,"
+       "\"output\":{\"stimulation_rate_hz\":33.3}}",
+       &p);
+    CHECK(st->enabled && !st->channel_is_number && strcmp(st->channel, "left-biceps") == 0);
+    CHECK(st->quantity == MYO_STIM_CURRENT && st->saturation == 0.30000000000000004);
+    CHECK(p.output.stimulation_rate_hz == 33.3);
+    check_round_trip(&p, __LINE__);
+
+    const char *pw = "\"pulse_width_us\":{\"threshold\":80,\"saturation\":350}";
+    char b[512];
+#define STIM_CASE(ptr, fmt, ...)                                                                   \
+    do {                                                                                           \
+        snprintf(b, sizeof b, STIM(fmt), __VA_ARGS__);                                             \
+        INVALID(b, ptr);                                                                           \
+    } while (0)
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":-1,\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":1.5,\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":true,\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/channel", "{\"channel\":\"\",\"frequency_hz\":30,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/frequency_hz", "{\"channel\":1,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/frequency_hz", "{\"channel\":1,\"frequency_hz\":-3,%s}", pw);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us", "{\"channel\":1,\"frequency_hz\":30%s}", "");
+    STIM_CASE("/muscles/0/stimulation/current_ma",
+              "{\"channel\":1,\"frequency_hz\":30,%s,\"current_ma\":{\"threshold\":1,"
+              "\"saturation\":2}}",
+              pw);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us/saturation",
+              "{\"channel\":1,\"frequency_hz\":30,\"pulse_width_us\":{\"threshold\":%d}}", 80);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us/saturation",
+              "{\"channel\":1,\"frequency_hz\":30,\"pulse_width_us\":{\"threshold\":%d,"
+              "\"saturation\":80}}",
+              300);
+    STIM_CASE("/muscles/0/stimulation/pulse_width_us/width",
+              "{\"channel\":1,\"frequency_hz\":30,\"pulse_width_us\":{\"width\":%d}}", 80);
+    STIM_CASE("/muscles/0/stimulation/amplitude", "{\"channel\":1,\"amplitude\":%d}", 3);
+#undef STIM_CASE
+    INVALID(PRESET_HEAD "\"horizon_s\":20,\"output\":{\"stimulation_rate_hz\":0}}",
+            "/output/stimulation_rate_hz");
+    INVALID(PRESET_HEAD "\"horizon_s\":20,\"output\":{\"stimulation_rate_hz\":\"50\"}}",
+            "/output/stimulation_rate_hz");
+}
+
+/* A copy of len bytes in an exact-size heap block (ASan sees any over-read). */
+static char *exact_copy(const char *s, size_t len)
+{
+    char *c = malloc(len > 0 ? len : 1);
+    memcpy(c, s, len);
+    return c;
+}
+
+static char *export_n(const char *json, size_t len, enum myo_export_format f, size_t *n,
+                      struct myo_error *err)
+{
+    char *copy = exact_copy(json, len);
+    char *out = myo_codec_export_result(copy, len, f, n, err);
+    free(copy);
+    return out;
+}
+
+/* The next cell of a CSV row or .sto line, as a double that must be bitwise the expected one. */
+static int cell_is(const char **p, char sep, double want)
+{
+    char *end = NULL;
+    double got = strtod(*p, &end);
+    int ok = end != *p && (*end == sep || *end == '\r' || *end == '\n') &&
+             memcmp(&got, &want, sizeof got) == 0;
+    if (!ok)
+        fprintf(stderr, "cell %.30s: want %.17g\n", *p, want);
+    *p = *end == sep ? end + 1 : end;
+    return ok;
+}
+
+/* Result exports (codec.h): CSV and .sto of a result whose numbers are the hardest to print
+ * (-0, 5e-324, DBL_MAX, 0.1 + 0.2), read back bitwise; the stimulation schedules encoded;
+ * every truncation of a result and other malformed input refused with a pointer. */
+static void test_export(void)
+{
+    static struct myo_result r;
+    struct myo_error err;
+    fill_result(&r);
+    /* two channels (pointers into static storage: never deinit) */
+    static double st_t[3] = {0, 0.02, 0.04}, st_u[2][3] = {{0, 0.5, 1}, {0.25, 0, 1e-7}},
+                  st_v[2][3] = {{0, 215, 350}, {20.25, 0, 0}};
+    r.stimulation.rate_hz = 50;
+    r.stimulation.n_samples = 3;
+    r.stimulation.time_s = st_t;
+    r.stimulation.n_channels = 2;
+    r.stimulation.channels[0] =
+        (struct myo_channel_schedule){"7", true, 0, 30, MYO_STIM_PULSE_WIDTH, st_u[0], st_v[0]};
+    r.stimulation.channels[1] =
+        (struct myo_channel_schedule){"left-arm", false, 2, 25, MYO_STIM_CURRENT, st_u[1], st_v[1]};
+    r.stimulation.delivered = (struct myo_schedule_check){0.0025, 0.01, 1, true, "ok"};
+    char *json = myo_codec_encode_result(&r, &err);
+    CHECK(json != NULL);
+    if (json == NULL)
+        return;
+    CHECK(strstr(json,
+                 "\"stimulation\":{\"rate_hz\":50,\"time_s\":[0,0.02,0.04],\"channels\":["
+                 "{\"channel\":7,\"muscle\":\"M0\",\"frequency_hz\":30,\"quantity\":"
+                 "\"pulse_width\",\"unit\":\"us\",\"excitation\":[0,0.5,1],\"value\":[0,215,"
+                 "350]},{\"channel\":\"left-arm\",\"muscle\":\"M2\",\"frequency_hz\":25,"
+                 "\"quantity\":\"current\",\"unit\":\"mA\",\"excitation\":[0.25,0,1e-07],"
+                 "\"value\":[20.25,0,0]}],\"delivered\":{\"max_relative_moment_error\":0.0025,"
+                 "\"moment_error_threshold\":0.01,\"settle_s\":1,\"passed\":true,\"message\":"
+                 "\"ok\"}}") != NULL);
+    size_t len = strlen(json), n = 0;
+
+    char *csv = export_n(json, len, MYO_EXPORT_CSV, &n, &err);
+    CHECK(csv != NULL && n == strlen(csv));
+    if (csv != NULL) {
+        const char *head = "time_s,M0.excitation,M0.active,M0.resting,M0.fatigued,M0.activation,"
+                           "M0.force_n,M1.excitation,M1.active,M1.resting,M1.fatigued,"
+                           "M1.activation,M1.force_n,M2.excitation,M2.active,M2.resting,"
+                           "M2.fatigued,M2.activation,M2.force_n,moment_residual_nm\r\n";
+        CHECK(strncmp(csv, head, strlen(head)) == 0);
+        const char *p = csv + strlen(head);
+        int rows = 0;
+        for (int j = 0; j < NS && *p != '\0'; j++, rows++) {
+            CHECK(cell_is(&p, ',', r.time_s[j]));
+            for (int i = 0; i < 3; i++) {
+                const struct myo_muscle_series *m = &r.muscles[i];
+                const double *v[6] = {m->excitation, m->active,     m->resting,
+                                      m->fatigued,   m->activation, m->force_n};
+                for (int q = 0; q < 6; q++)
+                    CHECK(cell_is(&p, ',', v[q][j]));
+            }
+            CHECK(cell_is(&p, ',', r.moment_residual_nm[j]));
+            CHECK(p[0] == '\r' && p[1] == '\n');
+            p += 2;
+        }
+        CHECK(rows == NS && *p == '\0');
+        CHECK(strstr(csv, "0.30000000000000004") && strstr(csv, "4.94065645841247e-324") &&
+              strstr(csv, ",-0,"));
+        free(csv);
+    }
+
+    char *sto = export_n(json, len, MYO_EXPORT_STO, &n, &err);
+    CHECK(sto != NULL);
+    if (sto != NULL) {
+        const char *head = "myoshare_excitations_and_states\nversion=1\nnRows=7\nnColumns=16\n"
+                           "inDegrees=no\nendheader\ntime\tM0.excitation\tM0.activation\t"
+                           "M0.active\tM0.resting\tM0.fatigued\tM1.excitation";
+        CHECK(strncmp(sto, head, strlen(head)) == 0);
+        const char *p = strstr(sto, "M2.fatigued\n");
+        CHECK(p != NULL);
+        p = p != NULL ? p + strlen("M2.fatigued\n") : sto + strlen(sto);
+        int rows = 0;
+        for (int j = 0; j < NS && *p != '\0'; j++, rows++) {
+            CHECK(cell_is(&p, '\t', r.time_s[j]));
+            for (int i = 0; i < 3; i++) {
+                const struct myo_muscle_series *m = &r.muscles[i];
+                const double *v[5] = {m->excitation, m->activation, m->active, m->resting,
+                                      m->fatigued};
+                for (int q = 0; q < 5; q++)
+                    CHECK(cell_is(&p, '\t', v[q][j]));
+            }
+            CHECK(*p == '\n');
+            p++;
+        }
+        CHECK(rows == NS && *p == '\0');
+        free(sto);
+    }
+
+    char *sched = export_n(json, len, MYO_EXPORT_SCHEDULE, &n, &err);
+    CHECK(sched != NULL && strcmp(sched, "time_s,7.pulse_width_us,left-arm.current_ma\r\n"
+                                         "0,0,20.25\r\n0.02,215,0\r\n0.04,350,0\r\n") == 0);
+    free(sched);
+    r.stimulation.n_channels = 0; /* without channels: no "stimulation", no schedule */
+    char *plain = myo_codec_encode_result(&r, &err);
+    CHECK(plain != NULL && strstr(plain, "stimulation") == NULL);
+    if (plain != NULL) {
+        sched = export_n(plain, strlen(plain), MYO_EXPORT_SCHEDULE, &n, &err);
+        CHECK(sched == NULL && err.code == MYO_E_PARSE && strcmp(err.pointer, "/stimulation") == 0);
+        free(sched);
+        free(plain);
+    }
+    r.stimulation.n_channels = 2;
+    /* every proper prefix is refused (and read within its bytes: ASan); under valgrind every
+     * 11th, which still cuts every kind of token */
+    for (size_t k = 0; k < len; k += under_valgrind() ? 11 : 1) {
+        char *out = export_n(json, k, (enum myo_export_format)(k % 3), NULL, &err);
+        CHECK(out == NULL && err.code == MYO_E_PARSE);
+        free(out);
+    }
+    free(json);
+
+    /* not results, with the pointer of what is wrong */
+    static const struct {
+        const char *json, *pointer;
+    } bad[] = {
+        {"", ""},
+        {"[1,2]", ""},
+        {"{\"time_s\":[0,1]}", "/moment_residual_nm"},
+        {"{\"time_s\":[],\"moment_residual_nm\":[],\"muscles\":[]}", "/time_s"},
+        {"{\"time_s\":[0,1],\"moment_residual_nm\":[0]}", "/moment_residual_nm"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0],\"muscles\":[{\"name\":\"A\"}]}",
+         "/muscles/0/excitation"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0],\"muscles\":[{\"excitation\":[0]}]}",
+         "/muscles/0/name"},
+        {"{\"time_s\":[0,\"x\"],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[0],\"time_s\":[0],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0],\"x\":\"unterminated}", "/x"},
+        {"{\"time_s\":[0],\"moment_residual_nm\":[0]} {}", ""},
+        {"{\"time_s\":[1e999999],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[01],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[1.],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[-],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[.5],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[1e],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[+1],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[0x1],\"moment_residual_nm\":[0]}", "/time_s"},
+        {"{\"time_s\":[1000000000000000000000000000000000000000000000000000000000000000000],"
+         "\"moment_residual_nm\":[0]}",
+         "/time_s"},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        char *out = export_n(bad[k].json, strlen(bad[k].json), MYO_EXPORT_CSV, NULL, &err);
+        bool ok = out == NULL && err.code == MYO_E_PARSE &&
+                  (bad[k].pointer[0] == '\0' || strcmp(err.pointer, bad[k].pointer) == 0);
+        if (!ok) {
+            fprintf(stderr, "export of %s: got %s at '%s': %s\n", bad[k].json,
+                    out ? "a table" : myo_status_str(err.code), err.pointer, err.message);
+            check_failures++;
+        }
+        free(out);
+    }
+    /* skipped members of any depth cost no stack: 100000 nested arrays */
+    size_t deep = 100000;
+    char *d = malloc(2 * deep + 64);
+    size_t k = (size_t)sprintf(d, "{\"x\":");
+    memset(d + k, '[', deep);
+    memset(d + k + deep, ']', deep);
+    k += 2 * deep;
+    k += (size_t)sprintf(d + k, ",\"time_s\":[0],\"moment_residual_nm\":[-0],\"muscles\":[]}");
+    char *out = export_n(d, k, MYO_EXPORT_CSV, &n, &err);
+    CHECK(out != NULL && strcmp(out, "time_s,moment_residual_nm\r\n0,-0\r\n") == 0);
+    free(out);
+    free(d);
+    enum myo_export_format f;
+    CHECK(myo_codec_export_format("csv", &f) && f == MYO_EXPORT_CSV);
+    CHECK(myo_codec_export_format("sto", &f) && f == MYO_EXPORT_STO);
+    CHECK(myo_codec_export_format("schedule", &f) && f == MYO_EXPORT_SCHEDULE);
+    CHECK(!myo_codec_export_format("json", &f) && !myo_codec_export_format(NULL, &f));
+}
+
 int main(void)
 {
     test_decode_valid();
@@ -1132,6 +1402,8 @@ int main(void)
     test_structure_errors();
     test_field_errors();
     test_round_trip();
+    test_stimulation();
+    test_export();
     test_after_job();
     test_encode_result();
     test_encode_speed();

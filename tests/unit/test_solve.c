@@ -697,6 +697,10 @@ static void test_endurance(void)
     for (int q = 0; q < 2; q++) {
         paper(&p, MYO_OBJECTIVE_ENDURANCE, 40.0);
         p.initial_state.kind = q == 0 ? MYO_INITIAL_REST : MYO_INITIAL_GIVEN;
+        /* a channel: its schedule covers the plan, up to endurance_s, not the upper bound */
+        p.muscles[1].stimulation =
+            (struct myo_stimulation){true, "2", true, 40.0, MYO_STIM_PULSE_WIDTH, 50.0, 250.0};
+        p.output.stimulation_rate_hz = 40.0;
         if (q == 1) {
             p.initial_state.n_given = 3;
             for (int i = 0; i < 3; i++) {
@@ -716,12 +720,92 @@ static void test_endurance(void)
         else
             CHECK(r.endurance_s < fresh);
         check_invariants(&r, 1e-6);
+        const struct myo_stimulation_set *set = &r.stimulation;
+        CHECK(set->n_channels == 1 && set->channels[0].muscle == 1);
+        CHECK(set->n_samples == (int)floor(r.endurance_s * 40.0) + 1);
+        CHECK(set->n_samples > 0 && set->time_s[set->n_samples - 1] <= r.endurance_s &&
+              set->time_s[set->n_samples - 1] > r.endurance_s - 1.0 / 40.0);
+        p.muscles[1].stimulation.enabled = false;
         p.objective.kind = MYO_OBJECTIVE_FATIGUE;
         p.horizon_s = 1.01 * r.endurance_s;
         CHECK(myo_solve(&p, NULL, &f, NULL) == MYO_OK);
         CHECK(f.solver.status == MYO_OUTCOME_INFEASIBLE);
         myo_result_deinit(&r);
         myo_result_deinit(&f);
+    }
+}
+
+/* The stimulation schedules against their closed form: with the output samples at the update
+ * instants (sample_interval_s = 1 / rate), every update's value is the linear map of the
+ * result's own excitation there (docs/model.md, stimulation schedules), for the collocation's
+ * held drive and the Fourier series alike. */
+static void test_stimulation_schedule(void)
+{
+    for (int method = 0; method < 2; method++) {
+        struct myo_problem p;
+        struct myo_result r;
+        paper(&p, MYO_OBJECTIVE_FATIGUE, 5.0);
+        p.discretization.intervals = 50;
+        if (method == 1) {
+            p.discretization.method = MYO_METHOD_FOURIER;
+            p.discretization.order = 3;
+        }
+        for (int i = 0; i < 3; i++)
+            p.muscles[i].recruitment.order = MYO_RECRUIT_REVERSE;
+        p.muscles[0].stimulation =
+            (struct myo_stimulation){true, "1", true, 30.0, MYO_STIM_PULSE_WIDTH, 80.0, 350.0};
+        p.muscles[2].stimulation =
+            (struct myo_stimulation){true, "brd", false, 25.0, MYO_STIM_CURRENT, 12.0, 45.0};
+        p.output.stimulation_rate_hz = 8.0;
+        p.output.sample_interval_s = 0.125;
+        CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+        CHECK(r.solver.status == MYO_OUTCOME_OPTIMAL && r.verification.passed);
+        const struct myo_stimulation_set *set = &r.stimulation;
+        CHECK(r.n_samples == 41 && set->n_samples == 41 && set->n_channels == 2);
+        CHECK(set->channels[0].muscle == 0 && set->channels[1].muscle == 2);
+        int nonzero = 0;
+        for (int c = 0; c < set->n_channels && set->n_samples == r.n_samples; c++) {
+            const struct myo_channel_schedule *ch = &set->channels[c];
+            const struct myo_stimulation *st = &p.muscles[ch->muscle].stimulation;
+            for (int j = 0; j < set->n_samples; j++) {
+                double u = r.muscles[ch->muscle].excitation[j];
+                double want =
+                    u <= 1e-6 ? 0.0 : st->threshold + u * (st->saturation - st->threshold);
+                CHECK_CLOSE(set->time_s[j], j / 8.0, 1e-15, 0);
+                CHECK_CLOSE(r.time_s[j], set->time_s[j], 1e-12, 0);
+                CHECK_CLOSE(ch->excitation[j], u, 1e-12, 0);
+                CHECK_CLOSE(ch->value[j], want, 1e-9, 1e-12);
+                CHECK(ch->value[j] == 0.0 ||
+                      (ch->value[j] >= st->threshold && ch->value[j] <= st->saturation));
+                nonzero += ch->value[j] > 0.0;
+            }
+        }
+        CHECK(nonzero > 40); /* the plan stimulates: the check above is not all zeros */
+        /* the schedules as delivered (held between updates), re-simulated: passed at 8 Hz; the
+         * hold's error is first order in 1 / rate, so it shrinks about 6x from 8 to 50 Hz
+         * (collocation: the plan itself is exact), and at 1000 Hz it is the plan's own error
+         * (Fourier: its band) */
+        const struct myo_schedule_check *d = &set->delivered;
+        CHECK(d->passed && d->moment_error_threshold == 0.01 && strstr(d->message, "8 Hz"));
+        double e8 = d->max_relative_moment_error, v = r.verification.max_relative_moment_error;
+        printf("schedule as delivered, %s: %.3g at 8 Hz (the plan: %.3g)\n",
+               method ? "fourier" : "collocation", e8, v);
+        myo_result_deinit(&r);
+        const double rates[2][2] = {{2.0, 50.0}, {1000.0, 0.0}};
+        double e[2] = {0.0, 0.0};
+        for (int k = 0; k < 2 && rates[method][k] > 0.0; k++) {
+            p.output.stimulation_rate_hz = rates[method][k];
+            p.output.sample_interval_s = 0.0;
+            CHECK(myo_solve(&p, NULL, &r, NULL) == MYO_OK);
+            e[k] = r.stimulation.delivered.max_relative_moment_error;
+            printf("  at %g Hz: %.3g\n", rates[method][k], e[k]);
+            myo_result_deinit(&r);
+        }
+        if (method == 0) {
+            CHECK(e[0] > e8 && e8 > 3.0 * e[1] && v < 1e-5);
+        } else {
+            CHECK(fabs(e[0] - v) <= 1e-4 && e8 >= e[0]);
+        }
     }
 }
 
@@ -734,6 +818,7 @@ int main(void)
     test_mesh_sequencing();
     test_midpoint_fallback();
     test_stimulation_limits();
+    test_stimulation_schedule();
     test_given_state();
     test_endurance();
     test_linear_solvers();
