@@ -1,4 +1,4 @@
-/* src/cli/myoshare.c — the command-line program: solve, validate, presets.
+/* src/cli/myoshare.c — the command-line program: solve, validate, presets, sweep.
  *
  * DESIGN: a thin shell around the library. `solve` runs the very call the daemon's workers run
  * (myo_codec_decode_request, myo_solve, myo_codec_encode_result) and prints the result as one
@@ -18,6 +18,7 @@
 #include "myoshare/problem.h"
 #include "myoshare/result.h"
 #include "myoshare/solve.h"
+#include "sweep_cmd.h"
 
 #ifndef MYO_VERSION
 #define MYO_VERSION "0.1.0"
@@ -39,6 +40,10 @@ static const char usage_main[] =
     "  solve FILE|- [--progress]  solve a JSON request, print the result as one JSON line\n"
     "  validate FILE|-            check a request, print its canonical form\n"
     "  presets                    print the built-in muscle presets\n"
+    "  sweep FILE|- [--jobs N] [--format json|csv] [--results DIR]\n"
+    "                             solve every variant of a sweep (a base request and\n"
+    "                             the values to vary) in parallel processes, print the\n"
+    "                             summary: one row per variant\n"
     "\n"
     "options:\n"
     "  -h, --help     this help (also after a command)\n"
@@ -357,6 +362,8 @@ int main(int argc, char **argv)
         rc = cmd_validate(argc - 2, argv + 2);
     } else if (strcmp(cmd, "presets") == 0) {
         rc = cmd_presets(argc - 2, argv + 2);
+    } else if (strcmp(cmd, "sweep") == 0) {
+        rc = myo_cli_sweep(argc - 2, argv + 2);
     } else if (cmd[0] == '-') {
         rc = usage_error(usage_main, "unknown option", cmd);
     } else {

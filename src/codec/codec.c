@@ -20,6 +20,8 @@
  */
 #include "myoshare/codec.h"
 
+#include "codec_internal.h"
+
 #include <cjson/cJSON.h>
 #include <limits.h>
 #include <locale.h>
@@ -407,6 +409,22 @@ static const char *numtxt(char buf[32], double x)
     else
         snprintf(buf, 32, "%g", x);
     return buf;
+}
+
+/* For src/codec/sweep.c (codec_internal.h): the same strict scan and the same number text. */
+bool myo_codec_scan_(const char *json, size_t len, size_t *values, size_t *at, const char **why)
+{
+    struct scan sc = {(const unsigned char *)json, len, 0, NULL, 0};
+    bool ok = json != NULL && scan_document(&sc);
+    *values = sc.values;
+    *at = sc.pos;
+    *why = json == NULL ? "no input" : sc.why;
+    return ok;
+}
+
+int myo_codec_format_double_(char out[32], double x)
+{
+    return fmt_double(out, x);
 }
 
 /* Checks that item is an object whose keys are all in keys[]; found[k] receives the member

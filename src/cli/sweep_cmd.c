@@ -1,0 +1,580 @@
+/* src/cli/sweep_cmd.c — `myoshare sweep`: every variant of a sweep document, solved in worker
+ * processes, and the summary.
+ *
+ * DESIGN: the parent expands and validates the whole sweep first (myo_sweep_expand: one bad
+ * variant and nothing runs, exit 2), then forks one worker process per variant, at most --jobs
+ * at once: processes, never threads, for Ipopt 3.11.9's sequential MUMPS is not thread-safe
+ * (myoshare/solve.h). Nothing has been solved in the parent when it forks, so each worker
+ * starts from the state a fresh `myoshare solve` starts from and runs the very calls it runs
+ * (myo_codec_decode_request, myo_solve, myo_codec_encode_result): a row is what solving that
+ * variant alone gives. A worker writes its summary row (myo_sweep_encode_row) as one line to
+ * its own pipe, and with --results its full result to DIR/<index>.json (a temporary name,
+ * then rename), then _exit()s. The parent poll()s the pipes, reaps a worker when its pipe
+ * closes and keeps the row in the variant's slot, so the summary is in request order whatever
+ * the order of completion. A worker that dies or exits without a row gets a row with status
+ * "error" and what happened: no row is lost. SIGINT or SIGTERM: no new worker starts, the
+ * running ones are asked to cancel (their rows say "cancelled"), the variants not started get
+ * status "cancelled", and the summary is printed; a second signal kills the parent the default
+ * way. The only state is this file's signal flag.
+ */
+#include "sweep_cmd.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "myoshare/codec.h"
+#include "myoshare/problem.h"
+#include "myoshare/result.h"
+#include "myoshare/solve.h"
+#include "myoshare/sweep.h"
+
+/* A sweep document holds at most MYO_SWEEP_VALUES_MAX values: a few MB at most. */
+#define SWEEP_MAX_BYTES ((size_t)16 << 20)
+#define JOBS_MAX 256
+
+enum { EXIT_OK = 0, EXIT_FAIL = 1, EXIT_USAGE = 2 };
+/* a worker's exit status when its row went out but its --results file could not be written */
+#define WORKER_RESULTS_FAILED 3
+
+static volatile sig_atomic_t interrupted;
+
+const char myo_cli_sweep_usage[] =
+    "usage: myoshare sweep FILE|- [--jobs N] [--format json|csv] [--results DIR]\n"
+    "                      [--max-variants N] [--progress]\n"
+    "\n"
+    "Reads a sweep (api/schemas/sweep.schema.json): {\"base\": REQUEST, \"grid\": {POINTER:\n"
+    "[VALUES]}, \"variants\": [{POINTER: VALUE}]}, POINTER an RFC 6901 pointer into the base\n"
+    "(\"/load/weight_n\", \"/objective/kind\"). Every variant is validated first: one bad\n"
+    "variant and nothing is solved (exit 2, a problem document on stderr whose pointers name\n"
+    "the variant's value, e.g. /variants/2/~1load~1weight_n or /grid/~1horizon_s/1). Then the\n"
+    "variants are solved in worker processes and the summary is printed on stdout, one row per\n"
+    "variant in the order of the sweep (variants outer, grid axes in document order, the last\n"
+    "fastest): index, variant, status, iterations, indices, objective_value, endurance_s,\n"
+    "static_endurance_s, max_moment_residual_nm, max_relative_moment_error, passed, wall_time_s.\n"
+    "\n"
+    "  --jobs N           at most N variants at once (default: the online processors)\n"
+    "  --format json|csv  one JSON line {\"variants\", \"rows\"} (default) or CSV with a header\n"
+    "  --results DIR      also write each variant's full result to DIR/<index>.json\n"
+    "  --max-variants N   refuse sweeps of more than N variants (default 100, at most 1000)\n"
+    "  --progress         each row on stderr as its variant finishes\n"
+    "  -h, --help         this help\n"
+    "\n"
+    "Exit 0 when the summary was printed (read each row's status), 2 invalid input or usage,\n"
+    "1 other failures. SIGINT cancels the running variants and skips the rest (status\n"
+    "\"cancelled\"); a second SIGINT kills myoshare.\n";
+
+static void on_signal(int sig)
+{
+    (void)sig;
+    interrupted = 1;
+}
+
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static int usage_error(const char *what, const char *arg)
+{
+    if (arg != NULL)
+        fprintf(stderr, "myoshare: %s '%s'\n\n%s", what, arg, myo_cli_sweep_usage);
+    else
+        fprintf(stderr, "myoshare: %s\n\n%s", what, myo_cli_sweep_usage);
+    return EXIT_USAGE;
+}
+
+static void print_problem(int http_status, const char *title, const char *detail,
+                          const struct myo_error_list *errors)
+{
+    char *doc = myo_codec_encode_problem(http_status, title, detail, errors);
+    if (doc != NULL) {
+        fprintf(stderr, "%s\n", doc);
+        free(doc);
+    } else {
+        fprintf(stderr, "myoshare: %s: %s\n", title, detail != NULL ? detail : "");
+    }
+}
+
+/* The whole of FILE (or stdin for "-"). Returns an exit status; reports on stderr. */
+static int read_all(const char *path, char **out, size_t *out_len)
+{
+    bool use_stdin = strcmp(path, "-") == 0;
+    FILE *f = use_stdin ? stdin : fopen(path, "rb");
+    if (f == NULL) {
+        fprintf(stderr, "myoshare: cannot open %s: %s\n", path, strerror(errno));
+        return EXIT_FAIL;
+    }
+    size_t cap = 0, len = 0;
+    char *buf = NULL;
+    int rc = EXIT_OK;
+    for (;;) {
+        if (len == cap) {
+            if (cap > SWEEP_MAX_BYTES)
+                break;
+            size_t ncap = cap == 0 ? (size_t)1 << 16 : cap * 2;
+            char *b = realloc(buf, ncap);
+            if (b == NULL) {
+                fprintf(stderr, "myoshare: out of memory reading %s\n", path);
+                rc = EXIT_FAIL;
+                break;
+            }
+            buf = b;
+            cap = ncap;
+        }
+        size_t n = fread(buf + len, 1, cap - len, f);
+        len += n;
+        if (n == 0)
+            break;
+    }
+    if (rc == EXIT_OK && ferror(f)) {
+        fprintf(stderr, "myoshare: cannot read %s: %s\n", path, strerror(errno));
+        rc = EXIT_FAIL;
+    } else if (rc == EXIT_OK && len > SWEEP_MAX_BYTES) {
+        struct myo_error_list errors = {0};
+        myo_error_list_add(&errors, MYO_E_LIMIT, "", "the sweep is larger than %zu MiB",
+                           SWEEP_MAX_BYTES >> 20);
+        print_problem(413, "Content Too Large", "the sweep exceeds the size limit", &errors);
+        rc = EXIT_USAGE;
+    }
+    if (!use_stdin)
+        fclose(f);
+    if (rc != EXIT_OK) {
+        free(buf);
+        return rc;
+    }
+    *out = buf;
+    *out_len = len;
+    return EXIT_OK;
+}
+
+static bool parse_count(const char *s, int lo, int hi, int *out)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (errno != 0 || end == s || *end != '\0' || v < lo || v > hi)
+        return false;
+    *out = (int)v;
+    return true;
+}
+
+static bool write_all(int fd, const char *s, size_t n)
+{
+    while (n > 0) {
+        ssize_t w = write(fd, s, n);
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w <= 0)
+            return false;
+        s += w;
+        n -= (size_t)w;
+    }
+    return true;
+}
+
+/* ================================ the worker ================================ */
+
+static int worker_progress(const struct myo_progress *progress, void *user)
+{
+    (void)progress;
+    (void)user;
+    return interrupted ? 1 : 0;
+}
+
+/* DIR/<index>.json, written under a temporary name and renamed: never half a file. */
+static bool write_result_file(const char *dir, int index, const char *json)
+{
+    char path[PATH_MAX], tmp[PATH_MAX];
+    if (snprintf(path, sizeof path, "%s/%d.json", dir, index) >= (int)sizeof path ||
+        snprintf(tmp, sizeof tmp, "%s/.%d.json.%ld", dir, index, (long)getpid()) >= (int)sizeof tmp)
+        return false;
+    FILE *f = fopen(tmp, "wb");
+    if (f == NULL)
+        return false;
+    bool ok = fputs(json, f) != EOF && fputc('\n', f) != EOF;
+    ok = fclose(f) == 0 && ok;
+    if (ok && rename(tmp, path) != 0)
+        ok = false;
+    if (!ok) {
+        fprintf(stderr, "myoshare: cannot write %s: %s\n", path, strerror(errno));
+        unlink(tmp);
+    }
+    return ok;
+}
+
+/* Solves variant index and writes its row to fd; the worker's whole life. Returns its exit
+ * status. */
+static int worker(const struct myo_sweep_variant *v, int index, int fd, const char *results_dir)
+{
+    static struct myo_problem problem; /* ~10 kB: off the stack */
+    struct myo_error_list errors;
+    struct myo_error err;
+    struct myo_result result;
+    char why[MYO_ERROR_MESSAGE_MAX + MYO_ERROR_POINTER_MAX + 64];
+    char *row = NULL, *json = NULL;
+    int rc = 0;
+    double t0 = now_s();
+    myo_result_init(&result);
+    myo_error_clear(&err);
+    enum myo_status st =
+        myo_codec_decode_request(v->request, v->request_len, NULL, &problem, &errors);
+    if (st != MYO_OK) {
+        /* validated by the parent with the same call: only memory can be missing */
+        snprintf(why, sizeof why, "the request does not decode: %s",
+                 errors.count > 0 ? errors.items[0].message : myo_status_str(st));
+        goto failed;
+    }
+    struct myo_solve_hooks hooks = {worker_progress, NULL};
+    st = myo_solve(&problem, &hooks, &result, &err);
+    if (st != MYO_OK) {
+        snprintf(why, sizeof why, "the solve failed: %s: %s%s%s", myo_status_str(st), err.message,
+                 err.pointer[0] != '\0' ? " at " : "", err.pointer);
+        goto failed;
+    }
+    json = myo_codec_encode_result(&result, &err);
+    if (json == NULL) {
+        snprintf(why, sizeof why, "the result cannot be encoded: %s at %s: %s",
+                 myo_status_str(err.code), err.pointer[0] ? err.pointer : "/", err.message);
+        goto failed;
+    }
+    row = myo_sweep_encode_row(index, v->variant, json, strlen(json), &err);
+    if (row == NULL) {
+        snprintf(why, sizeof why, "the row cannot be encoded: %s", err.message);
+        goto failed;
+    }
+    if (results_dir != NULL && !write_result_file(results_dir, index, json))
+        rc = WORKER_RESULTS_FAILED;
+    goto send;
+failed:
+    row = myo_sweep_encode_failed_row(index, v->variant, "error", why, now_s() - t0);
+send:
+    if (row == NULL || !write_all(fd, row, strlen(row)) || !write_all(fd, "\n", 1))
+        rc = 1;
+    free(row);
+    free(json);
+    myo_result_deinit(&result);
+    return rc;
+}
+
+/* ================================ the parent ================================ */
+
+struct slot {
+    pid_t pid; /* > 0 while running */
+    int fd;    /* read end of its pipe while running */
+    double t0; /* when it started */
+    char *buf; /* what the worker wrote */
+    size_t len, cap;
+    char *row; /* the final row */
+};
+
+static void slot_read(struct slot *s)
+{
+    if (s->cap - s->len < 4096) {
+        size_t ncap = s->cap == 0 ? 8192 : s->cap * 2;
+        char *b = realloc(s->buf, ncap);
+        if (b == NULL)
+            return; /* the row ends up missing: reported as an error row */
+        s->buf = b;
+        s->cap = ncap;
+    }
+    ssize_t n = read(s->fd, s->buf + s->len, s->cap - s->len - 1);
+    if (n < 0 && (errno == EINTR || errno == EAGAIN))
+        return;
+    if (n > 0) {
+        s->len += (size_t)n;
+        s->buf[s->len] = '\0';
+        return;
+    }
+    close(s->fd); /* end of file or a read error: the worker is done with its pipe */
+    s->fd = -1;
+}
+
+/* The row of a worker whose pipe has closed: its own line, or what happened to it. */
+static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant *v,
+                      bool *results_failed)
+{
+    int status = 0;
+    while (waitpid(s->pid, &status, 0) < 0 && errno == EINTR)
+        ;
+    s->pid = 0;
+    bool exited = WIFEXITED(status);
+    int code = exited ? WEXITSTATUS(status) : -1;
+    if (code == WORKER_RESULTS_FAILED)
+        *results_failed = true;
+    char *nl = s->buf != NULL ? memchr(s->buf, '\n', s->len) : NULL;
+    if (nl != NULL && (code == 0 || code == WORKER_RESULTS_FAILED) && s->buf[0] == '{') {
+        *nl = '\0';
+        s->row = s->buf;
+        s->buf = NULL;
+        return;
+    }
+    char why[160];
+    if (WIFSIGNALED(status))
+        snprintf(why, sizeof why, "the worker process died of signal %d (%s) without a result",
+                 WTERMSIG(status), strsignal(WTERMSIG(status)));
+    else
+        snprintf(why, sizeof why, "the worker process exited with status %d without a result",
+                 code);
+    s->row = myo_sweep_encode_failed_row(index, v->variant, "error", why, now_s() - s->t0);
+    free(s->buf);
+    s->buf = NULL;
+}
+
+/* Starts variant index in a worker; false (with a row saying why) when it cannot. */
+static bool slot_start(struct slot *slots, int n, int index, const struct myo_sweep *sweep,
+                       const char *results_dir)
+{
+    struct slot *s = &slots[index];
+    int p[2];
+    s->t0 = now_s();
+    if (pipe(p) != 0) {
+        s->row = myo_sweep_encode_failed_row(index, sweep->variants[index].variant, "error",
+                                             "cannot create a pipe for the worker", 0);
+        return false;
+    }
+    fflush(NULL); /* nothing buffered is written twice */
+    pid_t pid = fork();
+    if (pid < 0) {
+        char why[160];
+        snprintf(why, sizeof why, "cannot start a worker process: %s", strerror(errno));
+        close(p[0]);
+        close(p[1]);
+        s->row =
+            myo_sweep_encode_failed_row(index, sweep->variants[index].variant, "error", why, 0);
+        return false;
+    }
+    if (pid == 0) {
+        /* a cancel, not a death, for the parent's forwarded SIGINT and the terminal's both */
+        struct sigaction sa;
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = on_signal;
+        sigemptyset(&sa.sa_mask);
+        sigaction(SIGINT, &sa, NULL);
+        sigaction(SIGTERM, &sa, NULL);
+        close(p[0]);
+        for (int i = 0; i < n; i++)
+            if (slots[i].pid > 0 && slots[i].fd >= 0)
+                close(slots[i].fd);
+        _exit(worker(&sweep->variants[index], index, p[1], results_dir));
+    }
+    close(p[1]);
+    s->pid = pid;
+    s->fd = p[0];
+    return true;
+}
+
+/* Runs every variant, at most jobs at once; fills rows[i]. */
+static void run_all(const struct myo_sweep *sweep, int jobs, const char *results_dir, bool progress,
+                    char **rows, bool *results_failed)
+{
+    int n = sweep->n_variants;
+    struct slot *slots = calloc((size_t)n, sizeof *slots);
+    struct pollfd *pfd = calloc((size_t)jobs, sizeof *pfd);
+    int *which = calloc((size_t)jobs, sizeof *which);
+    if (slots == NULL || pfd == NULL || which == NULL) {
+        for (int i = 0; i < n; i++)
+            rows[i] = myo_sweep_encode_failed_row(i, sweep->variants[i].variant, "error",
+                                                  "out of memory", 0);
+        goto done;
+    }
+    for (int i = 0; i < n; i++)
+        slots[i].fd = -1;
+    int next = 0, running = 0;
+    bool forwarded = false;
+    for (;;) {
+        while (!interrupted && running < jobs && next < n) {
+            if (slot_start(slots, n, next, sweep, results_dir))
+                running++;
+            next++;
+        }
+        if (interrupted && !forwarded) {
+            /* the workers cancel their solves (their handler does not reset) */
+            for (int i = 0; i < n; i++)
+                if (slots[i].pid > 0)
+                    kill(slots[i].pid, SIGINT);
+            forwarded = true;
+        }
+        if (running == 0)
+            break;
+        int np = 0;
+        for (int i = 0; i < n && np < jobs; i++)
+            if (slots[i].pid > 0) {
+                pfd[np].fd = slots[i].fd;
+                pfd[np].events = POLLIN;
+                pfd[np].revents = 0;
+                which[np++] = i;
+            }
+        if (poll(pfd, (nfds_t)np, -1) < 0)
+            continue; /* EINTR: look at the flag again */
+        for (int k = 0; k < np; k++) {
+            if (pfd[k].revents == 0)
+                continue;
+            struct slot *s = &slots[which[k]];
+            slot_read(s);
+            if (s->fd >= 0)
+                continue;
+            slot_reap(s, which[k], &sweep->variants[which[k]], results_failed);
+            running--;
+            if (progress && s->row != NULL)
+                fprintf(stderr, "%s\n", s->row);
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        if (slots[i].row == NULL && i >= next)
+            slots[i].row = myo_sweep_encode_failed_row(i, sweep->variants[i].variant, "cancelled",
+                                                       "not started: interrupted", 0);
+        rows[i] = slots[i].row;
+        free(slots[i].buf);
+    }
+done:
+    free(slots);
+    free(pfd);
+    free(which);
+}
+
+int myo_cli_sweep(int argc, char **argv)
+{
+    const char *path = NULL, *format = "json", *results_dir = NULL;
+    bool progress = false;
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    int jobs = cores < 1 ? 1 : cores > JOBS_MAX ? JOBS_MAX : (int)cores;
+    struct myo_sweep_settings settings;
+    myo_sweep_settings_default(&settings);
+    for (int i = 0; i < argc; i++) {
+        const char *a = argv[i];
+        bool has_value = i + 1 < argc;
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            fputs(myo_cli_sweep_usage, stdout);
+            return EXIT_OK;
+        } else if (strcmp(a, "--jobs") == 0) {
+            if (!has_value || !parse_count(argv[++i], 1, JOBS_MAX, &jobs))
+                return usage_error("--jobs needs a number of workers from 1 to 256, got",
+                                   has_value ? argv[i] : "");
+        } else if (strcmp(a, "--max-variants") == 0) {
+            if (!has_value ||
+                !parse_count(argv[++i], 1, MYO_SWEEP_VARIANTS_CEILING, &settings.max_variants))
+                return usage_error("--max-variants needs a number from 1 to 1000, got",
+                                   has_value ? argv[i] : "");
+        } else if (strcmp(a, "--format") == 0) {
+            if (!has_value || (strcmp(argv[i + 1], "json") != 0 && strcmp(argv[i + 1], "csv") != 0))
+                return usage_error("--format needs json or csv, got", has_value ? argv[i + 1] : "");
+            format = argv[++i];
+        } else if (strcmp(a, "--results") == 0) {
+            if (!has_value)
+                return usage_error("--results needs a directory", NULL);
+            results_dir = argv[++i];
+        } else if (strcmp(a, "--progress") == 0) {
+            progress = true;
+        } else if (a[0] == '-' && a[1] != '\0') {
+            return usage_error("unknown option", a);
+        } else if (path == NULL) {
+            path = a;
+        } else {
+            return usage_error("unexpected argument", a);
+        }
+    }
+    if (path == NULL)
+        return usage_error("sweep needs a FILE (or - for stdin)", NULL);
+
+    char *text = NULL;
+    size_t len = 0;
+    int rc = read_all(path, &text, &len);
+    if (rc != EXIT_OK)
+        return rc;
+    struct myo_sweep sweep;
+    struct myo_error_list errors;
+    enum myo_status st = myo_sweep_expand(text, len, &settings, &sweep, &errors);
+    free(text);
+    if (st != MYO_OK) {
+        if (st < 0) {
+            fprintf(stderr, "myoshare: %s: %s\n", myo_status_str(st),
+                    errors.count > 0 ? errors.items[0].message : "");
+            return EXIT_FAIL;
+        }
+        if (st == MYO_E_PARSE)
+            print_problem(400, "Bad Request", "the sweep is not well-formed JSON", &errors);
+        else
+            print_problem(422, "Unprocessable Content",
+                          "the sweep failed validation (no variant was solved)", &errors);
+        return EXIT_USAGE;
+    }
+    if (results_dir != NULL && mkdir(results_dir, 0777) != 0 && errno != EEXIST) {
+        fprintf(stderr, "myoshare: cannot create %s: %s\n", results_dir, strerror(errno));
+        myo_sweep_deinit(&sweep);
+        return EXIT_FAIL;
+    }
+    if (jobs > sweep.n_variants)
+        jobs = sweep.n_variants;
+
+    /* the parent's second signal takes the default action (SA_RESETHAND); the workers set a
+     * handler of their own that stays */
+    struct sigaction sa, old_int, old_term;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sa.sa_flags = SA_RESETHAND;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+
+    bool results_failed = false;
+    char **rows = calloc((size_t)sweep.n_variants, sizeof *rows);
+    if (rows == NULL) {
+        fprintf(stderr, "myoshare: out of memory\n");
+        myo_sweep_deinit(&sweep);
+        return EXIT_FAIL;
+    }
+    run_all(&sweep, jobs, results_dir, progress, rows, &results_failed);
+    sigaction(SIGINT, &old_int, NULL);
+    sigaction(SIGTERM, &old_term, NULL);
+
+    rc = EXIT_OK;
+    char *summary = NULL;
+    for (int i = 0; i < sweep.n_variants; i++)
+        if (rows[i] == NULL)
+            rc = EXIT_FAIL; /* out of memory for a row */
+    if (rc == EXIT_OK)
+        summary = myo_sweep_encode_summary(sweep.n_variants, rows);
+    char *out = summary;
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (summary != NULL && strcmp(format, "csv") == 0)
+        out = myo_sweep_summary_csv(summary, strlen(summary), &err);
+    if (out == NULL) {
+        fprintf(stderr, "myoshare: cannot encode the summary: %s\n",
+                err.message[0] != '\0' ? err.message : "out of memory");
+        rc = EXIT_FAIL;
+    } else {
+        size_t n = strlen(out);
+        bool csv = out != summary;
+        if (fwrite(out, 1, n, stdout) != n || (!csv && fputc('\n', stdout) == EOF) ||
+            fflush(stdout) == EOF) {
+            fprintf(stderr, "myoshare: cannot write the summary: %s\n", strerror(errno));
+            rc = EXIT_FAIL;
+        }
+    }
+    if (results_failed) {
+        fprintf(stderr, "myoshare: some results could not be written to %s\n", results_dir);
+        rc = EXIT_FAIL;
+    }
+    if (out != summary)
+        free(out);
+    free(summary);
+    for (int i = 0; i < sweep.n_variants; i++)
+        free(rows[i]);
+    free(rows);
+    myo_sweep_deinit(&sweep);
+    return rc;
+}
