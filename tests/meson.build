@@ -1,6 +1,7 @@
 unit_tests = {
   'problem' : [model_dep],
   'codec' : [codec_dep, cjson_dep],
+  'sweep' : [codec_dep],
   'model' : [model_dep],
   'simulate' : [verify_dep],
   'collocation' : [transcribe_dep],
