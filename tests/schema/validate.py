@@ -5,7 +5,11 @@ Usage:
   validate.py SOURCE_ROOT               the schemas are valid 2020-12 schemas, every
                                         api/examples/*.json and api/examples/cancel/*.json
                                         pass request.schema.json and every
-                                        api/examples/invalid/*.json (but cases.json) fails it
+                                        api/examples/invalid/*.json (but cases.json) fails it;
+                                        every api/examples/sweeps/*.json passes
+                                        sweep.schema.json and each of its variants (as
+                                        tests/schema/sweep_expand.py reads it) passes
+                                        request.schema.json
   validate.py --instance SCHEMA FILE    validate one JSON file (or - for stdin) against one
                                         schema (used by the shell tests)
   validate.py --defaults SOURCE_ROOT FILE [REQUEST]
@@ -51,7 +55,7 @@ def check_all(root):
     failures = 0
     schemas = {}
     sdir = os.path.join(root, "api", "schemas")
-    for name in ("request", "result", "problem", "service"):
+    for name in ("request", "result", "problem", "service", "sweep", "sweep-summary"):
         path = os.path.join(sdir, name + ".schema.json")
         schema = load(path)
         if schema.get("$schema") != "https://json-schema.org/draft/2020-12/schema":
@@ -79,6 +83,32 @@ def check_all(root):
         failures += len(errs) > 0
         if not errs:
             print(f"ok   examples/{f}")
+
+    # sweeps: the document, then every variant's request (api/examples/sweeps/)
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import sweep_expand
+    sdir_ex = os.path.join(edir, "sweeps")
+    sweeps = sorted(f for f in os.listdir(sdir_ex) if f.endswith(".json"))
+    if not sweeps:
+        print("FAIL no sweep examples")
+        failures += 1
+    for f in sweeps:
+        doc = load(os.path.join(sdir_ex, f))
+        errs = errors_of(schemas["sweep"], doc)
+        for e in errs:
+            print(f"FAIL examples/sweeps/{f}: {where(e)}: {e.message}")
+        failures += len(errs) > 0
+        if errs:
+            continue
+        bad = 0
+        expanded = sweep_expand.variants(doc)
+        for k, (req, _) in enumerate(expanded):
+            for e in errors_of(schemas["request"], req):
+                print(f"FAIL examples/sweeps/{f}: variant {k}: {where(e)}: {e.message}")
+                bad += 1
+        failures += bad > 0
+        if not bad:
+            print(f"ok   examples/sweeps/{f} ({len(expanded)} variants)")
 
     idir = os.path.join(edir, "invalid")
     cases = load(os.path.join(idir, "cases.json"))
