@@ -1,6 +1,7 @@
 #!/bin/bash
-# tests/integration/test_cli.sh — the myoshare CLI without solving: validate every example and
-# every invalid example, presets, usage and exit codes (suite 'integration').
+# tests/integration/test_cli.sh — the myoshare CLI: validate every example and every invalid
+# example, presets, usage and exit codes, and a small sweep checked against solving each of its
+# variants alone (suite 'integration').
 #
 # usage: test_cli.sh MYOSHARE SOURCE_ROOT
 set -u
@@ -141,6 +142,175 @@ usage_error "solve no file" solve
 usage_error "solve two files" solve a.json b.json
 usage_error "validate no file" validate
 usage_error "presets extra argument" presets extra
+
+# ---- sweep (issue #19): a small sweep with 2 workers; every row equals solving its variant
+# alone; CSV read back; a bad variant, a bad pointer and the limit refused with their pointers
+# and nothing solved; a worker killed mid-solve gives an error row; SIGINT cancels.
+if [ $have_schema -eq 1 ]; then
+    cat >"$tmp/sweep.json" <<'EOF'
+{"base": {"preset": "elbow-flexors", "objective": {"kind": "activation"}, "horizon_s": 4,
+          "discretization": {"intervals": 50}},
+ "variants": [{"/objective/kind": "activation"}, {"/objective/kind": "fatigue"}],
+ "grid": {"/load/weight_n": [80, 118.78]}}
+EOF
+    mkdir -p "$tmp/alone"
+    "$py" "$root/tests/schema/sweep_expand.py" "$tmp/sweep.json" "$tmp/alone" >"$tmp/alone/variants" ||
+        bad "sweep_expand.py failed"
+    for k in 0 1 2 3; do
+        "$myoshare" solve "$tmp/alone/$k.json" >"$tmp/alone/$k.result" 2>"$tmp/err" ||
+            { bad "solve variant $k alone"; cat "$tmp/err"; }
+    done
+    run "sweep --jobs 2" 0 "$myoshare" sweep "$tmp/sweep.json" --jobs 2 --results "$tmp/res" && {
+        [ "$(wc -l <"$tmp/out")" -eq 1 ] && ok || bad "sweep: the summary is not one line"
+        cp "$tmp/out" "$tmp/summary.json"
+        "$py" "$validate_py" --instance "$root/api/schemas/sweep-summary.schema.json" "$tmp/summary.json" &&
+            ok || bad "sweep: the summary fails sweep-summary.schema.json"
+        for k in 0 1 2 3; do
+            "$py" "$validate_py" --instance "$root/api/schemas/result.schema.json" "$tmp/res/$k.json" &&
+                ok || bad "sweep: results/$k.json fails result.schema.json"
+        done
+        # each row and each result file against the variant solved alone by `myoshare solve`
+        # (bit for bit: the same calls in a fresh process), in the order of the Python reading
+        "$py" - "$tmp/summary.json" "$tmp/alone" "$tmp/res" <<'PY' && ok || bad "sweep: rows differ from solving each variant alone"
+import json, sys
+summary = json.load(open(sys.argv[1]))
+descs = [json.loads(x) for x in open(sys.argv[2] + "/variants")]
+assert summary["variants"] == 4 and len(summary["rows"]) == 4, summary["variants"]
+for k, row in enumerate(summary["rows"]):
+    alone = json.load(open(f"{sys.argv[2]}/{k}.result"))
+    full = json.load(open(f"{sys.argv[3]}/{k}.json"))
+    assert row["index"] == k and row["variant"] == descs[k], (k, row["variant"], descs[k])
+    want = {"status": alone["solver"]["status"], "message": alone["solver"]["message"],
+            "iterations": alone["solver"]["iterations"],
+            "indices": {x: alone["indices"][x] for x in ("exponent", "fatigue_s", "activation_s")},
+            "objective_value": alone["solver"]["objective"],
+            "endurance_s": alone["endurance_s"], "static_endurance_s": alone["static_endurance_s"],
+            "max_moment_residual_nm": alone["verification"]["max_moment_residual_nm"],
+            "max_relative_moment_error": alone["verification"]["max_relative_moment_error"],
+            "passed": alone["verification"]["passed"]}
+    for key, v in want.items():
+        assert row[key] == v, (k, key, row[key], v)
+    assert row["wall_time_s"] == full["solver"]["wall_time_s"], k
+    for r in (alone, full):  # timings aside, the full result is the one solved alone
+        for t in ("wall_time_s", "eval_time_s"):
+            del r["solver"][t]
+    assert full == alone, f"results/{k}.json differs from solving variant {k} alone"
+    assert row["status"] == "optimal" and row["passed"], row
+kinds = [r["variant"]["/objective/kind"] for r in summary["rows"]]
+assert kinds == ["activation", "activation", "fatigue", "fatigue"], kinds
+# the directions of Table 2 at both weights: less fatigue, more activation
+for w in (0, 1):
+    a, f = summary["rows"][w]["indices"], summary["rows"][2 + w]["indices"]
+    assert f["fatigue_s"] < a["fatigue_s"] and f["activation_s"] > a["activation_s"], (a, f)
+PY
+    }
+    # CSV: a header with units, one line per row, the same values
+    run "sweep --format csv" 0 "$myoshare" sweep "$tmp/sweep.json" --jobs 2 --format csv &&
+        "$py" - "$tmp/out" "$tmp/summary.json" <<'PY' && ok || bad "sweep: the CSV differs from the JSON summary"
+import csv, json, sys
+rows = list(csv.DictReader(open(sys.argv[1], newline="")))
+summary = json.load(open(sys.argv[2]))["rows"]
+head = open(sys.argv[1]).readline().strip().split(",")
+assert head[:3] == ["index", "/objective/kind", "/load/weight_n"], head
+assert "fatigue_s [s]" in head and "max_moment_residual_nm [N m]" in head, head
+assert len(rows) == len(summary) == 4
+for r, s in zip(rows, summary):
+    assert int(r["index"]) == s["index"] and r["status"] == s["status"]
+    assert r["/objective/kind"] == s["variant"]["/objective/kind"]
+    assert float(r["/load/weight_n"]) == s["variant"]["/load/weight_n"]
+    assert float(r["fatigue_s [s]"]) == s["indices"]["fatigue_s"]
+    assert float(r["activation_s [s]"]) == s["indices"]["activation_s"]
+    assert float(r["objective_value"]) == s["objective_value"]
+    assert r["endurance_s [s]"] == "" and s["endurance_s"] is None
+    assert float(r["max_moment_residual_nm [N m]"]) == s["max_moment_residual_nm"]
+    assert r["passed"] == "true" and r["message"] == s["message"]
+PY
+    # the same sweep from stdin, one worker: the same rows but the wall times
+    run "sweep - --jobs 1" 0 "$myoshare" sweep - --jobs 1 <"$tmp/sweep.json" &&
+        "$py" -c '
+import json, sys
+a, b = (json.load(open(f))["rows"] for f in sys.argv[1:])
+for r in a + b:
+    del r["wall_time_s"]
+assert a == b' "$tmp/out" "$tmp/summary.json" && ok || bad "sweep --jobs 1 differs from --jobs 2"
+
+    # a bad variant: nothing solved, the pointer of the variant's value and the field's own
+    sweep_bad() { # NAME EXPECTED_RC POINTER MESSAGE_PART DOC [OPTIONS]
+        local name=$1 rc=$2 pointer=$3 part=$4 doc=$5
+        shift 5
+        printf '%s' "$doc" >"$tmp/bad.json"
+        rm -rf "$tmp/badres"
+        run "sweep $name" "$rc" "$myoshare" sweep "$tmp/bad.json" --results "$tmp/badres" "$@" || return
+        [ ! -s "$tmp/out" ] && [ ! -e "$tmp/badres" ] && ok || bad "sweep $name: something ran or was printed"
+        grep -qF "\"pointer\":\"$pointer\"" "$tmp/err" && grep -qF "$part" "$tmp/err" && ok ||
+            { bad "sweep $name: pointer $pointer ($part) not in the problem document"; sed 's/^/    /' "$tmp/err"; }
+        "$py" "$validate_py" --instance "$root/api/schemas/problem.schema.json" "$tmp/err" &&
+            ok || bad "sweep $name: the problem document fails problem.schema.json"
+    }
+    base='"base":{"preset":"elbow-flexors","objective":{"kind":"activation"},"horizon_s":4,"discretization":{"intervals":50}}'
+    sweep_bad "negative weight in variant 2" 2 '/variants/2/~1load~1weight_n' 'variant 2: /load/weight_n: ' \
+        "{$base,\"variants\":[{},{\"/load/weight_n\":50},{\"/load/weight_n\":-5}]}"
+    sweep_bad "bad grid value" 2 '/grid/~1horizon_s/1' '"status":422' \
+        "{$base,\"grid\":{\"/horizon_s\":[3,\"long\"]}}"
+    sweep_bad "bad pointer" 2 '/grid/~1muscles~17~1f0max_n' 'array of 3 elements' \
+        "{$base,\"grid\":{\"/muscles/7/f0max_n\":[100]}}"
+    sweep_bad "over the limit" 2 '/grid' '"type":"urn:myoshare:problem:limit"' \
+        "{$base,\"grid\":{\"/horizon_s\":[1,2,3,4]}}" --max-variants 3
+    sweep_bad "not JSON" 2 '' '"status":400' "{$base,\"grid\":{\"/horizon_s\":[01]}}"
+
+    # a worker killed mid-solve: its row says so, the other variant is solved
+    cat >"$tmp/slow.json" <<'EOF'
+{"base": {"preset": "elbow-flexors", "objective": {"kind": "fatigue"}, "horizon_s": 10,
+          "discretization": {"intervals": 3000}},
+ "variants": [{}, {"/objective/kind": "activation", "/discretization/intervals": 50}]}
+EOF
+    "$myoshare" sweep "$tmp/slow.json" --jobs 1 >"$tmp/out" 2>"$tmp/err" &
+    sp=$!
+    child=""
+    for _ in $(seq 1 400); do
+        child=$(pgrep -P "$sp" | head -1)
+        [ -n "$child" ] && break
+        sleep 0.05
+    done
+    [ -n "$child" ] && kill -KILL "$child"
+    wait "$sp"
+    rc=$?
+    [ "$rc" -eq 0 ] && "$py" -c '
+import json, sys
+rows = json.load(open(sys.argv[1]))["rows"]
+assert rows[0]["status"] == "error" and "signal 9" in rows[0]["message"], rows[0]
+assert rows[0]["indices"] is None and rows[0]["passed"] is None
+assert rows[1]["status"] == "optimal", rows[1]' "$tmp/out" && ok ||
+        { bad "sweep: a killed worker does not give an error row (exit $rc)"; head -c 600 "$tmp/out"; cat "$tmp/err"; }
+    # SIGINT: the running variant is cancelled, the rest never starts, the summary is printed
+    "$myoshare" sweep "$tmp/slow.json" --jobs 1 >"$tmp/out" 2>"$tmp/err" &
+    sp=$!
+    child=""
+    for _ in $(seq 1 400); do
+        child=$(pgrep -P "$sp" | head -1)
+        [ -n "$child" ] && break
+        sleep 0.05
+    done
+    sleep 0.5
+    kill -INT "$sp"
+    wait "$sp"
+    rc=$?
+    [ "$rc" -eq 0 ] && "$py" -c '
+import json, sys
+rows = json.load(open(sys.argv[1]))["rows"]
+assert [r["status"] for r in rows] == ["cancelled", "cancelled"], [r["status"] for r in rows]
+assert rows[1]["message"] == "not started: interrupted"' "$tmp/out" && ok ||
+        { bad "sweep: SIGINT does not cancel (exit $rc)"; head -c 600 "$tmp/out"; cat "$tmp/err"; }
+fi
+run "sweep --help" 0 "$myoshare" sweep --help && { grep -q 'usage: myoshare sweep' "$tmp/out" && ok || bad "sweep --help"; }
+"$myoshare" --help | grep -q '^  sweep FILE' && ok || bad "--help does not list sweep"
+usage_error "sweep no file" sweep
+usage_error "sweep --jobs 0" sweep x.json --jobs 0
+usage_error "sweep --jobs x" sweep x.json --jobs x
+usage_error "sweep --format xml" sweep x.json --format xml
+usage_error "sweep --max-variants 1001" sweep x.json --max-variants 1001
+usage_error "sweep unknown option" sweep x.json --fast
+run "sweep missing file" 1 "$myoshare" sweep "$tmp/does-not-exist.json"
 
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
