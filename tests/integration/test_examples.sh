@@ -1,7 +1,9 @@
 #!/bin/bash
 # tests/integration/test_examples.sh — `myoshare solve` on every api/examples/*.json: exit 0,
-# one JSON line on stdout that passes result.schema.json and is self-consistent (suite
-# 'integration'; the solves take a while).
+# one JSON line on stdout that passes result.schema.json and is self-consistent; and
+# `myoshare sweep` on every api/examples/sweeps/*.json: a summary that passes
+# sweep-summary.schema.json with one row per variant, each variant's result passing
+# result.schema.json and agreeing with its row (suite 'integration'; the solves take a while).
 #
 # usage: test_examples.sh MYOSHARE SOURCE_ROOT
 set -u
@@ -61,6 +63,55 @@ print(f'  {res["solver"]["status"]}, {res["solver"]["iterations"]} iterations, '
 PY
     then
         echo "FAIL $n: inconsistent result"; fail=$((fail + 1)); continue
+    fi
+    echo "ok   $n (${ms} ms)"
+    pass=$((pass + 1))
+done
+for f in "$root"/api/examples/sweeps/*.json; do
+    n=sweeps/$(basename "$f")
+    start=$(date +%s%N)
+    rm -rf "$tmp/res"
+    "$myoshare" sweep "$f" --jobs 2 --results "$tmp/res" >"$tmp/out" 2>"$tmp/err"
+    rc=$?
+    ms=$((($(date +%s%N) - start) / 1000000))
+    if [ $rc -ne 0 ]; then
+        echo "FAIL $n: exit $rc"; sed 's/^/    /' "$tmp/err" | tail -5; fail=$((fail + 1)); continue
+    fi
+    if ! "$py" "$root/tests/schema/validate.py" --instance "$root/api/schemas/sweep-summary.schema.json" "$tmp/out"; then
+        echo "FAIL $n: the summary fails sweep-summary.schema.json"; fail=$((fail + 1)); continue
+    fi
+    bad=0
+    for r in "$tmp"/res/*.json; do
+        "$py" "$root/tests/schema/validate.py" --instance "$root/api/schemas/result.schema.json" "$r" ||
+            { echo "FAIL $n: $(basename "$r") fails result.schema.json"; bad=1; }
+    done
+    [ $bad -eq 0 ] || { fail=$((fail + 1)); continue; }
+    if ! "$py" - "$f" "$tmp/out" "$tmp/res" "$root/tests/schema" <<'PY'
+import json, sys
+sys.path.insert(0, sys.argv[4])
+import sweep_expand
+sweep = json.load(open(sys.argv[1]))
+rows = json.load(open(sys.argv[2]))["rows"]
+variants = sweep_expand.variants(sweep)
+assert len(rows) == len(variants), f"{len(rows)} rows for {len(variants)} variants"
+for k, (row, (req, desc)) in enumerate(zip(rows, variants)):
+    res = json.load(open(f"{sys.argv[3]}/{k}.json"))
+    assert row["index"] == k and row["variant"] == desc, (k, row["variant"], desc)
+    assert row["status"] == res["solver"]["status"] and row["iterations"] == res["solver"]["iterations"]
+    assert row["indices"]["fatigue_s"] == res["indices"]["fatigue_s"], k
+    assert row["indices"]["activation_s"] == res["indices"]["activation_s"], k
+    assert row["endurance_s"] == res["endurance_s"] and row["passed"] == res["verification"]["passed"]
+    assert row["status"] in ("optimal", "acceptable"), (k, row["status"], row["message"])
+    assert row["passed"], (k, "verification failed")
+    end = res["endurance_s"] if req["objective"]["kind"] == "endurance" and res["endurance_s"] else req["horizon_s"]
+    assert abs(res["time_s"][-1] - end) < 1e-6 * end + 1e-9, "time_s does not end at the horizon"
+    e = row["endurance_s"]
+    print(f'  {k} {json.dumps(row["variant"])}: {row["status"]}, {row["iterations"]} iterations, '
+          f'fatigue_s {row["indices"]["fatigue_s"]:.4g}, activation_s {row["indices"]["activation_s"]:.4g}'
+          + (f', endurance_s {e:.4g}' if e is not None else ''))
+PY
+    then
+        echo "FAIL $n: rows and results disagree"; fail=$((fail + 1)); continue
     fi
     echo "ok   $n (${ms} ms)"
     pass=$((pass + 1))
