@@ -278,17 +278,29 @@ struct slot {
     char *buf; /* what the worker wrote */
     size_t len, cap;
     char *row; /* the final row */
+    bool lost; /* out of memory for what it wrote: its row becomes an error row */
 };
 
 static void slot_read(struct slot *s)
 {
-    if (s->cap - s->len < 4096) {
+    char scratch[4096];
+    if (s->cap - s->len < 4096 && !s->lost) {
         size_t ncap = s->cap == 0 ? 8192 : s->cap * 2;
         char *b = realloc(s->buf, ncap);
-        if (b == NULL)
-            return; /* the row ends up missing: reported as an error row */
-        s->buf = b;
-        s->cap = ncap;
+        if (b != NULL) {
+            s->buf = b;
+            s->cap = ncap;
+        } else {
+            s->lost = true; /* read on and drop: the row becomes an error row */
+        }
+    }
+    if (s->lost) {
+        ssize_t n = read(s->fd, scratch, sizeof scratch);
+        if (n > 0 || (n < 0 && (errno == EINTR || errno == EAGAIN)))
+            return;
+        close(s->fd);
+        s->fd = -1;
+        return;
     }
     ssize_t n = read(s->fd, s->buf + s->len, s->cap - s->len - 1);
     if (n < 0 && (errno == EINTR || errno == EAGAIN))
@@ -315,14 +327,17 @@ static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant 
     if (code == WORKER_RESULTS_FAILED)
         *results_failed = true;
     char *nl = s->buf != NULL ? memchr(s->buf, '\n', s->len) : NULL;
-    if (nl != NULL && (code == 0 || code == WORKER_RESULTS_FAILED) && s->buf[0] == '{') {
+    if (!s->lost && nl != NULL && (code == 0 || code == WORKER_RESULTS_FAILED) &&
+        s->buf[0] == '{') {
         *nl = '\0';
         s->row = s->buf;
         s->buf = NULL;
         return;
     }
     char why[160];
-    if (WIFSIGNALED(status))
+    if (s->lost)
+        snprintf(why, sizeof why, "out of memory reading the worker's row");
+    else if (WIFSIGNALED(status))
         snprintf(why, sizeof why, "the worker process died of signal %d (%s) without a result",
                  WTERMSIG(status), strsignal(WTERMSIG(status)));
     else

@@ -380,7 +380,19 @@ static void key_location(char out[MYO_ERROR_POINTER_MAX], int variant_entry, con
 static void check_keys(struct exp *e, const cJSON *obj, int variant_entry)
 {
     int n = 0;
-    for (const cJSON *c = obj->child; c != NULL; c = c->next, n++) {
+    for (const cJSON *c = obj->child; c != NULL; c = c->next)
+        n++;
+    if (n > MYO_SWEEP_AXES_MAX) {
+        /* before the duplicate test, which compares every pair */
+        char loc[MYO_ERROR_POINTER_MAX];
+        if (variant_entry >= 0)
+            snprintf(loc, sizeof loc, "/variants/%d", variant_entry);
+        else
+            snprintf(loc, sizeof loc, "/grid");
+        eadd(e, MYO_E_LIMIT, loc, "sets %d pointers; at most %d", n, MYO_SWEEP_AXES_MAX);
+        return;
+    }
+    for (const cJSON *c = obj->child; c != NULL; c = c->next) {
         char loc[MYO_ERROR_POINTER_MAX];
         key_location(loc, variant_entry, c->string);
         const char *fault = pointer_fault(c->string);
@@ -390,14 +402,15 @@ static void check_keys(struct exp *e, const cJSON *obj, int variant_entry)
             if (strcmp(d->string, c->string) == 0)
                 eadd(e, MYO_E_INVALID, loc, "duplicate pointer (each may appear once)");
     }
-    if (n > MYO_SWEEP_AXES_MAX) {
-        char loc[MYO_ERROR_POINTER_MAX];
-        if (variant_entry >= 0)
-            snprintf(loc, sizeof loc, "/variants/%d", variant_entry);
-        else
-            snprintf(loc, sizeof loc, "/grid");
-        eadd(e, MYO_E_LIMIT, loc, "sets %d pointers; at most %d", n, MYO_SWEEP_AXES_MAX);
-    }
+}
+
+/* JSON values in a tree (as the scan counts them). */
+static size_t count_values(const cJSON *v)
+{
+    size_t n = 1;
+    for (const cJSON *c = v->child; c != NULL; c = c->next)
+        n += count_values(c);
+    return n;
 }
 
 /* Is q the pointer p or an ancestor of it? */
@@ -668,6 +681,13 @@ enum myo_status myo_sweep_expand(const char *json, size_t len,
     check_shape(&e, root, &base, &grid, &variants, axes, &n_axes);
     if (e.errors.count > 0)
         goto fail;
+    size_t base_values = count_values(base);
+    if (base_values > MYO_CODEC_VALUES_MAX) {
+        /* refused once, before it is copied for every variant */
+        eadd(&e, MYO_E_LIMIT, "/base", "the base has %zu JSON values; a request has at most %d",
+             base_values, MYO_CODEC_VALUES_MAX);
+        goto fail;
+    }
 
     int n_entries = variants != NULL ? cJSON_GetArraySize(variants) : 1;
     double points = 1; /* in double: a grid's product may overflow an int */
@@ -701,7 +721,8 @@ enum myo_status myo_sweep_expand(const char *json, size_t len,
         goto fail;
     }
 
-    for (int k = 0; k < total; k++) {
+    /* a full error list: the rest could only repeat or be dropped */
+    for (int k = 0; k < total && e.errors.count < MYO_ERROR_LIST_MAX; k++) {
         int entry = k / n_points, point = k % n_points;
         const cJSON *ventry = variants != NULL ? cJSON_GetArrayItem(variants, entry) : NULL;
         struct setting set[2 * MYO_SWEEP_AXES_MAX];

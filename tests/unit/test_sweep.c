@@ -344,6 +344,20 @@ static void test_limits(void)
     set.max_variants = MYO_SWEEP_VARIANTS_CEILING;
     CHECK(expand(doc, &set, &sw, &errors) == MYO_OK);
     myo_sweep_deinit(&sw);
+    /* a base larger than any request: refused once, at /base */
+    {
+        size_t cap = 16 * 4200, k = 0;
+        char *huge = malloc(cap);
+        CHECK(huge != NULL);
+        if (huge != NULL) {
+            k += (size_t)snprintf(huge, cap, "{\"grid\":{\"/horizon_s\":[1,2]},\"base\":{\"x\":[0");
+            for (int i = 0; i < 4200; i++)
+                k += (size_t)snprintf(huge + k, cap - k, ",0");
+            snprintf(huge + k, cap - k, "]}}");
+            check_error(huge, MYO_E_LIMIT, "/base", "4203 JSON values");
+            free(huge);
+        }
+    }
     /* more than 16 pointers in one variant */
     n = (size_t)snprintf(big, sizeof big, "{\"base\":%s,\"variants\":[{", BASE);
     for (int a = 0; a < MYO_SWEEP_AXES_MAX + 1; a++)
