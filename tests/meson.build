@@ -35,12 +35,23 @@ fuzz_request_replay = executable('fuzz_request_replay', 'fuzz/fuzz_request.c', '
 test('fuzz_request', fuzz_request_replay,
   args : [meson.current_source_dir() / 'fuzz' / 'corpus' / 'request'], suite : 'fuzz',
   timeout : 120)
+# the sweep expansion (src/codec/sweep.c) under the same kind of replay
+fuzz_sweep_replay = executable('fuzz_sweep_replay', 'fuzz/fuzz_sweep.c', 'fuzz/replay.c',
+  dependencies : [codec_dep], include_directories : inc)
+test('fuzz_sweep', fuzz_sweep_replay,
+  args : [meson.current_source_dir() / 'fuzz' / 'corpus' / 'sweep'], suite : 'fuzz',
+  timeout : 120)
 if get_option('fuzz').enabled()
   if not cc.has_argument('-fsanitize=fuzzer-no-link')
     error('-Dfuzz=enabled needs a compiler with libFuzzer: CC=clang meson setup ...')
   endif
   # the library sources compiled again, instrumented for coverage
   executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
+    '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
+    '../src/model/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
+    c_args : ['-fsanitize=fuzzer,address,undefined'],
+    link_args : ['-fsanitize=fuzzer,address,undefined'])
+  executable('fuzz_sweep', 'fuzz/fuzz_sweep.c', '../src/codec/sweep.c', '../src/codec/codec.c',
     '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
     '../src/model/result.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
