@@ -59,8 +59,10 @@ if get_option('fuzz').enabled()
 endif
 
 bash_prog = find_program('bash')
+# cli solves a small sweep and its variants alone (issue #19): 118 s under ASan on the loaded
+# 2-core machine, so room for a slower one
 test('cli', bash_prog, args : [files('integration/test_cli.sh'), myoshare_exe,
-  meson.project_source_root()], suite : 'integration', timeout : 120)
+  meson.project_source_root()], suite : 'integration', timeout : 400)
 test('examples', bash_prog, args : [files('integration/test_examples.sh'), myoshare_exe,
   meson.project_source_root()], suite : 'integration', timeout : 1800, is_parallel : false)
 
