@@ -327,8 +327,9 @@ static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant 
     if (code == WORKER_RESULTS_FAILED)
         *results_failed = true;
     char *nl = s->buf != NULL ? memchr(s->buf, '\n', s->len) : NULL;
-    if (!s->lost && nl != NULL && (code == 0 || code == WORKER_RESULTS_FAILED) &&
-        s->buf[0] == '{') {
+    /* a complete row is the variant's result, whatever happened after it was written (the
+     * results file, a leak checker's exit status) */
+    if (!s->lost && nl != NULL && s->buf[0] == '{') {
         *nl = '\0';
         s->row = s->buf;
         s->buf = NULL;
@@ -349,9 +350,18 @@ static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant 
 }
 
 /* Starts variant index in a worker; false (with a row saying why) when it cannot. */
-static bool slot_start(struct slot *slots, int n, int index, const struct myo_sweep *sweep,
+/* What the parent allocates for a run; a worker frees what it does not use (so that a leak
+ * checker following the fork sees nothing lost). */
+struct run {
+    struct slot *slots; /* one per variant */
+    struct pollfd *pfd; /* one per worker */
+    int *which;         /* the variant of each pfd */
+};
+
+static bool slot_start(struct run *run, int n, int index, const struct myo_sweep *sweep,
                        const char *results_dir)
 {
+    struct slot *slots = run->slots;
     struct slot *s = &slots[index];
     int p[2];
     s->t0 = now_s();
@@ -383,6 +393,10 @@ static bool slot_start(struct slot *slots, int n, int index, const struct myo_sw
         for (int i = 0; i < n; i++)
             if (slots[i].pid > 0 && slots[i].fd >= 0)
                 close(slots[i].fd);
+        free(run->pfd);
+        free(run->which);
+        run->pfd = NULL;
+        run->which = NULL;
         _exit(worker(&sweep->variants[index], index, p[1], results_dir));
     }
     close(p[1]);
@@ -397,8 +411,10 @@ static void run_all(const struct myo_sweep *sweep, int jobs, const char *results
 {
     int n = sweep->n_variants;
     struct slot *slots = calloc((size_t)n, sizeof *slots);
-    struct pollfd *pfd = calloc((size_t)jobs, sizeof *pfd);
-    int *which = calloc((size_t)jobs, sizeof *which);
+    struct run run = {slots, calloc((size_t)jobs, sizeof *run.pfd),
+                      calloc((size_t)jobs, sizeof *run.which)};
+    struct pollfd *pfd = run.pfd;
+    int *which = run.which;
     if (slots == NULL || pfd == NULL || which == NULL) {
         for (int i = 0; i < n; i++)
             rows[i] = myo_sweep_encode_failed_row(i, sweep->variants[i].variant, "error",
@@ -411,7 +427,7 @@ static void run_all(const struct myo_sweep *sweep, int jobs, const char *results
     bool forwarded = false;
     for (;;) {
         while (!interrupted && running < jobs && next < n) {
-            if (slot_start(slots, n, next, sweep, results_dir))
+            if (slot_start(&run, n, next, sweep, results_dir))
                 running++;
             next++;
         }
