@@ -225,14 +225,17 @@ for r, s in zip(rows, summary):
     assert float(r["max_moment_residual_nm [N m]"]) == s["max_moment_residual_nm"]
     assert r["passed"] == "true" and r["message"] == s["message"]
 PY
-    # the same sweep from stdin, one worker: the same rows but the wall times
-    run "sweep - --jobs 1" 0 "$myoshare" sweep - --jobs 1 <"$tmp/sweep.json" &&
+    # the same sweep from stdin, one worker: the same rows but the wall times; --progress
+    # prints each row on stderr as it finishes (one worker: in order)
+    run "sweep - --jobs 1 --progress" 0 "$myoshare" sweep - --jobs 1 --progress <"$tmp/sweep.json" &&
         "$py" -c '
 import json, sys
-a, b = (json.load(open(f))["rows"] for f in sys.argv[1:])
+a, b = (json.load(open(f))["rows"] for f in sys.argv[1:3])
+p = [json.loads(x) for x in open(sys.argv[3]) if x.strip()]
+assert p == a, "the progress lines are not the rows"
 for r in a + b:
     del r["wall_time_s"]
-assert a == b' "$tmp/out" "$tmp/summary.json" && ok || bad "sweep --jobs 1 differs from --jobs 2"
+assert a == b' "$tmp/out" "$tmp/summary.json" "$tmp/err" && ok || bad "sweep --jobs 1 differs from --jobs 2"
 
     # a bad variant: nothing solved, the pointer of the variant's value and the field's own
     sweep_bad() { # NAME EXPECTED_RC POINTER MESSAGE_PART DOC [OPTIONS]
