@@ -35,8 +35,9 @@
  * value is an object or array ("/variants/0/~1load/weight_n" for {"/load": {"weight_n": -1}});
  * "/base/..." for a field of the base that no variant sets. A pointer that cannot be set (bad
  * syntax, a missing array element, an unknown key) is reported at its key: "/grid/~1load~1x".
- * The message names the variant's index and the request field's own pointer: "variant 2:
- * /load/weight_n: must be positive, got -5". A field bad in many variants is reported once.
+ * The message names the variant (its index k, the row it would have) and the request field's
+ * own pointer: "variant 2: /load/weight_n: must be in (0, 100000], got -5". A place in the
+ * sweep document is reported once, however many variants it spoils (the first of them named).
  */
 #ifndef MYOSHARE_SWEEP_H
 #define MYOSHARE_SWEEP_H
