@@ -11,11 +11,12 @@
  * its own pipe, and with --results its full result to DIR/<index>.json (a temporary name,
  * then rename), then _exit()s. The parent poll()s the pipes, reaps a worker when its pipe
  * closes and keeps the row in the variant's slot, so the summary is in request order whatever
- * the order of completion. A worker that dies or exits without a row gets a row with status
- * "error" and what happened: no row is lost. SIGINT or SIGTERM: no new worker starts, the
- * running ones are asked to cancel (their rows say "cancelled"), the variants not started get
- * status "cancelled", and the summary is printed; a second signal kills the parent the default
- * way. The only state is this file's signal flag.
+ * the order of completion. A worker that dies or exits before its row is complete gets a row
+ * with status "error" and what happened: no row is lost (a complete row counts, whatever the
+ * worker's exit status). SIGINT or SIGTERM: no new worker starts, the running ones are asked
+ * to cancel (their rows say "cancelled"), the variants not started get status "cancelled", and
+ * the summary is printed; a second signal kills the parent the default way. The only state is
+ * this file's signal flag.
  */
 #include "sweep_cmd.h"
 
