@@ -1,6 +1,7 @@
 unit_tests = {
   'problem' : [model_dep],
   'codec' : [codec_dep, cjson_dep],
+  'sweep' : [codec_dep],
   'model' : [model_dep],
   'simulate' : [verify_dep],
   'collocation' : [transcribe_dep],
@@ -35,6 +36,12 @@ fuzz_request_replay = executable('fuzz_request_replay', 'fuzz/fuzz_request.c', '
 test('fuzz_request', fuzz_request_replay,
   args : [meson.current_source_dir() / 'fuzz' / 'corpus' / 'request'], suite : 'fuzz',
   timeout : 120)
+# the sweep expansion (src/codec/sweep.c) under the same kind of replay
+fuzz_sweep_replay = executable('fuzz_sweep_replay', 'fuzz/fuzz_sweep.c', 'fuzz/replay.c',
+  dependencies : [codec_dep], include_directories : inc)
+test('fuzz_sweep', fuzz_sweep_replay,
+  args : [meson.current_source_dir() / 'fuzz' / 'corpus' / 'sweep'], suite : 'fuzz',
+  timeout : 120)
 if get_option('fuzz').enabled()
   if not cc.has_argument('-fsanitize=fuzzer-no-link')
     error('-Dfuzz=enabled needs a compiler with libFuzzer: CC=clang meson setup ...')
@@ -42,14 +49,22 @@ if get_option('fuzz').enabled()
   # the library sources compiled again, instrumented for coverage
   executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
     '../src/codec/export.c', '../src/model/problem.c', '../src/model/model.c',
+    '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c',
+    dependencies : [cjson_dep, m_dep], include_directories : inc,
+    c_args : ['-fsanitize=fuzzer,address,undefined'],
+    link_args : ['-fsanitize=fuzzer,address,undefined'])
+  executable('fuzz_sweep', 'fuzz/fuzz_sweep.c', '../src/codec/sweep.c', '../src/codec/codec.c',
+    '../src/codec/export.c', '../src/model/problem.c', '../src/model/model.c',
     '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
 endif
 
 bash_prog = find_program('bash')
+# cli solves a small sweep and its variants alone (issue #19): 118 s under ASan on the loaded
+# 2-core machine, so room for a slower one
 test('cli', bash_prog, args : [files('integration/test_cli.sh'), myoshare_exe,
-  meson.project_source_root()], suite : 'integration', timeout : 120)
+  meson.project_source_root()], suite : 'integration', timeout : 400)
 test('examples', bash_prog, args : [files('integration/test_examples.sh'), myoshare_exe,
   meson.project_source_root()], suite : 'integration', timeout : 1800, is_parallel : false)
 
