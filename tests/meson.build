@@ -50,12 +50,14 @@ if get_option('fuzz').enabled()
   executable('fuzz_request', 'fuzz/fuzz_request.c', '../src/codec/codec.c',
     '../src/codec/export.c', '../src/model/problem.c', '../src/model/model.c',
     '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c',
+    '../src/model/trajectory.c',
     dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
   executable('fuzz_sweep', 'fuzz/fuzz_sweep.c', '../src/codec/sweep.c', '../src/codec/codec.c',
     '../src/codec/export.c', '../src/model/problem.c', '../src/model/model.c',
-    '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
+    '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c',
+    '../src/model/trajectory.c', dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
 endif
@@ -204,7 +206,7 @@ if microhttpd_dep.found() and gnutls_dep.found()
   if get_option('fuzz').enabled()
     executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/codec/export.c',
       '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
-      '../src/model/result.c', '../src/model/stimulation.c',
+      '../src/model/result.c', '../src/model/stimulation.c', '../src/model/trajectory.c',
       dependencies : fuzz_http_deps, include_directories : inc,
       c_args : ['-fsanitize=fuzzer,address,undefined'],
       link_args : ['-fsanitize=fuzzer,address,undefined'])
