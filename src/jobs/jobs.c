@@ -47,6 +47,9 @@
 
 #define HASH_BUCKETS 4096
 #define RECENT_SOLVES 64
+#define LEASE_S_DEFAULT 15.0
+#define SNAPSHOT_REFRESH_S 0.5 /* a stream of another daemon's job reads the store this often */
+#define WAIT_SLICE_S 0.5       /* the lease thread looks at quit at least this often */
 
 const double myo_solve_bucket_le[MYO_SOLVE_BUCKETS] = {0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1,
                                                        2.5,  5,     10,   30,  60,   120, 600};
@@ -108,7 +111,12 @@ struct myo_job {
     int attempts;          /* times started */
     uint64_t seq_reserved; /* the store knows sequence numbers up to this may be in use */
     bool unsaved;          /* final, but its final state is not in the store yet */
-    size_t cached_bytes;   /* its result and events, counted in done_bytes while finished */
+    /* shared store: a copy of the store's record of a job this daemon does not run (not in
+     * the table; refreshed from the store), or a job that left the table unfinished */
+    bool snapshot;
+    double refreshed;    /* monotonic s of the snapshot's last read */
+    bool lease_lost;     /* running here, but its lease went elsewhere: stop, write nothing */
+    size_t cached_bytes; /* its result and events, counted in done_bytes while finished */
     struct myo_job *unsaved_next;
     enum myo_job_status status;
     enum myo_job_reason reason;
@@ -147,6 +155,16 @@ struct myo_jobs {
     pthread_mutex_t submit_lock; /* one submit at a time: store insert, then the table */
     double recent[RECENT_SOLVES];
     int recent_n, recent_i;
+    /* a shared store (several daemons): the queue is the store's; see the DESIGN comment */
+    bool shared;
+    char daemon_id[MYO_JOB_ID_LEN + 1];
+    bool claim_hint;    /* the queue may have changed: ask the store at the next take */
+    double next_claim;  /* monotonic s: ask the store then even without a hint */
+    long shared_queued; /* queued jobs in the store at the last count */
+    bool quit;          /* the lease thread ends */
+    bool listen_ok;     /* the lease thread's LISTEN works (its failures are logged once) */
+    pthread_t lease_thread;
+    bool lease_started;
 };
 
 static bool is_final(enum myo_job_status s)
@@ -193,6 +211,8 @@ static void new_id(char out[MYO_JOB_ID_LEN + 1], uint64_t fallback)
     out[MYO_JOB_ID_LEN] = '\0';
 }
 
+static void *lease_main(void *arg);
+
 enum myo_status myo_jobs_new(const struct myo_jobs_config *cfg, struct myo_jobs **out)
 {
     struct myo_jobs *j = calloc(1, sizeof *j);
@@ -216,8 +236,28 @@ enum myo_status myo_jobs_new(const struct myo_jobs_config *cfg, struct myo_jobs 
         free(j);
         return MYO_E_INTERNAL;
     }
+    j->shared = cfg->store != NULL && myo_store_shared(cfg->store);
+    if (j->shared) {
+        if (j->cfg.lease_s <= 0)
+            j->cfg.lease_s = LEASE_S_DEFAULT;
+        new_id(j->daemon_id, (uint64_t)getpid());
+        j->claim_hint = true;
+        j->listen_ok = true;
+        if (pthread_create(&j->lease_thread, NULL, lease_main, j) != 0) {
+            pthread_mutex_destroy(&j->lock);
+            pthread_mutex_destroy(&j->submit_lock);
+            free(j);
+            return MYO_E_INTERNAL;
+        }
+        j->lease_started = true;
+    }
     *out = j;
     return MYO_OK;
+}
+
+const char *myo_jobs_daemon_id(const struct myo_jobs *jobs)
+{
+    return jobs->shared ? jobs->daemon_id : NULL;
 }
 
 static void job_free(struct myo_job *job)
@@ -247,6 +287,12 @@ void myo_jobs_free(struct myo_jobs *jobs)
 {
     if (jobs == NULL)
         return;
+    if (jobs->lease_started) {
+        pthread_mutex_lock(&jobs->lock);
+        jobs->quit = true;
+        pthread_mutex_unlock(&jobs->lock);
+        pthread_join(jobs->lease_thread, NULL);
+    }
     flush_saves(jobs, true); /* a last try */
     forget_unsaved(jobs);
     for (int b = 0; b < HASH_BUCKETS; b++) {
@@ -473,13 +519,16 @@ static void count_store_error(struct myo_jobs *jobs)
     pthread_mutex_unlock(&jobs->lock);
 }
 
+enum saved { SAVE_FAILED = 0, SAVE_OK, SAVE_LOST };
+
 /* Writes a finished job's final state and log. A finished job no longer changes, so its
- * fields are read without the lock (the caller holds a reference). */
-static bool save_final(struct myo_jobs *jobs, struct myo_job *job)
+ * fields are read without the lock (the caller holds a reference). In a shared store the
+ * write is refused when the job's lease went to another daemon (SAVE_LOST): that run ends it. */
+static enum saved save_final(struct myo_jobs *jobs, struct myo_job *job)
 {
     struct myo_store_event *ev = calloc((size_t)(job->n_log > 0 ? job->n_log : 1), sizeof *ev);
     if (ev == NULL)
-        return false;
+        return SAVE_FAILED;
     for (int i = 0; i < job->n_log; i++)
         ev[i] = (struct myo_store_event){job->log[i].seq, job->log[i].type, job->log[i].json->text,
                                          job->log[i].json->len};
@@ -504,15 +553,31 @@ static bool save_final(struct myo_jobs *jobs, struct myo_job *job)
     memcpy(r.id, job->id, sizeof r.id);
     struct myo_error err;
     myo_error_clear(&err);
-    enum myo_status st = myo_store_finish(jobs->cfg.store, &r, &err);
+    bool lost = false;
+    enum myo_status st =
+        jobs->shared ? myo_store_finish_leased(jobs->cfg.store, &r, jobs->daemon_id, &lost, &err)
+                     : myo_store_finish(jobs->cfg.store, &r, &err);
     free(ev);
     if (st != MYO_OK) {
         log_store_error("job store: cannot record a finished job (kept in memory, retried)",
                         job->id, &err);
         count_store_error(jobs);
+        return SAVE_FAILED;
     }
-    return st == MYO_OK;
+    if (lost) {
+        struct myo_log_line l;
+        myo_log_begin(&l, MYO_LOG_WARN,
+                      "job store: the job's lease went to another daemon: this run's end is "
+                      "not written");
+        myo_log_str(&l, "job", job->id);
+        myo_log_str(&l, "status", myo_job_status_str(job->status));
+        myo_log_end(&l);
+        return SAVE_LOST;
+    }
+    return SAVE_OK;
 }
+
+static void forget_locked(struct myo_jobs *jobs, struct myo_job *job);
 
 static void evict_locked(struct myo_jobs *jobs);
 
@@ -537,11 +602,13 @@ static void flush_saves(struct myo_jobs *jobs, bool retry)
         struct myo_job *job = list;
         list = job->unsaved_next;
         job->unsaved_next = NULL;
-        bool ok = save_final(jobs, job);
+        enum saved ok = save_final(jobs, job);
         pthread_mutex_lock(&jobs->lock);
-        if (ok) {
+        if (ok != SAVE_FAILED) {
             job->unsaved = false;
             jobs->st.unsaved--;
+            if (ok == SAVE_LOST)
+                forget_locked(jobs, job); /* the store's record is the truth: read it there */
             unref_locked(job);
             evict_locked(jobs); /* it may be evicted now: it is in the store */
         } else {
@@ -630,8 +697,24 @@ enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size
     job->refs = 1;
 
     pthread_mutex_lock(&jobs->submit_lock);
+    long shared_queued = 0;
+    if (jobs->shared) {
+        /* the queue is the store's, every daemon's jobs: --queue-size bounds it all */
+        struct myo_error err;
+        myo_error_clear(&err);
+        if (myo_store_count_queued(jobs->cfg.store, &shared_queued, &err) != MYO_OK) {
+            pthread_mutex_unlock(&jobs->submit_lock);
+            log_store_error("job store: cannot accept a job", NULL, &err);
+            count_store_error(jobs);
+            unref_locked(job);
+            return MYO_SUBMIT_STORE;
+        }
+    }
     pthread_mutex_lock(&jobs->lock);
-    if (jobs->draining || jobs->queue_len >= jobs->cfg.queue_size) {
+    jobs->shared_queued = shared_queued;
+    bool full = jobs->shared ? shared_queued >= jobs->cfg.queue_size
+                             : jobs->queue_len >= jobs->cfg.queue_size;
+    if (jobs->draining || full) {
         enum myo_submit why = jobs->draining ? MYO_SUBMIT_DRAINING : MYO_SUBMIT_FULL;
         pthread_mutex_unlock(&jobs->lock);
         /* a retry of a job accepted before is answered with it even now: a refusal (503)
@@ -724,11 +807,20 @@ enum myo_submit myo_jobs_submit(struct myo_jobs *jobs, const char *request, size
     }
 
     pthread_mutex_lock(&jobs->lock);
-    link_hash(jobs, job);
-    job->refs = 2; /* the table's and the caller's */
-    queue_tail_locked(jobs, job);
     jobs->st.submitted_total++;
-    jobs->st.by_status[MYO_JOB_QUEUED]++;
+    if (jobs->shared) {
+        /* queued in the store, for whichever daemon claims it first (myo_jobs_take): the
+         * caller gets a snapshot, not a job of the table */
+        job->snapshot = true;
+        job->refreshed = myo_log_mono_s();
+        jobs->claim_hint = true;
+        jobs->shared_queued++;
+    } else {
+        link_hash(jobs, job);
+        job->refs = 2; /* the table's and the caller's */
+        queue_tail_locked(jobs, job);
+        jobs->st.by_status[MYO_JOB_QUEUED]++;
+    }
     pthread_mutex_unlock(&jobs->lock);
     pthread_mutex_unlock(&jobs->submit_lock);
     notify(jobs);
@@ -836,7 +928,7 @@ static struct myo_job *find(struct myo_jobs *jobs, const char *id, const char *o
         count_store_error(jobs);
         return NULL;
     }
-    if (r == NULL || !is_final(r->status)) {
+    if (r == NULL || (!is_final(r->status) && !jobs->shared)) {
         myo_store_record_free(r);
         return NULL;
     }
@@ -844,6 +936,12 @@ static struct myo_job *find(struct myo_jobs *jobs, const char *id, const char *o
     myo_store_record_free(r);
     if (loaded == NULL)
         return NULL;
+    if (!is_final(loaded->status)) {
+        /* another daemon's (or nobody's yet): a snapshot, read again while it is followed */
+        loaded->snapshot = true;
+        loaded->refreshed = myo_log_mono_s();
+        return loaded;
+    }
     pthread_mutex_lock(&jobs->lock);
     job = lookup_locked(jobs, id); /* another thread may have loaded it meanwhile */
     if (job == NULL) {
@@ -988,10 +1086,99 @@ static void evict_locked(struct myo_jobs *jobs)
     }
 }
 
+/* ---- the shared store: snapshots of jobs this daemon does not run ---- */
+
+/* The job to read for job (lock held): job itself, or, for a snapshot, the table's job of
+ * that id when this daemon has one (it claimed the job since, or holds it finished). */
+static struct myo_job *live_locked(struct myo_jobs *jobs, struct myo_job *job)
+{
+    if (!job->snapshot || job->in_table)
+        return job;
+    struct myo_job *t = lookup_locked(jobs, job->id);
+    return t != NULL ? t : job;
+}
+
+/* Reads a snapshot's job again from the store (without the lock): its state, and the events
+ * the store has after those the snapshot holds. */
+static void refresh_snapshot(struct myo_jobs *jobs, struct myo_job *job)
+{
+    struct myo_store_record *r = NULL;
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (myo_store_get(jobs->cfg.store, job->id, &r, &err) != MYO_OK) {
+        log_store_error("job store: cannot read a job", job->id, &err);
+        count_store_error(jobs);
+    }
+    pthread_mutex_lock(&jobs->lock);
+    job->refreshed = myo_log_mono_s();
+    if (r != NULL && !is_final(job->status)) {
+        job->status = r->status;
+        job->reason = r->reason;
+        snprintf(job->message, sizeof job->message, "%s", r->message != NULL ? r->message : "");
+        job->attempts = r->attempts;
+        job->started_at = r->started_at;
+        job->finished_at = r->finished_at;
+        job->cancel_requested = r->cancel_requested;
+        job->iterations = r->iterations;
+        if (r->progress != NULL) {
+            struct myo_blob *p = myo_blob_new(r->progress, r->progress_len);
+            if (p != NULL) {
+                myo_blob_unref(job->progress);
+                job->progress = p;
+            }
+        }
+        if (r->result != NULL && job->result == NULL)
+            job->result = myo_blob_new(r->result, r->result_len);
+        uint64_t last = job->n_log > 0 ? job->log[job->n_log - 1].seq : 0;
+        for (int i = 0; i < r->n_events; i++) {
+            if (r->events[i].seq <= last)
+                continue;
+            char *text = malloc(r->events[i].len + 1);
+            if (text != NULL)
+                memcpy(text, r->events[i].json, r->events[i].len);
+            append(job, r->events[i].type, -1, text, r->events[i].len, r->events[i].seq);
+        }
+        if (job->n_log > 0 && job->log[job->n_log - 1].seq >= job->next_seq)
+            job->next_seq = job->log[job->n_log - 1].seq + 1;
+        if (is_final(job->status)) {
+            share_result(job);
+            result_from_final(job);
+        }
+        pthread_cond_broadcast(&job->cond);
+    }
+    pthread_mutex_unlock(&jobs->lock);
+    myo_store_record_free(r);
+}
+
+/* A job of the table leaves it unfinished (lock held): it is the store's now (queued again
+ * for any daemon). The caller's reference stays; the job reads as a snapshot from now on. */
+static void drop_locked(struct myo_jobs *jobs, struct myo_job *job)
+{
+    jobs->st.by_status[job->status]--;
+    unlink_hash(jobs, job);
+    job->snapshot = true;
+    job->refreshed = 0;
+    pthread_cond_broadcast(&job->cond);
+    unref_locked(job); /* the table's */
+}
+
+static enum myo_cancel cancel_shared(struct myo_jobs *jobs, struct myo_job *job);
+
 enum myo_cancel myo_jobs_cancel(struct myo_jobs *jobs, struct myo_job *job)
 {
     enum myo_cancel rc;
     pthread_mutex_lock(&jobs->lock);
+    if (job->snapshot && !job->in_table) {
+        struct myo_job *t = live_locked(jobs, job);
+        if (t != job)
+            t->refs++;
+        pthread_mutex_unlock(&jobs->lock);
+        if (t == job)
+            return cancel_shared(jobs, job);
+        rc = myo_jobs_cancel(jobs, t);
+        myo_jobs_unref(jobs, t);
+        return rc;
+    }
     switch (job->status) {
     case MYO_JOB_QUEUED:
         unlink_queue(jobs, job);
@@ -1030,6 +1217,7 @@ enum myo_cancel myo_jobs_cancel(struct myo_jobs *jobs, struct myo_job *job)
 void myo_jobs_view(struct myo_jobs *jobs, struct myo_job *job, struct myo_job_view *v)
 {
     pthread_mutex_lock(&jobs->lock);
+    job = live_locked(jobs, job);
     memcpy(v->id, job->id, sizeof v->id);
     v->status = job->status;
     v->reason = job->reason;
@@ -1068,8 +1256,15 @@ int myo_jobs_next_event(struct myo_jobs *jobs, struct myo_job *job, uint64_t aft
     }
     int rc;
     bool timed_out = false;
+    struct myo_job *const asked = job;
     pthread_mutex_lock(&jobs->lock);
     for (;;) {
+        /* a snapshot follows the table's job of its id while there is one, else the store */
+        if (job != asked)
+            unref_locked(job);
+        job = live_locked(jobs, asked);
+        if (job != asked)
+            job->refs++;
         /* the first slot with seq > after: the log is sorted by seq */
         int lo = 0, hi = job->n_log;
         while (lo < hi) {
@@ -1100,27 +1295,113 @@ int myo_jobs_next_event(struct myo_jobs *jobs, struct myo_job *job, uint64_t aft
             rc = 0;
             break;
         }
-        int w = pthread_cond_timedwait(&job->cond, &jobs->lock, &deadline);
-        if (w == ETIMEDOUT)
-            timed_out = true;
+        struct timespec until = deadline;
+        if (job == asked && job->snapshot) {
+            /* nobody here appends to it: read the store every SNAPSHOT_REFRESH_S */
+            double due = job->refreshed + SNAPSHOT_REFRESH_S;
+            if (myo_log_mono_s() >= due) {
+                pthread_mutex_unlock(&jobs->lock);
+                refresh_snapshot(jobs, job);
+                pthread_mutex_lock(&jobs->lock);
+                continue;
+            }
+            struct timespec now;
+            clock_gettime(CLOCK_MONOTONIC, &now);
+            double left = due - myo_log_mono_s();
+            now.tv_sec += (time_t)floor(left);
+            now.tv_nsec += (long)((left - floor(left)) * 1e9);
+            if (now.tv_nsec >= 1000000000L) {
+                now.tv_sec++;
+                now.tv_nsec -= 1000000000L;
+            }
+            if (now.tv_sec < until.tv_sec ||
+                (now.tv_sec == until.tv_sec && now.tv_nsec < until.tv_nsec))
+                until = now;
+        }
+        int w = pthread_cond_timedwait(&job->cond, &jobs->lock, &until);
+        if (w == ETIMEDOUT) {
+            struct timespec now;
+            clock_gettime(CLOCK_MONOTONIC, &now);
+            timed_out = now.tv_sec > deadline.tv_sec ||
+                        (now.tv_sec == deadline.tv_sec && now.tv_nsec >= deadline.tv_nsec);
+        }
     }
+    if (job != asked)
+        unref_locked(job);
     pthread_mutex_unlock(&jobs->lock);
     return rc;
+}
+
+static void replace_locked(struct myo_jobs *jobs, const char *id);
+
+/* A job claimed from the shared store (the oldest queued, or id), into the table as running;
+ * NULL when none was claimed. Lock not held. */
+static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
+{
+    pthread_mutex_lock(&jobs->lock);
+    bool ask =
+        !jobs->draining && (id != NULL || jobs->claim_hint || myo_log_mono_s() >= jobs->next_claim);
+    pthread_mutex_unlock(&jobs->lock);
+    if (!ask)
+        return NULL;
+    struct myo_store_record *r = NULL;
+    struct myo_error err;
+    myo_error_clear(&err);
+    enum myo_status st =
+        myo_store_claim(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, id, &r, &err);
+    if (st != MYO_OK) {
+        log_store_error("job store: cannot claim a job", id, &err);
+        count_store_error(jobs);
+    }
+    struct myo_job *job = r != NULL ? job_from_record(r) : NULL;
+    if (r != NULL && job == NULL) {
+        /* out of memory: back to the queue, for this daemon or another */
+        myo_error_clear(&err);
+        if (id == NULL)
+            myo_store_requeue(jobs->cfg.store, r->id, r->attempts - 1, &err);
+    }
+    bool never_started = r != NULL && r->started_at <= 0;
+    myo_store_record_free(r);
+    pthread_mutex_lock(&jobs->lock);
+    if (id == NULL && job == NULL) {
+        jobs->claim_hint = false;
+        jobs->next_claim = myo_log_mono_s() + MYO_JOBS_CLAIM_POLL_S;
+    }
+    if (job != NULL) {
+        /* a job never started has shown its queued event only: no need to jump the
+         * reservation (job_from_record numbers a job that ran before above it) */
+        if (never_started && job->n_log > 0)
+            job->next_seq = job->log[job->n_log - 1].seq + 1;
+        if (job->next_seq > job->seq_reserved)
+            job->seq_reserved = job->next_seq - 1 + MYO_STORE_SEQ_BLOCK;
+        replace_locked(jobs, job->id);
+        link_hash(jobs, job);
+        job->refs = 1; /* the table's */
+        jobs->st.by_status[job->status]++;
+    }
+    pthread_mutex_unlock(&jobs->lock);
+    return job;
 }
 
 struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
                               double *time_limit_s, uint64_t *serial)
 {
+    struct myo_job *claimed = jobs->shared ? claim_shared(jobs, NULL) : NULL;
+    if (jobs->shared && claimed == NULL)
+        return NULL;
     pthread_mutex_lock(&jobs->lock);
-    struct myo_job *job = jobs->queue_head;
+    struct myo_job *job = jobs->shared ? claimed : jobs->queue_head;
     if (job != NULL) {
-        unlink_queue(jobs, job);
-        jobs->st.by_status[MYO_JOB_QUEUED]--;
-        jobs->st.by_status[MYO_JOB_RUNNING]++;
+        if (!jobs->shared) {
+            unlink_queue(jobs, job);
+            jobs->st.by_status[MYO_JOB_QUEUED]--;
+            jobs->st.by_status[MYO_JOB_RUNNING]++;
+        }
         job->status = MYO_JOB_RUNNING;
         job->started_at = myo_log_wall_s();
         job->started_mono = myo_log_mono_s();
-        job->attempts++;
+        if (!jobs->shared)
+            job->attempts++; /* a claim counted it in the store */
         job->refs++;
         *request = myo_blob_ref(job->request); /* kept: a crashed run is queued again */
         *time_limit_s = job->time_limit_s;
@@ -1197,7 +1478,11 @@ void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_st
 {
     struct myo_blob *r = result != NULL ? myo_blob_new(result, result_len) : NULL;
     pthread_mutex_lock(&jobs->lock);
-    if (job->status == MYO_JOB_RUNNING) {
+    if (job->lease_lost && job->status == MYO_JOB_RUNNING) {
+        /* another daemon runs it now: no final event here, the store's record tells */
+        if (job->in_table)
+            drop_locked(jobs, job);
+    } else if (job->status == MYO_JOB_RUNNING) {
         myo_blob_unref(job->result);
         job->result = r;
         r = NULL;
@@ -1246,7 +1531,17 @@ bool myo_jobs_retry(struct myo_jobs *jobs, struct myo_job *job, const char *mess
         return false;
     }
     jobs->st.requeued_total++;
-    requeue_first_locked(jobs, job);
+    if (jobs->shared) {
+        /* back to the store's queue, for whichever daemon claims it first */
+        job->status = MYO_JOB_QUEUED;
+        jobs->st.by_status[MYO_JOB_RUNNING]--;
+        jobs->st.by_status[MYO_JOB_QUEUED]++;
+        if (job->in_table)
+            drop_locked(jobs, job);
+        jobs->claim_hint = true;
+    } else {
+        requeue_first_locked(jobs, job);
+    }
     pthread_mutex_unlock(&jobs->lock);
     if (jobs->cfg.store != NULL) {
         struct myo_error err;
@@ -1276,9 +1571,15 @@ bool myo_jobs_suspend(struct myo_jobs *jobs, struct myo_job *job)
     bool running = job->status == MYO_JOB_RUNNING;
     int attempts = job->attempts > 0 ? job->attempts - 1 : 0;
     if (running) {
-        /* left for the next start; the table stops serving it with the daemon */
+        /* left for the next start (or, shared, for another daemon); the table stops serving
+         * it with the daemon */
         job->attempts = attempts;
         requeue_first_locked(jobs, job);
+        if (jobs->shared) {
+            unlink_queue(jobs, job);
+            if (job->in_table)
+                drop_locked(jobs, job);
+        }
     }
     pthread_mutex_unlock(&jobs->lock);
     if (!running)
@@ -1393,12 +1694,29 @@ static void collect(void *user, const struct myo_store_record *r)
     rc->jobs[rc->n++] = job;
 }
 
+static enum myo_status expire_round(struct myo_jobs *jobs, long *requeued, long *ended,
+                                    struct myo_error *err);
+
 enum myo_status myo_jobs_recover(struct myo_jobs *jobs, long *queued, long *requeued, long *failed,
                                  struct myo_error *err)
 {
     long nq = 0, nr = 0, nf = 0;
     if (jobs->cfg.store == NULL)
         goto out;
+    if (jobs->shared) {
+        /* the queue stays in the store, other daemons may be running theirs: only the jobs of
+         * expired leases (a daemon that died, this one before a restart among them) */
+        enum myo_status st = expire_round(jobs, &nr, &nf, err);
+        if (st == MYO_OK)
+            st = myo_store_count_queued(jobs->cfg.store, &nq, err);
+        if (st != MYO_OK)
+            return st;
+        nq -= nr;
+        if (nq < 0)
+            nq = 0;
+        myo_jobs_maintain(jobs);
+        goto out;
+    }
     struct recovered rc = {0};
     enum myo_status st = myo_store_load_pending(jobs->cfg.store, collect, &rc, err);
     if (st == MYO_OK && rc.nomem)
@@ -1469,7 +1787,16 @@ static void forget(void *user, const char *id)
     struct myo_jobs *jobs = user;
     pthread_mutex_lock(&jobs->lock);
     struct myo_job *job = lookup_locked(jobs, id);
-    if (job != NULL && is_final(job->status) && !job->unsaved) {
+    if (job != NULL && is_final(job->status) && !job->unsaved)
+        forget_locked(jobs, job);
+    jobs->st.pruned_total++;
+    pthread_mutex_unlock(&jobs->lock);
+}
+
+/* A finished job out of the finished FIFO and the table (lock held; saved, in the table). */
+static void forget_locked(struct myo_jobs *jobs, struct myo_job *job)
+{
+    {
         struct myo_job **p = &jobs->done_head, *prev = NULL;
         while (*p != NULL && *p != job) {
             prev = *p;
@@ -1486,8 +1813,6 @@ static void forget(void *user, const char *id)
             unref_locked(job);
         }
     }
-    jobs->st.pruned_total++;
-    pthread_mutex_unlock(&jobs->lock);
 }
 
 void myo_jobs_maintain(struct myo_jobs *jobs)
@@ -1508,4 +1833,238 @@ void myo_jobs_maintain(struct myo_jobs *jobs)
         myo_log_int(&l, "jobs", n);
         myo_log_end(&l);
     }
+}
+
+/* ---- the shared store: claims by id, leases, expiry (DESIGN) ---- */
+
+/* Makes room in the table for a job of this id claimed from the store (lock held): a run of
+ * it here whose lease was lost leaves the table unwritten, a finished copy is forgotten. */
+static void replace_locked(struct myo_jobs *jobs, const char *id)
+{
+    struct myo_job *old = lookup_locked(jobs, id);
+    if (old == NULL)
+        return;
+    if (!is_final(old->status)) {
+        old->lease_lost = true;
+        old->cancel_requested = true;
+        drop_locked(jobs, old);
+    } else if (!old->unsaved) {
+        forget_locked(jobs, old);
+    }
+}
+
+static enum myo_cancel cancel_shared(struct myo_jobs *jobs, struct myo_job *snap)
+{
+    /* queued: claimed by its id, to be ended here (one final write, under this lease) */
+    struct myo_job *job = claim_shared(jobs, snap->id);
+    if (job != NULL) {
+        pthread_mutex_lock(&jobs->lock);
+        jobs->st.by_status[job->status]--;
+        job->status = MYO_JOB_QUEUED;
+        jobs->st.by_status[MYO_JOB_QUEUED]++;
+        job->cancel_requested = true;
+        finish_locked(jobs, job, MYO_JOB_CANCELLED, MYO_REASON_NONE, "cancelled while queued");
+        pthread_mutex_unlock(&jobs->lock);
+        flush_saves(jobs, false);
+        return MYO_CANCEL_DONE;
+    }
+    /* running on another daemon (or finished): the store's flag, which its lease renewal
+     * reads within MYO_JOBS_RENEW_S */
+    refresh_snapshot(jobs, snap);
+    pthread_mutex_lock(&jobs->lock);
+    enum myo_job_status st = snap->status;
+    bool already = snap->cancel_requested;
+    pthread_mutex_unlock(&jobs->lock);
+    if (st == MYO_JOB_CANCELLED || (!is_final(st) && already))
+        return MYO_CANCEL_ALREADY;
+    if (is_final(st))
+        return MYO_CANCEL_FINISHED;
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (myo_store_cancel(jobs->cfg.store, snap->id, &err) != MYO_OK) {
+        log_store_error("job store: cannot record a cancel", snap->id, &err);
+        count_store_error(jobs);
+    }
+    pthread_mutex_lock(&jobs->lock);
+    snap->cancel_requested = true;
+    pthread_mutex_unlock(&jobs->lock);
+    return MYO_CANCEL_REQUESTED;
+}
+
+/* Ends the jobs that expire() leased to this daemon because they may not run again: cancelled
+ * when a cancel was pending, else failed (attempts exhausted). Returns how many. */
+static long end_taken(struct myo_jobs *jobs, struct recovered *rc)
+{
+    for (int i = 0; i < rc->n; i++) {
+        struct myo_job *job = rc->jobs[i];
+        pthread_mutex_lock(&jobs->lock);
+        replace_locked(jobs, job->id);
+        link_hash(jobs, job); /* the table takes the record's reference */
+        job->status = MYO_JOB_QUEUED;
+        jobs->st.by_status[MYO_JOB_QUEUED]++;
+        if (job->cancel_requested) {
+            finish_locked(jobs, job, MYO_JOB_CANCELLED, MYO_REASON_NONE,
+                          "cancelled: its daemon stopped while the cancel was under way");
+        } else {
+            char msg[200];
+            snprintf(msg, sizeof msg,
+                     "its daemon stopped renewing the lease during the solve; started %d times, "
+                     "the limit (--max-attempts)",
+                     job->attempts);
+            finish_locked(jobs, job, MYO_JOB_FAILED, MYO_REASON_ATTEMPTS_EXHAUSTED, msg);
+        }
+        pthread_mutex_unlock(&jobs->lock);
+        flush_saves(jobs, false);
+    }
+    long n = rc->n;
+    free(rc->jobs);
+    return n;
+}
+
+/* Expired leases of every daemon: queued again or ended (see myo_store_expire). */
+static enum myo_status expire_round(struct myo_jobs *jobs, long *requeued, long *ended,
+                                    struct myo_error *err)
+{
+    struct recovered rc = {0};
+    enum myo_status st = myo_store_expire(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s,
+                                          jobs->cfg.max_attempts, collect, &rc, requeued, err);
+    if (st == MYO_OK && rc.nomem)
+        st = myo_error_set(err, MYO_E_NOMEM, "", "out of memory while ending expired jobs");
+    *ended = end_taken(jobs, &rc);
+    if (*requeued > 0) {
+        pthread_mutex_lock(&jobs->lock);
+        jobs->claim_hint = true;
+        jobs->st.requeued_total += *requeued;
+        pthread_mutex_unlock(&jobs->lock);
+        notify(jobs);
+    }
+    return st;
+}
+
+struct renewal {
+    char (*ids)[MYO_JOB_ID_LEN + 1];
+    bool *held, *cancel;
+    int n;
+};
+
+static void on_renewed(void *user, const char *id, bool cancel_requested)
+{
+    struct renewal *r = user;
+    for (int i = 0; i < r->n; i++)
+        if (strcmp(r->ids[i], id) == 0) {
+            r->held[i] = true;
+            r->cancel[i] = cancel_requested;
+        }
+}
+
+/* Renews the leases of this daemon's running jobs; a cancel asked for on another daemon is
+ * passed on here, and a job whose lease went elsewhere is stopped (it ends unwritten). */
+static void renew_round(struct myo_jobs *jobs)
+{
+    struct renewal r = {0};
+    int cap = 0;
+    /* the jobs judged are those running before the renewal: a claim after it is not */
+    pthread_mutex_lock(&jobs->lock);
+    for (int b = 0; b < HASH_BUCKETS; b++)
+        for (struct myo_job *job = jobs->buckets[b]; job != NULL; job = job->hash_next) {
+            if (job->status != MYO_JOB_RUNNING || job->lease_lost)
+                continue;
+            if (r.n == cap) {
+                cap = cap == 0 ? 16 : cap * 2;
+                void *p = realloc(r.ids, (size_t)cap * sizeof *r.ids);
+                if (p == NULL)
+                    break;
+                r.ids = p;
+            }
+            memcpy(r.ids[r.n++], job->id, MYO_JOB_ID_LEN + 1);
+        }
+    pthread_mutex_unlock(&jobs->lock);
+    r.held = calloc((size_t)(r.n > 0 ? r.n : 1), sizeof *r.held);
+    r.cancel = calloc((size_t)(r.n > 0 ? r.n : 1), sizeof *r.cancel);
+    struct myo_error err;
+    myo_error_clear(&err);
+    bool wake = false;
+    if (r.held == NULL || r.cancel == NULL) {
+        /* out of memory: the leases are renewed next time */
+    } else if (myo_store_renew(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, on_renewed, &r,
+                               &err) != MYO_OK) {
+        log_store_error("job store: cannot renew the leases", NULL, &err);
+        count_store_error(jobs);
+    } else {
+        pthread_mutex_lock(&jobs->lock);
+        for (int i = 0; i < r.n; i++) {
+            struct myo_job *job = lookup_locked(jobs, r.ids[i]);
+            if (job == NULL || job->status != MYO_JOB_RUNNING)
+                continue;
+            if (!r.held[i]) {
+                job->lease_lost = true;
+                struct myo_log_line l;
+                myo_log_begin(&l, MYO_LOG_WARN,
+                              "lease lost: the job went to another daemon; its run here stops");
+                myo_log_str(&l, "job", job->id);
+                myo_log_end(&l);
+            }
+            if ((!r.held[i] || r.cancel[i]) && !job->cancel_requested) {
+                job->cancel_requested = true;
+                wake = true;
+            }
+        }
+        pthread_mutex_unlock(&jobs->lock);
+    }
+    free(r.ids);
+    free(r.held);
+    free(r.cancel);
+    if (wake)
+        notify(jobs);
+}
+
+/* The lease thread of a shared store: every MYO_JOBS_RENEW_S it renews this daemon's leases
+ * and puts back the jobs of expired ones; in between it waits for a NOTIFY of the queue and
+ * wakes the pool, which then claims. */
+static void *lease_main(void *arg)
+{
+    struct myo_jobs *jobs = arg;
+    double next = 0;
+    for (;;) {
+        pthread_mutex_lock(&jobs->lock);
+        bool quit = jobs->quit;
+        pthread_mutex_unlock(&jobs->lock);
+        if (quit)
+            break;
+        if (myo_log_mono_s() >= next) {
+            renew_round(jobs);
+            long nr = 0, nf = 0;
+            struct myo_error err;
+            myo_error_clear(&err);
+            if (expire_round(jobs, &nr, &nf, &err) != MYO_OK) {
+                log_store_error("job store: cannot look for expired leases", NULL, &err);
+                count_store_error(jobs);
+            } else if (nr + nf > 0) {
+                struct myo_log_line l;
+                myo_log_begin(&l, MYO_LOG_WARN, "leases expired: jobs of a daemon gone silent");
+                myo_log_int(&l, "requeued", nr);
+                myo_log_int(&l, "failed", nf);
+                myo_log_end(&l);
+            }
+            next = myo_log_mono_s() + MYO_JOBS_RENEW_S;
+        }
+        double wait = next - myo_log_mono_s();
+        wait = wait < 0 ? 0 : wait > WAIT_SLICE_S ? WAIT_SLICE_S : wait;
+        struct myo_error err;
+        myo_error_clear(&err);
+        int got = myo_store_wait(jobs->cfg.store, wait, &err);
+        pthread_mutex_lock(&jobs->lock);
+        bool was_ok = jobs->listen_ok;
+        jobs->listen_ok = got >= 0;
+        if (got > 0)
+            jobs->claim_hint = true;
+        pthread_mutex_unlock(&jobs->lock);
+        if (got < 0 && was_ok)
+            log_store_error("job store: LISTEN failed (polling every 2 s meanwhile)", NULL, &err);
+        if (got > 0)
+            notify(jobs);
+        if (got < 0)
+            usleep((useconds_t)(wait * 1e6));
+    }
+    return NULL;
 }

@@ -49,7 +49,12 @@ struct myo_jobs_config {
     /* the finished jobs cached in memory hold at most this many bytes of results and events
      * (beyond, the oldest are dropped from memory as beyond max_finished); 0: no bound */
     size_t max_finished_bytes;
+    /* a shared store (myo_store_shared(): several daemons on one PostgreSQL database): the
+     * lease of a running job, renewed every MYO_JOBS_RENEW_S; 0: 15 s */
+    double lease_s;
 };
+#define MYO_JOBS_RENEW_S 1.0      /* leases renewed, cancels and progress exchanged, this often */
+#define MYO_JOBS_CLAIM_POLL_S 2.0 /* the store is asked for work this often without a NOTIFY */
 
 /* Solve-time histogram bounds in seconds (the last bucket is +Inf). */
 #define MYO_SOLVE_BUCKETS 14
@@ -80,6 +85,8 @@ struct myo_job;
 enum myo_status myo_jobs_new(const struct myo_jobs_config *cfg, struct myo_jobs **out);
 /** Frees the table; every reference must have been returned. */
 void myo_jobs_free(struct myo_jobs *jobs);
+/** This daemon's id in a shared store (random, new at every start), or NULL without one. */
+const char *myo_jobs_daemon_id(const struct myo_jobs *jobs);
 
 /** fn(user) is called, without the table lock, whenever the pool has something to do: a job
  *  was queued or a cancel requested. */

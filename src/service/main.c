@@ -77,6 +77,7 @@ struct options {
     long max_attempts;
     double retain_days;
     long retain_jobs;
+    double lease_s;
 };
 
 static const char usage[] =
@@ -142,6 +143,9 @@ static const char usage[] =
     "                              keyword=value pairs; what it omits comes from the PG*\n"
     "                              environment variables (postgresql:// alone: all of them).\n"
     "                              Put the password in ~/.pgpass or PGPASSFILE, not here\n"
+    "  --lease-s S                 PostgreSQL (several daemons share its queue): a running\n"
+    "                              job's lease, renewed every second; a daemon silent for S\n"
+    "                              loses its jobs to the others (default 15)\n"
     "  --max-attempts N            starts of a job whose worker or daemon died before it is\n"
     "                              failed with reason attempts_exhausted (default 3)\n"
     "  --retain-days D             finished jobs are deleted D days after they finished\n"
@@ -320,7 +324,7 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--data-dir",         "--store",
                                                   "--max-attempts",     "--retain-days",
                                                   "--retain-jobs",      NULL};
-        bool known = false;
+        bool known = strcmp(name, "--lease-s") == 0; /* issue 21, beside the table */
         for (int k = 0; takes_value[k] != NULL; k++)
             known = known || strcmp(name, takes_value[k]) == 0;
         if (!known)
@@ -373,6 +377,8 @@ static int parse_options(int argc, char **argv, struct options *o)
             ok = parse_double(value, 0.00001, 36500, &o->retain_days);
         else if (strcmp(name, "--retain-jobs") == 0)
             ok = parse_long(value, 1, 100000000, &o->retain_jobs);
+        else if (strcmp(name, "--lease-s") == 0)
+            ok = parse_double(value, 3, 3600, &o->lease_s);
         else if (strcmp(name, "--log-level") == 0) {
             ok = myo_log_parse_level(value, &o->log_level);
             o->log_level_name = value;
@@ -487,6 +493,7 @@ int main(int argc, char **argv)
         .max_attempts = 3,
         .retain_days = 7,
         .retain_jobs = 10000,
+        .lease_s = 15,
     };
     myo_limits_default(&o.limits);
     int rc = parse_options(argc, argv, &o);
@@ -562,9 +569,15 @@ int main(int argc, char **argv)
             myo_log_end(&l);
         }
     }
-    struct myo_jobs_config jc = {
-        (int)o.queue_size,   (int)o.max_jobs,         (int)o.max_events, store,
-        (int)o.max_attempts, o.retain_days * 86400.0, o.retain_jobs,     (size_t)o.max_jobs_bytes};
+    struct myo_jobs_config jc = {(int)o.queue_size,
+                                 (int)o.max_jobs,
+                                 (int)o.max_events,
+                                 store,
+                                 (int)o.max_attempts,
+                                 o.retain_days * 86400.0,
+                                 o.retain_jobs,
+                                 (size_t)o.max_jobs_bytes,
+                                 o.lease_s};
     if (myo_jobs_new(&jc, &jobs) != MYO_OK) {
         myo_log(MYO_LOG_ERROR, "out of memory");
         goto out;
@@ -582,6 +595,11 @@ int main(int argc, char **argv)
         myo_log_int(&l, "queued", nq);
         myo_log_int(&l, "requeued", nr);
         myo_log_int(&l, "failed", nf);
+        if (myo_jobs_daemon_id(jobs) != NULL) {
+            /* several daemons share this queue: this one's name in the store (lease_owner) */
+            myo_log_str(&l, "daemon", myo_jobs_daemon_id(jobs));
+            myo_log_num(&l, "lease_s", o.lease_s);
+        }
         myo_log_end(&l);
     }
     /* ---- end durability ---- */

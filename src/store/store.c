@@ -99,6 +99,68 @@ enum myo_status myo_store_finish(struct myo_store *s, const struct myo_store_rec
     return s->ops->finish(s->b, rec, err);
 }
 
+bool myo_store_shared(const struct myo_store *s)
+{
+    return s != NULL && s->ops->claim != NULL;
+}
+
+static enum myo_status unsupported(struct myo_error *err)
+{
+    return myo_error_set(err, MYO_E_UNSUPPORTED, "",
+                         "this job store serves one daemon: no shared queue");
+}
+
+enum myo_status myo_store_finish_leased(struct myo_store *s, const struct myo_store_record *rec,
+                                        const char *owner, bool *lost, struct myo_error *err)
+{
+    *lost = false;
+    return s->ops->finish_leased != NULL ? s->ops->finish_leased(s->b, rec, owner, lost, err)
+                                         : unsupported(err);
+}
+
+enum myo_status myo_store_claim(struct myo_store *s, const char *owner, double lease_s,
+                                const char *id, struct myo_store_record **out,
+                                struct myo_error *err)
+{
+    *out = NULL;
+    return s->ops->claim != NULL ? s->ops->claim(s->b, owner, lease_s, id, out, err)
+                                 : unsupported(err);
+}
+
+enum myo_status myo_store_renew(struct myo_store *s, const char *owner, double lease_s,
+                                void (*fn)(void *user, const char *id, bool cancel_requested),
+                                void *user, struct myo_error *err)
+{
+    return s->ops->renew != NULL ? s->ops->renew(s->b, owner, lease_s, fn, user, err)
+                                 : unsupported(err);
+}
+
+enum myo_status myo_store_expire(struct myo_store *s, const char *owner, double lease_s,
+                                 int max_attempts,
+                                 void (*fn)(void *user, const struct myo_store_record *rec),
+                                 void *user, long *requeued, struct myo_error *err)
+{
+    *requeued = 0;
+    return s->ops->expire != NULL
+               ? s->ops->expire(s->b, owner, lease_s, max_attempts, fn, user, requeued, err)
+               : unsupported(err);
+}
+
+enum myo_status myo_store_count_queued(struct myo_store *s, long *n, struct myo_error *err)
+{
+    *n = 0;
+    return s->ops->count_queued != NULL ? s->ops->count_queued(s->b, n, err) : unsupported(err);
+}
+
+int myo_store_wait(struct myo_store *s, double timeout_s, struct myo_error *err)
+{
+    if (s->ops->wait == NULL) {
+        unsupported(err);
+        return -1;
+    }
+    return s->ops->wait(s->b, timeout_s, err);
+}
+
 enum myo_status myo_store_load_pending(struct myo_store *s,
                                        void (*fn)(void *user, const struct myo_store_record *rec),
                                        void *user, struct myo_error *err)

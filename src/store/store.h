@@ -45,7 +45,8 @@
 #include "job.h"
 #include "myoshare/status.h"
 
-#define MYO_STORE_SCHEMA_VERSION 1
+#define MYO_STORE_SCHEMA_VERSION 1    /* SQLite's (PRAGMA user_version) */
+#define MYO_STORE_PG_SCHEMA_VERSION 2 /* PostgreSQL's (meta.schema_version): 2 added leases */
 #define MYO_STORE_SEQ_BLOCK 1024 /* event sequence numbers reserved at a time */
 
 struct myo_store_config {
@@ -135,6 +136,43 @@ enum myo_status myo_store_cancel(struct myo_store *store, const char *id, struct
  *  progress, result) and all of rec's events (those already there are kept). */
 enum myo_status myo_store_finish(struct myo_store *store, const struct myo_store_record *rec,
                                  struct myo_error *err);
+
+/* ---- the shared queue: several daemons on one database (PostgreSQL; issue 21) ----
+ * A backend for one daemon (SQLite) has none of these: they return MYO_E_UNSUPPORTED (wait:
+ * -1), and myo_store_shared() says false. Leases are in seconds of the server's clock. */
+
+/** Whether the store is a queue that several daemons share. */
+bool myo_store_shared(const struct myo_store *store);
+/** Claims a queued job for owner (a daemon's id) under a lease of lease_s seconds: the oldest
+ *  (id NULL: status running, attempts + 1; two claimers never get the same job), or the job
+ *  id if it is queued (status running, attempts unchanged: to end it). *out is the claimed
+ *  record (the store's: myo_store_record_free()), NULL when there was none. */
+enum myo_status myo_store_claim(struct myo_store *store, const char *owner, double lease_s,
+                                const char *id, struct myo_store_record **out,
+                                struct myo_error *err);
+/** Extends owner's leases of its running jobs by lease_s from now; fn(user, id, cancel) for
+ *  each job still leased by owner, with its cancel_requested flag (a job of owner's that is
+ *  not named lost its lease). */
+enum myo_status myo_store_renew(struct myo_store *store, const char *owner, double lease_s,
+                                void (*fn)(void *user, const char *id, bool cancel_requested),
+                                void *user, struct myo_error *err);
+/** The running jobs whose lease ran out: queued again (*requeued counts them) while they have
+ *  had fewer than max_attempts starts and no cancel is pending; the others are leased to
+ *  owner and passed to fn (called without the store's lock), for owner to end them. */
+enum myo_status myo_store_expire(struct myo_store *store, const char *owner, double lease_s,
+                                 int max_attempts,
+                                 void (*fn)(void *user, const struct myo_store_record *rec),
+                                 void *user, long *requeued, struct myo_error *err);
+/** myo_store_finish(), but only while the job runs under owner's lease; otherwise nothing is
+ *  written, *lost is set and MYO_OK returned (another run writes the end). */
+enum myo_status myo_store_finish_leased(struct myo_store *store, const struct myo_store_record *rec,
+                                        const char *owner, bool *lost, struct myo_error *err);
+/** The number of queued jobs (of every daemon). */
+enum myo_status myo_store_count_queued(struct myo_store *store, long *n, struct myo_error *err);
+/** Waits up to timeout_s for a change to the queue (a job inserted or queued again, by any
+ *  daemon): 1 when there was one (or may have been), 0 when the time ran out, -1 on an error
+ *  (err says which; the next call reconnects). One thread at a time. */
+int myo_store_wait(struct myo_store *store, double timeout_s, struct myo_error *err);
 
 /** Calls fn for every queued or running job, in submission order, with a record valid during
  *  the call. */

@@ -26,6 +26,19 @@ struct myo_store_ops {
     enum myo_status (*requeue)(void *b, const char *id, int attempts, struct myo_error *err);
     enum myo_status (*cancel)(void *b, const char *id, struct myo_error *err);
     enum myo_status (*finish)(void *b, const struct myo_store_record *rec, struct myo_error *err);
+    /* the shared queue (store.h): NULL in a backend for one daemon (SQLite) */
+    enum myo_status (*finish_leased)(void *b, const struct myo_store_record *rec, const char *owner,
+                                     bool *lost, struct myo_error *err);
+    enum myo_status (*claim)(void *b, const char *owner, double lease_s, const char *id,
+                             struct myo_store_record **out, struct myo_error *err);
+    enum myo_status (*renew)(void *b, const char *owner, double lease_s,
+                             void (*fn)(void *user, const char *id, bool cancel_requested),
+                             void *user, struct myo_error *err);
+    enum myo_status (*expire)(void *b, const char *owner, double lease_s, int max_attempts,
+                              void (*fn)(void *user, const struct myo_store_record *rec),
+                              void *user, long *requeued, struct myo_error *err);
+    enum myo_status (*count_queued)(void *b, long *n, struct myo_error *err);
+    int (*wait)(void *b, double timeout_s, struct myo_error *err);
     enum myo_status (*load_pending)(void *b,
                                     void (*fn)(void *user, const struct myo_store_record *rec),
                                     void *user, struct myo_error *err);

@@ -13,10 +13,18 @@
  * store_sqlite.c with PostgreSQL's types: jobs (seq its submission order, an identity) and
  * events (job_id, seq) with ON DELETE CASCADE; the idempotency key is the partial unique
  * index jobs_idem, and an insert that meets it (ON CONFLICT DO NOTHING) reads the key's job.
- * One daemon per database, for now: the connection holds a session advisory lock
- * (LOCK_KEY), taken at open and again after every reconnect, so a second daemon is refused
- * as a second one on a SQLite data directory is; several daemons sharing the queue need
- * claims and leases (issue 21) and come later. Durability is the server's: with its default
+ * Several daemons share one database (issue 21): the queue is the jobs table itself. A daemon
+ * claims the oldest queued job in one statement (claim: UPDATE ... WHERE seq = (SELECT ...
+ * FOR UPDATE SKIP LOCKED LIMIT 1)), so that two claimers never get the same row and never
+ * wait for each other; the row then carries lease_owner (the daemon's id) and lease_until
+ * (epoch seconds of the server's clock, so that the daemons' clocks need not agree). The
+ * owner renews its leases in one UPDATE (renew), which also returns their cancel flags; any
+ * daemon puts the jobs whose lease ran out back in the queue, or takes over those that may
+ * not run again to end them (expire); a final write carries the owner and is refused when the
+ * lease went elsewhere (finish_leased), so only one run of a job ever writes its end. Every
+ * change that adds to the queue (insert, requeue, expire) sends NOTIFY myoshare_queue in its
+ * transaction; a second connection, used by one thread only (wait), LISTENs on it.
+ * Durability is the server's: with its default
  * synchronous_commit=on a COMMIT returns once the WAL is flushed, so 202 still means stored.
  * A lost connection (server restart, network) fails the call in progress with the server's
  * words in err; the next call reconnects (PQreset) first. A call whose very first statement
@@ -29,21 +37,27 @@
 #include "store_backend.h"
 
 #include <libpq-fe.h>
+#include <errno.h>
+#include <poll.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
-#define CONNECT_TIMEOUT_S "10"         /* unless the connection string says otherwise */
-#define LOCK_KEY "7888477125498483301" /* "myoshare" in ASCII, as a bigint */
+#define CONNECT_TIMEOUT_S "10" /* unless the connection string says otherwise */
+#define CHANNEL "myoshare_queue"
+/* the server's clock, in the epoch seconds of the other time columns */
+#define NOW "extract(epoch from clock_timestamp())"
 #define EVENTS_PER_INSERT 256
-#define PG_SCHEMA_VERSION 1
+#define PG_SCHEMA_VERSION MYO_STORE_PG_SCHEMA_VERSION
 
 struct pg_store {
     PGconn *conn;
     bool broken; /* a statement failed for the connection's sake: reconnect before the next */
     pthread_mutex_t lock;
+    PGconn *listen; /* LISTENs on CHANNEL; used by wait() alone, from one thread */
+    bool listening;
     char location[512];
 };
 
@@ -78,6 +92,12 @@ static const char *const migrations[PG_SCHEMA_VERSION] = {
     " type text NOT NULL,"
     " json text NOT NULL,"
     " PRIMARY KEY (job_id, seq));",
+    /* 2: several daemons on one database. A job running under version 1 (its one daemon
+     * dead, or stopped for the upgrade) gets an expired lease: the first expire queues it */
+    "ALTER TABLE jobs ADD COLUMN lease_owner text, ADD COLUMN lease_until float8;"
+    "UPDATE jobs SET lease_until = 0 WHERE status = 'running';"
+    "CREATE INDEX jobs_queued ON jobs (seq) WHERE status = 'queued';"
+    "CREATE INDEX jobs_leased ON jobs (lease_owner) WHERE status = 'running';",
 };
 
 /* ---- errors, connection, statements ---- */
@@ -101,23 +121,6 @@ static enum myo_status pg_error(struct pg_store *s, struct myo_error *err, const
                          n > 0 ? msg : "unknown error");
 }
 
-/* The session lock that makes this the database's one daemon; false when another has it or
- * the query failed (err says which). */
-static bool take_lock(struct pg_store *s, struct myo_error *err)
-{
-    PGresult *res = PQexec(s->conn, "SELECT pg_try_advisory_lock(" LOCK_KEY ")");
-    bool ok = PQresultStatus(res) == PGRES_TUPLES_OK && PQntuples(res) == 1;
-    bool got = ok && strcmp(PQgetvalue(res, 0, 0), "t") == 0;
-    PQclear(res);
-    if (!ok)
-        pg_error(s, err, "cannot take the daemon's lock");
-    else if (!got)
-        myo_error_set(err, MYO_E_INTERNAL, "",
-                      "another myoshared uses the job store %s: one daemon per database",
-                      s->location);
-    return got;
-}
-
 /* Server notices (a WARNING before an immediate shutdown) would go to stderr, in the middle
  * of the daemon's JSON lines: what matters reaches err through the failed statement. */
 static void ignore_notice(void *user, const char *message)
@@ -126,7 +129,7 @@ static void ignore_notice(void *user, const char *message)
     (void)message;
 }
 
-/* A usable connection: after a lost one, reconnects and takes the lock again. */
+/* A usable connection: after a lost one, reconnects. */
 static bool connected(struct pg_store *s, struct myo_error *err)
 {
     if (PQstatus(s->conn) == CONNECTION_OK && !s->broken)
@@ -137,7 +140,7 @@ static bool connected(struct pg_store *s, struct myo_error *err)
         return false;
     }
     s->broken = false;
-    return take_lock(s, err);
+    return true;
 }
 
 /* Statement parameters as text: at most 16, numbers formatted into buf. */
@@ -391,9 +394,17 @@ enum myo_status myo_store_pg_open(const char *conninfo, void **b, const struct m
         return MYO_E_INTERNAL;
     }
     set_location(s);
-    enum myo_status st = MYO_E_INTERNAL;
-    if (take_lock(s, err))
-        st = migrate(s, err);
+    enum myo_status st = migrate(s, err);
+    if (st == MYO_OK) {
+        /* the second connection, for LISTEN: the same parameters */
+        s->listen = PQconnectdbParams(keys, values, 1);
+        if (s->listen != NULL)
+            PQsetNoticeProcessor(s->listen, ignore_notice, NULL);
+        if (s->listen == NULL || PQstatus(s->listen) != CONNECTION_OK)
+            st = myo_error_set(err, MYO_E_INTERNAL, "",
+                               "job store %s: cannot open a second connection (for LISTEN)",
+                               s->location);
+    }
     if (st != MYO_OK) {
         pg_close(s);
         return st;
@@ -408,7 +419,8 @@ static void pg_close(void *b)
     struct pg_store *s = b;
     if (s == NULL)
         return;
-    PQfinish(s->conn); /* the advisory lock goes with the session */
+    PQfinish(s->conn);
+    PQfinish(s->listen);
     pthread_mutex_destroy(&s->lock);
     free(s);
 }
@@ -469,7 +481,8 @@ static enum myo_store_insert pg_insert(void *b, const struct myo_store_record *r
         run(s, "ROLLBACK", NULL);
         goto done;
     }
-    if (!insert_events(s, r->id, r->events, r->n_events)) {
+    /* the NOTIFY is sent at the commit */
+    if (!insert_events(s, r->id, r->events, r->n_events) || !run(s, "NOTIFY " CHANNEL, NULL)) {
         rollback(s, err, "cannot insert the job's events");
         goto done;
     }
@@ -575,9 +588,12 @@ static enum myo_status pg_requeue(void *b, const char *id, int attempts, struct 
     struct params p = {.n = 0};
     p_int(&p, attempts);
     p_text(&p, id);
+    /* one statement with its NOTIFY, in one implicit transaction */
     return update1(b,
-                   "UPDATE jobs SET status = 'queued', attempts = $1 "
-                   "WHERE id = $2 AND finished_at IS NULL",
+                   "WITH q AS (UPDATE jobs SET status = 'queued', attempts = $1, "
+                   "lease_owner = NULL, lease_until = NULL "
+                   "WHERE id = $2 AND finished_at IS NULL RETURNING id) "
+                   "SELECT pg_notify('" CHANNEL "', '') FROM q",
                    &p, err, "cannot re-queue the job");
 }
 
@@ -589,10 +605,14 @@ static enum myo_status pg_cancel(void *b, const char *id, struct myo_error *err)
                    "cannot record the cancel");
 }
 
-static enum myo_status pg_finish(void *b, const struct myo_store_record *r, struct myo_error *err)
+/* The final write; with an owner (not NULL), only while the job is running under its lease:
+ * else nothing is written and *lost is set. */
+static enum myo_status finish(struct pg_store *s, const struct myo_store_record *r,
+                              const char *owner, bool *lost, struct myo_error *err)
 {
-    struct pg_store *s = b;
     enum myo_status rc = MYO_E_INTERNAL;
+    if (lost != NULL)
+        *lost = false;
     pthread_mutex_lock(&s->lock);
     if (!connected(s, err) || !begin(s, err))
         goto done;
@@ -607,13 +627,24 @@ static enum myo_status pg_finish(void *b, const struct myo_store_record *r, stru
     p_bytes(&p, r->progress, r->progress_len);
     p_bytes(&p, r->result, r->result_len);
     p_text(&p, r->id);
+    p_text(&p, owner);
     PGresult *res = query_with(s,
                                "UPDATE jobs SET status = $1, reason = $2, message = $3, "
                                "finished_at = $4, started_at = coalesce($5, started_at), "
                                "cancel_requested = $6, iterations = $7, progress = $8, "
-                               "result = $9 WHERE id = $10",
+                               "result = $9, lease_owner = NULL, lease_until = NULL "
+                               "WHERE id = $10 AND ($11::text IS NULL OR "
+                               "(lease_owner = $11 AND status = 'running'))",
                                p.n, p.v, p.lens, p.fmts);
     bool ok = res != NULL && strcmp(PQcmdTuples(res), "1") == 0;
+    if (res != NULL && !ok && owner != NULL) {
+        /* the lease went to another daemon (or back to the queue): its run writes the end */
+        PQclear(res);
+        run(s, "ROLLBACK", NULL);
+        *lost = true;
+        rc = MYO_OK;
+        goto done;
+    }
     PQclear(res);
     if (!ok) {
         rollback(s, err, "cannot record the final state");
@@ -627,6 +658,17 @@ static enum myo_status pg_finish(void *b, const struct myo_store_record *r, stru
 done:
     pthread_mutex_unlock(&s->lock);
     return rc;
+}
+
+static enum myo_status pg_finish(void *b, const struct myo_store_record *r, struct myo_error *err)
+{
+    return finish(b, r, NULL, NULL, err);
+}
+
+static enum myo_status pg_finish_leased(void *b, const struct myo_store_record *r,
+                                        const char *owner, bool *lost, struct myo_error *err)
+{
+    return finish(b, r, owner, lost, err);
 }
 
 /* ---- reads ---- */
@@ -856,6 +898,226 @@ done:
     return rc;
 }
 
+/* ---- the shared queue ---- */
+
+static enum myo_status pg_claim(void *b, const char *owner, double lease_s, const char *id,
+                                struct myo_store_record **out, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    *out = NULL;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err))
+        goto done;
+    struct params p = {.n = 0};
+    p_text(&p, owner);
+    p_double(&p, lease_s);
+    if (id != NULL)
+        p_text(&p, id);
+    myo_error_clear(err);
+    /* the oldest queued row nobody else has locked: two claimers never get the same one and
+     * never wait for each other. A run counts as an attempt; a claim of one job by its id
+     * (to end it: a cancel while queued) does not. Both commit before they return. */
+    PGresult *res =
+        id == NULL
+            ? first_query(s,
+                          "UPDATE jobs SET status = 'running', lease_owner = $1, "
+                          "lease_until = " NOW " + $2, attempts = attempts + 1 "
+                          "WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' "
+                          "ORDER BY seq FOR UPDATE SKIP LOCKED LIMIT 1) RETURNING " JOB_COLUMNS,
+                          p.n, p.v, err)
+            : first_query(s,
+                          "UPDATE jobs SET status = 'running', lease_owner = $1, "
+                          "lease_until = " NOW " + $2 WHERE id = $3 AND status = 'queued' "
+                          "RETURNING " JOB_COLUMNS,
+                          p.n, p.v, err);
+    if (res == NULL) {
+        if (err->message[0] == '\0')
+            pg_error(s, err, "cannot claim a job");
+        goto done;
+    }
+    rc = MYO_OK;
+    if (PQntuples(res) == 1) {
+        *out = read_record(s, res, 0);
+        if (*out == NULL)
+            rc = pg_error(s, err, "cannot read a claimed job");
+    }
+    PQclear(res);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+static enum myo_status pg_renew(void *b, const char *owner, double lease_s,
+                                void (*fn)(void *user, const char *id, bool cancel_requested),
+                                void *user, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_status rc = MYO_E_INTERNAL;
+    PGresult *res = NULL;
+    pthread_mutex_lock(&s->lock);
+    if (connected(s, err)) {
+        struct params p = {.n = 0};
+        p_text(&p, owner);
+        p_double(&p, lease_s);
+        myo_error_clear(err);
+        res = first_query(s,
+                          "UPDATE jobs SET lease_until = " NOW " + $2 "
+                          "WHERE lease_owner = $1 AND status = 'running' "
+                          "RETURNING id, cancel_requested",
+                          p.n, p.v, err);
+        if (res != NULL)
+            rc = MYO_OK;
+        else if (err->message[0] == '\0')
+            pg_error(s, err, "cannot renew the leases");
+    }
+    pthread_mutex_unlock(&s->lock);
+    for (int i = 0; rc == MYO_OK && i < PQntuples(res); i++)
+        fn(user, PQgetvalue(res, i, 0), strcmp(PQgetvalue(res, i, 1), "t") == 0);
+    PQclear(res);
+    return rc;
+}
+
+static enum myo_status pg_expire(void *b, const char *owner, double lease_s, int max_attempts,
+                                 void (*fn)(void *user, const struct myo_store_record *rec),
+                                 void *user, long *requeued, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    *requeued = 0;
+    enum myo_status rc = MYO_E_INTERNAL;
+    PGresult *taken = NULL;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err) || !begin(s, err))
+        goto done;
+    struct params p = {.n = 0};
+    p_int(&p, max_attempts);
+    PGresult *res = query(s,
+                          "UPDATE jobs SET status = 'queued', lease_owner = NULL, "
+                          "lease_until = NULL WHERE status = 'running' AND "
+                          "coalesce(lease_until, 0) < " NOW " AND attempts < $1 AND "
+                          "NOT cancel_requested RETURNING id",
+                          p.n, p.v);
+    if (res == NULL) {
+        rollback(s, err, "cannot re-queue the jobs of expired leases");
+        goto done;
+    }
+    long n = PQntuples(res);
+    PQclear(res);
+    if (n > 0 && !run(s, "NOTIFY " CHANNEL, NULL)) {
+        rollback(s, err, "cannot notify");
+        goto done;
+    }
+    /* the others may not run again (attempts exhausted, or a cancel pending): leased to the
+     * caller, which ends them */
+    struct params q = {.n = 0};
+    p_text(&q, owner);
+    p_double(&q, lease_s);
+    taken = query(s,
+                  "UPDATE jobs SET lease_owner = $1, lease_until = " NOW " + $2 "
+                  "WHERE status = 'running' AND coalesce(lease_until, 0) < " NOW
+                  " RETURNING " JOB_COLUMNS,
+                  q.n, q.v);
+    if (taken == NULL) {
+        rollback(s, err, "cannot take over the jobs of expired leases");
+        goto done;
+    }
+    struct myo_store_record **recs =
+        PQntuples(taken) > 0 ? calloc((size_t)PQntuples(taken), sizeof *recs) : NULL;
+    bool ok = PQntuples(taken) == 0 || recs != NULL;
+    for (int i = 0; ok && i < PQntuples(taken); i++)
+        ok = (recs[i] = read_record(s, taken, i)) != NULL;
+    if (!ok || commit(s, err) != MYO_OK) {
+        if (!ok)
+            rollback(s, err, "cannot read the jobs of expired leases");
+        for (int i = 0; recs != NULL && i < PQntuples(taken); i++)
+            myo_store_record_free(recs[i]);
+        free(recs);
+        goto done;
+    }
+    rc = MYO_OK;
+    *requeued = n;
+    pthread_mutex_unlock(&s->lock);
+    /* fn runs without the store's lock: it may call the store */
+    for (int i = 0; i < PQntuples(taken); i++) {
+        fn(user, recs[i]);
+        myo_store_record_free(recs[i]);
+    }
+    free(recs);
+    PQclear(taken);
+    return rc;
+done:
+    PQclear(taken);
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+static enum myo_status pg_count_queued(void *b, long *n, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    *n = 0;
+    enum myo_status rc = MYO_E_INTERNAL;
+    pthread_mutex_lock(&s->lock);
+    if (connected(s, err)) {
+        myo_error_clear(err);
+        PGresult *res =
+            first_query(s, "SELECT count(*) FROM jobs WHERE status = 'queued'", 0, NULL, err);
+        if (res != NULL) {
+            *n = strtol(PQgetvalue(res, 0, 0), NULL, 10);
+            rc = MYO_OK;
+        } else if (err->message[0] == '\0') {
+            pg_error(s, err, "cannot count the queued jobs");
+        }
+        PQclear(res);
+    }
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
+/* Waits on the LISTEN connection (its own: the store's mutex is not taken). */
+static int pg_wait(void *b, double timeout_s, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    if (PQstatus(s->listen) != CONNECTION_OK || !s->listening) {
+        /* the connection may look fine and be gone (the server restarted): a failed LISTEN
+         * is tried once more on a new one */
+        for (int i = 0; i < 2 && !s->listening; i++) {
+            if (i > 0 || PQstatus(s->listen) != CONNECTION_OK)
+                PQreset(s->listen);
+            PGresult *res =
+                PQstatus(s->listen) == CONNECTION_OK ? PQexec(s->listen, "LISTEN " CHANNEL) : NULL;
+            s->listening = PQresultStatus(res) == PGRES_COMMAND_OK;
+            PQclear(res);
+        }
+        if (!s->listening) {
+            myo_error_set(err, MYO_E_INTERNAL, "", "job store %s: cannot LISTEN", s->location);
+            return -1;
+        }
+        return 1; /* notifications may have been missed meanwhile: look */
+    }
+    int fd = PQsocket(s->listen);
+    struct pollfd pfd = {fd, POLLIN, 0};
+    int r = poll(&pfd, 1, (int)(timeout_s * 1e3));
+    if (r < 0 && errno != EINTR) {
+        myo_error_set(err, MYO_E_INTERNAL, "", "poll: %s", strerror(errno));
+        return -1;
+    }
+    if (r <= 0)
+        return 0;
+    if (!PQconsumeInput(s->listen)) {
+        s->listening = false;
+        myo_error_set(err, MYO_E_INTERNAL, "", "job store %s: the LISTEN connection was lost",
+                      s->location);
+        return -1;
+    }
+    int got = 0;
+    PGnotify *n;
+    while ((n = PQnotifies(s->listen)) != NULL) {
+        got = 1;
+        PQfreemem(n);
+    }
+    return got;
+}
+
 static const struct myo_store_ops pg_ops = {
     .close = pg_close,
     .location = pg_location,
@@ -866,6 +1128,12 @@ static const struct myo_store_ops pg_ops = {
     .requeue = pg_requeue,
     .cancel = pg_cancel,
     .finish = pg_finish,
+    .finish_leased = pg_finish_leased,
+    .claim = pg_claim,
+    .renew = pg_renew,
+    .expire = pg_expire,
+    .count_queued = pg_count_queued,
+    .wait = pg_wait,
     .load_pending = pg_load_pending,
     .get = pg_get,
     .prune = pg_prune,

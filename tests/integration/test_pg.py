@@ -7,9 +7,15 @@ Each group runs on the throwaway server of tests/pg/pg_cluster.sh (MYO_TEST_PG_U
 database, MYO_TEST_PG_CTL stops and starts it); without it the group is skipped (77).
 
   daemon_kill  1 worker, 4 jobs; SIGKILL the daemon while the long one runs, restart it on the
-               same --store: every accepted job ends succeeded exactly once (one final event,
-               one row), the one that was running ran twice (to the command line's result),
+               same --store once the lease ran out: every accepted job ends succeeded exactly
+               once (one final event, one row), the one that was running ran twice (to the
+               command line's result),
                finished ones are served unchanged
+  shared       two daemons on one database, 1 worker each: an idempotent retry on the other
+               daemon returns the same job, a job is followed and cancelled on the daemon that
+               does not run it (its stream ends with the cancel); N jobs submitted alternately,
+               one daemon SIGKILLed while both are busy and not restarted: every job succeeds
+               exactly once (one final event, one row), with the results of a clean run
   outage       the server stopped under a running daemon: a submit is 503 and nothing of it is
                stored, a finished job is still served; the server back: the same daemon takes
                jobs again without a restart. The password in --store never reaches the log.
@@ -18,6 +24,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 sys.dont_write_bytecode = True  # no __pycache__ in the source tree
@@ -28,6 +35,10 @@ from service_lib import (LONG, SLOW, SMALL, Daemon, cli_result, close, main,  # 
 FINAL = ("result", "failed", "cancelled")
 URL = os.environ.get("MYO_TEST_PG_URL")
 CTL = os.environ.get("MYO_TEST_PG_CTL")
+LEASE_S = 3
+# the shared group: N jobs of DISTINCT requests (the issue's 100 in the plain build)
+N = 100 if SLOW == 1 else 24
+DISTINCT = 20
 
 
 def request(i):
@@ -63,7 +74,9 @@ def ctl(what):
 
 # ------------------------------------------------------------------ daemon_kill
 def group_daemon_kill(c, exe, cli, root, s):
-    args = ["--workers", "1", "--store", URL]
+    # several daemons may share the database: a job is taken from a dead one when its lease
+    # runs out, so the restart waits that long (the lease's minimum, 3 s) for it to have
+    args = ["--workers", "1", "--store", URL, "--lease-s", str(LEASE_S)]
     d = Daemon(exe, args)
     try:
         c.ok(d.wait_ready(), "ready")
@@ -97,6 +110,7 @@ def group_daemon_kill(c, exe, cli, root, s):
     was_running = [j for j in ids if in_store.get(j) == "running"]
     c.ok(done == ids[:1] and was_running == ids[1:2],
          f"the long job running at the kill, the first finished: {sorted(in_store.values())}")
+    time.sleep(LEASE_S + 1)  # its last renewal was at most a second before the kill
 
     d = Daemon(exe, args)
     try:
@@ -167,7 +181,140 @@ def group_outage(c, exe, cli, root, s):
     c.ok("cannot accept a job" in text, "the refused submits are logged")
 
 
-GROUPS = {"daemon_kill": group_daemon_kill, "outage": group_outage}
+# ------------------------------------------------------------------ shared
+def runner_of(daemons, jid, timeout=60):
+    """The daemon whose log says it started jid (the last to start it), or None."""
+    deadline = time.monotonic() + timeout * SLOW
+    while time.monotonic() < deadline:
+        for d in daemons:
+            if any(l.get("msg") == "job started" and l.get("job") == jid for l in d.log_lines()):
+                return d
+        time.sleep(0.02)
+    return None
+
+
+def group_shared(c, exe, cli, root, s):
+    # the results a clean run gives: one daemon on its own SQLite store
+    clean = Daemon(exe, ["--workers", "2"])
+    try:
+        c.ok(clean.wait_ready(), "clean run: ready")
+        ids = [clean.submit(request(i)) for i in range(DISTINCT)]
+        docs = {j: clean.wait_final(j, 300) for j in ids}
+        want = [strip_wall_time(docs[j]["result"]) if docs[j] and "result" in docs[j] else None
+                for j in ids]
+        c.ok(all(w is not None for w in want), "clean run: every job has a result")
+    finally:
+        c.eq(clean.stop(), 0, "clean run: exit status")
+
+    args = ["--workers", "1", "--store", URL, "--lease-s", str(LEASE_S)]
+    a, b = Daemon(exe, args, name="a"), Daemon(exe, args, name="b")
+    try:
+        c.ok(a.wait_ready() and b.wait_ready(), "two daemons on one database: ready")
+        names = [[l.get("daemon") for l in d.log_lines() if l.get("msg") == "job store open"]
+                 for d in (a, b)]
+        c.ok(names[0] and names[1] and names[0][0] != names[1][0],
+             f"each daemon has its own id in the log: {names}")
+
+        # an idempotent retry on b of a submit made on a: the same job
+        key = {"Idempotency-Key": "shared-retry-1"}
+        r1 = a.post("/v1/jobs", SMALL, key)
+        r2 = b.post("/v1/jobs", SMALL, key)
+        c.eq((r1.status, r2.status), (202, 200), "submit on a, retry on b")
+        c.eq(r2.header("Location"), r1.header("Location"), "the retry names the same job")
+        c.eq(b.post("/v1/jobs", LONG, key).status, 422, "the key with another body on b")
+        jid = r1.json()["id"]
+        doc = b.wait_final(jid)
+        c.eq(doc and doc["status"], "succeeded", "b follows a's job to its end")
+        ev = events(b, jid)
+        c.ok(ev and ev[0]["type"] == "queued" and ev[-1]["type"] == "result" and
+             sum(e["type"] in FINAL for e in ev) == 1, "b streams a's job: queued ... result")
+
+        # a cancel across daemons: on the one that does not run the job
+        long_id = a.submit(LONG)
+        runner = runner_of((a, b), long_id)
+        other = b if runner is a else a
+        c.ok(runner is not None, "the long job started on one of them")
+        doc = other.wait_status(long_id, ("running",), 60)
+        c.eq(doc and doc["status"], "running", "the other daemon sees it running")
+        c.ok(doc and doc["attempts"] == 1, "with its attempt counted")
+        follow = {}
+
+        def stream_other():
+            follow["events"] = events(other, long_id)
+
+        t = threading.Thread(target=stream_other)
+        t.start()
+        time.sleep(0.2)  # the stream is open (it replays from the start anyway)
+        r = other.request("DELETE", f"/v1/jobs/{long_id}")
+        c.eq(r.status, 202, f"DELETE on the other daemon: {r.status} {r.body[:200]!r}")
+        doc = other.wait_final(long_id, 60)
+        c.eq(doc and doc["status"], "cancelled", "cancelled through the store")
+        t.join(120 * SLOW)
+        ev = follow.get("events") or []
+        seqs = [e["seq"] for e in ev]
+        c.ok(ev and ev[0]["type"] == "queued" and ev[-1]["type"] == "cancelled" and
+             all(x < y for x, y in zip(seqs, seqs[1:])),
+             f"a stream on the other daemon ends with the cancel: {[e['type'] for e in ev][-3:]}")
+        c.eq(sum(e["type"] in FINAL for e in ev), 1, "one final event in that stream")
+
+        # N jobs submitted alternately; b dies while both are busy and is not restarted
+        ids = [(a if i % 2 == 0 else b).submit(request(i % DISTINCT)) for i in range(N)]
+
+        def started(d):
+            return [l["job"] for l in d.log_lines() if l.get("msg") == "job started"]
+
+        def finished(d):
+            return [l["job"] for l in d.log_lines() if l.get("msg") == "job finished"]
+
+        deadline = time.monotonic() + 300 * SLOW
+        victim = None
+        while time.monotonic() < deadline:
+            busy_b = [j for j in started(b) if j in ids and j not in finished(b)]
+            busy_a = [j for j in started(a) if j in ids and j not in finished(a)]
+            if len(finished(b)) >= 3 and busy_a and busy_b:
+                victim = busy_b[-1]
+                break
+            time.sleep(0.01)
+        b.signal(signal.SIGKILL)
+        c.eq(b.wait_exit(10), -signal.SIGKILL, "b is dead")
+        c.ok(victim is not None, "b was running a job when it died")
+        docs = {}
+        for j in ids:
+            docs[j] = a.wait_final(j, 600)
+        ok = [j for j in ids if docs[j] and docs[j]["status"] == "succeeded"]
+        c.eq(len(ok), N, f"every one of the {N} jobs succeeded")
+        for i, j in enumerate(ids):
+            doc = docs[j]
+            if not doc or "result" not in doc:
+                continue
+            diff = close(strip_wall_time(doc["result"]), want[i % DISTINCT])
+            c.ok(diff is None, f"job {i}: the result of a clean run (differs at {diff})")
+        for i, j in enumerate(ids[:: max(1, N // 10)]):
+            ev = events(a, j)
+            seqs = [e["seq"] for e in ev]
+            c.ok(ev and ev[0]["type"] == "queued" and ev[-1]["type"] == "result" and
+                 all(x < y for x, y in zip(seqs, seqs[1:])), f"job {j}: its events in order")
+        if victim is not None:
+            c.eq(docs[victim] and docs[victim]["attempts"], 2, "b's running job ran again on a")
+        lines = [l for l in a.log_lines() if l.get("msg", "").startswith("leases expired")]
+        c.ok(lines and sum(l["requeued"] for l in lines) >= 1,
+             f"a put b's job back in the queue when its lease ran out: {lines}")
+        runs = started(a) + started(b)
+        c.eq(len([j for j in runs if j in ids]), N + 1,
+             "each job started once, but b's running one twice")
+        rows, finals = store_rows()
+        c.eq(rows, N + 2, "one row per accepted job in the store")
+        c.ok(all(n == 1 for n in finals.values()) and len(finals) == N + 2,
+             f"one final event per job in the store ({len(finals)} jobs)")
+    finally:
+        b.kill()
+        b.log.close()
+        c.eq(a.stop(), 0, "exit status of a")
+        a.check_logs(c)
+
+
+GROUPS = {"daemon_kill": group_daemon_kill, "outage": group_outage,
+          "shared": group_shared}
 
 if __name__ == "__main__":
     if URL is None or CTL is None:

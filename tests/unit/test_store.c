@@ -9,6 +9,7 @@
  *                       server stopped and started again under an open store (with
  *                       MYO_TEST_PG_CTL, the command that stops and starts it).
  */
+#include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -108,10 +109,19 @@ static void test_store(void)
     CHECK(myo_store_open(&cfg, &s, &err) == MYO_OK);
     if (s == NULL)
         return;
-    /* one daemon per directory (per database) */
+    /* SQLite: one daemon per directory; PostgreSQL: several daemons share the database */
     struct myo_store *s2 = NULL;
-    CHECK(myo_store_open(&cfg, &s2, &err) != MYO_OK && s2 == NULL);
-    CHECK(strstr(err.message, "another myoshared") != NULL);
+    if (url == NULL) {
+        CHECK(myo_store_open(&cfg, &s2, &err) != MYO_OK && s2 == NULL);
+        CHECK(strstr(err.message, "another myoshared") != NULL);
+        CHECK(!myo_store_shared(s));
+        struct myo_store_record *none = NULL;
+        CHECK(myo_store_claim(s, "d", 10, NULL, &none, &err) == MYO_E_UNSUPPORTED && none == NULL);
+    } else {
+        CHECK(myo_store_open(&cfg, &s2, &err) == MYO_OK && s2 != NULL);
+        CHECK(myo_store_shared(s) && myo_store_shared(s2));
+        myo_store_close(s2);
+    }
 
     char existing[MYO_JOB_ID_LEN + 1];
     struct myo_store_record r = queued(id_of(0), "{\"a\":1}", "k1", 100);
@@ -230,7 +240,8 @@ static void test_store(void)
     if (set_schema_version(7)) {
         CHECK(myo_store_open(&cfg, &s, &err) != MYO_OK && s == NULL);
         CHECK(strstr(err.message, "schema version 7") != NULL);
-        CHECK(set_schema_version(1));
+        CHECK(set_schema_version(url == NULL ? MYO_STORE_SCHEMA_VERSION
+                                             : MYO_STORE_PG_SCHEMA_VERSION));
     }
     /* a store that is neither a directory's nor PostgreSQL's is refused, not taken for SQLite */
     struct myo_store_config bad = {dir, "mysql://localhost/jobs"};
@@ -404,11 +415,334 @@ static void test_pg_restart(void)
         CHECK(got->status == MYO_JOB_QUEUED && strcmp(got->idem_key, "k5") == 0);
         myo_store_record_free(got);
     }
-    /* the daemon's lock was taken again with the new session */
-    struct myo_store *s2 = NULL;
-    CHECK(myo_store_open(&cfg, &s2, &err) != MYO_OK && s2 == NULL);
-    CHECK(strstr(err.message, "another myoshared") != NULL);
+    /* the LISTEN connection came back too: a wait reconnects and says to look */
+    CHECK(myo_store_wait(s, 0.01, &err) >= 0);
+    CHECK(myo_store_wait(s, 0.01, &err) >= 0);
     myo_store_close(s);
+}
+
+/* ---- PostgreSQL's own: several daemons on one database (issue 21) ---- */
+
+struct claimer {
+    struct myo_store *s;
+    const char *me;
+    char got[64][MYO_JOB_ID_LEN + 1];
+    int n, errors;
+};
+
+static void *claim_all(void *arg)
+{
+    struct claimer *c = arg;
+    struct myo_error err;
+    for (;;) {
+        struct myo_store_record *r = NULL;
+        if (myo_store_claim(c->s, c->me, 30, NULL, &r, &err) != MYO_OK) {
+            c->errors++;
+            break;
+        }
+        if (r == NULL)
+            break;
+        if (c->n < 64)
+            snprintf(c->got[c->n++], MYO_JOB_ID_LEN + 1, "%s", r->id);
+        myo_store_record_free(r);
+    }
+    return NULL;
+}
+
+static int taken_over;
+static char taken_id[MYO_JOB_ID_LEN + 1];
+static void on_taken(void *user, const struct myo_store_record *r)
+{
+    (void)user;
+    taken_over++;
+    snprintf(taken_id, sizeof taken_id, "%s", r->id);
+}
+
+static int renewed, renewed_cancel;
+static void on_renew(void *user, const char *id, bool cancel)
+{
+    if (strcmp(id, (const char *)user) == 0) {
+        renewed++;
+        renewed_cancel += cancel;
+    }
+}
+
+static const char *cid(int i)
+{
+    static char ids[64][MYO_JOB_ID_LEN + 1];
+    snprintf(ids[i], sizeof ids[i], "c%031x", i + 1);
+    return ids[i];
+}
+
+/* The store's claims and leases: two claimers at once get every job exactly once; a lease
+ * that runs out puts the job back, and the first run's end is refused; a job that may not
+ * run again is handed over to be ended; renewals carry the cancel flag; NOTIFY wakes. */
+static void test_pg_claims(void)
+{
+    struct myo_store_config cfg = {dir, url};
+    struct myo_store *s1 = NULL, *s2 = NULL;
+    struct myo_error err;
+    CHECK(myo_store_open(&cfg, &s1, &err) == MYO_OK && myo_store_open(&cfg, &s2, &err) == MYO_OK);
+    if (s1 == NULL || s2 == NULL) {
+        myo_store_close(s1);
+        myo_store_close(s2);
+        return;
+    }
+    /* whatever earlier tests left queued is claimed away first */
+    struct claimer sweep = {.s = s1, .me = "sweeper"};
+    claim_all(&sweep);
+    CHECK(sweep.errors == 0);
+    CHECK(myo_store_wait(s2, 0.01, &err) == 1); /* LISTEN set up: look once */
+    char existing[MYO_JOB_ID_LEN + 1];
+    const int n = 40;
+    for (int i = 0; i < n; i++) {
+        struct myo_store_record r = queued(cid(i), "{\"c\":1}", NULL, 300 + i);
+        CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
+    }
+    CHECK(myo_store_wait(s2, 5, &err) == 1); /* the inserts' NOTIFY reached the other one */
+    long nq = 0;
+    CHECK(myo_store_count_queued(s2, &nq, &err) == MYO_OK && nq == n);
+
+    struct claimer a = {.s = s1, .me = "daemon-a"}, b = {.s = s2, .me = "daemon-b"};
+    pthread_t ta, tb;
+    CHECK(pthread_create(&ta, NULL, claim_all, &a) == 0);
+    CHECK(pthread_create(&tb, NULL, claim_all, &b) == 0);
+    pthread_join(ta, NULL);
+    pthread_join(tb, NULL);
+    CHECK(a.errors == 0 && b.errors == 0 && a.n + b.n == n);
+    int seen[64] = {0};
+    for (int k = 0; k < 2; k++) {
+        struct claimer *c = k == 0 ? &a : &b;
+        for (int i = 0; i < c->n; i++)
+            for (int j = 0; j < n; j++)
+                seen[j] += strcmp(c->got[i], cid(j)) == 0;
+    }
+    int once = 0;
+    for (int j = 0; j < n; j++)
+        once += seen[j] == 1;
+    CHECK(once == n); /* every job claimed, none twice */
+    CHECK(myo_store_count_queued(s1, &nq, &err) == MYO_OK && nq == 0);
+
+    /* renewals: the owner's jobs only, with the cancel flag set on another connection */
+    const char *rid = b.n > 0 ? b.got[0] : a.got[0];
+    const char *owner = b.n > 0 ? "daemon-b" : "daemon-a";
+    CHECK(myo_store_cancel(s1, rid, &err) == MYO_OK);
+    renewed = renewed_cancel = 0;
+    CHECK(myo_store_renew(s2, owner, 30, on_renew, (void *)rid, &err) == MYO_OK);
+    CHECK(renewed == 1 && renewed_cancel == 1);
+    renewed = 0;
+    CHECK(myo_store_renew(s2, "daemon-c", 30, on_renew, (void *)rid, &err) == MYO_OK);
+    CHECK(renewed == 0);
+
+    /* a lease that ran out: queued again (the attempt counted), the old run's end refused */
+    struct myo_store_record r = queued(cid(50), "{\"c\":2}", NULL, 400);
+    CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
+    struct myo_store_record *got = NULL;
+    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, &got, &err) == MYO_OK && got != NULL);
+    CHECK(got != NULL && strcmp(got->id, cid(50)) == 0 && got->attempts == 1);
+    myo_store_record_free(got);
+    usleep(20000);
+    long requeued = 0;
+    taken_over = 0;
+    CHECK(myo_store_expire(s2, "daemon-b", 30, 3, on_taken, NULL, &requeued, &err) == MYO_OK);
+    CHECK(requeued == 1 && taken_over == 0);
+    CHECK(myo_store_claim(s2, "daemon-b", 30, NULL, &got, &err) == MYO_OK && got != NULL);
+    CHECK(got != NULL && strcmp(got->id, cid(50)) == 0 && got->attempts == 2);
+    myo_store_record_free(got);
+    static struct myo_store_event fin[2];
+    fin[0] = (struct myo_store_event){1026, MYO_EVENT_STARTED, "{\"seq\":1026}", 12};
+    fin[1] = (struct myo_store_event){1027, MYO_EVENT_RESULT, "{\"seq\":1027}", 12};
+    struct myo_store_record done = queued(cid(50), "{\"c\":2}", NULL, 400);
+    done.status = MYO_JOB_SUCCEEDED;
+    done.finished_at = 401;
+    done.events = fin;
+    done.n_events = 2;
+    bool lost = false;
+    CHECK(myo_store_finish_leased(s1, &done, "daemon-a", &lost, &err) == MYO_OK && lost);
+    CHECK(myo_store_get(s1, cid(50), &got, &err) == MYO_OK && got != NULL);
+    CHECK(got != NULL && got->status == MYO_JOB_RUNNING && got->n_events == 1);
+    myo_store_record_free(got);
+    CHECK(myo_store_finish_leased(s2, &done, "daemon-b", &lost, &err) == MYO_OK && !lost);
+    CHECK(myo_store_finish_leased(s2, &done, "daemon-b", &lost, &err) == MYO_OK && lost);
+    CHECK(myo_store_get(s1, cid(50), &got, &err) == MYO_OK && got != NULL);
+    CHECK(got != NULL && got->status == MYO_JOB_SUCCEEDED && got->n_events == 3);
+    myo_store_record_free(got);
+
+    /* past max_attempts a lease that ran out is not queued again: handed to be ended */
+    r = queued(cid(51), "{\"c\":3}", NULL, 402);
+    CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
+    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, &got, &err) == MYO_OK && got != NULL);
+    myo_store_record_free(got);
+    usleep(20000);
+    CHECK(myo_store_expire(s2, "daemon-b", 30, 1, on_taken, NULL, &requeued, &err) == MYO_OK);
+    CHECK(requeued == 0 && taken_over == 1 && strcmp(taken_id, cid(51)) == 0);
+    /* ... and leased to the one that ends it: a claim of it by id finds nothing queued */
+    CHECK(myo_store_claim(s1, "daemon-a", 30, cid(51), &got, &err) == MYO_OK && got == NULL);
+    done = queued(cid(51), "{\"c\":3}", NULL, 402);
+    done.status = MYO_JOB_FAILED;
+    done.reason = MYO_REASON_ATTEMPTS_EXHAUSTED;
+    done.finished_at = 403;
+    done.n_events = 0;
+    CHECK(myo_store_finish_leased(s2, &done, "daemon-b", &lost, &err) == MYO_OK && !lost);
+    /* a claim by id (to cancel a queued job) does not count an attempt */
+    r = queued(cid(52), "{\"c\":4}", NULL, 404);
+    CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
+    CHECK(myo_store_claim(s2, "daemon-b", 30, cid(52), &got, &err) == MYO_OK && got != NULL);
+    CHECK(got != NULL && got->attempts == 0 && got->status == MYO_JOB_RUNNING);
+    myo_store_record_free(got);
+    myo_store_close(s1);
+    myo_store_close(s2);
+}
+
+/* Two job tables on one database, as two daemons: a submit on one is found, deduplicated and
+ * cancelled on the other; a table that dies under a running job loses it to the other when
+ * its lease runs out, and the job ends once. */
+static void test_table_shared(void)
+{
+    struct myo_store_config scfg = {dir, url};
+    struct myo_store *sa = NULL, *sb = NULL;
+    struct myo_error err;
+    CHECK(myo_store_open(&scfg, &sa, &err) == MYO_OK && myo_store_open(&scfg, &sb, &err) == MYO_OK);
+    if (sa == NULL || sb == NULL) {
+        myo_store_close(sa);
+        myo_store_close(sb);
+        return;
+    }
+    struct myo_jobs_config cfg = {.queue_size = 8,
+                                  .max_finished = 4,
+                                  .max_events = 16,
+                                  .store = sa,
+                                  .max_attempts = 3,
+                                  .lease_s = 1};
+    struct myo_jobs *a = NULL, *b = NULL;
+    CHECK(myo_jobs_new(&cfg, &a) == MYO_OK);
+    cfg.store = sb;
+    CHECK(myo_jobs_new(&cfg, &b) == MYO_OK);
+    if (a == NULL || b == NULL)
+        return;
+    CHECK(myo_jobs_daemon_id(a) != NULL && strcmp(myo_jobs_daemon_id(a), myo_jobs_daemon_id(b)));
+    long q, rq, f;
+    CHECK(myo_jobs_recover(a, &q, &rq, &f, &err) == MYO_OK);
+    struct myo_blob *req = NULL;
+    double limit;
+    uint64_t serial;
+    /* the queue empty first (what the store tests left): taken and ended on a */
+    struct myo_job *t;
+    while ((t = myo_jobs_take(a, &req, &limit, &serial)) != NULL) {
+        myo_blob_unref(req);
+        myo_jobs_finish(a, t, MYO_JOB_SUCCEEDED, MYO_REASON_NONE, NULL, "{}", 2);
+        myo_jobs_save(a);
+        myo_jobs_unref(a, t);
+    }
+
+    struct myo_job *ja = NULL, *jb = NULL;
+    CHECK(myo_jobs_submit(a, "{\"s\":1}", 7, 5, "", "shared-key", &ja) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(b, "{\"s\":1}", 7, 5, "", "shared-key", &jb) == MYO_SUBMIT_EXISTS);
+    CHECK(ja != NULL && jb != NULL && strcmp(myo_job_id(ja), myo_job_id(jb)) == 0);
+    CHECK(myo_jobs_submit(b, "{\"s\":2}", 7, 5, "", "shared-key", &t) == MYO_SUBMIT_CONFLICT);
+    char id1[MYO_JOB_ID_LEN + 1];
+    snprintf(id1, sizeof id1, "%s", myo_job_id(ja));
+    myo_jobs_unref(b, jb);
+    struct myo_job_view v;
+    jb = myo_jobs_find(b, id1);
+    CHECK(jb != NULL);
+    if (jb != NULL) {
+        myo_jobs_view(b, jb, &v);
+        CHECK(v.status == MYO_JOB_QUEUED && v.attempts == 0);
+        myo_job_view_deinit(&v);
+        myo_jobs_unref(b, jb);
+    }
+    /* b claims it (a submitted it); a sees it running there, and cancels it through the store */
+    t = myo_jobs_take(b, &req, &limit, &serial);
+    CHECK(t != NULL && strcmp(myo_job_id(t), id1) == 0);
+    myo_blob_unref(req);
+    CHECK(myo_jobs_take(a, &req, &limit, &serial) == NULL); /* claimed exactly once */
+    myo_jobs_view(a, ja, &v);
+    CHECK(v.status == MYO_JOB_QUEUED); /* a's snapshot of the submit ... */
+    myo_job_view_deinit(&v);
+    myo_jobs_unref(a, ja);
+    ja = myo_jobs_find(a, id1); /* ... and the store's state now */
+    CHECK(ja != NULL);
+    if (ja != NULL && t != NULL) {
+        myo_jobs_view(a, ja, &v);
+        CHECK(v.status == MYO_JOB_RUNNING && v.attempts == 1);
+        myo_job_view_deinit(&v);
+        CHECK(myo_jobs_cancel(a, ja) == MYO_CANCEL_REQUESTED);
+        /* b's next lease renewal (every MYO_JOBS_RENEW_S) passes it on */
+        for (int i = 0; i < 200 && !myo_jobs_cancel_requested(b, t); i++)
+            usleep(50000);
+        CHECK(myo_jobs_cancel_requested(b, t));
+        myo_jobs_finish(b, t, MYO_JOB_CANCELLED, MYO_REASON_NONE, "cancelled", NULL, 0);
+        myo_jobs_save(b);
+        myo_jobs_unref(a, ja);
+        ja = myo_jobs_find(a, id1);
+        CHECK(ja != NULL);
+        if (ja != NULL) {
+            myo_jobs_view(a, ja, &v);
+            CHECK(v.status == MYO_JOB_CANCELLED);
+            myo_job_view_deinit(&v);
+        }
+    }
+    myo_jobs_unref(a, ja);
+    myo_jobs_unref(b, t);
+
+    /* a cancel on b of a job queued by a: ended at once, by b */
+    CHECK(myo_jobs_submit(a, "{\"s\":3}", 7, 5, "", NULL, &ja) == MYO_SUBMIT_OK);
+    jb = ja != NULL ? myo_jobs_find(b, myo_job_id(ja)) : NULL;
+    CHECK(jb != NULL && myo_jobs_cancel(b, jb) == MYO_CANCEL_DONE);
+    if (jb != NULL) {
+        myo_jobs_view(a, ja, &v); /* a's snapshot: a re-reads what the store says at events */
+        myo_job_view_deinit(&v);
+        uint64_t after = 0;
+        struct myo_event ev;
+        int finals = 0, rc;
+        while ((rc = myo_jobs_next_event(a, ja, after, 5, &ev)) == 1) {
+            finals += ev.final;
+            after = ev.seq;
+            myo_blob_unref(ev.json);
+        }
+        CHECK(rc == -1 && finals == 1 && after == 2); /* queued, cancelled */
+        myo_jobs_unref(b, jb);
+    }
+    myo_jobs_unref(a, ja);
+
+    /* a dies while it runs a job: b takes it over once the lease runs out */
+    CHECK(myo_jobs_submit(b, "{\"s\":4}", 7, 5, "", NULL, &jb) == MYO_SUBMIT_OK);
+    char id4[MYO_JOB_ID_LEN + 1];
+    snprintf(id4, sizeof id4, "%s", jb != NULL ? myo_job_id(jb) : "");
+    myo_jobs_unref(b, jb);
+    t = myo_jobs_take(a, &req, &limit, &serial);
+    CHECK(t != NULL && strcmp(myo_job_id(t), id4) == 0);
+    myo_blob_unref(req);
+    myo_jobs_unref(a, t);
+    myo_jobs_free(a); /* no drain, no more renewals: as if the process had died */
+    myo_store_close(sa);
+    t = NULL;
+    for (int i = 0; i < 200 && t == NULL; i++) {
+        usleep(50000);
+        t = myo_jobs_take(b, &req, &limit, &serial);
+    }
+    CHECK(t != NULL && strcmp(myo_job_id(t), id4) == 0);
+    if (t != NULL) {
+        myo_blob_unref(req);
+        myo_jobs_view(b, t, &v);
+        CHECK(v.attempts == 2 && v.status == MYO_JOB_RUNNING);
+        myo_job_view_deinit(&v);
+        myo_jobs_finish(b, t, MYO_JOB_SUCCEEDED, MYO_REASON_NONE, NULL, "{\"r\":4}", 7);
+        myo_jobs_save(b);
+        myo_jobs_unref(b, t);
+    }
+    struct myo_store_record *got = NULL;
+    CHECK(myo_store_get(sb, id4, &got, &err) == MYO_OK && got != NULL);
+    if (got != NULL) {
+        int finals = 0;
+        for (int i = 0; i < got->n_events; i++)
+            finals += got->events[i].type >= MYO_EVENT_RESULT;
+        CHECK(got->status == MYO_JOB_SUCCEEDED && got->attempts == 2 && finals == 1);
+        myo_store_record_free(got);
+    }
+    myo_jobs_free(b);
+    myo_store_close(sb);
 }
 
 int main(int argc, char **argv)
@@ -424,10 +758,13 @@ int main(int argc, char **argv)
     if (mkdtemp(dir) == NULL)
         return 1;
     test_store();
-    test_table_recovery();
-    if (url != NULL) {
+    if (url == NULL) {
+        test_table_recovery();
+    } else {
         test_pg_password();
         test_pg_restart();
+        test_pg_claims();
+        test_table_shared();
     }
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
