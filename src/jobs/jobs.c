@@ -26,6 +26,24 @@
  * flush_saves() after the lock is released; one the store refuses waits on save_failed, is
  * retried by myo_jobs_maintain(), and is never evicted from memory meanwhile. A finished job
  * evicted from memory is read back from the store by myo_jobs_find().
+ * A shared store (myo_store_shared(): several daemons on one PostgreSQL database, issue 21):
+ * the queue is the store's, and this table holds only the jobs this daemon runs, and finished
+ * ones. submit commits the job and returns a snapshot (a job object outside the table); take
+ * claims the oldest queued job from the store (any daemon's submit) and puts it in the table
+ * as running; it asks the store only when told the queue changed (a submit here, a NOTIFY
+ * seen by the lease thread, a requeue) or every MYO_JOBS_CLAIM_POLL_S, never on every turn of
+ * the pool. find of a job not in the table reads the store: a finished one is cached as
+ * before, a live one is a snapshot. A snapshot reads as the table's job of its id when there
+ * is one (this daemon claimed it since), else as the store says: next_event reads the store
+ * every SNAPSHOT_REFRESH_S while it waits (the running daemon writes iteration events at the
+ * end, so a stream elsewhere gets them then, in order), and cancel claims a queued job by id
+ * to end it here, or sets the store's flag for the daemon that runs it. A job that goes back
+ * to the queue (a worker died, the drain) leaves the table and becomes a snapshot. The lease
+ * thread (lease_main) renews this daemon's leases every MYO_JOBS_RENEW_S, passes on cancels
+ * set elsewhere, stops a run whose lease went to another daemon (lease_lost: it ends with no
+ * final event, the job reads from the store again), queues again or ends the jobs of expired
+ * leases (expire_round), and waits on LISTEN in between. It calls the store and takes the
+ * table lock, never both at once.
  */
 #include "jobs.h"
 
@@ -919,7 +937,8 @@ static struct myo_job *find(struct myo_jobs *jobs, const char *id, const char *o
     pthread_mutex_unlock(&jobs->lock);
     if (job != NULL || jobs->cfg.store == NULL)
         return job;
-    /* not cached: a finished job the table evicted (a live one is always in the table) */
+    /* not cached: a finished job the table evicted (a live one is always in the table, but
+     * in a shared store, where it may be another daemon's: a snapshot) */
     struct myo_store_record *r = NULL;
     struct myo_error err;
     myo_error_clear(&err);
@@ -1401,7 +1420,7 @@ struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
         job->started_at = myo_log_wall_s();
         job->started_mono = myo_log_mono_s();
         if (!jobs->shared)
-            job->attempts++; /* a claim counted it in the store */
+            job->attempts++; /* else the claim counted it in the store */
         job->refs++;
         *request = myo_blob_ref(job->request); /* kept: a crashed run is queued again */
         *time_limit_s = job->time_limit_s;
@@ -1632,7 +1651,8 @@ void myo_jobs_stats(struct myo_jobs *jobs, struct myo_jobs_stats *out)
 {
     pthread_mutex_lock(&jobs->lock);
     *out = jobs->st;
-    out->queue_depth = jobs->queue_len;
+    /* shared: the store's queue, all daemons', at this daemon's last submit */
+    out->queue_depth = jobs->shared ? (int)jobs->shared_queued : jobs->queue_len;
     out->queue_capacity = jobs->cfg.queue_size;
     double sum = 0;
     for (int i = 0; i < jobs->recent_n; i++)

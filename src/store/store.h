@@ -27,9 +27,15 @@
  * Everything here is backend-neutral, and store.c forwards each call to the backend that
  * myo_store_open() chose (store_backend.h): store_sqlite.c (the only file that includes
  * sqlite3.h) implements it on an embedded SQLite database in WAL mode with synchronous=FULL,
- * the default; store_pg.c (the only file that includes libpq-fe.h) on a PostgreSQL database
- * named by a connection string, for one daemon per database so far (several daemons sharing
- * one queue, with `SELECT ... FOR UPDATE SKIP LOCKED` and leases, come later: issue 21).
+ * the default, for one daemon per data directory; store_pg.c (the only file that includes
+ * libpq-fe.h) on a PostgreSQL database named by a connection string, which several daemons
+ * share (issue 21): there the store is also the queue (myo_store_shared()). A daemon claims a
+ * queued job (claim: `FOR UPDATE SKIP LOCKED`, so exactly one daemon gets it) under a lease it
+ * renews (renew, which also returns the cancel flags that other daemons set); a daemon that
+ * stops renewing loses its jobs to the others' expire (queued again, attempts counted, or
+ * ended past max_attempts); its late final write is refused (finish_leased checks the lease),
+ * so one run alone writes a job's end. insert and requeue NOTIFY the others (wait). jobs.c
+ * keeps in memory only the jobs its daemon runs, and reads the others' here.
  * Every function is thread-safe (each backend serializes on one connection and one mutex: a
  * commit is a few milliseconds). On a failure a function returns a negative myo_status and
  * fills err with words for the log; the PostgreSQL backend reconnects at the next call after
@@ -47,7 +53,7 @@
 
 #define MYO_STORE_SCHEMA_VERSION 1    /* SQLite's (PRAGMA user_version) */
 #define MYO_STORE_PG_SCHEMA_VERSION 2 /* PostgreSQL's (meta.schema_version): 2 added leases */
-#define MYO_STORE_SEQ_BLOCK 1024 /* event sequence numbers reserved at a time */
+#define MYO_STORE_SEQ_BLOCK 1024      /* event sequence numbers reserved at a time */
 
 struct myo_store_config {
     const char *dir; /* SQLite: the data directory; created (mode 0700) when missing */

@@ -206,7 +206,8 @@ def group_shared(c, exe, cli, root, s):
     finally:
         c.eq(clean.stop(), 0, "clean run: exit status")
 
-    args = ["--workers", "1", "--store", URL, "--lease-s", str(LEASE_S)]
+    # --queue-size bounds the queue of all daemons together
+    args = ["--workers", "1", "--store", URL, "--lease-s", str(LEASE_S), "--queue-size", "1000"]
     a, b = Daemon(exe, args, name="a"), Daemon(exe, args, name="b")
     try:
         c.ok(a.wait_ready() and b.wait_ready(), "two daemons on one database: ready")
