@@ -35,9 +35,9 @@
  * the pool. find of a job not in the table reads the store: a finished one is cached as
  * before, a live one is a snapshot. A snapshot reads as the table's job of its id when there
  * is one (this daemon claimed it since), else as the store says: next_event reads the store
- * every SNAPSHOT_REFRESH_S while it waits (the running daemon writes iteration events at the
- * end, so a stream elsewhere gets them then, in order), and cancel claims a queued job by id
- * to end it here, or sets the store's flag for the daemon that runs it. A job that goes back
+ * every SNAPSHOT_REFRESH_S while it waits (the running daemon writes its progress and new
+ * iteration events every MYO_JOBS_RENEW_S: publish_round), and cancel claims a queued job by
+ * id to end it here, or sets the store's flag for the daemon that runs it. A job that goes back
  * to the queue (a worker died, the drain) leaves the table and becomes a snapshot. The lease
  * thread (lease_main) renews this daemon's leases every MYO_JOBS_RENEW_S, passes on cancels
  * set elsewhere, stops a run whose lease went to another daemon (lease_lost: it ends with no
@@ -132,8 +132,10 @@ struct myo_job {
     /* shared store: a copy of the store's record of a job this daemon does not run (not in
      * the table; refreshed from the store), or a job that left the table unfinished */
     bool snapshot;
-    double refreshed;    /* monotonic s of the snapshot's last read */
-    bool lease_lost;     /* running here, but its lease went elsewhere: stop, write nothing */
+    double refreshed;       /* monotonic s of the snapshot's last read */
+    bool lease_lost;        /* running here, but its lease went elsewhere: stop, write nothing */
+    uint64_t published_seq; /* its iteration events up to this are in the store (publish) */
+    long published_iterations;
     size_t cached_bytes; /* its result and events, counted in done_bytes while finished */
     struct myo_job *unsaved_next;
     enum myo_job_status status;
@@ -2038,6 +2040,77 @@ static void renew_round(struct myo_jobs *jobs)
         notify(jobs);
 }
 
+/* Writes the progress of this daemon's running jobs, and their iteration events logged since
+ * the last time, to the store, for the other daemons to show and stream (lease thread). */
+static void publish_round(struct myo_jobs *jobs)
+{
+    for (;;) {
+        /* one job at a time: the next one with something new */
+        struct myo_job *job = NULL;
+        pthread_mutex_lock(&jobs->lock);
+        for (int b = 0; b < HASH_BUCKETS && job == NULL; b++)
+            for (struct myo_job *j = jobs->buckets[b]; j != NULL && job == NULL; j = j->hash_next)
+                if (j->status == MYO_JOB_RUNNING && !j->lease_lost &&
+                    j->iterations != j->published_iterations)
+                    job = j;
+        struct myo_store_event *ev = NULL;
+        struct myo_blob **refs = NULL;
+        struct myo_blob *progress = NULL;
+        int n = 0;
+        long iterations = 0;
+        uint64_t last = 0;
+        if (job != NULL) {
+            job->refs++;
+            iterations = job->iterations;
+            job->published_iterations = iterations; /* also when the write fails: next time */
+            progress = myo_blob_ref(job->progress);
+            ev = calloc((size_t)job->n_log + 1, sizeof *ev);
+            refs = calloc((size_t)job->n_log + 1, sizeof *refs);
+            last = job->published_seq;
+            for (int i = 0; ev != NULL && refs != NULL && i < job->n_log; i++) {
+                const struct slot *sl = &job->log[i];
+                if (sl->type != MYO_EVENT_ITERATION || sl->seq <= job->published_seq)
+                    continue;
+                refs[n] = myo_blob_ref(sl->json);
+                ev[n++] =
+                    (struct myo_store_event){sl->seq, sl->type, sl->json->text, sl->json->len};
+                last = sl->seq;
+            }
+        }
+        pthread_mutex_unlock(&jobs->lock);
+        if (job == NULL)
+            return;
+        struct myo_store_record r = {
+            .iterations = iterations,
+            .progress = progress != NULL ? progress->text : NULL,
+            .progress_len = progress != NULL ? progress->len : 0,
+            .events = ev,
+            .n_events = ev != NULL && refs != NULL ? n : 0,
+        };
+        memcpy(r.id, job->id, sizeof r.id);
+        struct myo_error err;
+        myo_error_clear(&err);
+        bool lost = false;
+        enum myo_status st = myo_store_progress(jobs->cfg.store, jobs->daemon_id, &r, &lost, &err);
+        if (st != MYO_OK) {
+            log_store_error("job store: cannot record the progress of a job", job->id, &err);
+            count_store_error(jobs);
+        }
+        pthread_mutex_lock(&jobs->lock);
+        if (st == MYO_OK && !lost && last > job->published_seq)
+            job->published_seq = last;
+        unref_locked(job);
+        pthread_mutex_unlock(&jobs->lock);
+        for (int i = 0; refs != NULL && i < n; i++)
+            myo_blob_unref(refs[i]);
+        free(refs);
+        free(ev);
+        myo_blob_unref(progress);
+        if (st != MYO_OK)
+            return; /* the store is away: the next round tries again */
+    }
+}
+
 /* The lease thread of a shared store: every MYO_JOBS_RENEW_S it renews this daemon's leases
  * and puts back the jobs of expired ones; in between it waits for a NOTIFY of the queue and
  * wakes the pool, which then claims. */
@@ -2053,6 +2126,7 @@ static void *lease_main(void *arg)
             break;
         if (myo_log_mono_s() >= next) {
             renew_round(jobs);
+            publish_round(jobs);
             long nr = 0, nf = 0;
             struct myo_error err;
             myo_error_clear(&err);

@@ -146,6 +146,15 @@ enum myo_status myo_store_expire(struct myo_store *s, const char *owner, double 
                : unsupported(err);
 }
 
+enum myo_status myo_store_progress(struct myo_store *s, const char *owner,
+                                   const struct myo_store_record *rec, bool *lost,
+                                   struct myo_error *err)
+{
+    *lost = false;
+    return s->ops->progress != NULL ? s->ops->progress(s->b, owner, rec, lost, err)
+                                    : unsupported(err);
+}
+
 enum myo_status myo_store_count_queued(struct myo_store *s, long *n, struct myo_error *err)
 {
     *n = 0;

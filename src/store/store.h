@@ -35,7 +35,9 @@
  * stops renewing loses its jobs to the others' expire (queued again, attempts counted, or
  * ended past max_attempts); its late final write is refused (finish_leased checks the lease),
  * so one run alone writes a job's end. insert and requeue NOTIFY the others (wait). jobs.c
- * keeps in memory only the jobs its daemon runs, and reads the others' here.
+ * keeps in memory only the jobs its daemon runs, and reads the others' here; so that they
+ * can be shown and streamed elsewhere, the running daemon writes their progress and new
+ * iteration events every second (progress), under the same lease check.
  * Every function is thread-safe (each backend serializes on one connection and one mutex: a
  * commit is a few milliseconds). On a failure a function returns a negative myo_status and
  * fills err with words for the log; the PostgreSQL backend reconnects at the next call after
@@ -173,6 +175,12 @@ enum myo_status myo_store_expire(struct myo_store *store, const char *owner, dou
  *  written, *lost is set and MYO_OK returned (another run writes the end). */
 enum myo_status myo_store_finish_leased(struct myo_store *store, const struct myo_store_record *rec,
                                         const char *owner, bool *lost, struct myo_error *err);
+/** A running job's progress while owner holds its lease: rec's iterations and progress, and
+ *  rec's events (new ones: those already there are kept), so that the other daemons can
+ *  show and stream them; otherwise nothing is written and *lost is set. */
+enum myo_status myo_store_progress(struct myo_store *store, const char *owner,
+                                   const struct myo_store_record *rec, bool *lost,
+                                   struct myo_error *err);
 /** The number of queued jobs (of every daemon). */
 enum myo_status myo_store_count_queued(struct myo_store *store, long *n, struct myo_error *err);
 /** Waits up to timeout_s for a change to the queue (a job inserted or queued again, by any

@@ -38,6 +38,8 @@ struct myo_store_ops {
                               void (*fn)(void *user, const struct myo_store_record *rec),
                               void *user, long *requeued, struct myo_error *err);
     enum myo_status (*count_queued)(void *b, long *n, struct myo_error *err);
+    enum myo_status (*progress)(void *b, const char *owner, const struct myo_store_record *rec,
+                                bool *lost, struct myo_error *err);
     int (*wait)(void *b, double timeout_s, struct myo_error *err);
     enum myo_status (*load_pending)(void *b,
                                     void (*fn)(void *user, const struct myo_store_record *rec),

@@ -1051,6 +1051,46 @@ done:
     return rc;
 }
 
+static enum myo_status pg_progress(void *b, const char *owner, const struct myo_store_record *r,
+                                   bool *lost, struct myo_error *err)
+{
+    struct pg_store *s = b;
+    enum myo_status rc = MYO_E_INTERNAL;
+    *lost = false;
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err) || !begin(s, err))
+        goto done;
+    struct params p = {.n = 0};
+    p_int(&p, r->iterations);
+    p_bytes(&p, r->progress, r->progress_len);
+    p_text(&p, r->id);
+    p_text(&p, owner);
+    PGresult *res = query_with(s,
+                               "UPDATE jobs SET iterations = $1, progress = $2 WHERE id = $3 AND "
+                               "lease_owner = $4 AND status = 'running'",
+                               p.n, p.v, p.lens, p.fmts);
+    if (res == NULL) {
+        rollback(s, err, "cannot record the progress");
+        goto done;
+    }
+    bool held = strcmp(PQcmdTuples(res), "1") == 0;
+    PQclear(res);
+    if (!held) {
+        run(s, "ROLLBACK", NULL);
+        *lost = true;
+        rc = MYO_OK;
+        goto done;
+    }
+    if (!insert_events(s, r->id, r->events, r->n_events)) {
+        rollback(s, err, "cannot record the events");
+        goto done;
+    }
+    rc = commit(s, err);
+done:
+    pthread_mutex_unlock(&s->lock);
+    return rc;
+}
+
 static enum myo_status pg_count_queued(void *b, long *n, struct myo_error *err)
 {
     struct pg_store *s = b;
@@ -1133,6 +1173,7 @@ static const struct myo_store_ops pg_ops = {
     .renew = pg_renew,
     .expire = pg_expire,
     .count_queued = pg_count_queued,
+    .progress = pg_progress,
     .wait = pg_wait,
     .load_pending = pg_load_pending,
     .get = pg_get,

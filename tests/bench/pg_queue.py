@@ -9,6 +9,7 @@ small solves (objective activation, 5 s, 100 intervals, distinct horizons) submi
 and reports jobs per second from the first submit to the last job's end:
   - one daemon x 1 worker on the PostgreSQL store,
   - two daemons x 1 worker on the same database (submits alternating between them),
+  - one daemon x 2 workers (the parallelism the machine gives two workers at all),
 then the latency of 300 sequential submits (p50/p99, client side) to one daemon on
 PostgreSQL (the throwaway server runs with fsync=off), on SQLite in a temporary directory (a
 real fsync) and on SQLite in /dev/shm (none). Each daemon's worker runs at nice
@@ -28,11 +29,14 @@ exe = sys.argv[1]
 jobs = int(sys.argv[2]) if len(sys.argv) > 2 else 60
 url = os.environ["MYO_TEST_PG_URL"]
 tmp = tempfile.mkdtemp(prefix="myoshared-pgbench-")
+INTERVALS = int(os.environ.get("MYO_BENCH_INTERVALS", "100"))  # the size of a "small" solve
 
 
 def psql(sql):
-    subprocess.run(["psql", "-X", "-q", "-d", url, "-c", sql], check=True,
-                   capture_output=True)
+    """sql once the schema exists (the first daemon creates it)."""
+    subprocess.run(["psql", "-X", "-q", "-d", url, "-c",
+                    f"DO $$ BEGIN IF to_regclass('jobs') IS NOT NULL THEN {sql}; END IF; END $$"],
+                   check=True, capture_output=True)
 
 
 class Daemon:
@@ -62,12 +66,12 @@ class Daemon:
 
 def body(i):
     return {"preset": "elbow-flexors", "objective": {"kind": "activation"},
-            "horizon_s": 5 + i * 1e-3, "discretization": {"intervals": 100}}
+            "horizon_s": 5 + i * 1e-3, "discretization": {"intervals": INTERVALS}}
 
 
-def throughput(n_daemons):
+def throughput(n_daemons, workers=1):
     psql("TRUNCATE jobs CASCADE")
-    ds = [Daemon(f"t{n_daemons}-{k}", ["--workers", "1", "--store", url])
+    ds = [Daemon(f"t{n_daemons}-{workers}-{k}", ["--workers", str(workers), "--store", url])
           for k in range(n_daemons)]
     try:
         t0 = time.monotonic()
@@ -84,7 +88,7 @@ def throughput(n_daemons):
                     break
                 time.sleep(0.01)
         dt = time.monotonic() - t0
-        print(json.dumps({"daemons": n_daemons, "workers_each": 1, "jobs": jobs,
+        print(json.dumps({"daemons": n_daemons, "workers_each": workers, "jobs": jobs,
                           "seconds": round(dt, 2), "jobs_per_s": round(jobs / dt, 2)}),
               flush=True)
         return jobs / dt
@@ -116,7 +120,10 @@ def latency(store_args, what, n=300, base=None):
 try:
     one = throughput(1)
     two = throughput(2)
-    print(json.dumps({"speedup_two_over_one": round(two / one, 2)}), flush=True)
+    # what two workers give in one daemon: the machine's own parallelism, for comparison
+    both = throughput(1, 2)
+    print(json.dumps({"speedup_two_daemons": round(two / one, 2),
+                      "speedup_two_workers_one_daemon": round(both / one, 2)}), flush=True)
     latency(["--store", url], "postgresql")
     latency([], "sqlite")
     # the throwaway server runs with fsync=off: SQLite without a real fsync beside it

@@ -20,6 +20,7 @@ database, MYO_TEST_PG_CTL stops and starts it); without it the group is skipped 
                stored, a finished job is still served; the server back: the same daemon takes
                jobs again without a restart. The password in --store never reaches the log.
 """
+import json
 import os
 import signal
 import subprocess
@@ -238,25 +239,45 @@ def group_shared(c, exe, cli, root, s):
         doc = other.wait_status(long_id, ("running",), 60)
         c.eq(doc and doc["status"], "running", "the other daemon sees it running")
         c.ok(doc and doc["attempts"] == 1, "with its attempt counted")
-        follow = {}
+        follow = []
 
         def stream_other():
-            follow["events"] = events(other, long_id)
+            conn, resp = other.stream(f"/v1/jobs/{long_id}/events")
+            try:
+                for line in resp:
+                    if line.strip():
+                        e = json.loads(line)
+                        if e.get("type") != "heartbeat":
+                            follow.append(e)
+            finally:
+                conn.close()
 
         t = threading.Thread(target=stream_other)
         t.start()
-        time.sleep(0.2)  # the stream is open (it replays from the start anyway)
+        # the runner writes its progress to the store every second: the other daemon shows it,
+        # and its stream delivers iteration events while the job runs
+        doc = other.wait_for(lambda: (other.job(long_id) or {}).get("iterations", 0) > 0, 60)
+        c.ok(doc, "the other daemon shows the job's progress while it runs")
+        live = other.wait_for(lambda: any(e["type"] == "iteration" for e in follow), 60)
+        c.ok(live, "the stream on the other daemon gets iteration events while the job runs")
         r = other.request("DELETE", f"/v1/jobs/{long_id}")
         c.eq(r.status, 202, f"DELETE on the other daemon: {r.status} {r.body[:200]!r}")
         doc = other.wait_final(long_id, 60)
         c.eq(doc and doc["status"], "cancelled", "cancelled through the store")
         t.join(120 * SLOW)
-        ev = follow.get("events") or []
+        ev = list(follow)
         seqs = [e["seq"] for e in ev]
         c.ok(ev and ev[0]["type"] == "queued" and ev[-1]["type"] == "cancelled" and
              all(x < y for x, y in zip(seqs, seqs[1:])),
              f"a stream on the other daemon ends with the cancel: {[e['type'] for e in ev][-3:]}")
         c.eq(sum(e["type"] in FINAL for e in ev), 1, "one final event in that stream")
+        # resumed after its first iteration event, on the daemon that ran the job
+        first = next((e["seq"] for e in ev if e["type"] == "iteration"), 0)
+        rest = runner.ndjson(f"/v1/jobs/{long_id}/events", {"Last-Event-ID": str(first)})[2]
+        rs = [e["seq"] for e in rest]
+        c.ok(rest and rs[0] > first and all(x < y for x, y in zip(rs, rs[1:])) and
+             rest[-1]["type"] == "cancelled",
+             f"resumed with Last-Event-ID on the runner: {[e['type'] for e in rest][-2:]}")
 
         # N jobs submitted alternately; b dies while both are busy and is not restarted
         ids = [(a if i % 2 == 0 else b).submit(request(i % DISTINCT)) for i in range(N)]
