@@ -183,6 +183,7 @@ struct myo_jobs {
     long shared_queued; /* queued jobs in the store at the last count */
     bool quit;          /* the lease thread ends */
     bool listen_ok;     /* the lease thread's LISTEN works (its failures are logged once) */
+    bool store_down;    /* the lease thread's last renewal failed: its errors not logged */
     pthread_t lease_thread;
     bool lease_started;
 };
@@ -1354,6 +1355,8 @@ int myo_jobs_next_event(struct myo_jobs *jobs, struct myo_job *job, uint64_t aft
 }
 
 static void replace_locked(struct myo_jobs *jobs, const char *id);
+static void lease_error(struct myo_jobs *jobs, const char *msg, const char *id,
+                        const struct myo_error *err);
 
 /* A job claimed from the shared store (the oldest queued, or id), into the table as running;
  * NULL when none was claimed. Lock not held. */
@@ -1370,10 +1373,8 @@ static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
     myo_error_clear(&err);
     enum myo_status st =
         myo_store_claim(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, id, &r, &err);
-    if (st != MYO_OK) {
-        log_store_error("job store: cannot claim a job", id, &err);
-        count_store_error(jobs);
-    }
+    if (st != MYO_OK)
+        lease_error(jobs, "job store: cannot claim a job", id, &err);
     struct myo_job *job = r != NULL ? job_from_record(r) : NULL;
     if (r != NULL && job == NULL) {
         /* out of memory: back to the queue, for this daemon or another */
@@ -1963,6 +1964,20 @@ static enum myo_status expire_round(struct myo_jobs *jobs, long *requeued, long 
     return st;
 }
 
+/* A failed store call of the lease thread (or a claim): counted always, logged only while the
+ * store is not known to be down, so that an outage does not log every second. */
+static void lease_error(struct myo_jobs *jobs, const char *msg, const char *id,
+                        const struct myo_error *err)
+{
+    pthread_mutex_lock(&jobs->lock);
+    bool quiet = jobs->store_down;
+    jobs->store_down = true;
+    jobs->st.store_errors_total++;
+    pthread_mutex_unlock(&jobs->lock);
+    if (!quiet)
+        log_store_error(msg, id, err);
+}
+
 struct renewal {
     char (*ids)[MYO_JOB_ID_LEN + 1];
     bool *held, *cancel;
@@ -2010,10 +2025,16 @@ static void renew_round(struct myo_jobs *jobs)
         /* out of memory: the leases are renewed next time */
     } else if (myo_store_renew(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, on_renewed, &r,
                                &err) != MYO_OK) {
-        log_store_error("job store: cannot renew the leases", NULL, &err);
-        count_store_error(jobs);
+        lease_error(jobs,
+                    "job store: cannot renew the leases (retried every second; logged once "
+                    "until it works again)",
+                    NULL, &err);
     } else {
         pthread_mutex_lock(&jobs->lock);
+        if (jobs->store_down) {
+            jobs->store_down = false;
+            myo_log(MYO_LOG_INFO, "job store: leases renewed again");
+        }
         for (int i = 0; i < r.n; i++) {
             struct myo_job *job = lookup_locked(jobs, r.ids[i]);
             if (job == NULL || job->status != MYO_JOB_RUNNING)
@@ -2092,10 +2113,8 @@ static void publish_round(struct myo_jobs *jobs)
         myo_error_clear(&err);
         bool lost = false;
         enum myo_status st = myo_store_progress(jobs->cfg.store, jobs->daemon_id, &r, &lost, &err);
-        if (st != MYO_OK) {
-            log_store_error("job store: cannot record the progress of a job", job->id, &err);
-            count_store_error(jobs);
-        }
+        if (st != MYO_OK)
+            lease_error(jobs, "job store: cannot record the progress of a job", job->id, &err);
         pthread_mutex_lock(&jobs->lock);
         if (st == MYO_OK && !lost && last > job->published_seq)
             job->published_seq = last;
@@ -2131,8 +2150,7 @@ static void *lease_main(void *arg)
             struct myo_error err;
             myo_error_clear(&err);
             if (expire_round(jobs, &nr, &nf, &err) != MYO_OK) {
-                log_store_error("job store: cannot look for expired leases", NULL, &err);
-                count_store_error(jobs);
+                lease_error(jobs, "job store: cannot look for expired leases", NULL, &err);
             } else if (nr + nf > 0) {
                 struct myo_log_line l;
                 myo_log_begin(&l, MYO_LOG_WARN, "leases expired: jobs of a daemon gone silent");
