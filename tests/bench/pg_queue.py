@@ -9,7 +9,8 @@ small solves (objective activation, 5 s, 100 intervals, distinct horizons) submi
 and reports jobs per second from the first submit to the last job's end:
   - one daemon x 1 worker on the PostgreSQL store,
   - two daemons x 1 worker on the same database (submits alternating between them),
-  - one daemon x 2 workers (the parallelism the machine gives two workers at all),
+  - one daemon x 2 workers (the parallelism the machine gives two workers at all), and one
+    daemon x 1 and x 2 workers on SQLite,
 then the latency of 300 sequential submits (p50/p99, client side) to one daemon on
 PostgreSQL (the throwaway server runs with fsync=off), on SQLite in a temporary directory (a
 real fsync) and on SQLite in /dev/shm (none). Each daemon's worker runs at nice
@@ -69,9 +70,10 @@ def body(i):
             "horizon_s": 5 + i * 1e-3, "discretization": {"intervals": INTERVALS}}
 
 
-def throughput(n_daemons, workers=1):
+def throughput(n_daemons, workers=1, sqlite=False):
     psql("TRUNCATE jobs CASCADE")
-    ds = [Daemon(f"t{n_daemons}-{workers}-{k}", ["--workers", str(workers), "--store", url])
+    store = [] if sqlite else ["--store", url]
+    ds = [Daemon(f"t{n_daemons}-{workers}-{sqlite}-{k}", ["--workers", str(workers)] + store)
           for k in range(n_daemons)]
     try:
         t0 = time.monotonic()
@@ -88,7 +90,8 @@ def throughput(n_daemons, workers=1):
                     break
                 time.sleep(0.01)
         dt = time.monotonic() - t0
-        print(json.dumps({"daemons": n_daemons, "workers_each": workers, "jobs": jobs,
+        print(json.dumps({"store": "sqlite" if sqlite else "postgresql",
+                          "daemons": n_daemons, "workers_each": workers, "jobs": jobs,
                           "seconds": round(dt, 2), "jobs_per_s": round(jobs / dt, 2)}),
               flush=True)
         return jobs / dt
@@ -122,8 +125,11 @@ try:
     two = throughput(2)
     # what two workers give in one daemon: the machine's own parallelism, for comparison
     both = throughput(1, 2)
+    s1 = throughput(1, 1, sqlite=True)
+    s2 = throughput(1, 2, sqlite=True)
     print(json.dumps({"speedup_two_daemons": round(two / one, 2),
-                      "speedup_two_workers_one_daemon": round(both / one, 2)}), flush=True)
+                      "speedup_two_workers_one_daemon": round(both / one, 2),
+                      "speedup_two_workers_sqlite": round(s2 / s1, 2)}), flush=True)
     latency(["--store", url], "postgresql")
     latency([], "sqlite")
     # the throwaway server runs with fsync=off: SQLite without a real fsync beside it
