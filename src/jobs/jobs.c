@@ -1654,7 +1654,7 @@ void myo_jobs_stats(struct myo_jobs *jobs, struct myo_jobs_stats *out)
 {
     pthread_mutex_lock(&jobs->lock);
     *out = jobs->st;
-    /* shared: the store's queue, all daemons', at this daemon's last submit */
+    /* shared: the store's queue, all daemons', counted every second and at each submit */
     out->queue_depth = jobs->shared ? (int)jobs->shared_queued : jobs->queue_len;
     out->queue_capacity = jobs->cfg.queue_size;
     double sum = 0;
@@ -2146,6 +2146,14 @@ static void *lease_main(void *arg)
         if (myo_log_mono_s() >= next) {
             renew_round(jobs);
             publish_round(jobs);
+            long queued = 0;
+            struct myo_error qe;
+            myo_error_clear(&qe);
+            if (myo_store_count_queued(jobs->cfg.store, &queued, &qe) == MYO_OK) {
+                pthread_mutex_lock(&jobs->lock);
+                jobs->shared_queued = queued; /* for /metrics */
+                pthread_mutex_unlock(&jobs->lock);
+            }
             long nr = 0, nf = 0;
             struct myo_error err;
             myo_error_clear(&err);
