@@ -129,7 +129,7 @@ if microhttpd_dep.found() and gnutls_dep.found()
     endforeach
     # issue 21: the daemon on the PostgreSQL store, each group on a throwaway server of its
     # own (tests/pg/pg_cluster.sh; 77 without postgresql-15)
-    foreach group : ['daemon_kill', 'outage', 'shared']
+    foreach group : ['daemon_kill', 'outage', 'shared', 'shared_outage']
       test('pg_' + group, bash_prog, args : [files('pg/pg_cluster.sh'), 'run',
         python3_sys.full_path(), files('integration/test_pg.py'), group, myoshared_exe, myoshare_exe,
         meson.project_source_root()], env : service_env, suite : 'integration',

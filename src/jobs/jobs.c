@@ -2020,7 +2020,7 @@ static void renew_round(struct myo_jobs *jobs)
     r.cancel = calloc((size_t)(r.n > 0 ? r.n : 1), sizeof *r.cancel);
     struct myo_error err;
     myo_error_clear(&err);
-    bool wake = false;
+    bool wake = false, back = false;
     if (r.held == NULL || r.cancel == NULL) {
         /* out of memory: the leases are renewed next time */
     } else if (myo_store_renew(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, on_renewed, &r,
@@ -2031,10 +2031,8 @@ static void renew_round(struct myo_jobs *jobs)
                     NULL, &err);
     } else {
         pthread_mutex_lock(&jobs->lock);
-        if (jobs->store_down) {
-            jobs->store_down = false;
-            myo_log(MYO_LOG_INFO, "job store: leases renewed again");
-        }
+        back = jobs->store_down;
+        jobs->store_down = false;
         for (int i = 0; i < r.n; i++) {
             struct myo_job *job = lookup_locked(jobs, r.ids[i]);
             if (job == NULL || job->status != MYO_JOB_RUNNING)
@@ -2059,6 +2057,12 @@ static void renew_round(struct myo_jobs *jobs)
     free(r.cancel);
     if (wake)
         notify(jobs);
+    if (back) {
+        /* the results kept in memory meanwhile go to the store now, not at the next
+         * maintenance: until then the other daemons see those jobs running */
+        myo_log(MYO_LOG_INFO, "job store: leases renewed again");
+        flush_saves(jobs, true);
+    }
 }
 
 /* Writes the progress of this daemon's running jobs, and their iteration events logged since

@@ -16,6 +16,9 @@ database, MYO_TEST_PG_CTL stops and starts it); without it the group is skipped 
                does not run it (its stream ends with the cancel); N jobs submitted alternately,
                one daemon SIGKILLed while both are busy and not restarted: every job succeeds
                exactly once (one final event, one row), with the results of a clean run
+  shared_outage  the server stopped (longer than a lease) under two busy daemons: submits are
+               503 on both; back, both go on without a restart and every accepted job
+               succeeds once
   outage       the server stopped under a running daemon: a submit is 503 and nothing of it is
                stored, a finished job is still served; the server back: the same daemon takes
                jobs again without a restart. The password in --store never reaches the log.
@@ -335,8 +338,51 @@ def group_shared(c, exe, cli, root, s):
         a.check_logs(c)
 
 
+# ------------------------------------------------------------------ shared_outage
+def group_shared_outage(c, exe, cli, root, s):
+    args = ["--workers", "1", "--store", URL, "--lease-s", str(LEASE_S)]
+    a, b = Daemon(exe, args, name="a"), Daemon(exe, args, name="b")
+    try:
+        c.ok(a.wait_ready() and b.wait_ready(), "two daemons: ready")
+        ids = [(a if i % 2 == 0 else b).submit(request(i)) for i in range(6)]
+
+        def started(d):
+            return [l["job"] for l in d.log_lines() if l.get("msg") == "job started"]
+
+        ok = a.wait_for(lambda: started(a) and started(b), 120)
+        c.ok(ok, "both daemons run a job")
+        ctl("stop")
+        for d in (a, b):
+            r = d.post("/v1/jobs", SMALL)
+            c.eq(r.status, 503, f"submit to {d} while the server is down: {r.status}")
+        # longer than a lease: when the server is back a daemon may find the other's lease
+        # run out before that one renews it; either way every job ends once
+        time.sleep(LEASE_S + 1)
+        ctl("start")
+        late = b.submit(SMALL)  # the first call after the restart reconnects
+        ids.append(late)
+        docs = {j: a.wait_final(j, 300) for j in ids}
+        c.ok(all(docs[j] and docs[j]["status"] == "succeeded" for j in ids),
+             f"every accepted job succeeded: {[docs[j] and docs[j]['status'] for j in ids]}")
+        # a result that finished during the outage waits in memory; the daemon writes it
+        # once its leases are renewed again (within a second of the server's return)
+        a.wait_for(lambda: len(store_rows()[1]) == len(ids), 60)
+        rows, finals = store_rows()
+        c.eq(rows, len(ids), "only the accepted jobs are stored")
+        c.ok(all(finals.get(j) == 1 for j in ids), f"one final event per job: {finals}")
+        c.ok(a.proc.poll() is None and b.proc.poll() is None, "both daemons lived through it")
+    finally:
+        c.eq(b.stop(), 0, "exit status of b")
+        c.eq(a.stop(), 0, "exit status of a")
+        a.check_logs(c)
+        b.check_logs(c)
+    for d in (a, b):
+        renewals = [l for l in d.log_lines() if "cannot renew the leases" in l.get("msg", "")]
+        c.ok(len(renewals) <= 1, f"the outage is logged once, not every second: {len(renewals)}")
+
+
 GROUPS = {"daemon_kill": group_daemon_kill, "outage": group_outage,
-          "shared": group_shared}
+          "shared": group_shared, "shared_outage": group_shared_outage}
 
 if __name__ == "__main__":
     if URL is None or CTL is None:
