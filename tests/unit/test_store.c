@@ -7,7 +7,10 @@
  *                       tests/pg/pg_cluster.sh starts a throwaway server for it), and what is
  *                       PostgreSQL's own: a password never in the location or an error, a
  *                       server stopped and started again under an open store (with
- *                       MYO_TEST_PG_CTL, the command that stops and starts it).
+ *                       MYO_TEST_PG_CTL, the command that stops and starts it), and the
+ *                       shared queue of several daemons: concurrent claims, leases, expiry,
+ *                       a refused late final write, NOTIFY, and two job tables on one
+ *                       database (in place of the one-daemon recovery test).
  */
 #include <pthread.h>
 #include <stdint.h>
