@@ -526,20 +526,39 @@ done:
     return out;
 }
 
+static enum myo_status update1(struct pg_store *s, const char *sql, const struct params *p,
+                               struct myo_error *err, const char *what);
+
 static enum myo_status pg_started(void *b, const char *id, double started_at, int attempts,
                                   uint64_t seq_reserved, const struct myo_store_event *event,
                                   struct myo_error *err)
 {
     struct pg_store *s = b;
     enum myo_status rc = MYO_E_INTERNAL;
-    pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || !begin(s, err))
-        goto done;
     struct params p = {.n = 0};
     p_double(&p, started_at);
     p_int(&p, attempts);
     p_int(&p, (long long)seq_reserved);
     p_text(&p, id);
+    if (event != NULL) {
+        /* one statement, one round trip (the pool's thread waits for it before the next
+         * dispatch); it may be sent twice after a reconnect: the same values again */
+        char seq[24];
+        snprintf(seq, sizeof seq, "%llu", (unsigned long long)event->seq);
+        p_text(&p, seq);
+        p_text(&p, myo_event_type_str(event->type));
+        p_text(&p, event->json);
+        return update1(s,
+                       "WITH u AS (UPDATE jobs SET status = 'running', started_at = $1, "
+                       "attempts = $2, seq_reserved = greatest(seq_reserved, $3) "
+                       "WHERE id = $4 RETURNING id) "
+                       "INSERT INTO events (job_id, seq, type, json) "
+                       "SELECT id, $5, $6, $7 FROM u ON CONFLICT DO NOTHING",
+                       &p, err, "cannot record the start");
+    }
+    pthread_mutex_lock(&s->lock);
+    if (!connected(s, err) || !begin(s, err))
+        goto done;
     if (!run(s,
              "UPDATE jobs SET status = 'running', started_at = $1, attempts = $2, "
              "seq_reserved = greatest(seq_reserved, $3) WHERE id = $4",
