@@ -304,16 +304,24 @@ static void unref_locked(struct myo_job *job)
 static void forget_unsaved(struct myo_jobs *jobs);
 static void flush_saves(struct myo_jobs *jobs, bool retry);
 
+/* Ends the lease thread (it may call the pool's notify: this comes before the pool stops).
+ * Called by myo_jobs_stop() and myo_jobs_free(), from one thread; the second call is a no-op. */
+static void stop_lease_thread(struct myo_jobs *jobs)
+{
+    if (!jobs->lease_started)
+        return;
+    pthread_mutex_lock(&jobs->lock);
+    jobs->quit = true;
+    pthread_mutex_unlock(&jobs->lock);
+    pthread_join(jobs->lease_thread, NULL);
+    jobs->lease_started = false;
+}
+
 void myo_jobs_free(struct myo_jobs *jobs)
 {
     if (jobs == NULL)
         return;
-    if (jobs->lease_started) {
-        pthread_mutex_lock(&jobs->lock);
-        jobs->quit = true;
-        pthread_mutex_unlock(&jobs->lock);
-        pthread_join(jobs->lease_thread, NULL);
-    }
+    stop_lease_thread(jobs);
     flush_saves(jobs, true); /* a last try */
     forget_unsaved(jobs);
     for (int b = 0; b < HASH_BUCKETS; b++) {
@@ -1642,6 +1650,7 @@ bool myo_jobs_draining(struct myo_jobs *jobs)
 
 void myo_jobs_stop(struct myo_jobs *jobs)
 {
+    stop_lease_thread(jobs); /* nothing runs any more: no lease to renew */
     pthread_mutex_lock(&jobs->lock);
     jobs->stopping = true;
     for (int b = 0; b < HASH_BUCKETS; b++)

@@ -205,7 +205,9 @@ bool myo_jobs_cancel_requested(struct myo_jobs *jobs, struct myo_job *job);
 /** Refuses new submissions from now on. Without a store, fails every queued job (reason
  *  shutdown); with one, the queued jobs stay queued in the store for the next start. */
 void myo_jobs_drain(struct myo_jobs *jobs);
-/** Wakes every stream waiting for events: they end (-2) once their log is read. */
+/** Wakes every stream waiting for events: they end (-2) once their log is read. With a
+ *  shared store it also ends the lease thread: call it after the pool drained, before the
+ *  pool stops (the thread wakes the pool). */
 void myo_jobs_stop(struct myo_jobs *jobs);
 bool myo_jobs_draining(struct myo_jobs *jobs);
 
