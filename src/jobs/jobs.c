@@ -43,7 +43,8 @@
  * set elsewhere, stops a run whose lease went to another daemon (lease_lost: it ends with no
  * final event, the job reads from the store again), queues again or ends the jobs of expired
  * leases (expire_round), and waits on LISTEN in between. It calls the store and takes the
- * table lock, never both at once.
+ * table lock, never both at once; myo_jobs_stop() ends it (it wakes the pool, so before the
+ * pool stops).
  */
 #include "jobs.h"
 
