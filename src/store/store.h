@@ -27,9 +27,17 @@
  * Everything here is backend-neutral, and store.c forwards each call to the backend that
  * myo_store_open() chose (store_backend.h): store_sqlite.c (the only file that includes
  * sqlite3.h) implements it on an embedded SQLite database in WAL mode with synchronous=FULL,
- * the default; store_pg.c (the only file that includes libpq-fe.h) on a PostgreSQL database
- * named by a connection string, for one daemon per database so far (several daemons sharing
- * one queue, with `SELECT ... FOR UPDATE SKIP LOCKED` and leases, come later: issue 21).
+ * the default, for one daemon per data directory; store_pg.c (the only file that includes
+ * libpq-fe.h) on a PostgreSQL database named by a connection string, which several daemons
+ * share (issue 21): there the store is also the queue (myo_store_shared()). A daemon claims a
+ * queued job (claim: `FOR UPDATE SKIP LOCKED`, so exactly one daemon gets it) under a lease it
+ * renews (renew, which also returns the cancel flags that other daemons set); a daemon that
+ * stops renewing loses its jobs to the others' expire (queued again, attempts counted, or
+ * ended past max_attempts); its late final write is refused (finish_leased checks the lease),
+ * so one run alone writes a job's end. insert and requeue NOTIFY the others (wait). jobs.c
+ * keeps in memory only the jobs its daemon runs, and reads the others' here; so that they
+ * can be shown and streamed elsewhere, the running daemon writes their progress and new
+ * iteration events every second (progress), under the same lease check.
  * Every function is thread-safe (each backend serializes on one connection and one mutex: a
  * commit is a few milliseconds). On a failure a function returns a negative myo_status and
  * fills err with words for the log; the PostgreSQL backend reconnects at the next call after
@@ -45,8 +53,9 @@
 #include "job.h"
 #include "myoshare/status.h"
 
-#define MYO_STORE_SCHEMA_VERSION 1
-#define MYO_STORE_SEQ_BLOCK 1024 /* event sequence numbers reserved at a time */
+#define MYO_STORE_SCHEMA_VERSION 1    /* SQLite's (PRAGMA user_version) */
+#define MYO_STORE_PG_SCHEMA_VERSION 2 /* PostgreSQL's (meta.schema_version): 2 added leases */
+#define MYO_STORE_SEQ_BLOCK 1024      /* event sequence numbers reserved at a time */
 
 struct myo_store_config {
     const char *dir; /* SQLite: the data directory; created (mode 0700) when missing */
@@ -135,6 +144,49 @@ enum myo_status myo_store_cancel(struct myo_store *store, const char *id, struct
  *  progress, result) and all of rec's events (those already there are kept). */
 enum myo_status myo_store_finish(struct myo_store *store, const struct myo_store_record *rec,
                                  struct myo_error *err);
+
+/* ---- the shared queue: several daemons on one database (PostgreSQL; issue 21) ----
+ * A backend for one daemon (SQLite) has none of these: they return MYO_E_UNSUPPORTED (wait:
+ * -1), and myo_store_shared() says false. Leases are in seconds of the server's clock. */
+
+/** Whether the store is a queue that several daemons share. */
+bool myo_store_shared(const struct myo_store *store);
+/** Claims a queued job for owner (a daemon's id) under a lease of lease_s seconds: the oldest
+ *  (id NULL: status running, attempts + 1; two claimers never get the same job), or the job
+ *  id if it is queued (status running, attempts unchanged: to end it). *out is the claimed
+ *  record (the store's: myo_store_record_free()), NULL when there was none. */
+enum myo_status myo_store_claim(struct myo_store *store, const char *owner, double lease_s,
+                                const char *id, struct myo_store_record **out,
+                                struct myo_error *err);
+/** Extends owner's leases of its running jobs by lease_s from now; fn(user, id, cancel) for
+ *  each job still leased by owner, with its cancel_requested flag (a job of owner's that is
+ *  not named lost its lease). */
+enum myo_status myo_store_renew(struct myo_store *store, const char *owner, double lease_s,
+                                void (*fn)(void *user, const char *id, bool cancel_requested),
+                                void *user, struct myo_error *err);
+/** The running jobs whose lease ran out: queued again (*requeued counts them) while they have
+ *  had fewer than max_attempts starts and no cancel is pending; the others are leased to
+ *  owner and passed to fn (called without the store's lock), for owner to end them. */
+enum myo_status myo_store_expire(struct myo_store *store, const char *owner, double lease_s,
+                                 int max_attempts,
+                                 void (*fn)(void *user, const struct myo_store_record *rec),
+                                 void *user, long *requeued, struct myo_error *err);
+/** myo_store_finish(), but only while the job runs under owner's lease; otherwise nothing is
+ *  written, *lost is set and MYO_OK returned (another run writes the end). */
+enum myo_status myo_store_finish_leased(struct myo_store *store, const struct myo_store_record *rec,
+                                        const char *owner, bool *lost, struct myo_error *err);
+/** A running job's progress while owner holds its lease: rec's iterations and progress, and
+ *  rec's events (new ones: those already there are kept), so that the other daemons can
+ *  show and stream them; otherwise nothing is written and *lost is set. */
+enum myo_status myo_store_progress(struct myo_store *store, const char *owner,
+                                   const struct myo_store_record *rec, bool *lost,
+                                   struct myo_error *err);
+/** The number of queued jobs (of every daemon). */
+enum myo_status myo_store_count_queued(struct myo_store *store, long *n, struct myo_error *err);
+/** Waits up to timeout_s for a change to the queue (a job inserted or queued again, by any
+ *  daemon): 1 when there was one (or may have been), 0 when the time ran out, -1 on an error
+ *  (err says which; the next call reconnects). One thread at a time. */
+int myo_store_wait(struct myo_store *store, double timeout_s, struct myo_error *err);
 
 /** Calls fn for every queued or running job, in submission order, with a record valid during
  *  the call. */
