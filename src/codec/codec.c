@@ -1185,28 +1185,30 @@ static void jw_init(struct jw *w, size_t cap)
         w->oom = true;
 }
 
+bool myo_codec_reserve_(char **buf, size_t len, size_t *cap, size_t more, size_t min_cap)
+{
+    if (len + more < *cap)
+        return true;
+    size_t c = *cap < min_cap ? min_cap : *cap;
+    while (len + more >= c) {
+        if (c > SIZE_MAX / 2)
+            return false;
+        c *= 2;
+    }
+    char *b = realloc(*buf, c);
+    if (b == NULL)
+        return false;
+    *buf = b;
+    *cap = c;
+    return true;
+}
+
 static bool jw_reserve(struct jw *w, size_t more)
 {
     if (w->oom)
         return false;
-    if (w->len + more < w->cap)
-        return true;
-    size_t cap = w->cap;
-    while (w->len + more >= cap) {
-        if (cap > SIZE_MAX / 2) {
-            w->oom = true;
-            return false;
-        }
-        cap *= 2;
-    }
-    char *b = realloc(w->buf, cap);
-    if (b == NULL) {
-        w->oom = true;
-        return false;
-    }
-    w->buf = b;
-    w->cap = cap;
-    return true;
+    w->oom = !myo_codec_reserve_(&w->buf, w->len, &w->cap, more, 1);
+    return !w->oom;
 }
 
 static void jw_raw(struct jw *w, const char *s, size_t n)

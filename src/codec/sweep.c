@@ -45,24 +45,8 @@ static bool sb_reserve(struct sb *b, size_t more)
 {
     if (b->oom)
         return false;
-    if (b->len + more < b->cap)
-        return true;
-    size_t cap = b->cap < 256 ? 256 : b->cap;
-    while (b->len + more >= cap) {
-        if (cap > SIZE_MAX / 2) {
-            b->oom = true;
-            return false;
-        }
-        cap *= 2;
-    }
-    char *n = realloc(b->buf, cap);
-    if (n == NULL) {
-        b->oom = true;
-        return false;
-    }
-    b->buf = n;
-    b->cap = cap;
-    return true;
+    b->oom = !myo_codec_reserve_(&b->buf, b->len, &b->cap, more, 256);
+    return !b->oom;
 }
 
 static void sb_raw(struct sb *b, const char *s, size_t n)
