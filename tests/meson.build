@@ -205,6 +205,7 @@ if microhttpd_dep.found() and gnutls_dep.found()
     timeout : 300)
   if get_option('fuzz').enabled()
     executable('fuzz_http', fuzz_http_srcs, '../src/codec/codec.c', '../src/codec/export.c',
+      '../src/codec/sweep.c', '../src/codec/sweep_plan.c',
       '../src/model/problem.c', '../src/model/model.c', '../src/model/status.c',
       '../src/model/result.c', '../src/model/stimulation.c', '../src/model/trajectory.c',
       dependencies : fuzz_http_deps, include_directories : inc,

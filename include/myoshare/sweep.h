@@ -42,6 +42,7 @@
 #ifndef MYOSHARE_SWEEP_H
 #define MYOSHARE_SWEEP_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "myoshare/codec.h"
@@ -126,13 +127,51 @@ char *myo_sweep_encode_failed_row(int index, const char *variant, const char *st
 char *myo_sweep_encode_summary(int n, char *const *rows);
 
 /** The summary as CSV (RFC 4180, "\r\n" line ends are not used: "\n"): a header line, then one
- *  line per row. Columns: index, one per pointer of the variants (in order of first
- *  appearance; strings unquoted, other values as JSON), status, iterations, fatigue_s [s],
- *  activation_s [s], objective_value, endurance_s [s], static_endurance_s [s],
- *  max_moment_residual_nm [N m], max_relative_moment_error [1], passed, wall_time_s [s],
- *  message; null is an empty cell, numbers keep their JSON text. Returns NULL with err filled
- *  when summary_json is not a summary. */
+ *  line per row. Columns: index, job (when the rows have one: the service's), one per
+ *  pointer of the variants (in order of first appearance; strings unquoted, other values as
+ *  JSON), status, iterations, fatigue_s [s], activation_s [s], objective_value, endurance_s [s],
+ * static_endurance_s [s], max_moment_residual_nm [N m], max_relative_moment_error [1], passed,
+ * wall_time_s [s], message; null is an empty cell, numbers keep their JSON text. Returns NULL with
+ * err filled when summary_json is not a summary. */
 char *myo_sweep_summary_csv(const char *summary_json, size_t len, struct myo_error *err);
+
+/* ---- The service's plan (POST /v1/sweeps, src/jobs/sweeps.c) ----
+ * myoshared stores a sweep as a job whose request is its plan: {"sweep": [{"variant": TEXT,
+ * "time_limit_s": T, "request": TEXT}, ...]}, one entry per variant in the order above, TEXT
+ * being a JSON string holding the variant's object and its canonical request (what POST
+ * /v1/jobs would store for that request alone, its time limit clamped to the daemon's). */
+
+/** Whether a stored request (len bytes) is a sweep's plan. */
+bool myo_sweep_plan_is(const char *text, size_t len);
+
+/** myo_sweep_expand() (settings as there; NULL for the defaults), then each variant's request
+ *  decoded and encoded canonical with its time limit at most max_time_limit_s: *plan (heap,
+ *  the caller frees), *plan_len and, in *time_limit_s, the longest time limit of a variant.
+ *  The codes and errors of myo_sweep_expand(). */
+enum myo_status myo_sweep_plan(const char *json, size_t len,
+                               const struct myo_sweep_settings *settings, double max_time_limit_s,
+                               char **plan, size_t *plan_len, double *time_limit_s,
+                               struct myo_error_list *errors);
+
+struct myo_sweep_plan_item {
+    char *variant; /**< the variant's object, as myo_sweep_variant's */
+    char *request; /**< its canonical request */
+    size_t request_len;
+    double time_limit_s;
+};
+struct myo_sweep_plan {
+    int n;
+    struct myo_sweep_plan_item *items;
+};
+/** Reads a plan back: MYO_OK with *plan filled (release with myo_sweep_plan_deinit()), or
+ *  MYO_E_INVALID / MYO_E_NOMEM with *plan zeroed. */
+enum myo_status myo_sweep_plan_decode(const char *text, size_t len, struct myo_sweep_plan *plan);
+void myo_sweep_plan_deinit(struct myo_sweep_plan *plan);
+
+/** A row (of myo_sweep_encode_row() or myo_sweep_encode_failed_row()) with "job": job after
+ *  its index: the child job whose full result the service keeps. NULL when out of memory or
+ *  row is not such a row. */
+char *myo_sweep_row_with_job(const char *row, const char *job);
 
 #ifdef __cplusplus
 }

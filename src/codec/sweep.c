@@ -1025,7 +1025,11 @@ char *myo_sweep_summary_csv(const char *summary_json, size_t len, struct myo_err
             ptrs[np++] = c->string;
         }
     }
-    sb_str(&b, "index");
+    /* the service's rows name their child job (myo_sweep_row_with_job): a column after index */
+    bool jobs = false;
+    for (const cJSON *r = rows->child; r != NULL && !jobs; r = r->next)
+        jobs = cJSON_IsString(cJSON_GetObjectItemCaseSensitive(r, "job"));
+    sb_str(&b, jobs ? "index,job" : "index");
     for (int i = 0; i < np; i++) {
         sb_raw(&b, ",", 1);
         csv_cell(&b, ptrs[i]);
@@ -1037,6 +1041,10 @@ char *myo_sweep_summary_csv(const char *summary_json, size_t len, struct myo_err
     sb_raw(&b, "\n", 1);
     for (const cJSON *r = rows->child; r != NULL; r = r->next) {
         csv_value(&b, cJSON_GetObjectItemCaseSensitive(r, "index"));
+        if (jobs) {
+            sb_raw(&b, ",", 1);
+            csv_value(&b, cJSON_GetObjectItemCaseSensitive(r, "job"));
+        }
         const cJSON *v = cJSON_GetObjectItemCaseSensitive(r, "variant");
         for (int i = 0; i < np; i++) {
             sb_raw(&b, ",", 1);

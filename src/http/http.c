@@ -58,6 +58,7 @@
 
 #include "log/log.h"
 #include "myoshare/codec.h"
+#include "myoshare/sweep.h"
 #include "page.h"
 #include "render.h"
 
@@ -135,6 +136,7 @@ enum route {
     ROUTE_SOLVE,
     ROUTE_RESULT, /* /v1/jobs/{id}/result */
     ROUTE_PAGE,   /* a file of the planning page (page.h) */
+    ROUTE_SWEEPS, /* POST /v1/sweeps (issue #19): a sweep is a job, read at /v1/jobs/{id} */
 };
 
 struct req {
@@ -289,6 +291,8 @@ static enum route parse_route(const char *url, char id[MYO_JOB_ID_LEN + 1])
         return ROUTE_JOBS;
     if (strcmp(url, "/v1/solve") == 0)
         return ROUTE_SOLVE;
+    if (strcmp(url, "/v1/sweeps") == 0)
+        return ROUTE_SWEEPS;
     const char *prefix = "/v1/jobs/";
     size_t pl = strlen(prefix);
     if (strncmp(url, prefix, pl) != 0)
@@ -320,6 +324,7 @@ static const char *allowed_methods(enum route r)
     case ROUTE_JOBS:
         return "GET, HEAD, POST";
     case ROUTE_SOLVE:
+    case ROUTE_SWEEPS:
         return "POST";
     case ROUTE_JOB:
         return "GET, HEAD, DELETE";
@@ -335,6 +340,7 @@ static bool method_allowed(enum route r, const char *m)
     case ROUTE_JOBS:
         return get || strcmp(m, "POST") == 0;
     case ROUTE_SOLVE:
+    case ROUTE_SWEEPS:
         return strcmp(m, "POST") == 0;
     case ROUTE_JOB:
         return get || strcmp(m, "DELETE") == 0;
@@ -1059,8 +1065,19 @@ static enum MHD_Result on_result(struct MHD_Connection *c, struct req *r, struct
         myo_job_view_deinit(&v);
         return problem(c, r, 409, detail, NULL, 0, NULL);
     }
+    /* a sweep's result is its summary (myo_sweep_encode_summary): JSON, or its rows as CSV */
+    static const char summary_head[] = "{\"variants\":";
+    bool summary = v.result->len > sizeof summary_head &&
+                   memcmp(v.result->text, summary_head, sizeof summary_head - 1) == 0;
     if (f < 0)
         f = negotiate_result(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Accept"));
+    if (summary && f > 1) {
+        myo_job_view_deinit(&v);
+        return problem(c, r, f == 2 ? 406 : 409,
+                       "a sweep's result is its summary: application/json or text/csv "
+                       "(?format=json|csv); each variant's full result is at its own job",
+                       NULL, 0, NULL);
+    }
     if (f < 0) {
         myo_job_view_deinit(&v);
         return problem(c, r, 406,
@@ -1079,6 +1096,11 @@ static enum MHD_Result on_result(struct MHD_Connection *c, struct req *r, struct
             body[v.result->len] = '\0';
             len = v.result->len;
         }
+    } else if (summary) {
+        body = myo_sweep_summary_csv(v.result->text, v.result->len, &err);
+        len = body != NULL ? strlen(body) : 0;
+        if (body == NULL && err.code != MYO_E_NOMEM)
+            err.code = MYO_E_PARSE;
     } else {
         enum myo_export_format ef = f == 1   ? MYO_EXPORT_CSV
                                     : f == 2 ? MYO_EXPORT_STO
@@ -1181,7 +1203,7 @@ static enum MHD_Result begin_post(struct MHD_Connection *c, struct req *r, struc
         return problem(c, r, 413, "the request body exceeds the size limit", &errors, 0, NULL);
     }
     /* an idempotent retry is read even now: it may name a job accepted before (200) */
-    bool idempotent = r->route == ROUTE_JOBS &&
+    bool idempotent = (r->route == ROUTE_JOBS || r->route == ROUTE_SWEEPS) &&
                       MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Idempotency-Key") != NULL;
     if (atomic_load(&h->draining) && !idempotent)
         return problem(c, r, 503, "draining: the daemon is shutting down and takes no new jobs",
@@ -1271,6 +1293,7 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
 {
     struct myo_problem *pb = malloc(sizeof *pb);
     struct myo_error_list *errors = malloc(sizeof *errors);
+    char *plan = NULL; /* POST /v1/sweeps: the sweep job's request */
     enum MHD_Result rc;
     if (pb == NULL || errors == NULL) {
         rc = problem(c, r, 500, "out of memory", NULL, 0, NULL);
@@ -1287,8 +1310,15 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
         pthread_cond_wait(&h->decode_cond, &h->decode_lock);
     h->decoding++;
     pthread_mutex_unlock(&h->decode_lock);
-    enum myo_status st =
-        myo_codec_decode_request_jobs(r->body, r->body_len, &h->cfg.limits, &lookup, pb, errors);
+    /* a sweep: every variant decoded as the request it is, into the plan its job stores */
+    size_t plan_len = 0;
+    double plan_limit_s = 0;
+    struct myo_sweep_settings ss = {&h->cfg.limits, &lookup, h->cfg.max_variants};
+    enum myo_status st = r->route == ROUTE_SWEEPS
+                             ? myo_sweep_plan(r->body, r->body_len, &ss, h->cfg.job_time_limit_s,
+                                              &plan, &plan_len, &plan_limit_s, errors)
+                             : myo_codec_decode_request_jobs(r->body, r->body_len, &h->cfg.limits,
+                                                             &lookup, pb, errors);
     pthread_mutex_lock(&h->decode_lock);
     h->decoding--;
     pthread_cond_signal(&h->decode_cond);
@@ -1309,18 +1339,31 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
                      errors, 0, NULL);
         goto done;
     }
+    if (st == MYO_E_LIMIT && r->route == ROUTE_SWEEPS && errors->count > 0 &&
+        (strcmp(errors->items[0].pointer, "/variants") == 0 ||
+         strcmp(errors->items[0].pointer, "/grid") == 0)) {
+        rc = problem(c, r, 413, "the sweep has more variants than this server accepts", errors, 0,
+                     NULL);
+        goto done;
+    }
     if (st > 0) {
-        rc = problem(c, r, 422, "the request failed validation", errors, 0, NULL);
+        rc = problem(c, r, 422,
+                     r->route == ROUTE_SWEEPS ? "a variant of the sweep failed validation"
+                                              : "the request failed validation",
+                     errors, 0, NULL);
         goto done;
     }
     if (st < 0) {
         rc = problem(c, r, 500, myo_status_str(st), NULL, 0, NULL);
         goto done;
     }
-    if (pb->solver.time_limit_s > h->cfg.job_time_limit_s)
+    if (r->route != ROUTE_SWEEPS && pb->solver.time_limit_s > h->cfg.job_time_limit_s)
         pb->solver.time_limit_s = h->cfg.job_time_limit_s;
     struct myo_error err;
-    char *canon = myo_codec_encode_request(pb, &err);
+    myo_error_clear(&err);
+    char *canon = r->route == ROUTE_SWEEPS ? plan : myo_codec_encode_request(pb, &err);
+    plan = NULL;
+    double time_limit_s = r->route == ROUTE_SWEEPS ? plan_limit_s : pb->solver.time_limit_s;
     if (canon == NULL) {
         rc = problem(c, r, 500, err.message, NULL, 0, NULL);
         goto done;
@@ -1328,7 +1371,7 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     /* ---- durability: Idempotency-Key, unique per owner (store.h) ---- */
     const char *idem_key = NULL;
     char idem_buf[257];
-    if (r->route == ROUTE_JOBS) {
+    if (r->route == ROUTE_JOBS || r->route == ROUTE_SWEEPS) {
         bool cut = false;
         idem_key = header_trimmed(c, "Idempotency-Key", idem_buf, sizeof idem_buf, &cut);
         if (idem_key != NULL && (cut || !idempotency_key_valid(idem_key))) {
@@ -1340,8 +1383,8 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
         }
     }
     struct myo_job *job = NULL;
-    enum myo_submit sr = myo_jobs_submit(h->jobs, canon, strlen(canon), pb->solver.time_limit_s,
-                                         r->owner, idem_key, &job);
+    enum myo_submit sr =
+        myo_jobs_submit(h->jobs, canon, strlen(canon), time_limit_s, r->owner, idem_key, &job);
     free(canon);
     if (sr == MYO_SUBMIT_CONFLICT) {
         rc = problem1(c, r, 422, MYO_E_INVALID, "/headers/Idempotency-Key",
@@ -1392,9 +1435,9 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     snprintf(location, sizeof location, "/v1/jobs/%s", r->id);
     {
         struct myo_log_line l;
-        myo_log_begin(&l, MYO_LOG_INFO, "job queued");
+        myo_log_begin(&l, MYO_LOG_INFO, r->route == ROUTE_SWEEPS ? "sweep queued" : "job queued");
         myo_log_str(&l, "job", r->id);
-        myo_log_num(&l, "time_limit_s", pb->solver.time_limit_s);
+        myo_log_num(&l, "time_limit_s", time_limit_s);
         myo_log_end(&l);
     }
     if (r->route == ROUTE_SOLVE) {
@@ -1407,6 +1450,7 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     char *body = myo_render_submitted(r->id, &len);
     rc = json_at(c, r, 202, body, len, location);
 done:
+    free(plan);
     free(pb);
     free(errors);
     return rc;
@@ -1505,6 +1549,7 @@ static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct 
     case ROUTE_JOBS:
         return on_list(c, r, h);
     case ROUTE_SOLVE:
+    case ROUTE_SWEEPS:
     case ROUTE_NONE:
         break;
     }
@@ -1513,7 +1558,8 @@ static enum MHD_Result dispatch(struct MHD_Connection *c, struct req *r, struct 
 
 static bool is_upload(const struct req *r)
 {
-    return (r->route == ROUTE_JOBS || r->route == ROUTE_SOLVE) && strcmp(r->method, "POST") == 0;
+    return (r->route == ROUTE_JOBS || r->route == ROUTE_SOLVE || r->route == ROUTE_SWEEPS) &&
+           strcmp(r->method, "POST") == 0;
 }
 
 /* What the framing check found in the header fields (RFC 9112 §5, §6). */
@@ -1962,6 +2008,8 @@ enum myo_status myo_http_start(const struct myo_http_config *cfg, struct myo_job
     snprintf(h->version, sizeof h->version, "%s", cfg->version != NULL ? cfg->version : "");
     h->cfg.listen = h->listen;
     h->cfg.version = h->version;
+    if (h->cfg.max_variants < 1 || h->cfg.max_variants > MYO_SWEEP_VARIANTS_CEILING)
+        h->cfg.max_variants = MYO_SWEEP_VARIANTS_DEFAULT;
     /* a heartbeat must come well before libmicrohttpd's idle timeout */
     if (cfg->connection_timeout_s > 0 && h->cfg.heartbeat_s > cfg->connection_timeout_s / 2.0)
         h->cfg.heartbeat_s = cfg->connection_timeout_s / 2.0;

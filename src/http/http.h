@@ -41,6 +41,8 @@ struct myo_http_config {
      * terminated, copied; NULL or empty: no CORS headers at all */
     const char *const *cors_origins;
     const char *asset_dir; /* the page's charting library; NULL: the built-in default */
+    /* POST /v1/sweeps (issue #19): variants a sweep may have (413 beyond); 0: the default */
+    int max_variants;
 };
 
 struct myo_http;

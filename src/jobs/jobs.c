@@ -62,6 +62,7 @@
 
 #include "log/log.h"
 #include "myoshare/codec.h"
+#include "myoshare/sweep.h"
 #include "store/store.h"
 
 #define HASH_BUCKETS 4096
@@ -187,6 +188,9 @@ struct myo_jobs {
     bool store_down;    /* the lease thread's last renewal failed: its errors not logged */
     pthread_t lease_thread;
     bool lease_started;
+    /* the sweeps' runner (sweeps.c), set before the pool starts: takes the sweeps take finds */
+    void (*sweep_fn)(void *user, struct myo_job *job, struct myo_blob *plan);
+    void *sweep_user;
 };
 
 static bool is_final(enum myo_job_status s)
@@ -1460,8 +1464,73 @@ static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
     return job;
 }
 
+static struct myo_job *take_one(struct myo_jobs *jobs, struct myo_blob **request,
+                                double *time_limit_s, uint64_t *serial);
+
+void myo_jobs_set_sweeps(struct myo_jobs *jobs,
+                         void (*fn)(void *user, struct myo_job *job, struct myo_blob *plan),
+                         void *user)
+{
+    pthread_mutex_lock(&jobs->lock);
+    jobs->sweep_fn = fn;
+    jobs->sweep_user = user;
+    pthread_mutex_unlock(&jobs->lock);
+}
+
 struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
                               double *time_limit_s, uint64_t *serial)
+{
+    for (;;) {
+        struct myo_job *job = take_one(jobs, request, time_limit_s, serial);
+        /* a sweep (running now, its start stored) is the sweeps' runner's, not a worker's;
+         * sweep_fn is set before the pool's thread exists and never changes after */
+        if (job == NULL || jobs->sweep_fn == NULL || *request == NULL ||
+            !myo_sweep_plan_is((*request)->text, (*request)->len))
+            return job;
+        jobs->sweep_fn(jobs->sweep_user, job, *request); /* takes both references */
+        *request = NULL;
+    }
+}
+
+/* Reserves event sequence numbers in the store before the job's next event can use one
+ * (store.h); lock held, released meanwhile. */
+static void reserve_locked(struct myo_jobs *jobs, struct myo_job *job)
+{
+    if (jobs->cfg.store == NULL || job->next_seq + 1 <= job->seq_reserved)
+        return;
+    uint64_t want = job->next_seq + MYO_STORE_SEQ_BLOCK;
+    pthread_mutex_unlock(&jobs->lock);
+    struct myo_error err;
+    myo_error_clear(&err);
+    if (myo_store_reserve(jobs->cfg.store, job->id, want, &err) != MYO_OK) {
+        log_store_error("job store: cannot reserve event numbers", job->id, &err);
+        count_store_error(jobs);
+    }
+    pthread_mutex_lock(&jobs->lock);
+    if (want > job->seq_reserved)
+        job->seq_reserved = want;
+}
+
+void myo_jobs_append_event(struct myo_jobs *jobs, struct myo_job *job, enum myo_event_type type,
+                           const char *json, size_t len)
+{
+    if (len < 3 || json[0] != '{' || json[1] == '}' || json[len - 1] != '}')
+        return;
+    pthread_mutex_lock(&jobs->lock);
+    reserve_locked(jobs, job);
+    if (job->status == MYO_JOB_RUNNING && !job->lease_lost) {
+        uint64_t seq = job->next_seq++;
+        size_t n = 0;
+        char *text =
+            format(&n, "{\"seq\":%llu,\"type\":\"%s\",\"job\":\"%s\",%.*s", (unsigned long long)seq,
+                   myo_event_type_str(type), job->id, (int)(len - 1), json + 1);
+        append(job, type, -1, text, n, seq);
+    }
+    pthread_mutex_unlock(&jobs->lock);
+}
+
+static struct myo_job *take_one(struct myo_jobs *jobs, struct myo_blob **request,
+                                double *time_limit_s, uint64_t *serial)
 {
     struct myo_job *claimed = jobs->shared ? claim_shared(jobs, NULL) : NULL;
     if (jobs->shared && claimed == NULL)
@@ -1512,20 +1581,8 @@ void myo_jobs_progress(struct myo_jobs *jobs, struct myo_job *job, const char *j
     if (p == NULL)
         return;
     pthread_mutex_lock(&jobs->lock);
-    if (jobs->cfg.store != NULL && job->next_seq + 1 > job->seq_reserved) {
-        /* the store must know of a sequence number before a client can see it (store.h) */
-        uint64_t want = job->next_seq + MYO_STORE_SEQ_BLOCK;
-        pthread_mutex_unlock(&jobs->lock);
-        struct myo_error err;
-        myo_error_clear(&err);
-        if (myo_store_reserve(jobs->cfg.store, job->id, want, &err) != MYO_OK) {
-            log_store_error("job store: cannot reserve event numbers", job->id, &err);
-            count_store_error(jobs);
-        }
-        pthread_mutex_lock(&jobs->lock);
-        if (want > job->seq_reserved)
-            job->seq_reserved = want;
-    }
+    /* the store must know of a sequence number before a client can see it (store.h) */
+    reserve_locked(jobs, job);
     if (job->status != MYO_JOB_RUNNING) {
         pthread_mutex_unlock(&jobs->lock);
         myo_blob_unref(p);

@@ -193,6 +193,17 @@ int myo_jobs_next_event(struct myo_jobs *jobs, struct myo_job *job, uint64_t aft
  *  *request is the request text (a reference), *serial a number unique to this run. */
 struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
                               double *time_limit_s, uint64_t *serial);
+/** Who runs sweeps (sweeps.h): a job myo_jobs_take() finds whose request is a sweep's plan
+ *  (myo_sweep_plan_is()) is started (status running, its start stored) and handed to
+ *  fn(user, job, plan), which takes the job's reference and the plan's, instead of being
+ *  returned to the pool. Set before the pool starts; NULL (the default): returned as any job. */
+void myo_jobs_set_sweeps(struct myo_jobs *jobs,
+                         void (*fn)(void *user, struct myo_job *job, struct myo_blob *plan),
+                         void *user);
+/** Appends an event of type (a sweep's MYO_EVENT_VARIANT_*) to a running job's log: json is a
+ *  non-empty object whose members follow "seq", "type" and "job". Never thinned. */
+void myo_jobs_append_event(struct myo_jobs *jobs, struct myo_job *job, enum myo_event_type type,
+                           const char *json, size_t len);
 /** One progress record (a JSON object) of a running job. */
 void myo_jobs_progress(struct myo_jobs *jobs, struct myo_job *job, const char *json, size_t len);
 /** Ends a running job: status is SUCCEEDED, FAILED (with reason and message) or CANCELLED;

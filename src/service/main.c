@@ -29,9 +29,11 @@
 #include "http/http.h"
 #include "jobs/jobs.h"
 #include "jobs/pool.h"
+#include "jobs/sweeps.h"
 #include "jobs/worker.h"
 #include "log/log.h"
 #include "myoshare/codec.h"
+#include "myoshare/sweep.h"
 #include "store/store.h"
 
 #ifndef MYO_VERSION
@@ -88,6 +90,7 @@ struct options {
     int n_cors;
     const char *asset_dir; /* NULL: the built-in default */
     double lease_s;
+    long max_variants; /* POST /v1/sweeps (issue #19) */
 };
 
 static const char usage[] =
@@ -146,6 +149,8 @@ static const char usage[] =
     "                              beyond, 422\n"
     "  --max-phases N              phases of load.profile per job, 1-256 (default 64);\n"
     "                              beyond, 422\n"
+    "  --max-variants N            variants of a sweep (POST /v1/sweeps), 1-1000 (default\n"
+    "                              100); beyond, 413\n"
     "\n"
     "the job store (docs/operations.md, Job store):\n"
     "  --data-dir DIR              the job store (SQLite); created if missing (default\n"
@@ -376,7 +381,8 @@ static int parse_options(int argc, char **argv, struct options *o)
                                                   "--retain-jobs",      "--asset-dir",
                                                   "--cors-origin",      NULL};
         bool known = strcmp(name, "--max-phases") == 0 || /* take a value too */
-                     strcmp(name, "--lease-s") == 0;      /* issue 21, beside the table */
+                     strcmp(name, "--lease-s") == 0 ||    /* issue 21, beside the table */
+                     strcmp(name, "--max-variants") == 0; /* issue 19 */
         for (int k = 0; takes_value[k] != NULL; k++)
             known = known || strcmp(name, takes_value[k]) == 0;
         if (!known)
@@ -431,6 +437,8 @@ static int parse_options(int argc, char **argv, struct options *o)
             ok = parse_long(value, 1, 100000000, &o->retain_jobs);
         else if (strcmp(name, "--lease-s") == 0)
             ok = parse_double(value, 3, 3600, &o->lease_s);
+        else if (strcmp(name, "--max-variants") == 0)
+            ok = parse_long(value, 1, MYO_SWEEP_VARIANTS_CEILING, &o->max_variants);
         else if (strcmp(name, "--log-level") == 0) {
             ok = myo_log_parse_level(value, &o->log_level);
             o->log_level_name = value;
@@ -534,6 +542,7 @@ int main(int argc, char **argv)
         .max_jobs = 1000,
         .max_jobs_bytes = 256L << 20,
         .max_events = 1000,
+        .max_variants = MYO_SWEEP_VARIANTS_DEFAULT,
         .worker_nice = 0,
         .log_level = MYO_LOG_INFO,
         .log_level_name = "info",
@@ -579,6 +588,7 @@ int main(int argc, char **argv)
     struct myo_store *store = NULL;
     struct myo_jobs *jobs = NULL;
     struct myo_pool *pool = NULL;
+    struct myo_sweeps *sweeps = NULL;
     struct myo_http *http = NULL;
     struct myo_auth *auth = NULL, *metrics_auth = NULL;
     char *tls_cert = NULL, *tls_key = NULL;
@@ -657,6 +667,13 @@ int main(int argc, char **argv)
         myo_log_end(&l);
     }
     /* ---- end durability ---- */
+    /* sweeps (issue #19): before the pool, which must never get a recovered sweep. Two
+     * children per worker keep every worker busy while one sweep runs */
+    struct myo_sweeps_config swc = {(int)(2 * o.workers), (int)o.max_events, 0};
+    if (myo_sweeps_new(jobs, &swc, &sweeps) != MYO_OK) {
+        myo_log(MYO_LOG_ERROR, "cannot start the sweeps' runner");
+        goto out;
+    }
     struct myo_pool_config pc = {(int)o.workers, o.kill_grace_s, exe, worker_argv};
     if (myo_pool_start(&pc, jobs, &pool, &err) != MYO_OK) {
         log_error("cannot start the worker pool", &err);
@@ -680,7 +697,8 @@ int main(int argc, char **argv)
                                  o.limits,
                                  metrics_auth,
                                  o.cors_origins,
-                                 o.asset_dir};
+                                 o.asset_dir,
+                                 (int)o.max_variants};
     if (myo_http_start(&hc, jobs, pool, &http, &err) != MYO_OK) {
         log_error("cannot start the HTTP server", &err);
         goto out;
@@ -762,6 +780,7 @@ int main(int argc, char **argv)
     myo_http_set_draining(http);
     myo_jobs_drain(jobs);
     myo_pool_drain(pool, o.grace_s);
+    myo_sweeps_stop(sweeps); /* the sweeps not ended left queued for the next start */
     /* nothing runs now: every job is final, or left queued in the store for the next start.
      * Streams deliver what their job's log holds, then end: with the final event, or (a job
      * left for the next start) without one, which a client resumes after the restart. */
@@ -782,6 +801,7 @@ out:
         myo_jobs_stop(jobs);
     myo_http_stop(http);
     myo_pool_stop(pool);
+    myo_sweeps_free(sweeps);
     myo_jobs_free(jobs);
     myo_auth_free(auth);
     myo_auth_free(metrics_auth);

@@ -8,8 +8,9 @@ static const char *const status_names[] = {"queued", "running", "succeeded", "fa
 static const char *const reason_names[] = {
     "none",     "time_limit", "solver_error",      "worker_crashed",
     "shutdown", "internal",   "attempts_exhausted"};
-static const char *const event_names[] = {"queued", "started", "iteration",
-                                          "result", "failed",  "cancelled"};
+static const char *const event_names[] = {"queued",          "started",          "iteration",
+                                          "variant_started", "variant_progress", "variant_finished",
+                                          "result",          "failed",           "cancelled"};
 
 const char *myo_job_status_str(enum myo_job_status s)
 {

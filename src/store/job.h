@@ -41,6 +41,12 @@ enum myo_event_type {
     MYO_EVENT_QUEUED = 0,
     MYO_EVENT_STARTED,
     MYO_EVENT_ITERATION,
+    /* a sweep's (src/jobs/sweeps.c): a variant's child job started, its progress, its end.
+     * Before the final types: a type >= MYO_EVENT_RESULT ends the stream. The store keeps
+     * types by name, so the numbers may change. */
+    MYO_EVENT_VARIANT_STARTED,
+    MYO_EVENT_VARIANT_PROGRESS,
+    MYO_EVENT_VARIANT_FINISHED,
     MYO_EVENT_RESULT,
     MYO_EVENT_FAILED,
     MYO_EVENT_CANCELLED,
