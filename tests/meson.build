@@ -152,6 +152,13 @@ if microhttpd_dep.found() and gnutls_dep.found()
         group, myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 1200)
     endforeach
+    # issue #19: POST /v1/sweeps (tests/integration/test_sweeps.py): the API, and the daemon
+    # SIGKILLed in the middle of a sweep
+    foreach group : ['api', 'kill']
+      test('sweeps_' + group, python3_sys, args : [files('integration/test_sweeps.py'), group,
+        myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
+        suite : 'integration', is_parallel : false, timeout : 1200)
+    endforeach
     # issue 21: the daemon on the PostgreSQL store, each group on a throwaway server of its
     # own (tests/pg/pg_cluster.sh; 77 without postgresql-15)
     foreach group : ['daemon_kill', 'outage', 'shared', 'shared_outage']

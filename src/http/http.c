@@ -1073,7 +1073,7 @@ static enum MHD_Result on_result(struct MHD_Connection *c, struct req *r, struct
         f = negotiate_result(MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Accept"));
     if (summary && f > 1) {
         myo_job_view_deinit(&v);
-        return problem(c, r, f == 2 ? 406 : 409,
+        return problem(c, r, qf != NULL ? 409 : 406,
                        "a sweep's result is its summary: application/json or text/csv "
                        "(?format=json|csv); each variant's full result is at its own job",
                        NULL, 0, NULL);

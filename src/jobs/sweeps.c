@@ -149,7 +149,7 @@ static char *row_of(int k, const char *variant, const struct myo_job_view *v)
                           : v->status == MYO_JOB_CANCELLED ? "cancelled"
                                                            : "the job has no result";
         row = myo_sweep_encode_failed_row(
-            k, variant, v->status == MYO_JOB_CANCELLED ? "cancelled" : "failed", msg, wall);
+            k, variant, v->status == MYO_JOB_CANCELLED ? "cancelled" : "error", msg, wall);
     }
     char *named = row != NULL ? myo_sweep_row_with_job(row, v->id) : NULL;
     free(row);
@@ -217,7 +217,7 @@ static bool step(struct myo_sweeps *sw, struct sweep *s)
             if (r == MYO_SUBMIT_CONFLICT) {
                 /* the key holds another request: only a store edited by hand */
                 struct variant *var = &s->v[s->next];
-                var->row = myo_sweep_encode_failed_row(s->next, it->variant, "failed",
+                var->row = myo_sweep_encode_failed_row(s->next, it->variant, "error",
                                                        "the variant's idempotency key is taken", 0);
                 if (var->row == NULL)
                     break;

@@ -85,10 +85,12 @@ class Schemas:
                 path = os.path.join(self.dir, f)
                 with open(path, encoding="utf-8") as fh:
                     doc = json.load(fh)
+                # a urn $id would become the base of the document's own "#/$defs/..." refs,
+                # and urljoin() cannot join a fragment to a urn: the legacy RefResolver then
+                # looks for it in the referring file (sweep-summary's rows from service)
+                doc.pop("$id", None)
                 self.docs[f] = doc
                 store["file://" + path] = doc
-                if "$id" in doc:
-                    store[doc["$id"]] = doc
         self.store = store
 
     def errors(self, instance, file, pointer=None):
