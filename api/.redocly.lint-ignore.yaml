@@ -9,6 +9,7 @@ openapi.yaml:
     - '#/paths/~1v1~1jobs~1{id}~1events/delete/responses'
     - '#/paths/~1v1~1jobs~1{id}~1result/delete/responses'
     - '#/paths/~1v1~1solve/get/responses'
+    - '#/paths/~1v1~1sweeps/get/responses'
     - '#/paths/~1v1~1presets/post/responses'
     - '#/paths/~1livez/post/responses'
     - '#/paths/~1readyz/post/responses'

@@ -400,7 +400,10 @@ paths:
         `?format=schedule` (by the query only) gives the stimulation schedules as CSV
         (`time_s`, then `C.pulse_width_us` or `C.current_ma` per channel `C`; one row per
         update), what a stimulator is sent. The numbers are the JSON's, written with the same
-        shortest round-trip text.
+        shortest round-trip text. A sweep's job (`POST /v1/sweeps`) has its summary
+        (`sweep-summary.schema.json`) as JSON or, with `text/csv` / `?format=csv`, one row per
+        variant; `.sto` and `schedule` are its variants' (`409` by `?format=`, `406` by
+        `Accept`).
       parameters:
         - $ref: '#/components/parameters/ResultFormat'
         - $ref: '#/components/parameters/ResultAccept'
@@ -420,13 +423,16 @@ paths:
           content:
             application/json:
               schema:
-                $ref: './schemas/result.schema.json'
+                oneOf:
+                  - $ref: './schemas/result.schema.json'
+                  - $ref: './schemas/sweep-summary.schema.json'
             text/csv:
               schema:
                 type: string
                 description: |
                   A header row of column names (units in the names), then one row per sample
-                  (for `?format=schedule`: one row per stimulator update).
+                  (for `?format=schedule`: one row per stimulator update); a sweep's: one row
+                  per variant (docs/api.md, "Sweeps").
             application/vnd.opensim.sto:
               schema:
                 type: string
@@ -482,6 +488,134 @@ paths:
       description: |
         A result is part of its job; retention deletes both (`DELETE /v1/jobs/{id}` cancels
         a job that has none yet). `405`, `Allow: GET, HEAD`.
+      responses:
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+
+  /v1/sweeps:
+    post:
+      tags: [jobs]
+      operationId: submitSweep
+      summary: Submit a sweep (many variants of one request)
+      description: |
+        A sweep (docs/api.md, "Sweeps" and "Sweeps in the service"): a base request and the
+        values to vary by JSON pointer (`sweep.schema.json`). Every variant is validated as
+        `POST /v1/jobs` would validate it alone before anything is stored; one bad variant
+        is `422` with the pointer of its value in the sweep. Accepted, the sweep is a job
+        (`Location: /v1/jobs/{id}`): read, stream, cancel and fetch its result there, with the
+        caller's token (another token's is `404`). When it starts, its variants are queued
+        as jobs of their own, in order, at most two per worker unfinished at once, and run
+        in parallel across the pool; the sweep's events tell each variant's start,
+        progress and end (`variant_started`, `variant_progress`, `variant_finished`), then
+        the summary (`sweep-summary.schema.json`) is its result, one row per variant in the
+        request's order, each naming the variant's job. Durable like any job: after a
+        restart no variant is lost or run twice. `DELETE /v1/jobs/{id}` cancels the sweep
+        and every unfinished variant.
+      parameters:
+        - name: Idempotency-Key
+          in: header
+          required: false
+          description: As on `POST /v1/jobs`.
+          schema:
+            type: string
+            minLength: 1
+            maxLength: 255
+            pattern: '^[ -~]+$'
+      requestBody:
+        required: true
+        description: A sweep document, as `application/json`.
+        content:
+          application/json:
+            schema:
+              $ref: './schemas/sweep.schema.json'
+            examples:
+              table2:
+                summary: "The paper's Table 2: one hold under three objectives (api/examples/sweeps/table2.json)"
+                value:
+                  base:
+                    preset: elbow-flexors
+                    objective: {kind: activation, exponent: 3}
+                    horizon_s: 20
+                    discretization: {method: collocation, intervals: 300}
+                    initial_state: {kind: holding}
+                  variants:
+                    - {/objective/kind: activation}
+                    - {/objective/kind: fatigue}
+                    - {/objective/kind: static_activation}
+              weights:
+                summary: Two objectives at three weights (a grid)
+                value:
+                  base: {preset: elbow-flexors, objective: {kind: activation}, horizon_s: 5}
+                  variants:
+                    - {/objective/kind: activation}
+                    - {/objective/kind: fatigue}
+                  grid:
+                    /load/weight_n: [80, 100, 118.78]
+      responses:
+        '200':
+          description: |
+            An idempotent replay: the `Idempotency-Key` and the sweep match an earlier
+            submission; nothing was created. The body is that sweep's job document.
+          headers:
+            Location:
+              $ref: '#/components/headers/Location'
+          content:
+            application/json:
+              schema:
+                $ref: './schemas/service.schema.json#/$defs/job'
+        '202':
+          description: Queued (the sweep's job committed to the job store).
+          headers:
+            Location:
+              $ref: '#/components/headers/Location'
+          content:
+            application/json:
+              schema:
+                $ref: './schemas/service.schema.json#/$defs/submitted'
+        '400':
+          description: |
+            The body is not well-formed JSON (`type` urn:myoshare:problem:parse), the
+            Content-Length is invalid, the transfer encoding is not supported, or the
+            `Idempotency-Key` is invalid.
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/AfterJobNotFound'}
+        '409': {$ref: '#/components/responses/AfterJobUnfinished'}
+        '411': {$ref: '#/components/responses/LengthRequired'}
+        '413':
+          description: |
+            The body is larger than `--max-body-bytes` (refused before it is read), or the
+            sweep has more variants than `--max-variants` (default 100, at most 1000;
+            pointer `/grid`, or `/variants` when the list alone is too long; `type`
+            urn:myoshare:problem:limit). Nothing was stored.
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '422':
+          description: |
+            A variant (or the sweep's shape) failed validation: one `errors` entry per bad
+            place, its pointer into the sweep document (`/variants/2/~1load~1weight_n`,
+            `/grid/~1load~1weight_n/1`, `/base/horizon_s`), its message naming the variant and
+            the request field. Nothing was stored. Or the `Idempotency-Key` was used before
+            with another body.
+          content:
+            application/problem+json:
+              schema: {$ref: '#/components/schemas/Problem'}
+        '429': {$ref: '#/components/responses/TooManyRequests'}
+        '431': {$ref: '#/components/responses/HeaderFieldsTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+        '503': {$ref: '#/components/responses/Unavailable'}
+    get:
+      tags: [not-allowed]
+      operationId: getSweepsNotAllowed
+      summary: Sweeps are read as jobs
+      description: |
+        A sweep is a job: `GET /v1/jobs` lists sweeps with the other jobs, `GET /v1/jobs/{id}`
+        reads one. `405`, `Allow: POST`.
       responses:
         '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '401': {$ref: '#/components/responses/Unauthorized'}
