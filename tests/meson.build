@@ -159,6 +159,11 @@ if microhttpd_dep.found() and gnutls_dep.found()
         myoshared_exe, myoshare_exe, meson.project_source_root()], env : service_env,
         suite : 'integration', is_parallel : false, timeout : 1200)
     endforeach
+    # ... and a sweep taken over by another daemon on one PostgreSQL queue (77 without it)
+    test('pg_sweeps', bash_prog, args : [files('pg/pg_cluster.sh'), 'run',
+      python3_sys.full_path(), files('integration/test_sweeps.py'), 'pg', myoshared_exe,
+      myoshare_exe, meson.project_source_root()], env : service_env, suite : 'integration',
+      is_parallel : false, timeout : 900)
     # issue 21: the daemon on the PostgreSQL store, each group on a throwaway server of its
     # own (tests/pg/pg_cluster.sh; 77 without postgresql-15)
     foreach group : ['daemon_kill', 'outage', 'shared', 'shared_outage']

@@ -12,7 +12,9 @@
  *     like any running job, taken again, and submits its variants again; a variant submitted
  *     before is then the job the store holds under its key (MYO_SUBMIT_EXISTS), finished,
  *     queued or to be run again as the store says, never a second job. So every variant runs
- *     to completion once, whatever dies when;
+ *     to completion once, whatever dies when. (The requests are brought to today's canonical
+ *     form first, as the daemon's start brings those of keyed jobs: after an upgrade that
+ *     added a default, the key still finds its job with the same request);
  *   - appends to the sweep's log a variant_started event when a child is seen running, a
  *     variant_progress event when its iterations moved (at most one per child per look, at
  *     most max_progress_events per sweep) and a variant_finished event with its summary row
@@ -277,15 +279,40 @@ static void set_aside(struct myo_sweeps *sw, struct sweep *s)
     myo_jobs_save(sw->jobs);
 }
 
+/* A variant's request in today's canonical form: what the daemon's start made of the stored
+ * requests of keyed jobs (myo_store_rewrite_requests), so that the variant's job, rewritten
+ * after an upgrade, is found again under its key with the same request. Unchanged when it
+ * does not decode (it did when the sweep was accepted) or memory runs out. */
+static void canonical_today(struct myo_sweep_plan_item *it, struct myo_problem *pb,
+                            struct myo_error_list *errors)
+{
+    struct myo_limits ceiling; /* accepted under the limits of its day */
+    myo_limits_ceiling(&ceiling);
+    if (myo_codec_decode_request(it->request, it->request_len, &ceiling, pb, errors) != MYO_OK)
+        return;
+    struct myo_error err;
+    char *canon = myo_codec_encode_request(pb, &err);
+    if (canon == NULL)
+        return;
+    free(it->request);
+    it->request = canon;
+    it->request_len = strlen(canon);
+}
+
 /* Reads the plan of a sweep just handed over; false (the job failed) when it is unreadable. */
 static bool prepare(struct myo_sweeps *sw, struct sweep *s)
 {
     enum myo_status st = myo_sweep_plan_decode(s->plan_text->text, s->plan_text->len, &s->plan);
     if (st == MYO_OK) {
         s->v = calloc((size_t)s->plan.n, sizeof *s->v);
-        if (s->v != NULL) {
+        struct myo_problem *pb = malloc(sizeof *pb);
+        struct myo_error_list *errors = malloc(sizeof *errors);
+        if (pb != NULL && errors != NULL)
             for (int k = 0; k < s->plan.n; k++)
-                s->v[k].iterations_told = 0;
+                canonical_today(&s->plan.items[k], pb, errors);
+        free(pb);
+        free(errors);
+        if (s->v != NULL) {
             log_sweep(MYO_LOG_INFO, "sweep started", s);
             return true;
         }

@@ -16,6 +16,9 @@ usage: test_sweeps.py GROUP MYOSHARED MYOSHARE SOURCE_ROOT
   kill  the daemon SIGKILLed in the middle of a 12-variant sweep and restarted on the same
         --data-dir: every variant ends exactly once (one job each, one final event each, no
         finished variant run again), the summary is complete and equal to a clean run's
+  pg    (run by tests/pg/pg_cluster.sh) two daemons on one PostgreSQL queue, 1 worker each:
+        the one running a sweep is SIGKILLed and not restarted; the other takes the sweep over
+        once its lease ran out, and every variant ends exactly once with a clean run's row
 """
 import copy
 import csv
@@ -408,5 +411,77 @@ def group_kill(c, exe, cli, root, s):
         d.check_logs(c)
 
 
+# ------------------------------------------------------------------ pg
+def psql(url, sql):
+    out = subprocess.run(["psql", "-X", "-q", "-At", "-v", "ON_ERROR_STOP=1", "-d", url, "-c",
+                          sql], check=True, capture_output=True, text=True).stdout
+    return [line.split("|") for line in out.splitlines()]
+
+
+def group_pg(c, exe, cli, root, s):
+    url = os.environ.get("MYO_TEST_PG_URL")
+    if not url:
+        print("no MYO_TEST_PG_URL (run by tests/pg/pg_cluster.sh): skipped")
+        sys.exit(77)
+    n = len(KILL_SWEEP["grid"]["/horizon_s"])
+    clean = Daemon(exe, ["--workers", "2"])
+    try:
+        c.ok(clean.wait_ready(), "clean run (SQLite): ready")
+        doc = clean.wait_final(clean.post("/v1/sweeps", KILL_SWEEP).json()["id"], 600)
+        want = comparable(doc["result"]["rows"]) if doc and "result" in doc else None
+    finally:
+        c.eq(clean.stop(), 0, "clean run: exit status")
+    args = ["--workers", "1", "--store", url, "--lease-s", "3"]
+    a, b = Daemon(exe, args, name="a"), Daemon(exe, args, name="b")
+    try:
+        c.ok(a.wait_ready() and b.wait_ready(), "two daemons ready")
+        r = a.post("/v1/sweeps", KILL_SWEEP)
+        c.eq(r.status, 202, "POST /v1/sweeps to A")
+        sid = r.json()["id"]
+        key = "E'\\tsweep %'"
+
+        def children():
+            return psql(url, f"SELECT id, status FROM jobs WHERE idem_key LIKE {key}")
+
+        deadline = time.monotonic() + 300 * SLOW
+        runner = None
+        while time.monotonic() < deadline:
+            st = [row[1] for row in children()]
+            owner = psql(url, f"SELECT lease_owner FROM jobs WHERE id = '{sid}'")
+            runner = owner[0][0] if owner and owner[0][0] else None
+            if st.count("succeeded") >= 3 and "running" in st and runner:
+                break
+            time.sleep(0.05)
+        # kill whichever daemon runs the sweep (either may have claimed it)
+        ids = {}
+        for d in (a, b):
+            line = [l for l in d.log_lines() if l.get("msg") == "job store open"]
+            ids[d] = line[0].get("daemon") if line else None
+        dead = a if ids[a] == runner else b
+        alive = b if dead is a else a
+        c.ok(runner in ids.values(), f"the sweep runs on one of the daemons ({runner})")
+        dead.signal(signal.SIGKILL)
+        c.eq(dead.wait_exit(10), -signal.SIGKILL, "the daemon running the sweep is dead")
+        doc = alive.wait_final(sid, 600)
+        c.eq(doc and doc["status"], "succeeded", "the other daemon finished the sweep")
+        rows = doc["result"]["rows"] if doc and "result" in doc else []
+        c.eq(comparable(rows), want, "the summary equals the clean run's")
+        kids = children()
+        c.eq(len(kids), n, "one job per variant in the store (none submitted twice)")
+        c.ok(all(st == "succeeded" for _, st in kids), "every variant's job succeeded")
+        finals = {j: int(k) for j, k in psql(
+            url, "SELECT job_id, count(*) FROM events WHERE type IN ('result','failed',"
+            "'cancelled') GROUP BY job_id")}
+        c.ok(all(finals.get(j) == 1 for j, _ in kids),
+             "one final event per variant's job in the store")
+        c.ok(any(l.get("msg") == "sweep started" and l.get("job") == sid
+                 for l in alive.log_lines()), "the other daemon started the sweep (took it over)")
+    finally:
+        a.kill()
+        b.kill()
+        for d in (a, b):
+            d.log.close()
+
+
 if __name__ == "__main__":
-    sys.exit(main({"api": group_api, "kill": group_kill}, sys.argv))
+    sys.exit(main({"api": group_api, "kill": group_kill, "pg": group_pg}, sys.argv))
