@@ -7,15 +7,22 @@
 # average when the run started; then the medians and their ratio. The CLI's counterpart is
 # sweep_speedup.sh.
 #
-# usage: sweep_service.sh MYOSHARED SOURCE_ROOT [REPS]   (docs/performance.md, "Sweeps")
+# With --once N: one run on N workers only (for farm-bench's pairwise --vs, which times the
+# whole script, the daemon's start and stop included).
+#
+# usage: sweep_service.sh MYOSHARED SOURCE_ROOT [REPS | --once N]   (docs/performance.md,
+#        "Sweeps through the service")
 set -u
 myoshared=$1
 root=$2
 reps=${3:-3}
-exec /usr/bin/python3 - "$myoshared" "$root/tests/bench/sweep20.json" "$reps" <<'PY'
+once=${4:-0}
+exec /usr/bin/python3 - "$myoshared" "$root/tests/bench/sweep20.json" "$reps" "$once" <<'PY'
 import json, os, shutil, statistics, subprocess, sys, tempfile, time, urllib.request
 
-exe, sweep_path, reps = sys.argv[1], sys.argv[2], int(sys.argv[3])
+exe, sweep_path = sys.argv[1], sys.argv[2]
+once = int(sys.argv[4]) if sys.argv[3] == "--once" else 0
+reps = 1 if once else int(sys.argv[3])
 body = open(sweep_path, "rb").read()
 
 
@@ -66,6 +73,9 @@ def run(workers):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+if once:
+    run(once)
+    sys.exit(0)
 walls = {1: [], 2: []}
 for _ in range(reps):
     for w in (1, 2):
