@@ -476,11 +476,13 @@ def group_pg(c, exe, cli, root, s):
              "one final event per variant's job in the store")
         c.ok(any(l.get("msg") == "sweep started" and l.get("job") == sid
                  for l in alive.log_lines()), "the other daemon started the sweep (took it over)")
+        c.eq(alive.stop(), 0, "the other daemon's exit status")
+        alive.check_logs(c)
     finally:
-        a.kill()
-        b.kill()
         for d in (a, b):
-            d.log.close()
+            d.kill()
+            if not d.log.closed:
+                d.log.close()
 
 
 if __name__ == "__main__":
