@@ -59,6 +59,14 @@ UNKNOWN = "0123456789abcdef0123456789abcdef"  # a well-formed id that no job has
 BUSY = dict(LONG, discretization={"intervals": 6000})
 JOBS, SOLVE, JOB, EVENTS = "/v1/jobs", "/v1/solve", "/v1/jobs/{id}", "/v1/jobs/{id}/events"
 RESULT = "/v1/jobs/{id}/result"
+SWEEPS = "/v1/sweeps"
+SWEEP = {"base": SMALL, "variants": [{"/objective/kind": "activation"},
+                                     {"/objective/kind": "fatigue"}]}
+
+
+def body_for(path, request):
+    """request as POST path takes it: a sweep of the one variant for /v1/sweeps."""
+    return {"base": request, "variants": [{}]} if path == SWEEPS else request
 STO = "application/vnd.opensim.sto"
 
 
@@ -423,8 +431,27 @@ def open_daemon(run, d, strict, lax, examples):
     if r1.status == 202:
         d.wait_final(r1.json()["id"])
 
+    # a sweep (issue #19): its job, its summary as JSON and CSV; a bad variant; the limit
+    skey = {"Idempotency-Key": "prism-sweep-0001"}
+    r = via(strict, "POST", SWEEPS, SWEEPS, 202, body=SWEEP, headers=skey, what="POST /v1/sweeps")
+    via(strict, "POST", SWEEPS, SWEEPS, 200, body=SWEEP, headers=skey, what="a sweep replayed")
+    if r.status == 202:
+        sid = r.json()["id"]
+        d.wait_final(sid)
+        via(strict, "GET", JOB, fill(JOB, sid), 200, what="the sweep's job")
+        via(strict, "GET", RESULT, fill(RESULT, sid), 200, what="the sweep's summary")
+        via(strict, "GET", RESULT, fill(RESULT, sid), 200, headers={"Accept": "text/csv"},
+            what="the sweep's summary as CSV")
+        via(strict, "GET", EVENTS, fill(EVENTS, sid), 200, what="the sweep's events")
+    via(strict, "POST", SWEEPS, SWEEPS, 422,
+        body=dict(SWEEP, variants=[{"/horizon_s": 5}, {"/horizon_s": -1}]), what="a bad variant")
+    via(strict, "POST", SWEEPS, SWEEPS, 413,
+        body=dict(SWEEP, variants=[{"/horizon_s": 5 + i} for i in range(101)]),
+        what="more variants than --max-variants")
+
     # bodies the daemon refuses before reading them: 415, 413; then 422
     for path, ctype, body in ((JOBS, "text/plain", json.dumps(SMALL)),
+                              (SWEEPS, "text/plain", json.dumps(SWEEP)),
                               (SOLVE, "application/xml", "<job/>"),
                               (JOBS, "application/x-www-form-urlencoded", "horizon_s=5")):
         r = via(lax, "POST", path, path, 415, body=body, headers={"Content-Type": ctype},
@@ -445,7 +472,7 @@ def open_daemon(run, d, strict, lax, examples):
                 headers={"Accept": "text/event-stream"}, what="solve SSE"), "solve SSE")
 
     # what Prism cannot forward as sent: malformed JSON (it parses it), no Content-Length
-    for path in (JOBS, SOLVE):
+    for path in (JOBS, SOLVE, SWEEPS):
         direct(d, "POST", path, path, 400, body='{"preset": "elbow-flexors",',
                headers={"Content-Type": "application/json"}, what=f"POST {path}, cut JSON")
         direct(d, "POST", path, path, 411,
@@ -456,18 +483,19 @@ def open_daemon(run, d, strict, lax, examples):
     running = d.submit(BUSY)
     c.eq((d.wait_status(running, ("running",)) or {}).get("status"), "running", "long job runs")
     # initial_state after_job: a job that is not there is 404, one without a final state 409
-    for path in (JOBS, SOLVE):
+    for path in (JOBS, SOLVE, SWEEPS):
         for jid, status in ((UNKNOWN, 404), (running, 409)):
             via(strict, "POST", path, path, status,
-                body=dict(SMALL, initial_state={"kind": "after_job", "job": jid}),
+                body=body_for(path, dict(SMALL, initial_state={"kind": "after_job", "job": jid})),
                 what=f"POST {path}, after_job of a {'missing' if status == 404 else 'running'} job")
     # a running job has no result yet
     via(strict, "GET", RESULT, fill(RESULT, running), 409, what="the result of a running job")
     direct(d, "HEAD", RESULT, fill(RESULT, running), 409, what="HEAD result of a running job")
     queued = d.submit(SMALL)
     via(strict, "GET", JOB, fill(JOB, running), 200, what="a running job")
-    for path in (JOBS, SOLVE):
-        r = via(strict, "POST", path, path, 503, body=SMALL, what=f"POST {path}, queue full")
+    for path in (JOBS, SOLVE, SWEEPS):
+        r = via(strict, "POST", path, path, 503, body=body_for(path, SMALL),
+                what=f"POST {path}, queue full")
         ra = r.header("Retry-After") or ""
         c.ok(ra.isdigit() and int(ra) >= 1, f"POST {path}, queue full: Retry-After {ra!r}")
     via(strict, "DELETE", JOB, fill(JOB, queued), 200, what="cancel a queued job")
@@ -519,7 +547,8 @@ def auth_daemon(run, d, strict):
         if template == "/livez":
             continue
         path = fill(template, job)
-        body = SMALL if method == "post" and template in (JOBS, SOLVE) else None
+        body = (SMALL if method == "post" and template in (JOBS, SOLVE) else
+                SWEEP if method == "post" and template == SWEEPS else None)
         for headers, challenge in (({}, 'Bearer realm="myoshare"'),
                                    (bearer("not-a-token"),
                                     'Bearer realm="myoshare", error="invalid_token"')):
@@ -541,7 +570,8 @@ def rate_daemon(run, d, strict):
         if template == "/livez":
             continue
         path = fill(template, UNKNOWN)
-        body = SMALL if method == "post" and template in (JOBS, SOLVE) else None
+        body = (SMALL if method == "post" and template in (JOBS, SOLVE) else
+                SWEEP if method == "post" and template == SWEEPS else None)
         what = f"{method.upper()} {template} beyond the rate"
         if method == "head":
             r = run.direct(d, "HEAD", template, path, 429, what=what)
@@ -591,8 +621,8 @@ def group_prism(c, exe, cli, root, s):
         open_daemon(run, d_open, strict, lax, examples)
         # a head over --max-header-bytes: straight to the daemon (Node's own limit, 16 KiB,
         # is below the daemon's 32 KiB)
-        big = json.dumps(SMALL).encode()
-        for path in (JOBS, SOLVE):
+        for path in (JOBS, SOLVE, SWEEPS):
+            big = json.dumps(body_for(path, SMALL)).encode()
             raw = (f"POST {path} HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
                    f"X-Pad: {'a' * 33000}\r\nContent-Length: {len(big)}\r\n\r\n").encode() + big
             run.direct(d_open, "POST", path, path, 431, raw=raw,
