@@ -1111,7 +1111,10 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
     jobs->st.finished_total[st]++;
     if (st == MYO_JOB_FAILED)
         jobs->st.failed_by_reason[reason]++;
-    if (job->status == MYO_JOB_RUNNING) {
+    /* a sweep's time is its variants' (each a job): not a solve of its own, and not in the
+     * mean that Retry-After is estimated from */
+    bool sweep = job->request != NULL && myo_sweep_plan_is(job->request->text, job->request->len);
+    if (job->status == MYO_JOB_RUNNING && !sweep) {
         double d = myo_log_mono_s() - job->started_mono;
         if (d < 0)
             d = 0;

@@ -198,6 +198,15 @@ def group_api(c, exe, cli, root, s):
         c.eq([r["index"] for r in rows], list(range(len(variants))), "rows in request order")
         c.eq([r["variant"] for r in rows], [v for _, v in variants], "each row's variant")
         c.ok(all(r["status"] == "optimal" for r in rows), "every variant optimal")
+        # the solve-time histogram (and the Retry-After estimate) counts the variants' jobs,
+        # not the sweep's
+        m = {}
+        for line in d.get("/metrics", headers=bearer(A)).body.decode().splitlines():
+            if line and not line.startswith("#"):
+                name, _, value = line.rpartition(" ")
+                m[name] = float(value)
+        c.eq(m.get("myoshare_solve_duration_seconds_count"), float(len(variants)),
+             "solves counted: the variants', not the sweep's")
         ev = ndjson(d, f"/v1/jobs/{sid}/events", A)
         check_events(c, s, ev, len(variants), "the sweep's stream")
         c.eq(ev[-1].get("result") if ev else None, summary, "the final event holds the summary")
