@@ -45,6 +45,10 @@
  * leases (expire_round), and waits on LISTEN in between. It calls the store and takes the
  * table lock, never both at once; myo_jobs_stop() ends it (it wakes the pool, so before the
  * pool stops).
+ * Sweeps (issue #19): a job whose request is a sweep's plan is taken like any job (started,
+ * its start stored, claimed under a lease when shared) but handed to the sweeps' runner
+ * (sweeps.c, myo_jobs_set_sweeps) instead of the pool, which then takes the next one; the
+ * runner appends its events (myo_jobs_append_event) and finishes it as the pool would.
  */
 #include "jobs.h"
 
