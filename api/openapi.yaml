@@ -589,8 +589,9 @@ paths:
           description: |
             The body is larger than `--max-body-bytes` (refused before it is read), or the
             sweep has more variants than `--max-variants` (default 100, at most 1000;
-            pointer `/grid`, or `/variants` when the list alone is too long; `type`
-            urn:myoshare:problem:limit). Nothing was stored.
+            pointer `/grid`, or `/variants` when the list alone is too long) or its grid more
+            than 16 axes (pointer `/grid`); `type` urn:myoshare:problem:limit. Nothing was
+            stored.
           content:
             application/problem+json:
               schema: {$ref: '#/components/schemas/Problem'}

@@ -1342,8 +1342,8 @@ static enum MHD_Result finish_post(struct MHD_Connection *c, struct req *r, stru
     if (st == MYO_E_LIMIT && r->route == ROUTE_SWEEPS && errors->count > 0 &&
         (strcmp(errors->items[0].pointer, "/variants") == 0 ||
          strcmp(errors->items[0].pointer, "/grid") == 0)) {
-        rc = problem(c, r, 413, "the sweep has more variants than this server accepts", errors, 0,
-                     NULL);
+        /* the sweep's size: its variants beyond --max-variants, or a grid of over 16 axes */
+        rc = problem(c, r, 413, "the sweep is larger than this server accepts", errors, 0, NULL);
         goto done;
     }
     if (st > 0) {

@@ -179,6 +179,10 @@ def group_api(c, exe, cli, root, s):
         check_problem(c, s, r, 413, "a variants list beyond --max-variants")
         ptrs = [e["pointer"] for e in r.json().get("errors", [])] if r.status == 413 else []
         c.eq(ptrs, ["/variants"], "the limit of the list: pointer")
+        wide = {"base": SMALL_SWEEP["base"],
+                "grid": {f"/discretization/x{i}": [1] for i in range(17)}}
+        r = post(d, "/v1/sweeps", wide, A)
+        check_problem(c, s, r, 413, "a grid of 17 axes")
         c.eq(listed(d, A), before, "nothing stored by the refused sweeps")
 
         # ---- the sweep ----
