@@ -15,7 +15,8 @@ usage: test_sweeps.py GROUP MYOSHARED MYOSHARE SOURCE_ROOT
         every unfinished variant
   kill  the daemon SIGKILLed in the middle of a 12-variant sweep and restarted on the same
         --data-dir: every variant ends exactly once (one job each, one final event each, no
-        finished variant run again), the summary is complete and equal to a clean run's
+        finished variant run again), the summary is complete and equal to a clean run's; and
+        SIGTERM in the middle of one: the sweep is left queued, and completes after the restart
   pg    (run by tests/pg/pg_cluster.sh) two daemons on one PostgreSQL queue, 1 worker each:
         the one running a sweep is SIGKILLed and not restarted; the other takes the sweep over
         once its lease ran out, and every variant ends exactly once with a clean run's row
@@ -421,6 +422,39 @@ def group_kill(c, exe, cli, root, s):
         c.ok(ev and ev[-1]["seq"] > 1024, "its events after the restart above the reservation")
     finally:
         c.eq(d.stop(), 0, "exit status after the restart")
+        d.check_logs(c)
+
+    # the same with SIGTERM: the drain leaves the sweep queued for the next start, that run
+    # not counted as an attempt
+    data = os.path.join(mkdtemp("myoshared-sweep-drain-"), "data")
+    d = Daemon(exe, ["--workers", "2", "--grace-s", "0"], data_dir=data)
+    try:
+        c.ok(d.wait_ready(), "drain: ready")
+        sid = d.post("/v1/sweeps", KILL_SWEEP).json()["id"]
+        deadline = time.monotonic() + 300 * SLOW
+        while time.monotonic() < deadline:
+            if [row[1] for row in children(data)].count("succeeded") >= 2:
+                break
+            time.sleep(0.02)
+        c.eq(d.stop(), 0, "drain: exit status")
+        d.check_logs(c)
+    finally:
+        d.kill()
+    db = sqlite3.connect(f"file:{data}/myoshare.db?mode=ro", uri=True)
+    row = db.execute("SELECT status, attempts FROM jobs WHERE id = ?", (sid,)).fetchone()
+    db.close()
+    c.eq(row, ("queued", 0), "drain: the sweep is queued again, the run not counted")
+    d = Daemon(exe, ["--workers", "2"], data_dir=data)
+    try:
+        c.ok(d.wait_ready(), "drain: restarted")
+        doc = d.wait_final(sid, 600)
+        c.eq(doc and doc["status"], "succeeded", "drain: the sweep succeeded after the restart")
+        c.eq(doc and doc["attempts"], 1, "drain: one attempt counted")
+        rows = doc["result"]["rows"] if doc and "result" in doc else []
+        c.eq(comparable(rows), want, "drain: the summary equals the clean run's")
+        c.eq(len(children(data)), n, "drain: one job per variant")
+    finally:
+        c.eq(d.stop(), 0, "drain: exit status after the restart")
         d.check_logs(c)
 
 
