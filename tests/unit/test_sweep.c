@@ -419,6 +419,79 @@ static void test_rows(void)
     free(failed);
 }
 
+/* The service's plan (sweep_plan.c): every variant's canonical request, read back byte for
+ * byte; plans that are not plans refused; rows naming their job, and the CSV's job column. */
+static void test_plan(void)
+{
+    const char *doc = "{\"base\":" BASE ",\"variants\":[{\"/objective/kind\":\"fatigue\"},"
+                      "{\"/solver/time_limit_s\":500}],\"grid\":{\"/load/weight_n\":[80,90]}}";
+    char *plan = NULL;
+    size_t plan_len = 0;
+    double limit = 0;
+    struct myo_error_list errors;
+    CHECK(myo_sweep_plan(doc, strlen(doc), NULL, 120, &plan, &plan_len, &limit, &errors) == MYO_OK);
+    CHECK(plan != NULL && myo_sweep_plan_is(plan, plan_len) && strlen(plan) == plan_len);
+    CHECK(limit == 120); /* 500 capped at 120; the others keep the default 60 */
+    struct myo_sweep_plan p;
+    CHECK(plan != NULL && myo_sweep_plan_decode(plan, plan_len, &p) == MYO_OK && p.n == 4);
+    struct myo_sweep sw;
+    CHECK(expand(doc, NULL, &sw, &errors) == MYO_OK && sw.n_variants == 4);
+    for (int k = 0; k < p.n && k < sw.n_variants; k++) {
+        CHECK(strcmp(p.items[k].variant, sw.variants[k].variant) == 0);
+        CHECK(p.items[k].time_limit_s == (k >= 2 ? 120 : 60));
+        /* the canonical form of the variant's request, as POST /v1/jobs would store it */
+        CHECK(decode_variant(&sw, k));
+        if (k >= 2)
+            pb.solver.time_limit_s = 120;
+        struct myo_error err;
+        char *canon = myo_codec_encode_request(&pb, &err);
+        CHECK(canon != NULL && strcmp(canon, p.items[k].request) == 0 &&
+              p.items[k].request_len == strlen(canon));
+        free(canon);
+    }
+    myo_sweep_deinit(&sw);
+    myo_sweep_plan_deinit(&p);
+    CHECK(p.items == NULL && p.n == 0);
+    /* not plans: a request, a plan cut short, an entry without its request, an empty list */
+    const char *bad[] = {
+        BASE, "{\"sweep\":[{\"variant\":\"{}\"",
+        "{\"sweep\":[{\"variant\":\"{}\","
+        "\"time_limit_s\":1}]}",
+        "{\"sweep\":[]}",
+        "{\"sweep\":[{\"variant\":\"{}\",\"time_limit_s\":-1,\"request\":\"{}\"}]}"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        CHECK(myo_sweep_plan_decode(bad[i], strlen(bad[i]), &p) != MYO_OK);
+        CHECK(p.items == NULL && p.n == 0);
+    }
+    /* a bad variant: no plan, the expansion's pointer */
+    const char *bad_doc = "{\"base\":" BASE ",\"variants\":[{\"/load/weight_n\":-5}]}";
+    char *none = NULL;
+    CHECK(myo_sweep_plan(bad_doc, strlen(bad_doc), NULL, 120, &none, &plan_len, &limit, &errors) ==
+          MYO_E_INVALID);
+    CHECK(none == NULL && errors.count >= 1 &&
+          strcmp(errors.items[0].pointer, "/variants/0/~1load~1weight_n") == 0);
+    free(plan);
+
+    /* a row with its job: "job" after the index, and a CSV column after index */
+    struct myo_error err;
+    char *row = myo_sweep_encode_failed_row(7, "{\"/horizon_s\":5}", "cancelled", "x", 0);
+    char *named = myo_sweep_row_with_job(row, "0123456789abcdef0123456789abcdef");
+    CHECK(named != NULL && strncmp(named,
+                                   "{\"index\":7,\"job\":\"0123456789abcdef0123456789abcdef\","
+                                   "\"variant\":{",
+                                   63) == 0);
+    CHECK(myo_sweep_row_with_job("{\"variant\":{}}", "x") == NULL);
+    char *rows[1] = {named};
+    char *summary = myo_sweep_encode_summary(1, rows);
+    char *csv = summary != NULL ? myo_sweep_summary_csv(summary, strlen(summary), &err) : NULL;
+    CHECK(csv != NULL && strncmp(csv, "index,job,/horizon_s,status,", 28) == 0 &&
+          strstr(csv, "\n7,0123456789abcdef0123456789abcdef,5,cancelled,") != NULL);
+    free(csv);
+    free(summary);
+    free(named);
+    free(row);
+}
+
 int main(void)
 {
     test_grid_order();
@@ -430,5 +503,6 @@ int main(void)
     test_structure();
     test_limits();
     test_rows();
+    test_plan();
     CHECK_DONE();
 }
