@@ -54,7 +54,8 @@ if get_option('fuzz').enabled()
     dependencies : [cjson_dep, m_dep], include_directories : inc,
     c_args : ['-fsanitize=fuzzer,address,undefined'],
     link_args : ['-fsanitize=fuzzer,address,undefined'])
-  executable('fuzz_sweep', 'fuzz/fuzz_sweep.c', '../src/codec/sweep.c', '../src/codec/codec.c',
+  executable('fuzz_sweep', 'fuzz/fuzz_sweep.c', '../src/codec/sweep.c',
+    '../src/codec/sweep_plan.c', '../src/codec/codec.c',
     '../src/codec/export.c', '../src/model/problem.c', '../src/model/model.c',
     '../src/model/status.c', '../src/model/result.c', '../src/model/stimulation.c',
     '../src/model/trajectory.c', dependencies : [cjson_dep, m_dep], include_directories : inc,

@@ -3,7 +3,8 @@
  * Any input must expand to MYO_OK or to a listed error, never crash. Every error names a
  * terminated pointer into the sweep document; a valid sweep has between 1 and the limit of
  * variants, each a request that the request decoder accepts on its own, and a description that
- * is a JSON object; its summary CSV can be written.
+ * is a JSON object; its summary CSV can be written. The same input read as the service's
+ * stored plan (myo_sweep_plan_decode) is a plan or refused, never a crash.
  */
 #include <stdint.h>
 #include <stdio.h>
@@ -21,11 +22,27 @@ static void die(const char *what, const char *text)
     abort();
 }
 
+/* The service reads a stored plan back (src/jobs/sweeps.c): any text is a plan or refused. */
+static void plan_decode(const uint8_t *data, size_t size)
+{
+    struct myo_sweep_plan plan;
+    enum myo_status st = myo_sweep_plan_decode((const char *)data, size, &plan);
+    if (st != MYO_OK && (plan.n != 0 || plan.items != NULL))
+        die("a refused plan must be empty", NULL);
+    for (int k = 0; st == MYO_OK && k < plan.n; k++)
+        if (plan.items[k].request == NULL || plan.items[k].variant == NULL ||
+            strlen(plan.items[k].request) != plan.items[k].request_len ||
+            !(plan.items[k].time_limit_s > 0))
+            die("a plan's entry has its texts and a positive time limit", NULL);
+    myo_sweep_plan_deinit(&plan);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     static struct myo_problem pb;
     struct myo_sweep sw;
     struct myo_error_list errors;
+    plan_decode(data, size);
     enum myo_status st = myo_sweep_expand((const char *)data, size, NULL, &sw, &errors);
     if (st != MYO_OK) {
         if (errors.count < 1 || errors.items[0].code != st || st < 0)
