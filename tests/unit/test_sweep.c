@@ -1,6 +1,7 @@
 /* tests/unit/test_sweep.c — sweep documents to variant requests (src/codec/sweep.c): the order
  * and count of a grid and of variants x grid, pointer escaping, members created, presets
- * written out, the pointers of every error, the variant limit, and the summary's rows and CSV.
+ * written out, the pointers of every error, the variant limit, the summary's rows and CSV, and
+ * the service's plan (src/codec/sweep_plan.c).
  * Each variant's request is checked by decoding it with the request decoder, independently of
  * how it was built.
  */
