@@ -131,6 +131,32 @@ static Bool cb_intermediate(Index alg_mod, Index iter, Number obj, Number inf_pr
     return TRUE;
 }
 
+/* Ipopt 3.11 times every step of every iteration (IpTimedTask.hpp) with its CpuTime() and
+ * SysTime() (IpUtils.cpp), each a getrusage() system call, about 250 per iteration, and cannot
+ * be told not to (3.14 does it only on request, coin-or/Ipopt#299). On this VM a system call is
+ * expensive: they were 14-19 % of the CPU time of a 3-muscle `fatigue` solve (measured,
+ * docs/performance.md). Nothing reads those timings: no statistics are printed (print_level 0)
+ * and the time limit is the intermediate callback's wall clock, not max_cpu_time. So these two
+ * definitions take the place of Ipopt's: libipopt calls them through its PLT, and the dynamic
+ * linker binds those calls to the executable's definitions first (the link exports them, since
+ * libipopt.so refers to them). CPU time becomes the monotonic clock (from the vDSO, no system
+ * call; Ipopt's was the whole process's, across a daemon's worker threads, so no truer), system
+ * time 0. The iterates are the same to the last bit (Ipopt's algorithm never reads them); where
+ * the symbols are not interposed (an Ipopt built otherwise) Ipopt's own run, only slower.
+ * tests/unit/test_solve.c checks that the process binds to these. */
+double myo_ipopt_cpu_time(void) __asm__("_ZN5Ipopt7CpuTimeEv");
+double myo_ipopt_sys_time(void) __asm__("_ZN5Ipopt7SysTimeEv");
+
+double myo_ipopt_cpu_time(void)
+{
+    return myo_nlp_now();
+}
+
+double myo_ipopt_sys_time(void)
+{
+    return 0.0;
+}
+
 /* MUMPS orders its matrices with SCOTCH, whose pseudo-random generator is process state: left
  * alone, a second solve of the same problem in one process starts from another seed and can end
  * differently (measured in myoshared's workers). Put it back to its initial seed before every

@@ -1,11 +1,16 @@
 /* tests/unit/test_solve.c — myo_solve() end to end on the paper's scenario (preset
  * elbow-flexors, Table 1 load, 20 s, 300 intervals): the paper's direction (Table 2 and its
  * Results section), the invariants of every returned trajectory, the exact re-simulation,
- * infeasibility, cancellation, the time limit and Ipopt's own derivative checker. */
+ * infeasibility, cancellation, the time limit, Ipopt's own derivative checker and the adapter's
+ * replacement of Ipopt's timers. */
+#define _GNU_SOURCE /* RTLD_DEFAULT */
+#include <dlfcn.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "check.h"
@@ -809,6 +814,25 @@ static void test_stimulation_schedule(void)
     }
 }
 
+/* The Ipopt adapter (src/optimize/nlp.c) defines Ipopt's CpuTime() and SysTime() in the place of
+ * Ipopt's own, whose getrusage() calls were a tenth of a 3-muscle solve: the definitions this
+ * process's calls bind to are the adapter's (the monotonic clock, and 0), not Ipopt's (the
+ * process's own CPU times, which are far below the time since boot). */
+static void test_ipopt_timers(void)
+{
+    double (*cpu)(void) = NULL, (*sys)(void) = NULL;
+    *(void **)&cpu = dlsym(RTLD_DEFAULT, "_ZN5Ipopt7CpuTimeEv");
+    *(void **)&sys = dlsym(RTLD_DEFAULT, "_ZN5Ipopt7SysTimeEv");
+    CHECK(cpu != NULL && sys != NULL);
+    if (cpu == NULL || sys == NULL)
+        return;
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    double now = (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    CHECK(fabs(cpu() - now) < 1.0);
+    CHECK(sys() == 0.0);
+}
+
 int main(void)
 {
     test_paper_direction();
@@ -823,5 +847,6 @@ int main(void)
     test_endurance();
     test_linear_solvers();
     test_ipopt_derivative_checker();
+    test_ipopt_timers();
     CHECK_DONE();
 }
