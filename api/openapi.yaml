@@ -792,6 +792,19 @@ components:
                 objective: {kind: fatigue}
                 horizon_s: 30
                 discretization: {intervals: 300}
+            posture:
+              summary: "Moment arms as polynomials in the elbow angle (docs/model.md, 'Moment arms and posture'): the hold at 60 deg"
+              value:
+                muscles:
+                  - name: BIC
+                    f0max_n: 849.29
+                    moment_arm_m: {coefficients_m: [0.0483, 1.1e-4, -1.2e-5], angle_unit: deg, origin: 90, range: [30, 150]}
+                  - name: BRA
+                    f0max_n: 583.76
+                    moment_arm_m: {coefficients_m: [0.0303, 6.0e-5, -4.0e-6], angle_unit: deg, origin: 90, range: [30, 150]}
+                load: {elbow_angle_deg: 60, weight_n: 80, com_distance_m: 0.279}
+                objective: {kind: activation}
+                horizon_s: 10
             paper-fatigue:
               summary: The paper's fatigue simulation with every field given (api/examples/paper-fatigue.json)
               value:

@@ -88,10 +88,29 @@ struct myo_stimulation {
     double saturation;               /**< the value of full recruitment (u = 1), > threshold */
 };
 
+/** The most coefficients of a moment arm's polynomial (degree 7). */
+#define MYO_ARM_COEF_MAX 8
+
+/** muscles[i].moment_arm_m given as a function of the elbow angle (docs/model.md, "Moment arms
+ *  and posture"): R(theta) = sum_j coef_m[j] x^j, x = theta - origin, theta and origin in the
+ *  stated unit, valid for theta in [range_lo, range_hi] (same unit). n_coef = 0: the arm is the
+ *  constant moment_arm_m. The angle is fixed per request, so R is evaluated once per solve
+ *  (myo_muscle_moment_arm_m); it enters no derivative. */
+struct myo_moment_arm_fn {
+    int n_coef;                      /**< 0 (constant arm) or 1 .. MYO_ARM_COEF_MAX */
+    double coef_m[MYO_ARM_COEF_MAX]; /**< m per unit^j */
+    bool radians;                    /**< the angle unit: radians, else degrees */
+    double origin;                   /**< x = theta - origin, default 0 */
+    double range_lo, range_hi;       /**< where the fit holds, default [0, 180] deg */
+};
+
 struct myo_muscle {
     char name[MYO_NAME_MAX];
-    double f0max_n;      /**< peak isometric force at rest, F0max of eq. (8) */
-    double moment_arm_m; /**< R of eq. (1) at the hold angle; > 0 for a flexor */
+    double f0max_n; /**< peak isometric force at rest, F0max of eq. (8) */
+    /** R of eq. (1) at the hold angle; > 0 for a flexor. With arm.n_coef > 0, myo_solve()
+     *  sets it from the polynomial (on its own copy); the caller's value is ignored. */
+    double moment_arm_m;
+    struct myo_moment_arm_fn arm;
     double fibre_length; /**< normalised fibre length for Thelen's fl, default 1 (optimal) */
     double
         fibre_velocity; /**< normalised fibre velocity (1 = vmax) for fv, default 0 (isometric) */
@@ -252,6 +271,15 @@ struct myo_limits {
 
 /** Fills every default; n_muscles = 0. */
 void myo_problem_default(struct myo_problem *problem);
+
+/** The moment arm of muscle m at the elbow angle theta (degrees): moment_arm_m, or the
+ *  polynomial of m->arm evaluated by Horner's rule at x = theta - origin in the arm's unit
+ *  (exactly coef_m[0] where theta equals the origin). */
+double myo_muscle_moment_arm_m(const struct myo_muscle *m, double elbow_angle_deg);
+
+/** Sets every muscle's moment_arm_m from its arm function at load.elbow_angle_deg (muscles
+ *  with a constant arm are left as they are). myo_solve() does it on its own copy. */
+void myo_problem_resolve_arms(struct myo_problem *problem);
 
 /** Fills a muscle's defaults (Table 1 rates, normal recruitment A = B = 0.5, optimal length). */
 void myo_muscle_default(struct myo_muscle *muscle);

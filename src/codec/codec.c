@@ -645,6 +645,87 @@ static void decode_stimulation(struct dec *d, const cJSON *item, const char *ptr
     }
 }
 
+static void decode_arm_fn(struct dec *d, const cJSON *const *m, const char *ptr,
+                          struct myo_moment_arm_fn *f);
+
+/* muscles[i].moment_arm_m: a number (the arm at the hold angle), or the arm as a polynomial in
+ * the elbow angle, {"coefficients_m": [c0, c1, ...], "angle_unit": "deg" | "rad", "origin",
+ * "range": [low, high]}; validation checks the values and the arm at the angle (problem.c). */
+static void decode_moment_arm(struct dec *d, const cJSON *item, const char *ptr,
+                              struct myo_muscle *mu)
+{
+    static const char *const keys[] = {"coefficients_m", "angle_unit", "origin", "range"};
+    const cJSON *m[COUNT(keys)];
+    if (item == NULL || cJSON_IsNumber(item)) {
+        get_double(d, item, ptr, &mu->moment_arm_m);
+        return;
+    }
+    if (!cJSON_IsObject(item)) {
+        derr(d, MYO_E_INVALID, ptr,
+             "expected a number (m) or an object (a polynomial in the elbow angle), got %s",
+             type_name(item));
+        return;
+    }
+    if (!get_object(d, item, ptr, keys, COUNT(keys), m))
+        return;
+    int before = d->errors.count;
+    decode_arm_fn(d, m, ptr, &mu->arm);
+    if (d->errors.count != before) {
+        /* reported: validation would only add "must be in (0, 1]" for the constant in its
+         * place; the problem is not published anyway */
+        mu->arm.n_coef = 0;
+        mu->moment_arm_m = 1.0;
+    }
+}
+
+static void decode_arm_fn(struct dec *d, const cJSON *const *m, const char *ptr,
+                          struct myo_moment_arm_fn *f)
+{
+    static const char *const units[] = {"deg", "rad"};
+    char p[MYO_ERROR_POINTER_MAX], q[MYO_ERROR_POINTER_MAX + 16];
+    need(d, m[0], PTR_KEY(p, ptr, "coefficients_m"));
+    need(d, m[1], PTR_KEY(p, ptr, "angle_unit"));
+    int unit = 0;
+    get_enum(d, m[1], p, units, COUNT(units), &unit);
+    f->radians = unit == 1;
+    f->origin = 0.0;
+    f->range_lo = 0.0;
+    f->range_hi = f->radians ? M_PI : 180.0;
+    get_double(d, m[2], PTR_KEY(p, ptr, "origin"), &f->origin);
+    if (m[3] != NULL) {
+        PTR_KEY(p, ptr, "range");
+        if (!cJSON_IsArray(m[3]) || cJSON_GetArraySize(m[3]) != 2) {
+            derr(d, MYO_E_INVALID, p, "expected an array of two angles [low, high], got %s",
+                 cJSON_IsArray(m[3]) ? "another number of items" : type_name(m[3]));
+        } else {
+            ptr_index(q, sizeof q, p, 0);
+            get_double(d, cJSON_GetArrayItem(m[3], 0), q, &f->range_lo);
+            ptr_index(q, sizeof q, p, 1);
+            get_double(d, cJSON_GetArrayItem(m[3], 1), q, &f->range_hi);
+        }
+    }
+    if (m[0] == NULL)
+        return;
+    PTR_KEY(p, ptr, "coefficients_m");
+    int n = cJSON_IsArray(m[0]) ? cJSON_GetArraySize(m[0]) : -1;
+    if (n < 1 || n > MYO_ARM_COEF_MAX) {
+        if (n < 0)
+            derr(d, MYO_E_INVALID, p, "expected an array of numbers, got %s", type_name(m[0]));
+        else
+            derr(d, MYO_E_INVALID, p,
+                 "must list 1 to %d coefficients (a polynomial of degree at most %d), got %d",
+                 MYO_ARM_COEF_MAX, MYO_ARM_COEF_MAX - 1, n);
+        return;
+    }
+    int j = 0;
+    for (const cJSON *c = m[0]->child; c != NULL; c = c->next, j++) {
+        ptr_index(q, sizeof q, p, j);
+        need(d, c, q);
+        get_double(d, c, q, &f->coef_m[j]);
+    }
+    f->n_coef = n;
+}
+
 static void decode_muscle(struct dec *d, const cJSON *item, const char *ptr, struct myo_muscle *mu)
 {
     static const char *const keys[] = {
@@ -668,7 +749,7 @@ static void decode_muscle(struct dec *d, const cJSON *item, const char *ptr, str
     need(d, m[1], PTR_KEY(p, ptr, "f0max_n"));
     get_double(d, m[1], p, &mu->f0max_n);
     need(d, m[2], PTR_KEY(p, ptr, "moment_arm_m"));
-    get_double(d, m[2], p, &mu->moment_arm_m);
+    decode_moment_arm(d, m[2], p, mu);
     get_double(d, m[3], PTR_KEY(p, ptr, "fibre_length_norm"), &mu->fibre_length);
     get_double(d, m[4], PTR_KEY(p, ptr, "fibre_velocity_norm"), &mu->fibre_velocity);
     if (m[5] != NULL)
@@ -744,7 +825,7 @@ static void decode_profile(struct dec *d, const cJSON *item, struct myo_profile 
     }
     int j = 0;
     for (const cJSON *c = m[0]->child; c != NULL; c = c->next, j++) {
-        char p[MYO_ERROR_POINTER_MAX], q[MYO_ERROR_POINTER_MAX];
+        char p[MYO_ERROR_POINTER_MAX], q[MYO_ERROR_POINTER_MAX + 16];
         ptr_index(p, sizeof p, "/load/profile/phases", j);
         const cJSON *f[COUNT(phase_keys)];
         struct myo_phase *ph = &pr->phases[j];
@@ -1156,6 +1237,8 @@ enum myo_status myo_codec_decode_request_jobs(const char *json, size_t len,
     publish_errors(&d.errors, errors);
     if (d.errors.count > 0)
         return d.errors.items[0].code;
+    /* an arm given as a function of the angle: its value at the request's angle (validated) */
+    myo_problem_resolve_arms(&pb);
     memcpy(problem, &pb, sizeof pb);
     return MYO_OK;
 }
@@ -1422,7 +1505,18 @@ static void write_muscle(struct jw *w, const struct myo_muscle *m)
     jw_object(w, NULL);
     jw_string(w, "name", m->name, MYO_NAME_MAX);
     jw_number(w, "f0max_n", m->f0max_n);
-    jw_number(w, "moment_arm_m", m->moment_arm_m);
+    if (m->arm.n_coef > 0) {
+        const struct myo_moment_arm_fn *f = &m->arm;
+        jw_object(w, "moment_arm_m");
+        jw_numbers(w, "coefficients_m", f->coef_m, f->n_coef);
+        jw_string(w, "angle_unit", f->radians ? "rad" : "deg", SIZE_MAX);
+        jw_number(w, "origin", f->origin);
+        double range[2] = {f->range_lo, f->range_hi};
+        jw_numbers(w, "range", range, 2);
+        jw_end_object(w);
+    } else {
+        jw_number(w, "moment_arm_m", m->moment_arm_m);
+    }
     jw_number(w, "fibre_length_norm", m->fibre_length);
     jw_number(w, "fibre_velocity_norm", m->fibre_velocity);
     jw_object(w, "fatigue");

@@ -47,6 +47,30 @@ void myo_muscle_default(struct myo_muscle *muscle)
     muscle->recruitment.b = 0.5;
 }
 
+double myo_muscle_moment_arm_m(const struct myo_muscle *m, double elbow_angle_deg)
+{
+    const struct myo_moment_arm_fn *f = &m->arm;
+    if (f->n_coef <= 0)
+        return m->moment_arm_m;
+    double theta = f->radians ? elbow_angle_deg * (M_PI / 180.0) : elbow_angle_deg;
+    double x = theta - f->origin;
+    int n = f->n_coef < MYO_ARM_COEF_MAX ? f->n_coef : MYO_ARM_COEF_MAX;
+    /* Horner; at the origin x = 0 and every step adds 0 * (...): R = coef_m[0] exactly */
+    double r = f->coef_m[n - 1];
+    for (int j = n - 2; j >= 0; j--)
+        r = f->coef_m[j] + x * r;
+    return r;
+}
+
+void myo_problem_resolve_arms(struct myo_problem *problem)
+{
+    for (int i = 0; i < problem->n_muscles && i < MYO_MUSCLES_MAX; i++) {
+        struct myo_muscle *m = &problem->muscles[i];
+        if (m->arm.n_coef > 0)
+            m->moment_arm_m = myo_muscle_moment_arm_m(m, problem->load.elbow_angle_deg);
+    }
+}
+
 void myo_problem_default(struct myo_problem *problem)
 {
     /* memset first: padding and unused muscle slots are zero, so two problems with the same
@@ -343,6 +367,54 @@ static void validate_name(struct vctx *v, const struct myo_problem *p, int i)
     }
 }
 
+/* muscles[i].moment_arm_m as a polynomial in the elbow angle: its coefficients, unit, origin
+ * and range, then the arm at the request's angle, which must lie in the range and give a
+ * flexor's arm (0, 1] m. The angle is fixed per request, so that one value is every arm the
+ * solve uses: a sweep over the angle checks each of its angles before anything runs. */
+static void validate_arm_fn(struct vctx *v, const struct myo_problem *p, int i)
+{
+    const struct myo_moment_arm_fn *f = &p->muscles[i].arm;
+    char ptr[MYO_ERROR_POINTER_MAX], b1[32], b2[32], b3[32];
+#define PTR(field) (snprintf(ptr, sizeof ptr, "/muscles/%d/moment_arm_m" field, i), ptr)
+    if (!check_int(v, PTR("/coefficients_m"), f->n_coef, 1, MYO_ARM_COEF_MAX, MYO_E_INVALID))
+        return;
+    bool ok = true;
+    for (int j = 0; j < f->n_coef; j++) {
+        if (!isfinite(f->coef_m[j])) {
+            snprintf(ptr, sizeof ptr, "/muscles/%d/moment_arm_m/coefficients_m/%d", i, j);
+            fail(v, MYO_E_INVALID, ptr, "must be a finite number");
+            ok = false;
+        }
+    }
+    /* the unit's half turn: an elbow angle of eq. (1) lies in (0, 180) deg */
+    double half = f->radians ? M_PI : 180.0;
+    ok &= check_range(v, PTR("/origin"), f->origin, -2.0 * half, 2.0 * half, CLOSED, MYO_E_INVALID);
+    bool lo_ok = check_range(v, PTR("/range/0"), f->range_lo, 0.0, half, CLOSED, MYO_E_INVALID);
+    bool hi_ok = check_range(v, PTR("/range/1"), f->range_hi, 0.0, half, CLOSED, MYO_E_INVALID);
+    if (lo_ok && hi_ok && !(f->range_lo < f->range_hi)) {
+        fail(v, MYO_E_INVALID, PTR("/range"), "must be [low, high] with low < high, got [%s, %s]",
+             num(b1, f->range_lo), num(b2, f->range_hi));
+        hi_ok = false;
+    }
+    double theta = p->load.elbow_angle_deg;
+    if (!ok || !lo_ok || !hi_ok || !isfinite(theta) || !(theta > 0.0 && theta < 180.0))
+        return; /* the angle's own check reports a bad angle */
+    double x = f->radians ? theta * (M_PI / 180.0) : theta;
+    const char *unit = f->radians ? "rad" : "deg";
+    if (x < f->range_lo || x > f->range_hi) {
+        fail(v, MYO_E_INVALID, "/load/elbow_angle_deg",
+             "%s deg (%s %s) is outside the range [%s, %s] %s of the moment arm of /muscles/%d",
+             num(b1, theta), num(b3, x), unit, num(b2, f->range_lo), num(b1, f->range_hi), unit, i);
+        return;
+    }
+    double r = myo_muscle_moment_arm_m(&p->muscles[i], theta);
+    if (!(r > 0.0 && r <= 1.0))
+        fail(v, MYO_E_INVALID, PTR(""),
+             "gives %s m at the elbow angle %s deg: a flexor's arm must be in (0, 1] m", num(b1, r),
+             num(b2, theta));
+#undef PTR
+}
+
 static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
 {
     const struct myo_muscle *m = &p->muscles[i];
@@ -352,7 +424,10 @@ static void validate_muscle(struct vctx *v, const struct myo_problem *p, int i)
     check_range(v, PTR("f0max_n"), m->f0max_n, 0.0, 1e5, OPEN_LO, MYO_E_INVALID);
     /* flexors only: the hold of eq. (14) is against gravity and every muscle pulls the same
      * way; an extensor (R < 0) would only ever oppose it */
-    check_range(v, PTR("moment_arm_m"), m->moment_arm_m, 0.0, 1.0, OPEN_LO, MYO_E_INVALID);
+    if (m->arm.n_coef == 0)
+        check_range(v, PTR("moment_arm_m"), m->moment_arm_m, 0.0, 1.0, OPEN_LO, MYO_E_INVALID);
+    else
+        validate_arm_fn(v, p, i);
     check_range(v, PTR("fibre_length_norm"), m->fibre_length, 0.4, 1.6, CLOSED, MYO_E_INVALID);
     /* v = -1 is Vmax shortening, where Thelen's fv is 0: no force at all */
     check_range(v, PTR("fibre_velocity_norm"), m->fibre_velocity, -1.0, 1.0, OPEN_LO,

@@ -787,8 +787,37 @@ static enum myo_status longest_hold(const struct myo_problem *problem,
     return MYO_OK;
 }
 
+static enum myo_status solve_resolved(const struct myo_problem *problem,
+                                      const struct myo_solve_hooks *hooks,
+                                      struct myo_result *result, struct myo_error *err);
+
+/* Moment arms given as functions of the elbow angle (docs/model.md, "Moment arms and
+ * posture"): the angle is fixed for the whole solve, so each arm is evaluated once, here, into
+ * a copy of the problem, and every layer below reads the constant moment_arm_m as before. A
+ * problem with constant arms is solved as it is (no copy). */
 enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
                           struct myo_result *result, struct myo_error *err)
+{
+    bool any_fn = false;
+    for (int i = 0; i < problem->n_muscles && i < MYO_MUSCLES_MAX; i++)
+        any_fn |= problem->muscles[i].arm.n_coef > 0;
+    if (!any_fn)
+        return solve_resolved(problem, hooks, result, err);
+    struct myo_problem *copy = malloc(sizeof *copy);
+    if (copy == NULL) {
+        myo_result_init(result);
+        return myo_error_set(err, MYO_E_NOMEM, "", "no memory for the problem");
+    }
+    *copy = *problem;
+    myo_problem_resolve_arms(copy);
+    enum myo_status rc = solve_resolved(copy, hooks, result, err);
+    free(copy);
+    return rc;
+}
+
+static enum myo_status solve_resolved(const struct myo_problem *problem,
+                                      const struct myo_solve_hooks *hooks,
+                                      struct myo_result *result, struct myo_error *err)
 {
     struct myo_error_list errors;
     memset(&errors, 0, sizeof errors);

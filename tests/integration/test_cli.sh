@@ -93,6 +93,17 @@ for c in '"Ma":[0.3,0.3,0.3],"Mr":[0.6,0.7,0.6],"Mf":[0.1,0,0.2]}}|/initial_stat
             { bad "given: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
 done
 
+# Moment arms as polynomials in the elbow angle, rules the schema cannot say: the arm at the
+# request's angle must be > 0 (here 0.05 - 1e-3 * 60 < 0), and the angle inside the fit's range.
+arm='{"muscles":[{"name":"A","f0max_n":900,"moment_arm_m":{"coefficients_m":[0.05,-1e-3],"angle_unit":"deg"'
+for c in '}}],"load":{"weight_n":20,"com_distance_m":0.279,"elbow_angle_deg":60},"objective":{"kind":"activation"},"horizon_s":5}|/muscles/0/moment_arm_m' \
+         ',"range":[10,40]}}],"load":{"weight_n":20,"com_distance_m":0.279,"elbow_angle_deg":45},"objective":{"kind":"activation"},"horizon_s":5}|/load/elbow_angle_deg'; do
+    echo "$arm${c%|*}" >"$tmp/arm.json"
+    run "validate arm ${c#*|}" 2 "$myoshare" validate "$tmp/arm.json" &&
+        { grep -qF "\"pointer\":\"${c#*|}\"" "$tmp/err" && grep -qF '"status":422' "$tmp/err" && ok ||
+            { bad "arm: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
+done
+
 # Task profiles, rules the schema cannot say: longer than the configured limit of the horizon
 # (3600 s), not covering the horizon without repeat, too many load steps for the grid, a ramp
 # longer than the first phase.

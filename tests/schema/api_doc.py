@@ -46,6 +46,10 @@ def rows(schema):
             out.append(f"| `{p}` | {kind} | {default} | {req} | {desc} |")
             if sub.get("type") == "object":
                 walk(sub, p)
+            for alt in sub.get("oneOf", []):  # a number or an object: the object's members
+                alt = deref(alt)
+                if alt.get("type") == "object":
+                    walk(alt, p)
             if sub.get("type") == "array" and "items" in sub:
                 walk(deref(sub["items"]), p + "/N")
 

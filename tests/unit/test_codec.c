@@ -1393,6 +1393,57 @@ static void test_export(void)
     CHECK(!myo_codec_export_format("json", &f) && !myo_codec_export_format(NULL, &f));
 }
 
+/* muscles[].moment_arm_m as a polynomial in the elbow angle: decoded, evaluated at the
+ * request's angle (once, here and by the solve), encoded back in the same form, and every bad
+ * form with its pointer. */
+#define ARM_HEAD "{\"muscles\":[{\"name\":\"A\",\"f0max_n\":900,\"moment_arm_m\":"
+#define ARM_TAIL                                                                                   \
+    "}],\"load\":{\"weight_n\":20,\"com_distance_m\":0.279,\"elbow_angle_deg\":60},"               \
+    "\"objective\":{\"kind\":\"activation\"},\"horizon_s\":5}"
+static void test_moment_arm(void)
+{
+    struct myo_problem *p = &problem_buf;
+    OK(ARM_HEAD "{\"coefficients_m\":[0.02,3e-4,-1.5e-6],\"angle_unit\":\"deg\"}" ARM_TAIL, p);
+    CHECK(p->muscles[0].arm.n_coef == 3 && !p->muscles[0].arm.radians);
+    CHECK(p->muscles[0].arm.origin == 0.0 && p->muscles[0].arm.range_hi == 180.0);
+    CHECK_CLOSE(p->muscles[0].moment_arm_m, 0.02 + 3e-4 * 60 - 1.5e-6 * 3600, 1e-17, 1e-15);
+    check_round_trip(p, __LINE__);
+    OK(ARM_HEAD "{\"coefficients_m\":[0.0483,1e-4],\"angle_unit\":\"rad\",\"origin\":1.5,"
+                "\"range\":[0.5,2.5]}" ARM_TAIL,
+       p);
+    CHECK(p->muscles[0].arm.radians && p->muscles[0].arm.origin == 1.5);
+    CHECK(p->muscles[0].arm.range_lo == 0.5 && p->muscles[0].arm.range_hi == 2.5);
+    CHECK_CLOSE(p->muscles[0].moment_arm_m, 0.0483 + 1e-4 * (60 * M_PI / 180 - 1.5), 1e-17, 1e-15);
+    check_round_trip(p, __LINE__);
+    /* the constant form is unchanged */
+    OK(ARM_HEAD "0.0483" ARM_TAIL, p);
+    CHECK(p->muscles[0].arm.n_coef == 0 && p->muscles[0].moment_arm_m == 0.0483);
+
+    INVALID(ARM_HEAD "\"0.05\"" ARM_TAIL, "/muscles/0/moment_arm_m");
+    INVALID(ARM_HEAD "{\"angle_unit\":\"deg\"}" ARM_TAIL, "/muscles/0/moment_arm_m/coefficients_m");
+    INVALID(ARM_HEAD "{\"coefficients_m\":[0.05]}" ARM_TAIL, "/muscles/0/moment_arm_m/angle_unit");
+    INVALID(ARM_HEAD "{\"coefficients_m\":[0.05],\"angle_unit\":\"grad\"}" ARM_TAIL,
+            "/muscles/0/moment_arm_m/angle_unit");
+    INVALID(ARM_HEAD "{\"coefficients_m\":[],\"angle_unit\":\"deg\"}" ARM_TAIL,
+            "/muscles/0/moment_arm_m/coefficients_m");
+    EXPECT_MSG(ARM_HEAD
+               "{\"coefficients_m\":[0.05,0,0,0,0,0,0,0,0],\"angle_unit\":\"deg\"}" ARM_TAIL,
+               MYO_E_INVALID, "/muscles/0/moment_arm_m/coefficients_m", "1 to 8");
+    INVALID(ARM_HEAD "{\"coefficients_m\":[0.05,\"x\"],\"angle_unit\":\"deg\"}" ARM_TAIL,
+            "/muscles/0/moment_arm_m/coefficients_m/1");
+    INVALID(ARM_HEAD "{\"coefficients_m\":0.05,\"angle_unit\":\"deg\"}" ARM_TAIL,
+            "/muscles/0/moment_arm_m/coefficients_m");
+    INVALID(ARM_HEAD "{\"coefficients_m\":[0.05],\"angle_unit\":\"deg\",\"degree\":0}" ARM_TAIL,
+            "/muscles/0/moment_arm_m/degree");
+    INVALID(ARM_HEAD "{\"coefficients_m\":[0.05],\"angle_unit\":\"deg\",\"range\":[10]}" ARM_TAIL,
+            "/muscles/0/moment_arm_m/range");
+    INVALID(ARM_HEAD
+            "{\"coefficients_m\":[0.05],\"angle_unit\":\"deg\",\"range\":[10,50]}" ARM_TAIL,
+            "/load/elbow_angle_deg");
+    EXPECT_MSG(ARM_HEAD "{\"coefficients_m\":[0.05,-1e-3],\"angle_unit\":\"deg\"}" ARM_TAIL,
+               MYO_E_INVALID, "/muscles/0/moment_arm_m", "at the elbow angle 60 deg");
+}
+
 int main(void)
 {
     test_decode_valid();
@@ -1402,6 +1453,7 @@ int main(void)
     test_structure_errors();
     test_field_errors();
     test_round_trip();
+    test_moment_arm();
     test_stimulation();
     test_export();
     test_after_job();

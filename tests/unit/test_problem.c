@@ -496,6 +496,90 @@ static void test_stimulation_rules(void)
          lim->max_output_samples = 200000);
 }
 
+/* A moment arm as a polynomial in the elbow angle (docs/model.md, "Moment arms and posture"):
+ * the closed form at given angles, the exact constant at the origin, the units, and every
+ * rule of its validation with its pointer. */
+#define POLY(i, unit_rad, ...)                                                                     \
+    do {                                                                                           \
+        const double c_[] = {__VA_ARGS__};                                                         \
+        struct myo_moment_arm_fn *f_ = &p->muscles[i].arm;                                         \
+        f_->n_coef = (int)(sizeof c_ / sizeof c_[0]);                                              \
+        memcpy(f_->coef_m, c_, sizeof c_);                                                         \
+        f_->radians = unit_rad;                                                                    \
+        f_->origin = 0.0;                                                                          \
+        f_->range_lo = 0.0;                                                                        \
+        f_->range_hi = (unit_rad) ? M_PI : 180.0;                                                  \
+    } while (0)
+
+static void test_moment_arm_eval(void)
+{
+    struct myo_problem pb;
+    struct myo_problem *p = &pb;
+    valid(p);
+    /* constant: the field itself, whatever the angle */
+    CHECK(myo_muscle_moment_arm_m(&p->muscles[0], 37.0) == 0.0483);
+    /* R(theta) = 0.02 + 3e-4 theta - 1.5e-6 theta^2 (deg): closed form at 30, 90 and 150 deg */
+    POLY(0, false, 0.02, 3e-4, -1.5e-6);
+    for (double th = 30.0; th <= 150.0; th += 60.0)
+        CHECK_CLOSE(myo_muscle_moment_arm_m(&p->muscles[0], th),
+                    0.02 + 3e-4 * th - 1.5e-6 * th * th, 1e-17, 1e-15);
+    /* the same in radians: c_j scaled by (180/pi)^j gives the same arm */
+    double k = 180.0 / M_PI;
+    POLY(1, true, 0.02, 3e-4 * k, -1.5e-6 * k * k);
+    CHECK_CLOSE(myo_muscle_moment_arm_m(&p->muscles[1], 75.0),
+                myo_muscle_moment_arm_m(&p->muscles[0], 75.0), 0.0, 1e-14);
+    /* centred on 90 deg: the arm there is c0 to the last bit, the paper's constant */
+    POLY(2, false, 0.0687, 4.1e-4, -2.2e-6, 1e-9);
+    p->muscles[2].arm.origin = 90.0;
+    CHECK(myo_muscle_moment_arm_m(&p->muscles[2], 90.0) == 0.0687);
+    CHECK_CLOSE(myo_muscle_moment_arm_m(&p->muscles[2], 120.0),
+                0.0687 + 4.1e-4 * 30 - 2.2e-6 * 900 + 1e-9 * 27000, 1e-17, 1e-14);
+    /* resolving sets moment_arm_m from the function at the load's angle, others untouched */
+    p->load.elbow_angle_deg = 120.0;
+    myo_problem_resolve_arms(p);
+    CHECK(p->muscles[2].moment_arm_m == myo_muscle_moment_arm_m(&p->muscles[2], 120.0));
+    valid(p);
+    p->load.elbow_angle_deg = 120.0;
+    myo_problem_resolve_arms(p);
+    CHECK(p->muscles[0].moment_arm_m == 0.0483);
+}
+
+static void test_moment_arm_rules(void)
+{
+    /* validation: a function replaces the constant (its value is not checked then) */
+    OK_CASE(POLY(0, false, 0.0483); p->muscles[0].moment_arm_m = -1.0);
+    OK_CASE(POLY(0, true, 0.01963, -0.0144, 0.03031, 0.00887, -0.01418, 0.00285));
+    OK_CASE(POLY(0, false, 1, 0, 0, 0, 0, 0, 0, 0); p->muscles[0].arm.coef_m[0] = 0.05);
+    CASE("/muscles/0/moment_arm_m/coefficients_m", MYO_E_INVALID, POLY(0, false, 0.05);
+         p->muscles[0].arm.n_coef = MYO_ARM_COEF_MAX + 1);
+    CASE("/muscles/0/moment_arm_m/coefficients_m", MYO_E_INVALID, POLY(0, false, 0.05);
+         p->muscles[0].arm.n_coef = -1);
+    CASE("/muscles/0/moment_arm_m/coefficients_m/1", MYO_E_INVALID, POLY(0, false, 0.05, NAN));
+    /* the arm at the request's angle must be a flexor's: (0, 1] m */
+    CASE("/muscles/1/moment_arm_m", MYO_E_INVALID, POLY(1, false, 0.05, -1e-3)); /* -0.04 */
+    CASE("/muscles/1/moment_arm_m", MYO_E_INVALID, POLY(1, false, 0.0));
+    CASE("/muscles/1/moment_arm_m", MYO_E_INVALID, POLY(1, false, 0.5, 0.01)); /* 1.4 m */
+    OK_CASE(POLY(1, false, 0.05, -1e-3); p->load.elbow_angle_deg = 45.0);      /* 0.005 */
+    /* the angle must lie in the fit's range */
+    CASE("/load/elbow_angle_deg", MYO_E_INVALID, POLY(0, false, 0.05);
+         p->muscles[0].arm.range_lo = 30.0; p->muscles[0].arm.range_hi = 80.0);
+    CASE("/load/elbow_angle_deg", MYO_E_INVALID, POLY(0, true, 0.05);
+         p->muscles[0].arm.range_hi = 1.5); /* 90 deg is 1.5708 rad */
+    OK_CASE(POLY(0, true, 0.05); p->muscles[0].arm.range_hi = 1.571);
+    CASE("/muscles/0/moment_arm_m/range", MYO_E_INVALID, POLY(0, false, 0.05);
+         p->muscles[0].arm.range_lo = 100.0; p->muscles[0].arm.range_hi = 100.0);
+    CASE("/muscles/0/moment_arm_m/range/1", MYO_E_INVALID, POLY(0, false, 0.05);
+         p->muscles[0].arm.range_hi = 181.0);
+    CASE("/muscles/0/moment_arm_m/range/1", MYO_E_INVALID, POLY(0, true, 0.05);
+         p->muscles[0].arm.range_hi = 90.0); /* degrees given as radians */
+    CASE("/muscles/0/moment_arm_m/range/0", MYO_E_INVALID, POLY(0, false, 0.05);
+         p->muscles[0].arm.range_lo = -1.0);
+    CASE("/muscles/0/moment_arm_m/origin", MYO_E_INVALID, POLY(0, false, 0.05);
+         p->muscles[0].arm.origin = INFINITY);
+    CASE("/muscles/0/moment_arm_m/origin", MYO_E_INVALID, POLY(0, true, 0.05);
+         p->muscles[0].arm.origin = 7.0);
+}
+
 int main(void)
 {
     test_defaults();
@@ -505,5 +589,7 @@ int main(void)
     test_other_rules();
     test_combinations();
     test_stimulation_rules();
+    test_moment_arm_eval();
+    test_moment_arm_rules();
     CHECK_DONE();
 }

@@ -809,9 +809,88 @@ static void test_stimulation_schedule(void)
     }
 }
 
+/* Two results are the same to the last bit: iterations, objective, both indices, every
+ * sample of every trajectory and the verification. */
+static bool same_result(const struct myo_result *a, const struct myo_result *b)
+{
+    if (a->solver.status != b->solver.status || a->solver.iterations != b->solver.iterations ||
+        a->solver.objective != b->solver.objective || a->n_samples != b->n_samples ||
+        a->n_muscles != b->n_muscles || a->indices.fatigue_s != b->indices.fatigue_s ||
+        a->indices.activation_s != b->indices.activation_s ||
+        a->verification.max_relative_moment_error != b->verification.max_relative_moment_error)
+        return false;
+    size_t n = sizeof(double) * (size_t)a->n_samples;
+    for (int i = 0; i < a->n_muscles; i++)
+        if (memcmp(a->muscles[i].active, b->muscles[i].active, n) != 0 ||
+            memcmp(a->muscles[i].fatigued, b->muscles[i].fatigued, n) != 0 ||
+            memcmp(a->muscles[i].force_n, b->muscles[i].force_n, n) != 0)
+            return false;
+    return memcmp(a->moment_residual_nm, b->moment_residual_nm, n) == 0;
+}
+
+/* Moment arms as functions of the elbow angle (docs/model.md, "Moment arms and posture"):
+ * evaluated once per request, so a polynomial centred on 90 deg whose constant is Table 1's
+ * arm gives the paper scenario to the last bit, and at another angle the solve equals the one
+ * with the constant arms R(theta) given directly. The elbow-flexors preset keeps the constants. */
+static void test_posture(void)
+{
+    static const double slope[3][3] = {
+        {1.1e-4, -1.2e-5, 0}, {6e-5, -4e-6, 2e-8}, {4.2e-4, -1e-6, 0}};
+    const struct myo_preset *pre = myo_preset_find("elbow-flexors");
+    for (int i = 0; i < pre->n_muscles; i++)
+        CHECK(pre->muscles[i].arm.n_coef == 0);
+    enum myo_objective_kind kinds[2] = {MYO_OBJECTIVE_ACTIVATION, MYO_OBJECTIVE_FATIGUE};
+    for (int k = 0; k < 2; k++) {
+        struct myo_problem p, q;
+        struct myo_result rp, rq;
+        struct myo_error e;
+        paper(&p, kinds[k], k == 0 ? 20.0 : 5.0);
+        if (k == 1)
+            p.discretization.intervals = 50;
+        q = p;
+        for (int i = 0; i < 3; i++) {
+            struct myo_moment_arm_fn *f = &q.muscles[i].arm;
+            f->n_coef = 4;
+            f->coef_m[0] = p.muscles[i].moment_arm_m;
+            memcpy(&f->coef_m[1], slope[i], sizeof slope[i]);
+            f->radians = false;
+            f->origin = 90.0;
+            f->range_lo = 20.0;
+            f->range_hi = 160.0;
+            q.muscles[i].moment_arm_m = 0.0; /* ignored: the function gives the arm */
+        }
+        CHECK(myo_solve(&p, NULL, &rp, &e) == MYO_OK);
+        CHECK(myo_solve(&q, NULL, &rq, &e) == MYO_OK);
+        CHECK(rp.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(same_result(&rp, &rq));
+        myo_result_deinit(&rp);
+        myo_result_deinit(&rq);
+        /* 120 deg: the arms R(120) given as constants, the same solve */
+        p.load.elbow_angle_deg = q.load.elbow_angle_deg = 120.0;
+        for (int i = 0; i < 3; i++) {
+            double x = 30.0;
+            p.muscles[i].moment_arm_m = q.muscles[i].arm.coef_m[0] +
+                                        x * (slope[i][0] + x * (slope[i][1] + x * slope[i][2]));
+            CHECK_CLOSE(myo_muscle_moment_arm_m(&q.muscles[i], 120.0), p.muscles[i].moment_arm_m,
+                        0.0, 1e-15);
+            p.muscles[i].moment_arm_m = myo_muscle_moment_arm_m(&q.muscles[i], 120.0);
+        }
+        CHECK(myo_solve(&p, NULL, &rp, &e) == MYO_OK);
+        CHECK(myo_solve(&q, NULL, &rq, &e) == MYO_OK);
+        CHECK(rp.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(same_result(&rp, &rq));
+        /* the demand w d sin(theta) and the arms both moved: the moment still meets it */
+        CHECK_CLOSE(rq.demand_nm, 118.78 * 0.279 * sin(120.0 * M_PI / 180.0), 1e-12, 1e-12);
+        CHECK(rq.verification.passed);
+        myo_result_deinit(&rp);
+        myo_result_deinit(&rq);
+    }
+}
+
 int main(void)
 {
     test_paper_direction();
+    test_posture();
     test_static_and_endurance();
     test_cancel_and_limits();
     test_rest_and_output_grid();
