@@ -76,6 +76,11 @@ test('examples', bash_prog, args : [files('integration/test_examples.sh'), myosh
 bench_solve = executable('bench_solve', 'bench/bench_solve.c',
   dependencies : [codec_dep, optimize_dep],
   include_directories : inc)
+# warm starts between a sweep's neighbours, cold and warm in one process (docs/performance.md,
+# "Sweeps"): a tool to run by hand, `build/tests/bench_warm SWEEP.json`
+bench_warm = executable('bench_warm', 'bench/bench_warm.c',
+  dependencies : [codec_dep, optimize_dep],
+  include_directories : inc)
 # the frontal factorization on the collocation's KKT matrices (docs/performance.md)
 bench_frontal = executable('bench_frontal', 'bench/bench_frontal.c',
   dependencies : [linalg_dep, transcribe_dep],

@@ -51,6 +51,21 @@ struct myo_solve_hooks {
 enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
                           struct myo_result *result, struct myo_error *err);
 
+/** myo_solve(), the optimizer started from start, the result of a solved neighbour (a warm
+ *  start: the same muscles, a slightly different load, horizon or parameter). Its states are
+ *  carried onto problem's grid in normalised time t / horizon and Ipopt starts from them (a
+ *  primal start, its default barrier) instead of from the static strategy. It applies to the
+ *  fatigue objective on the collocation's constant hold from a holding start, when start
+ *  reached an optimum (optimal or acceptable) and the static strategy holds the load
+ *  throughout; otherwise (activation among them: it did not pay), or with start NULL, this is
+ *  exactly myo_solve(). Where it applies the optimum reached is in general another local
+ *  optimum than myo_solve()'s (measured within -1.2 % .. +0.7 % of it), so a sweep whose rows
+ *  must equal the variants solved one by one does not use it (docs/performance.md,
+ *  "Sweeps"). start is borrowed for the call. */
+enum myo_status myo_solve_from(const struct myo_problem *problem, const struct myo_result *start,
+                               const struct myo_solve_hooks *hooks, struct myo_result *result,
+                               struct myo_error *err);
+
 /** For programs that run solves, once at start: keeps the memory MUMPS frees and allocates
  *  again at every factorization in the process's heap instead of returning it to the kernel
  *  (glibc; a no-op elsewhere). Measured on the largest benchmark job: the factorizations take

@@ -85,6 +85,10 @@ struct myo_sweep_variant {
     char *variant;
     int variants_index; /**< its entry of "variants", -1 without variants */
     int grid_index;     /**< its grid point, last axis fastest; -1 without a grid */
+    /** the variant just before it when the two differ only in the grid's last axis and both
+     *  values there are numbers (the next value of a numeric axis: a neighbour a solve may
+     *  start from, myo_solve_from); -1 otherwise */
+    int neighbour;
 };
 
 struct myo_sweep {

@@ -17,6 +17,14 @@
  * to cancel (their rows say "cancelled"), the variants not started get status "cancelled", and
  * the summary is printed; a second signal kills the parent the default way. The only state is
  * this file's signal flag.
+ *
+ * --warm-start (off by default) changes one thing: a chain of neighbours (variants that differ
+ * from the one before only in the next value of the grid's last numeric axis,
+ * myo_sweep_variant.neighbour) is one worker's task, solved in order, each variant from the
+ * result of the one before (myo_solve_from); the worker writes one row per variant, in order.
+ * Chains are split in halves while there are fewer of them than workers. Those rows are not
+ * what the variant alone gives (another local optimum for fatigue, the only objective it
+ * applies to): docs/performance.md, "Warm starts between neighbours".
  */
 #include "sweep_cmd.h"
 
@@ -52,7 +60,7 @@ static volatile sig_atomic_t interrupted;
 
 const char myo_cli_sweep_usage[] =
     "usage: myoshare sweep FILE|- [--jobs N] [--format json|csv] [--results DIR]\n"
-    "                      [--max-variants N] [--progress]\n"
+    "                      [--max-variants N] [--progress] [--warm-start]\n"
     "\n"
     "Reads a sweep (api/schemas/sweep.schema.json): {\"base\": REQUEST, \"grid\": {POINTER:\n"
     "[VALUES]}, \"variants\": [{POINTER: VALUE}]}, POINTER an RFC 6901 pointer into the base\n"
@@ -69,6 +77,12 @@ const char myo_cli_sweep_usage[] =
     "  --results DIR      also write each variant's full result to DIR/<index>.json\n"
     "  --max-variants N   refuse sweeps of more than N variants (default 100, at most 1000)\n"
     "  --progress         each row on stderr as its variant finishes\n"
+    "  --warm-start       start each fatigue variant that differs from the one before only\n"
+    "                     in the next value of the grid's last (numeric) axis from that\n"
+    "                     one's solution, the chain solved in order in one worker. Off by\n"
+    "                     default: those rows are then another local optimum than the\n"
+    "                     variant solved alone (docs/performance.md, \"Warm starts between\n"
+    "                     neighbours\"); other rows are unchanged\n"
     "  -h, --help         this help\n"
     "\n"
     "Exit 0 when the summary was printed (read each row's status), 2 invalid input or usage,\n"
@@ -216,19 +230,19 @@ static bool write_result_file(const char *dir, int index, const char *json)
     return ok;
 }
 
-/* Solves variant index and writes its row to fd; the worker's whole life. Returns its exit
- * status. */
-static int worker(const struct myo_sweep_variant *v, int index, int fd, const char *results_dir)
+/* Solves variant index, from *warm when it is not NULL (myo_solve_from), writes its row to fd
+ * and leaves its result in *result (the caller's to deinit). Returns the exit status so far. */
+static int solve_one(const struct myo_sweep_variant *v, int index, int fd, const char *results_dir,
+                     const struct myo_result *warm, struct myo_result *result)
 {
     static struct myo_problem problem; /* ~10 kB: off the stack */
     struct myo_error_list errors;
     struct myo_error err;
-    struct myo_result result;
     char why[MYO_ERROR_MESSAGE_MAX + MYO_ERROR_POINTER_MAX + 64];
     char *row = NULL, *json = NULL;
     int rc = 0;
     double t0 = now_s();
-    myo_result_init(&result);
+    myo_result_init(result);
     myo_error_clear(&err);
     enum myo_status st =
         myo_codec_decode_request(v->request, v->request_len, NULL, &problem, &errors);
@@ -239,13 +253,13 @@ static int worker(const struct myo_sweep_variant *v, int index, int fd, const ch
         goto failed;
     }
     struct myo_solve_hooks hooks = {worker_progress, NULL};
-    st = myo_solve(&problem, &hooks, &result, &err);
+    st = myo_solve_from(&problem, warm, &hooks, result, &err);
     if (st != MYO_OK) {
         snprintf(why, sizeof why, "the solve failed: %s: %s%s%s", myo_status_str(st), err.message,
                  err.pointer[0] != '\0' ? " at " : "", err.pointer);
         goto failed;
     }
-    json = myo_codec_encode_result(&result, &err);
+    json = myo_codec_encode_result(result, &err);
     if (json == NULL) {
         snprintf(why, sizeof why, "the result cannot be encoded: %s at %s: %s",
                  myo_status_str(err.code), err.pointer[0] ? err.pointer : "/", err.message);
@@ -266,20 +280,42 @@ send:
         rc = 1;
     free(row);
     free(json);
-    myo_result_deinit(&result);
+    return rc;
+}
+
+/* Solves variants first .. first + count - 1 in order, each row a line on fd; with warm, each
+ * after the first from the result of the one before (a chain of neighbours along the grid's
+ * last axis). The worker's whole life; returns its exit status. */
+static int worker(const struct myo_sweep *sweep, int first, int count, bool warm, int fd,
+                  const char *results_dir)
+{
+    struct myo_result prev, cur;
+    myo_result_init(&prev);
+    int rc = 0;
+    for (int k = first; k < first + count && rc != 1; k++) {
+        int r = solve_one(&sweep->variants[k], k, fd, results_dir, warm && k > first ? &prev : NULL,
+                          &cur);
+        if (r != 0 && rc == 0)
+            rc = r;
+        myo_result_deinit(&prev);
+        prev = cur;
+    }
+    myo_result_deinit(&prev);
     return rc;
 }
 
 /* ================================ the parent ================================ */
 
+/* A slot is one worker's task: variants first .. first + count - 1 (count > 1 only for a
+ * chain of warm-started neighbours), each row one line of its pipe. */
 struct slot {
+    int first, count;
     pid_t pid; /* > 0 while running */
     int fd;    /* read end of its pipe while running */
     double t0; /* when it started */
     char *buf; /* what the worker wrote */
     size_t len, cap;
-    char *row; /* the final row */
-    bool lost; /* out of memory for what it wrote: its row becomes an error row */
+    bool lost; /* out of memory for what it wrote: its rows become error rows */
 };
 
 static void slot_read(struct slot *s)
@@ -315,8 +351,9 @@ static void slot_read(struct slot *s)
     s->fd = -1;
 }
 
-/* The row of a worker whose pipe has closed: its own line, or what happened to it. */
-static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant *v,
+/* The rows of a worker whose pipe has closed: its own lines, in order, and for the variants it
+ * wrote no complete line for, what happened to it. */
+static void slot_reap(struct slot *s, const struct myo_sweep *sweep, char **rows,
                       bool *results_failed)
 {
     int status = 0;
@@ -327,14 +364,18 @@ static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant 
     int code = exited ? WEXITSTATUS(status) : -1;
     if (code == WORKER_RESULTS_FAILED)
         *results_failed = true;
-    char *nl = s->buf != NULL ? memchr(s->buf, '\n', s->len) : NULL;
     /* a complete row is the variant's result, whatever happened after it was written (the
      * results file, a leak checker's exit status) */
-    if (!s->lost && nl != NULL && s->buf[0] == '{') {
+    int k = 0;
+    char *line = s->lost ? NULL : s->buf;
+    while (k < s->count && line != NULL && line < s->buf + s->len) {
+        char *nl = memchr(line, '\n', (size_t)(s->buf + s->len - line));
+        if (nl == NULL || line[0] != '{')
+            break;
         *nl = '\0';
-        s->row = s->buf;
-        s->buf = NULL;
-        return;
+        rows[s->first + k] = strdup(line);
+        k++;
+        line = nl + 1;
     }
     char why[160];
     if (s->lost)
@@ -345,7 +386,9 @@ static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant 
     else
         snprintf(why, sizeof why, "the worker process exited with status %d without a result",
                  code);
-    s->row = myo_sweep_encode_failed_row(index, v->variant, "error", why, now_s() - s->t0);
+    for (; k < s->count; k++)
+        rows[s->first + k] = myo_sweep_encode_failed_row(
+            s->first + k, sweep->variants[s->first + k].variant, "error", why, now_s() - s->t0);
     free(s->buf);
     s->buf = NULL;
 }
@@ -354,21 +397,28 @@ static void slot_reap(struct slot *s, int index, const struct myo_sweep_variant 
 /* What the parent allocates for a run; a worker frees what it does not use (so that a leak
  * checker following the fork sees nothing lost). */
 struct run {
-    struct slot *slots; /* one per variant */
+    struct slot *slots; /* one per task */
     struct pollfd *pfd; /* one per worker */
-    int *which;         /* the variant of each pfd */
+    int *which;         /* the task of each pfd */
 };
 
-static bool slot_start(struct run *run, int n, int index, const struct myo_sweep *sweep,
-                       const char *results_dir)
+/* The rows of a task that cannot start. */
+static void slot_fail(const struct slot *s, const struct myo_sweep *sweep, char **rows,
+                      const char *why)
+{
+    for (int k = s->first; k < s->first + s->count; k++)
+        rows[k] = myo_sweep_encode_failed_row(k, sweep->variants[k].variant, "error", why, 0);
+}
+
+static bool slot_start(struct run *run, int n, int task, const struct myo_sweep *sweep, bool warm,
+                       const char *results_dir, char **rows)
 {
     struct slot *slots = run->slots;
-    struct slot *s = &slots[index];
+    struct slot *s = &slots[task];
     int p[2];
     s->t0 = now_s();
     if (pipe(p) != 0) {
-        s->row = myo_sweep_encode_failed_row(index, sweep->variants[index].variant, "error",
-                                             "cannot create a pipe for the worker", 0);
+        slot_fail(s, sweep, rows, "cannot create a pipe for the worker");
         return false;
     }
     fflush(NULL); /* nothing buffered is written twice */
@@ -378,8 +428,7 @@ static bool slot_start(struct run *run, int n, int index, const struct myo_sweep
         snprintf(why, sizeof why, "cannot start a worker process: %s", strerror(errno));
         close(p[0]);
         close(p[1]);
-        s->row =
-            myo_sweep_encode_failed_row(index, sweep->variants[index].variant, "error", why, 0);
+        slot_fail(s, sweep, rows, why);
         return false;
     }
     if (pid == 0) {
@@ -398,7 +447,7 @@ static bool slot_start(struct run *run, int n, int index, const struct myo_sweep
         free(run->which);
         run->pfd = NULL;
         run->which = NULL;
-        _exit(worker(&sweep->variants[index], index, p[1], results_dir));
+        _exit(worker(sweep, s->first, s->count, warm, p[1], results_dir));
     }
     close(p[1]);
     s->pid = pid;
@@ -406,11 +455,13 @@ static bool slot_start(struct run *run, int n, int index, const struct myo_sweep
     return true;
 }
 
-/* Runs every variant, at most jobs at once; fills rows[i]. */
-static void run_all(const struct myo_sweep *sweep, int jobs, const char *results_dir, bool progress,
-                    char **rows, bool *results_failed)
+/* Runs every variant, at most jobs workers at once; fills rows[i]. With warm, a chain of
+ * neighbours (myo_sweep_variant.neighbour) is one task, solved in order in one worker, each
+ * from the one before; otherwise every variant is a task of its own. */
+static void run_all(const struct myo_sweep *sweep, int jobs, bool warm, const char *results_dir,
+                    bool progress, char **rows, bool *results_failed)
 {
-    int n = sweep->n_variants;
+    int n = sweep->n_variants, ntasks = 0;
     struct slot *slots = calloc((size_t)n, sizeof *slots);
     struct run run = {slots, calloc((size_t)jobs, sizeof *run.pfd),
                       calloc((size_t)jobs, sizeof *run.which)};
@@ -422,19 +473,46 @@ static void run_all(const struct myo_sweep *sweep, int jobs, const char *results
                                                   "out of memory", 0);
         goto done;
     }
-    for (int i = 0; i < n; i++)
-        slots[i].fd = -1;
+    for (int i = 0; i < n; i++) {
+        if (warm && ntasks > 0 && sweep->variants[i].neighbour == i - 1) {
+            slots[ntasks - 1].count++;
+            continue;
+        }
+        slots[ntasks].first = i;
+        slots[ntasks].count = 1;
+        slots[ntasks].fd = -1;
+        ntasks++;
+    }
+    /* fewer chains than workers: the longest split in halves (its second half starts cold),
+     * or a one-axis grid would run in one worker */
+    while (ntasks < jobs) {
+        int longest = 0;
+        for (int t = 1; t < ntasks; t++)
+            if (slots[t].count > slots[longest].count)
+                longest = t;
+        if (slots[longest].count < 2)
+            break;
+        memmove(&slots[longest + 2], &slots[longest + 1],
+                sizeof *slots * (size_t)(ntasks - longest - 1));
+        struct slot *a = &slots[longest], *b = &slots[longest + 1];
+        int half = (a->count + 1) / 2;
+        b->first = a->first + half;
+        b->count = a->count - half;
+        b->fd = -1;
+        a->count = half;
+        ntasks++;
+    }
     int next = 0, running = 0;
     bool forwarded = false;
     for (;;) {
-        while (!interrupted && running < jobs && next < n) {
-            if (slot_start(&run, n, next, sweep, results_dir))
+        while (!interrupted && running < jobs && next < ntasks) {
+            if (slot_start(&run, ntasks, next, sweep, warm, results_dir, rows))
                 running++;
             next++;
         }
         if (interrupted && !forwarded) {
             /* the workers cancel their solves (their handler does not reset) */
-            for (int i = 0; i < n; i++)
+            for (int i = 0; i < ntasks; i++)
                 if (slots[i].pid > 0)
                     kill(slots[i].pid, SIGINT);
             forwarded = true;
@@ -442,7 +520,7 @@ static void run_all(const struct myo_sweep *sweep, int jobs, const char *results
         if (running == 0)
             break;
         int np = 0;
-        for (int i = 0; i < n && np < jobs; i++)
+        for (int i = 0; i < ntasks && np < jobs; i++)
             if (slots[i].pid > 0) {
                 pfd[np].fd = slots[i].fd;
                 pfd[np].events = POLLIN;
@@ -458,19 +536,19 @@ static void run_all(const struct myo_sweep *sweep, int jobs, const char *results
             slot_read(s);
             if (s->fd >= 0)
                 continue;
-            slot_reap(s, which[k], &sweep->variants[which[k]], results_failed);
+            slot_reap(s, sweep, rows, results_failed);
             running--;
-            if (progress && s->row != NULL)
-                fprintf(stderr, "%s\n", s->row);
+            for (int i = s->first; progress && i < s->first + s->count; i++)
+                if (rows[i] != NULL)
+                    fprintf(stderr, "%s\n", rows[i]);
         }
     }
-    for (int i = 0; i < n; i++) {
-        if (slots[i].row == NULL && i >= next)
-            slots[i].row = myo_sweep_encode_failed_row(i, sweep->variants[i].variant, "cancelled",
-                                                       "not started: interrupted", 0);
-        rows[i] = slots[i].row;
-        free(slots[i].buf);
-    }
+    for (int t = next; t < ntasks; t++)
+        for (int i = slots[t].first; i < slots[t].first + slots[t].count; i++)
+            rows[i] = myo_sweep_encode_failed_row(i, sweep->variants[i].variant, "cancelled",
+                                                  "not started: interrupted", 0);
+    for (int t = 0; t < ntasks; t++)
+        free(slots[t].buf);
 done:
     free(slots);
     free(pfd);
@@ -480,7 +558,7 @@ done:
 int myo_cli_sweep(int argc, char **argv)
 {
     const char *path = NULL, *format = "json", *results_dir = NULL;
-    bool progress = false;
+    bool progress = false, warm = false;
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     int jobs = cores < 1 ? 1 : cores > JOBS_MAX ? JOBS_MAX : (int)cores;
     struct myo_sweep_settings settings;
@@ -510,6 +588,8 @@ int myo_cli_sweep(int argc, char **argv)
             results_dir = argv[++i];
         } else if (strcmp(a, "--progress") == 0) {
             progress = true;
+        } else if (strcmp(a, "--warm-start") == 0) {
+            warm = true;
         } else if (a[0] == '-' && a[1] != '\0') {
             return usage_error("unknown option", a);
         } else if (path == NULL) {
@@ -568,7 +648,7 @@ int myo_cli_sweep(int argc, char **argv)
         myo_sweep_deinit(&sweep);
         return EXIT_FAIL;
     }
-    run_all(&sweep, jobs, results_dir, progress, rows, &results_failed);
+    run_all(&sweep, jobs, warm, results_dir, progress, rows, &results_failed);
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
 

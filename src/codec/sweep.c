@@ -793,6 +793,13 @@ enum myo_status myo_sweep_expand(const char *json, size_t len,
         out.variants[k].variant = desc.buf;
         out.variants[k].variants_index = variants != NULL ? entry : -1;
         out.variants[k].grid_index = n_axes > 0 ? point : -1;
+        int last = n_axes - 1;
+        out.variants[k].neighbour =
+            n_axes > 0 && idx[last] > 0 &&
+                    cJSON_IsNumber(cJSON_GetArrayItem(axes[last].values, idx[last])) &&
+                    cJSON_IsNumber(cJSON_GetArrayItem(axes[last].values, idx[last] - 1))
+                ? k - 1
+                : -1;
     }
     if (e.errors.count > 0)
         goto fail;

@@ -789,7 +789,8 @@ static enum myo_status longest_hold(const struct myo_problem *problem,
 
 static enum myo_status solve_resolved(const struct myo_problem *problem,
                                       const struct myo_solve_hooks *hooks,
-                                      struct myo_result *result, struct myo_error *err);
+                                      const struct myo_result *warm, struct myo_result *result,
+                                      struct myo_error *err);
 
 /* Moment arms given as functions of the elbow angle (docs/model.md, "Moment arms and
  * posture"): the angle is fixed for the whole solve, so each arm is evaluated once, here, into
@@ -798,11 +799,18 @@ static enum myo_status solve_resolved(const struct myo_problem *problem,
 enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_solve_hooks *hooks,
                           struct myo_result *result, struct myo_error *err)
 {
+    return myo_solve_from(problem, NULL, hooks, result, err);
+}
+
+enum myo_status myo_solve_from(const struct myo_problem *problem, const struct myo_result *start,
+                               const struct myo_solve_hooks *hooks, struct myo_result *result,
+                               struct myo_error *err)
+{
     bool any_fn = false;
     for (int i = 0; i < problem->n_muscles && i < MYO_MUSCLES_MAX; i++)
         any_fn |= problem->muscles[i].arm.n_coef > 0;
     if (!any_fn)
-        return solve_resolved(problem, hooks, result, err);
+        return solve_resolved(problem, hooks, start, result, err);
     struct myo_problem *copy = malloc(sizeof *copy);
     if (copy == NULL) {
         myo_result_init(result);
@@ -810,14 +818,64 @@ enum myo_status myo_solve(const struct myo_problem *problem, const struct myo_so
     }
     *copy = *problem;
     myo_problem_resolve_arms(copy);
-    enum myo_status rc = solve_resolved(copy, hooks, result, err);
+    enum myo_status rc = solve_resolved(copy, hooks, start, result, err);
     free(copy);
     return rc;
 }
 
+/* Whether a solved neighbour's result can start this problem's optimizer (myo_solve_from):
+ * the fatigue objective on the collocation's constant hold from a holding start (rest and
+ * given states fix node 0 and move the grid's ramp node), the same muscles, a neighbour that
+ * reached an optimum. Not activation: its cold start, the static strategy with a monotone
+ * barrier, is next to the optimum already (5-11 iterations), and a neighbour's took 1.10-1.17x
+ * as many (docs/performance.md, "Sweeps"). */
+static bool warm_applies(const struct myo_problem *problem, const struct myo_result *w)
+{
+    return w != NULL && problem->objective.kind == MYO_OBJECTIVE_FATIGUE &&
+           problem->discretization.method == MYO_METHOD_COLLOCATION &&
+           problem->profile.n_phases == 0 && problem->initial_state.kind == MYO_INITIAL_HOLDING &&
+           w->n_muscles == problem->n_muscles && w->n_samples >= 2 && w->time_s != NULL &&
+           w->time_s[w->n_samples - 1] > 0.0 &&
+           (w->solver.status == MYO_OUTCOME_OPTIMAL || w->solver.status == MYO_OUTCOME_ACCEPTABLE);
+}
+
+/* The neighbour's plan carried onto traj's grid in normalised time (t / horizon: the same
+ * node times when only a load or a muscle parameter changed, a stretched plan for another
+ * horizon): Ma and Mf interpolated linearly between its samples, and the drive of each
+ * interval the one that takes this muscle's Ma from node to node under the exact held-drive
+ * map (so the Ma rows hold exactly; the Mf rows nearly). */
+static void warm_fill(struct myo_traj *traj, const struct myo_problem *problem,
+                      const struct myo_result *w)
+{
+    int n = traj->n, N = traj->intervals, ns = w->n_samples;
+    double scale = w->time_s[ns - 1] / traj->t[N];
+    int j = 0;
+    for (int k = 0; k <= N; k++) {
+        double tau = traj->t[k] * scale;
+        while (j < ns - 2 && w->time_s[j + 1] <= tau)
+            j++;
+        double t0 = w->time_s[j], t1 = w->time_s[j + 1];
+        double a = t1 > t0 ? (tau - t0) / (t1 - t0) : 0.0;
+        a = a < 0.0 ? 0.0 : a > 1.0 ? 1.0 : a;
+        for (int i = 0; i < n; i++) {
+            const struct myo_muscle_series *m = &w->muscles[i];
+            traj->ma[k * n + i] = m->active[j] + a * (m->active[j + 1] - m->active[j]);
+            traj->mf[k * n + i] = m->fatigued[j] + a * (m->fatigued[j + 1] - m->fatigued[j]);
+        }
+    }
+    for (int k = 0; k < N; k++)
+        for (int i = 0; i < n; i++) {
+            struct myo_hold_map map;
+            myo_hold_map_compute(&problem->muscles[i].fatigue, traj->t[k + 1] - traj->t[k], &map);
+            traj->drive[k * n + i] =
+                (traj->ma[(k + 1) * n + i] - map.aa * traj->ma[k * n + i]) / map.ac;
+        }
+}
+
 static enum myo_status solve_resolved(const struct myo_problem *problem,
                                       const struct myo_solve_hooks *hooks,
-                                      struct myo_result *result, struct myo_error *err)
+                                      const struct myo_result *warm, struct myo_result *result,
+                                      struct myo_error *err)
 {
     struct myo_error_list errors;
     memset(&errors, 0, sizeof errors);
@@ -849,6 +907,9 @@ static enum myo_status solve_resolved(const struct myo_problem *problem,
     struct myo_solver_report *sr = &result->solver;
     double endurance = -1.0, capacity = 0.0;
     myo_static_strategy(problem, &traj, &endurance);
+    /* a warm start only where the static strategy holds the load throughout: elsewhere the
+     * feasibility test decides first, from the static strategy, as without one */
+    bool warm_started = endurance < 0.0 && warm_applies(problem, warm);
     sr->method = "collocation";
     bool static_answer = true; /* the static strategy is the answer, not an NLP solution */
 
@@ -869,6 +930,8 @@ static enum myo_status solve_resolved(const struct myo_problem *problem,
                        "the static problem (eq. 9) was solved at every node");
     } else {
         static_answer = false;
+        if (warm_started)
+            warm_fill(&traj, problem, warm);
         struct myo_nlp_settings settings = {
             .tolerance = problem->solver.tolerance,
             .deadline_s = start + problem->solver.time_limit_s,
@@ -918,7 +981,7 @@ static enum myo_status solve_resolved(const struct myo_problem *problem,
         int seq_min = problem->solver.sequence_min_intervals;
         bool sequenced_kind = problem->objective.kind == MYO_OBJECTIVE_FATIGUE ||
                               (problem->objective.kind == MYO_OBJECTIVE_ACTIVATION && near_limit);
-        if (sequenced_kind && seq_min > 0 && traj.intervals >= seq_min &&
+        if (sequenced_kind && !warm_started && seq_min > 0 && traj.intervals >= seq_min &&
             problem->horizon_s <= SEQUENCE_COARSE_H_MAX_S * sequence_levels[0]) {
             bool stop = false;
             rc = sequence(problem, &traj, &settings, sr, &sequenced, &stop, err);
@@ -929,6 +992,9 @@ static enum myo_status solve_resolved(const struct myo_problem *problem,
         }
         for (int pass = 0;; pass++) {
             settings.pass = pass;
+            /* a neighbour's plan is a primal start only, with Ipopt's default barrier: with
+             * the small one of a refinement pass (mu_init 1e-5, bound_push 1e-8) it took more
+             * iterations than cold on a horizon grid (docs/performance.md, "Sweeps") */
             settings.warm_start = pass > 0 || sequenced;
             /* activation, holding, the static strategy holds the whole horizon: it starts next
              * to the optimum (its objective within ~2e-4), so the barrier starts small and

@@ -336,6 +336,21 @@ for r in a + b:
     del r["wall_time_s"]
 assert a == b' "$tmp/out" "$tmp/summary.json" "$tmp/err" && ok || bad "sweep --jobs 1 differs from --jobs 2"
 
+    # --warm-start (docs/performance.md, "Sweeps"): the weight 118.78 starts from 80's plan,
+    # for fatigue only; activation and every first value of a chain are their cold rows, bit
+    # for bit; the warm row is optimal and verified (its digits are another local optimum's)
+    run "sweep --warm-start" 0 "$myoshare" sweep "$tmp/sweep.json" --jobs 1 --warm-start &&
+        "$py" -c '
+import json, sys
+w, c = (json.load(open(f))["rows"] for f in sys.argv[1:3])
+assert len(w) == 4
+for r in w + c:
+    del r["wall_time_s"]
+assert w[:3] == c[:3], "a row that is not warm-started differs from the cold one"
+assert w[3]["variant"] == c[3]["variant"] and w[3]["status"] == "optimal" and w[3]["passed"], w[3]
+assert abs(w[3]["objective_value"] - c[3]["objective_value"]) <= 0.03 * c[3]["objective_value"]
+' "$tmp/out" "$tmp/summary.json" && ok || bad "sweep --warm-start"
+
     # a bad variant: nothing solved, the pointer of the variant's value and the field's own
     sweep_bad() { # NAME EXPECTED_RC POINTER MESSAGE_PART DOC [OPTIONS]
         local name=$1 rc=$2 pointer=$3 part=$4 doc=$5

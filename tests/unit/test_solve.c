@@ -840,7 +840,8 @@ static void test_posture(void)
     for (int i = 0; i < pre->n_muscles; i++)
         CHECK(pre->muscles[i].arm.n_coef == 0);
     enum myo_objective_kind kinds[2] = {MYO_OBJECTIVE_ACTIVATION, MYO_OBJECTIVE_FATIGUE};
-    for (int k = 0; k < 2; k++) {
+    /* under valgrind activation only: the arms take the same path whatever the objective */
+    for (int k = 0; k < (under_valgrind() ? 1 : 2); k++) {
         struct myo_problem p, q;
         struct myo_result rp, rq;
         struct myo_error e;
@@ -887,10 +888,70 @@ static void test_posture(void)
     }
 }
 
+/* Warm starts between neighbours (myo_solve_from, `myoshare sweep --warm-start`): without a
+ * start, and where it does not apply (activation), exactly myo_solve(); for fatigue a plan
+ * from a neighbour (another weight, another horizon: the plan stretched in normalised time)
+ * starts a solve that ends optimal and verified, at an optimum of the request's own problem
+ * (its objective within the spread of the local optima measured, a few per cent), and one
+ * started from the problem's own optimum stays at it. Not the iterations: they are the
+ * optimizer's path (docs/performance.md, "Sweeps", has the measurement). */
+static void test_warm_start(void)
+{
+    struct myo_problem p, q;
+    struct myo_result cold, warm, from;
+    struct myo_error e;
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.discretization.intervals = 60;
+    CHECK(myo_solve(&p, NULL, &cold, &e) == MYO_OK);
+    CHECK(myo_solve_from(&p, NULL, NULL, &warm, &e) == MYO_OK);
+    CHECK(same_result(&cold, &warm));
+    myo_result_deinit(&warm);
+    q = p;
+    q.load.weight_n = 110.0;
+    CHECK(myo_solve(&q, NULL, &from, &e) == MYO_OK);
+    CHECK(myo_solve_from(&p, &from, NULL, &warm, &e) == MYO_OK);
+    CHECK(same_result(&cold, &warm)); /* activation: not applied */
+    myo_result_deinit(&cold);
+    myo_result_deinit(&warm);
+    myo_result_deinit(&from);
+
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 10.0);
+    p.discretization.intervals = 60;
+    CHECK(myo_solve(&p, NULL, &cold, &e) == MYO_OK);
+    CHECK(cold.solver.status == MYO_OUTCOME_OPTIMAL);
+    /* under valgrind the stretched plan only (the interpolating path; ~10 s a solve there) */
+    for (int c = under_valgrind() ? 1 : 0; c < (under_valgrind() ? 2 : 3); c++) {
+        q = p;
+        if (c == 0)
+            q.load.weight_n = 110.0; /* the previous value of a weight grid */
+        else if (c == 1)
+            q.horizon_s = 9.0; /* of a horizon grid: the plan stretched by 10/9 */
+        /* c == 2: the problem's own optimum */
+        CHECK(myo_solve(&q, NULL, &from, &e) == MYO_OK);
+        CHECK(from.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(myo_solve_from(&p, &from, NULL, &warm, &e) == MYO_OK);
+        printf("fatigue from a neighbour (%s): %d it (cold %d), %.7f (cold %.7f)\n",
+               c == 0   ? "110 N"
+               : c == 1 ? "9 s"
+                        : "itself",
+               warm.solver.iterations, cold.solver.iterations, warm.solver.objective,
+               cold.solver.objective);
+        CHECK(warm.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(warm.verification.passed);
+        CHECK(fabs(warm.time_s[warm.n_samples - 1] - 10.0) < 1e-12);
+        check_invariants(&warm, 1e-6);
+        CHECK_CLOSE(warm.solver.objective, cold.solver.objective, 0.0, c == 2 ? 1e-4 : 0.03);
+        myo_result_deinit(&warm);
+        myo_result_deinit(&from);
+    }
+    myo_result_deinit(&cold);
+}
+
 int main(void)
 {
     test_paper_direction();
     test_posture();
+    test_warm_start();
     test_static_and_endurance();
     test_cancel_and_limits();
     test_rest_and_output_grid();

@@ -75,6 +75,8 @@ static void test_grid_order(void)
         CHECK(pb.n_muscles == 3);
         CHECK(sw.variants[k].grid_index == k);
         CHECK(sw.variants[k].variants_index == -1);
+        /* the next value of the last axis (horizon_s, numbers): a neighbour to start from */
+        CHECK(sw.variants[k].neighbour == (k % 2 == 1 ? k - 1 : -1));
     }
     CHECK(strcmp(sw.variants[0].variant, "{\"/load/weight_n\":50,\"/horizon_s\":5}") == 0);
     CHECK(strcmp(sw.variants[5].variant, "{\"/load/weight_n\":100,\"/horizon_s\":10}") == 0);
@@ -98,6 +100,8 @@ static void test_variants_times_grid(void)
         CHECK(pb.load.weight_n == (k % 3 == 0 ? 50 : k % 3 == 1 ? 80 : 100));
         CHECK(sw.variants[k].variants_index == k / 3);
         CHECK(sw.variants[k].grid_index == k % 3);
+        /* within each entry of variants only: across entries the objective differs */
+        CHECK(sw.variants[k].neighbour == (k % 3 != 0 ? k - 1 : -1));
     }
     CHECK(strcmp(sw.variants[4].variant, "{\"/objective/kind\":\"fatigue\","
                                          "\"/objective/exponent\":2,\"/load/weight_n\":80}") == 0);
@@ -109,6 +113,7 @@ static void test_variants_times_grid(void)
     CHECK(sw.n_variants == 2);
     CHECK(strcmp(sw.variants[0].variant, "{}") == 0);
     CHECK(sw.variants[1].grid_index == -1 && sw.variants[1].variants_index == 1);
+    CHECK(sw.variants[0].neighbour == -1 && sw.variants[1].neighbour == -1); /* no grid */
     CHECK(decode_variant(&sw, 1) && pb.horizon_s == 7.5);
     CHECK(decode_variant(&sw, 0));
     char *a = myo_codec_encode_request(&pb, NULL);
@@ -118,6 +123,29 @@ static void test_variants_times_grid(void)
     CHECK(a != NULL && b != NULL && strcmp(a, b) == 0);
     free(a);
     free(b);
+    myo_sweep_deinit(&sw);
+}
+
+/* A neighbour is the previous value of a numeric last axis: not along a string axis, not
+ * next to a string value, not across the other axes' steps. */
+static void test_neighbours(void)
+{
+    struct myo_sweep sw;
+    struct myo_error_list errors;
+    const char *doc = "{\"base\":" BASE ",\"grid\":{\"/horizon_s\":[5,10],"
+                      "\"/objective/kind\":[\"activation\",\"fatigue\"]}}";
+    CHECK(expand(doc, NULL, &sw, &errors) == MYO_OK);
+    CHECK(sw.n_variants == 4);
+    for (int k = 0; k < sw.n_variants; k++)
+        CHECK(sw.variants[k].neighbour == -1);
+    myo_sweep_deinit(&sw);
+    doc = "{\"base\":" BASE ",\"grid\":{\"/objective/kind\":[\"activation\",\"fatigue\"],"
+          "\"/load/weight_n\":[50,60,70]}}";
+    CHECK(expand(doc, NULL, &sw, &errors) == MYO_OK);
+    CHECK(sw.n_variants == 6);
+    const int want[6] = {-1, 0, 1, -1, 3, 4};
+    for (int k = 0; k < sw.n_variants && k < 6; k++)
+        CHECK(sw.variants[k].neighbour == want[k]);
     myo_sweep_deinit(&sw);
 }
 
@@ -423,6 +451,7 @@ int main(void)
 {
     test_grid_order();
     test_variants_times_grid();
+    test_neighbours();
     test_members_created();
     test_escaping();
     test_bad_pointers();
