@@ -374,7 +374,7 @@ static void validate_name(struct vctx *v, const struct myo_problem *p, int i)
 static void validate_arm_fn(struct vctx *v, const struct myo_problem *p, int i)
 {
     const struct myo_moment_arm_fn *f = &p->muscles[i].arm;
-    char ptr[MYO_ERROR_POINTER_MAX], b1[32], b2[32], b3[32];
+    char ptr[MYO_ERROR_POINTER_MAX], b1[32], b2[32], b3[32], b4[32];
 #define PTR(field) (snprintf(ptr, sizeof ptr, "/muscles/%d/moment_arm_m" field, i), ptr)
     if (!check_int(v, PTR("/coefficients_m"), f->n_coef, 1, MYO_ARM_COEF_MAX, MYO_E_INVALID))
         return;
@@ -404,7 +404,7 @@ static void validate_arm_fn(struct vctx *v, const struct myo_problem *p, int i)
     if (x < f->range_lo || x > f->range_hi) {
         fail(v, MYO_E_INVALID, "/load/elbow_angle_deg",
              "%s deg (%s %s) is outside the range [%s, %s] %s of the moment arm of /muscles/%d",
-             num(b1, theta), num(b3, x), unit, num(b2, f->range_lo), num(b1, f->range_hi), unit, i);
+             num(b1, theta), num(b3, x), unit, num(b2, f->range_lo), num(b4, f->range_hi), unit, i);
         return;
     }
     double r = myo_muscle_moment_arm_m(&p->muscles[i], theta);

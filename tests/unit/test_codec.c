@@ -1437,9 +1437,10 @@ static void test_moment_arm(void)
             "/muscles/0/moment_arm_m/degree");
     INVALID(ARM_HEAD "{\"coefficients_m\":[0.05],\"angle_unit\":\"deg\",\"range\":[10]}" ARM_TAIL,
             "/muscles/0/moment_arm_m/range");
-    INVALID(ARM_HEAD
-            "{\"coefficients_m\":[0.05],\"angle_unit\":\"deg\",\"range\":[10,50]}" ARM_TAIL,
-            "/load/elbow_angle_deg");
+    EXPECT_MSG(ARM_HEAD
+               "{\"coefficients_m\":[0.05],\"angle_unit\":\"deg\",\"range\":[10,50]}" ARM_TAIL,
+               MYO_E_INVALID, "/load/elbow_angle_deg",
+               "60 deg (60 deg) is outside the range [10, 50] deg");
     EXPECT_MSG(ARM_HEAD "{\"coefficients_m\":[0.05,-1e-3],\"angle_unit\":\"deg\"}" ARM_TAIL,
                MYO_E_INVALID, "/muscles/0/moment_arm_m", "at the elbow angle 60 deg");
 }
