@@ -149,6 +149,35 @@ static void test_neighbours(void)
     myo_sweep_deinit(&sw);
 }
 
+/* A sweep over the elbow angle with moment arms as polynomials in it: every angle is checked
+ * before anything runs, the range on the grid's value, the sign of the arm on its field. */
+static void test_posture_errors(void)
+{
+#define ARM_BASE(range)                                                                            \
+    "{\"base\":{\"muscles\":[{\"name\":\"A\",\"f0max_n\":900,\"moment_arm_m\":"                    \
+    "{\"coefficients_m\":[0.05,-3e-4],\"angle_unit\":\"deg\"" range "}}],"                         \
+    "\"load\":{\"weight_n\":20,\"com_distance_m\":0.279},\"objective\":{\"kind\":"                 \
+    "\"activation\"},\"horizon_s\":5},\"grid\":{\"/load/elbow_angle_deg\":[90,120,170]}}"
+    check_error(ARM_BASE(",\"range\":[30,150]"), MYO_E_INVALID, "/grid/~1load~1elbow_angle_deg/2",
+                "variant 2: /load/elbow_angle_deg: 170 deg (170 deg) is outside the range");
+    check_error(ARM_BASE(""), MYO_E_INVALID, "/base/muscles/0/moment_arm_m",
+                "variant 2: /muscles/0/moment_arm_m: gives ");
+    struct myo_sweep sw;
+    struct myo_error_list errors;
+    const char *ok =
+        "{\"base\":{\"muscles\":[{\"name\":\"A\",\"f0max_n\":900,\"moment_arm_m\":"
+        "{\"coefficients_m\":[0.05,-3e-4],\"angle_unit\":\"deg\"}}],\"load\":{"
+        "\"weight_n\":20,\"com_distance_m\":0.279},\"objective\":{\"kind\":"
+        "\"activation\"},\"horizon_s\":5},\"grid\":{\"/load/elbow_angle_deg\":[30,150]}}";
+    CHECK(expand(ok, NULL, &sw, &errors) == MYO_OK);
+    CHECK(sw.n_variants == 2);
+    /* each variant's request decodes with its own arm: R(theta) at its angle */
+    CHECK(decode_variant(&sw, 0) && fabs(pb.muscles[0].moment_arm_m - (0.05 - 3e-4 * 30)) < 1e-15);
+    CHECK(decode_variant(&sw, 1) && fabs(pb.muscles[0].moment_arm_m - (0.05 - 3e-4 * 150)) < 1e-15);
+    myo_sweep_deinit(&sw);
+#undef ARM_BASE
+}
+
 static void test_members_created(void)
 {
     /* a member the base lacks, and an object on the way to it */
@@ -452,6 +481,7 @@ int main(void)
     test_grid_order();
     test_variants_times_grid();
     test_neighbours();
+    test_posture_errors();
     test_members_created();
     test_escaping();
     test_bad_pointers();
