@@ -93,6 +93,17 @@ for c in '"Ma":[0.3,0.3,0.3],"Mr":[0.6,0.7,0.6],"Mf":[0.1,0,0.2]}}|/initial_stat
             { bad "given: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
 done
 
+# Moment arms as polynomials in the elbow angle, rules the schema cannot say: the arm at the
+# request's angle must be > 0 (here 0.05 - 1e-3 * 60 < 0), and the angle inside the fit's range.
+arm='{"muscles":[{"name":"A","f0max_n":900,"moment_arm_m":{"coefficients_m":[0.05,-1e-3],"angle_unit":"deg"'
+for c in '}}],"load":{"weight_n":20,"com_distance_m":0.279,"elbow_angle_deg":60},"objective":{"kind":"activation"},"horizon_s":5}|/muscles/0/moment_arm_m' \
+         ',"range":[10,40]}}],"load":{"weight_n":20,"com_distance_m":0.279,"elbow_angle_deg":45},"objective":{"kind":"activation"},"horizon_s":5}|/load/elbow_angle_deg'; do
+    echo "$arm${c%|*}" >"$tmp/arm.json"
+    run "validate arm ${c#*|}" 2 "$myoshare" validate "$tmp/arm.json" &&
+        { grep -qF "\"pointer\":\"${c#*|}\"" "$tmp/err" && grep -qF '"status":422' "$tmp/err" && ok ||
+            { bad "arm: pointer ${c#*|} not in the problem document"; sed 's/^/    /' "$tmp/err"; }; }
+done
+
 # Task profiles, rules the schema cannot say: longer than the configured limit of the horizon
 # (3600 s), not covering the horizon without repeat, too many load steps for the grid, a ramp
 # longer than the first phase.
@@ -324,6 +335,21 @@ assert p == a, "the progress lines are not the rows"
 for r in a + b:
     del r["wall_time_s"]
 assert a == b' "$tmp/out" "$tmp/summary.json" "$tmp/err" && ok || bad "sweep --jobs 1 differs from --jobs 2"
+
+    # --warm-start (docs/performance.md, "Sweeps"): the weight 118.78 starts from 80's plan,
+    # for fatigue only; activation and every first value of a chain are their cold rows, bit
+    # for bit; the warm row is optimal and verified (its digits are another local optimum's)
+    run "sweep --warm-start" 0 "$myoshare" sweep "$tmp/sweep.json" --jobs 1 --warm-start &&
+        "$py" -c '
+import json, sys
+w, c = (json.load(open(f))["rows"] for f in sys.argv[1:3])
+assert len(w) == 4
+for r in w + c:
+    del r["wall_time_s"]
+assert w[:3] == c[:3], "a row that is not warm-started differs from the cold one"
+assert w[3]["variant"] == c[3]["variant"] and w[3]["status"] == "optimal" and w[3]["passed"], w[3]
+assert abs(w[3]["objective_value"] - c[3]["objective_value"]) <= 0.03 * c[3]["objective_value"]
+' "$tmp/out" "$tmp/summary.json" && ok || bad "sweep --warm-start"
 
     # a bad variant: nothing solved, the pointer of the variant's value and the field's own
     sweep_bad() { # NAME EXPECTED_RC POINTER MESSAGE_PART DOC [OPTIONS]

@@ -833,9 +833,149 @@ static void test_ipopt_timers(void)
     CHECK(sys() == 0.0);
 }
 
+/* Two results are the same to the last bit: iterations, objective, both indices, every
+ * sample of every trajectory and the verification. */
+static bool same_result(const struct myo_result *a, const struct myo_result *b)
+{
+    if (a->solver.status != b->solver.status || a->solver.iterations != b->solver.iterations ||
+        a->solver.objective != b->solver.objective || a->n_samples != b->n_samples ||
+        a->n_muscles != b->n_muscles || a->indices.fatigue_s != b->indices.fatigue_s ||
+        a->indices.activation_s != b->indices.activation_s ||
+        a->verification.max_relative_moment_error != b->verification.max_relative_moment_error)
+        return false;
+    size_t n = sizeof(double) * (size_t)a->n_samples;
+    for (int i = 0; i < a->n_muscles; i++)
+        if (memcmp(a->muscles[i].active, b->muscles[i].active, n) != 0 ||
+            memcmp(a->muscles[i].fatigued, b->muscles[i].fatigued, n) != 0 ||
+            memcmp(a->muscles[i].force_n, b->muscles[i].force_n, n) != 0)
+            return false;
+    return memcmp(a->moment_residual_nm, b->moment_residual_nm, n) == 0;
+}
+
+/* Moment arms as functions of the elbow angle (docs/model.md, "Moment arms and posture"):
+ * evaluated once per request, so a polynomial centred on 90 deg whose constant is Table 1's
+ * arm gives the paper scenario to the last bit, and at another angle the solve equals the one
+ * with the constant arms R(theta) given directly. The elbow-flexors preset keeps the constants. */
+static void test_posture(void)
+{
+    static const double slope[3][3] = {
+        {1.1e-4, -1.2e-5, 0}, {6e-5, -4e-6, 2e-8}, {4.2e-4, -1e-6, 0}};
+    const struct myo_preset *pre = myo_preset_find("elbow-flexors");
+    for (int i = 0; i < pre->n_muscles; i++)
+        CHECK(pre->muscles[i].arm.n_coef == 0);
+    enum myo_objective_kind kinds[2] = {MYO_OBJECTIVE_ACTIVATION, MYO_OBJECTIVE_FATIGUE};
+    /* under valgrind activation only: the arms take the same path whatever the objective */
+    for (int k = 0; k < (under_valgrind() ? 1 : 2); k++) {
+        struct myo_problem p, q;
+        struct myo_result rp, rq;
+        struct myo_error e;
+        paper(&p, kinds[k], k == 0 ? 20.0 : 5.0);
+        if (k == 1)
+            p.discretization.intervals = 50;
+        q = p;
+        for (int i = 0; i < 3; i++) {
+            struct myo_moment_arm_fn *f = &q.muscles[i].arm;
+            f->n_coef = 4;
+            f->coef_m[0] = p.muscles[i].moment_arm_m;
+            memcpy(&f->coef_m[1], slope[i], sizeof slope[i]);
+            f->radians = false;
+            f->origin = 90.0;
+            f->range_lo = 20.0;
+            f->range_hi = 160.0;
+            q.muscles[i].moment_arm_m = 0.0; /* ignored: the function gives the arm */
+        }
+        CHECK(myo_solve(&p, NULL, &rp, &e) == MYO_OK);
+        CHECK(myo_solve(&q, NULL, &rq, &e) == MYO_OK);
+        CHECK(rp.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(same_result(&rp, &rq));
+        myo_result_deinit(&rp);
+        myo_result_deinit(&rq);
+        /* 120 deg: the arms R(120) given as constants, the same solve */
+        p.load.elbow_angle_deg = q.load.elbow_angle_deg = 120.0;
+        for (int i = 0; i < 3; i++) {
+            double x = 30.0;
+            p.muscles[i].moment_arm_m = q.muscles[i].arm.coef_m[0] +
+                                        x * (slope[i][0] + x * (slope[i][1] + x * slope[i][2]));
+            CHECK_CLOSE(myo_muscle_moment_arm_m(&q.muscles[i], 120.0), p.muscles[i].moment_arm_m,
+                        0.0, 1e-15);
+            p.muscles[i].moment_arm_m = myo_muscle_moment_arm_m(&q.muscles[i], 120.0);
+        }
+        CHECK(myo_solve(&p, NULL, &rp, &e) == MYO_OK);
+        CHECK(myo_solve(&q, NULL, &rq, &e) == MYO_OK);
+        CHECK(rp.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(same_result(&rp, &rq));
+        /* the demand w d sin(theta) and the arms both moved: the moment still meets it */
+        CHECK_CLOSE(rq.demand_nm, 118.78 * 0.279 * sin(120.0 * M_PI / 180.0), 1e-12, 1e-12);
+        CHECK(rq.verification.passed);
+        myo_result_deinit(&rp);
+        myo_result_deinit(&rq);
+    }
+}
+
+/* Warm starts between neighbours (myo_solve_from, `myoshare sweep --warm-start`): without a
+ * start, and where it does not apply (activation), exactly myo_solve(); for fatigue a plan
+ * from a neighbour (another weight, another horizon: the plan stretched in normalised time)
+ * starts a solve that ends optimal and verified, at an optimum of the request's own problem
+ * (its objective within the spread of the local optima measured, a few per cent), and one
+ * started from the problem's own optimum stays at it. Not the iterations: they are the
+ * optimizer's path (docs/performance.md, "Sweeps", has the measurement). */
+static void test_warm_start(void)
+{
+    struct myo_problem p, q;
+    struct myo_result cold, warm, from;
+    struct myo_error e;
+    paper(&p, MYO_OBJECTIVE_ACTIVATION, 10.0);
+    p.discretization.intervals = 60;
+    CHECK(myo_solve(&p, NULL, &cold, &e) == MYO_OK);
+    CHECK(myo_solve_from(&p, NULL, NULL, &warm, &e) == MYO_OK);
+    CHECK(same_result(&cold, &warm));
+    myo_result_deinit(&warm);
+    q = p;
+    q.load.weight_n = 110.0;
+    CHECK(myo_solve(&q, NULL, &from, &e) == MYO_OK);
+    CHECK(myo_solve_from(&p, &from, NULL, &warm, &e) == MYO_OK);
+    CHECK(same_result(&cold, &warm)); /* activation: not applied */
+    myo_result_deinit(&cold);
+    myo_result_deinit(&warm);
+    myo_result_deinit(&from);
+
+    paper(&p, MYO_OBJECTIVE_FATIGUE, 10.0);
+    p.discretization.intervals = 60;
+    CHECK(myo_solve(&p, NULL, &cold, &e) == MYO_OK);
+    CHECK(cold.solver.status == MYO_OUTCOME_OPTIMAL);
+    /* under valgrind the stretched plan only (the interpolating path; ~10 s a solve there) */
+    for (int c = under_valgrind() ? 1 : 0; c < (under_valgrind() ? 2 : 3); c++) {
+        q = p;
+        if (c == 0)
+            q.load.weight_n = 110.0; /* the previous value of a weight grid */
+        else if (c == 1)
+            q.horizon_s = 9.0; /* of a horizon grid: the plan stretched by 10/9 */
+        /* c == 2: the problem's own optimum */
+        CHECK(myo_solve(&q, NULL, &from, &e) == MYO_OK);
+        CHECK(from.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(myo_solve_from(&p, &from, NULL, &warm, &e) == MYO_OK);
+        printf("fatigue from a neighbour (%s): %d it (cold %d), %.7f (cold %.7f)\n",
+               c == 0   ? "110 N"
+               : c == 1 ? "9 s"
+                        : "itself",
+               warm.solver.iterations, cold.solver.iterations, warm.solver.objective,
+               cold.solver.objective);
+        CHECK(warm.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(warm.verification.passed);
+        CHECK(fabs(warm.time_s[warm.n_samples - 1] - 10.0) < 1e-12);
+        check_invariants(&warm, 1e-6);
+        CHECK_CLOSE(warm.solver.objective, cold.solver.objective, 0.0, c == 2 ? 1e-4 : 0.03);
+        myo_result_deinit(&warm);
+        myo_result_deinit(&from);
+    }
+    myo_result_deinit(&cold);
+}
+
 int main(void)
 {
     test_paper_direction();
+    test_posture();
+    test_warm_start();
     test_static_and_endurance();
     test_cancel_and_limits();
     test_rest_and_output_grid();
