@@ -44,7 +44,8 @@
  * final event, the job reads from the store again), queues again or ends the jobs of expired
  * leases (expire_round), and waits on LISTEN in between. It calls the store and takes the
  * table lock, never both at once; myo_jobs_stop() ends it (it wakes the pool, so before the
- * pool stops).
+ * pool stops). The claim of a job's first start is also its start (one statement); its started
+ * event reaches the store with the job's progress (publish_round) or its end.
  */
 #include "jobs.h"
 
@@ -135,7 +136,7 @@ struct myo_job {
     bool snapshot;
     double refreshed;       /* monotonic s of the snapshot's last read */
     bool lease_lost;        /* running here, but its lease went elsewhere: stop, write nothing */
-    uint64_t published_seq; /* its iteration events up to this are in the store (publish) */
+    uint64_t published_seq; /* its events up to this are in the store (publish, claim) */
     long published_iterations;
     size_t cached_bytes; /* its result and events, counted in done_bytes while finished */
     struct myo_job *unsaved_next;
@@ -1414,9 +1415,16 @@ static void lease_error(struct myo_jobs *jobs, const char *msg, const char *id,
                         const struct myo_error *err);
 
 /* A job claimed from the shared store (the oldest queued, or id), into the table as running;
- * NULL when none was claimed. Lock not held. */
-static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
+ * NULL when none was claimed. Lock not held. A claim of the oldest is also its start, at
+ * started_at: *started_written says whether the store knows all of it then (a first start,
+ * whose started event goes to the store with its progress or its end: publish_round,
+ * save_final), else myo_jobs_take writes the start (a job that ran before: its events are
+ * numbered above a new reservation, which must be in the store before a client sees one). */
+static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id, double started_at,
+                                    bool *started_written)
 {
+    if (started_written != NULL)
+        *started_written = false;
     pthread_mutex_lock(&jobs->lock);
     bool ask =
         !jobs->draining && (id != NULL || jobs->claim_hint || myo_log_mono_s() >= jobs->next_claim);
@@ -1426,8 +1434,8 @@ static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
     struct myo_store_record *r = NULL;
     struct myo_error err;
     myo_error_clear(&err);
-    enum myo_status st =
-        myo_store_claim(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, id, &r, &err);
+    enum myo_status st = myo_store_claim(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, id,
+                                         id == NULL ? started_at : 0, &r, &err);
     if (st != MYO_OK)
         lease_error(jobs, "job store: cannot claim a job", id, &err);
     struct myo_job *job = r != NULL ? job_from_record(r) : NULL;
@@ -1449,8 +1457,13 @@ static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
          * reservation (job_from_record numbers a job that ran before above it) */
         if (never_started && job->n_log > 0)
             job->next_seq = job->log[job->n_log - 1].seq + 1;
-        if (job->next_seq > job->seq_reserved)
+        bool reserve = job->next_seq > job->seq_reserved;
+        if (reserve)
             job->seq_reserved = job->next_seq - 1 + MYO_STORE_SEQ_BLOCK;
+        if (started_written != NULL)
+            *started_written = never_started && !reserve;
+        /* the events read with it are in the store: publish_round sends only newer ones */
+        job->published_seq = job->n_log > 0 ? job->log[job->n_log - 1].seq : 0;
         replace_locked(jobs, job->id);
         link_hash(jobs, job);
         job->refs = 1; /* the table's */
@@ -1463,7 +1476,9 @@ static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
 struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
                               double *time_limit_s, uint64_t *serial)
 {
-    struct myo_job *claimed = jobs->shared ? claim_shared(jobs, NULL) : NULL;
+    double now = myo_log_wall_s();
+    bool started_written = false;
+    struct myo_job *claimed = jobs->shared ? claim_shared(jobs, NULL, now, &started_written) : NULL;
     if (jobs->shared && claimed == NULL)
         return NULL;
     pthread_mutex_lock(&jobs->lock);
@@ -1475,7 +1490,7 @@ struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
             jobs->st.by_status[MYO_JOB_RUNNING]++;
         }
         job->status = MYO_JOB_RUNNING;
-        job->started_at = myo_log_wall_s();
+        job->started_at = jobs->shared ? now : myo_log_wall_s(); /* shared: the claim's */
         job->started_mono = myo_log_mono_s();
         if (!jobs->shared)
             job->attempts++; /* else the claim counted it in the store */
@@ -1486,7 +1501,7 @@ struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
         append_simple(job, MYO_EVENT_STARTED, job->started_at);
     }
     pthread_mutex_unlock(&jobs->lock);
-    if (job != NULL && jobs->cfg.store != NULL) {
+    if (job != NULL && jobs->cfg.store != NULL && !started_written) {
         /* only the pool's thread appends to a running job's log: the started event is the
          * last one, and stays put while it is written */
         const struct slot *sl = &job->log[job->n_log - 1];
@@ -1935,7 +1950,7 @@ static void replace_locked(struct myo_jobs *jobs, const char *id)
 static enum myo_cancel cancel_shared(struct myo_jobs *jobs, struct myo_job *snap)
 {
     /* queued: claimed by its id, to be ended here (one final write, under this lease) */
-    struct myo_job *job = claim_shared(jobs, snap->id);
+    struct myo_job *job = claim_shared(jobs, snap->id, 0, NULL);
     if (job != NULL) {
         pthread_mutex_lock(&jobs->lock);
         jobs->st.by_status[job->status]--;
@@ -2132,7 +2147,8 @@ static void publish_round(struct myo_jobs *jobs)
         for (int b = 0; b < HASH_BUCKETS && job == NULL; b++)
             for (struct myo_job *j = jobs->buckets[b]; j != NULL && job == NULL; j = j->hash_next)
                 if (j->status == MYO_JOB_RUNNING && !j->lease_lost &&
-                    j->iterations != j->published_iterations)
+                    (j->iterations != j->published_iterations ||
+                     (j->n_log > 0 && j->log[j->n_log - 1].seq > j->published_seq)))
                     job = j;
         struct myo_store_event *ev = NULL;
         struct myo_blob **refs = NULL;
@@ -2150,7 +2166,7 @@ static void publish_round(struct myo_jobs *jobs)
             last = job->published_seq;
             for (int i = 0; ev != NULL && refs != NULL && i < job->n_log; i++) {
                 const struct slot *sl = &job->log[i];
-                if (sl->type != MYO_EVENT_ITERATION || sl->seq <= job->published_seq)
+                if (sl->seq <= job->published_seq)
                     continue;
                 refs[n] = myo_blob_ref(sl->json);
                 ev[n++] =
@@ -2176,7 +2192,8 @@ static void publish_round(struct myo_jobs *jobs)
         if (st != MYO_OK)
             lease_error(jobs, "job store: cannot record the progress of a job", job->id, &err);
         pthread_mutex_lock(&jobs->lock);
-        if (st == MYO_OK && !lost && last > job->published_seq)
+        /* lost: nothing more to publish (its end is not written either) */
+        if (st == MYO_OK && last > job->published_seq)
             job->published_seq = last;
         unref_locked(job);
         pthread_mutex_unlock(&jobs->lock);
@@ -2185,8 +2202,8 @@ static void publish_round(struct myo_jobs *jobs)
         free(refs);
         free(ev);
         myo_blob_unref(progress);
-        if (st != MYO_OK)
-            return; /* the store is away: the next round tries again */
+        if (st != MYO_OK || ev == NULL || refs == NULL)
+            return; /* the store is away (or out of memory): the next round tries again */
     }
 }
 

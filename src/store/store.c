@@ -119,11 +119,11 @@ enum myo_status myo_store_finish_leased(struct myo_store *s, const struct myo_st
 }
 
 enum myo_status myo_store_claim(struct myo_store *s, const char *owner, double lease_s,
-                                const char *id, struct myo_store_record **out,
+                                const char *id, double started_at, struct myo_store_record **out,
                                 struct myo_error *err)
 {
     *out = NULL;
-    return s->ops->claim != NULL ? s->ops->claim(s->b, owner, lease_s, id, out, err)
+    return s->ops->claim != NULL ? s->ops->claim(s->b, owner, lease_s, id, started_at, out, err)
                                  : unsupported(err);
 }
 

@@ -11,7 +11,8 @@
  *   started   status running, attempts + 1, the started event, and a reservation of event
  *             sequence numbers (seq_reserved; re-reserved every MYO_STORE_SEQ_BLOCK events),
  *             so that after a crash the job's next events get numbers above any a client may
- *             have seen, even though iteration events are not written one by one;
+ *             have seen, even though iteration events are not written one by one (in a
+ *             shared store the claim of a job's first start is its start: claim);
  *   requeue   a running job back to queued (its worker died: bounded attempts; or the
  *             daemon stopped gracefully before it finished: that run does not count);
  *   cancel    cancel_requested of a running job (a restart then does not run it again);
@@ -152,11 +153,14 @@ enum myo_status myo_store_finish(struct myo_store *store, const struct myo_store
 /** Whether the store is a queue that several daemons share. */
 bool myo_store_shared(const struct myo_store *store);
 /** Claims a queued job for owner (a daemon's id) under a lease of lease_s seconds: the oldest
- *  (id NULL: status running, attempts + 1; two claimers never get the same job), or the job
- *  id if it is queued (status running, attempts unchanged: to end it). *out is the claimed
- *  record (the store's: myo_store_record_free()), NULL when there was none. */
+ *  (id NULL: status running, attempts + 1, and started_at when > 0: the claim is the start,
+ *  its started event written later, by progress or the final write; two claimers never get
+ *  the same job), or the job id if it is queued (status running, attempts and started_at
+ *  unchanged: to end it). *out is the claimed record (the store's: myo_store_record_free()),
+ *  with its events and the started_at it had before the claim (0: never started), NULL when
+ *  there was none. */
 enum myo_status myo_store_claim(struct myo_store *store, const char *owner, double lease_s,
-                                const char *id, struct myo_store_record **out,
+                                const char *id, double started_at, struct myo_store_record **out,
                                 struct myo_error *err);
 /** Extends owner's leases of its running jobs by lease_s from now; fn(user, id, cancel) for
  *  each job still leased by owner, with its cancel_requested flag (a job of owner's that is

@@ -30,7 +30,8 @@ struct myo_store_ops {
     enum myo_status (*finish_leased)(void *b, const struct myo_store_record *rec, const char *owner,
                                      bool *lost, struct myo_error *err);
     enum myo_status (*claim)(void *b, const char *owner, double lease_s, const char *id,
-                             struct myo_store_record **out, struct myo_error *err);
+                             double started_at, struct myo_store_record **out,
+                             struct myo_error *err);
     enum myo_status (*renew)(void *b, const char *owner, double lease_s,
                              void (*fn)(void *user, const char *id, bool cancel_requested),
                              void *user, struct myo_error *err);

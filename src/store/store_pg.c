@@ -24,6 +24,12 @@
  * lease went elsewhere (finish_leased), so only one run of a job ever writes its end. Every
  * change that adds to the queue (insert, requeue, expire) sends NOTIFY myoshare_queue in its
  * transaction; a second connection, used by one thread only (wait), LISTENs on it.
+ * Round trips: each write a job needs is one statement (a data-modifying WITH: the row, its
+ * events as a VALUES list, the NOTIFY), so one round trip and one implicit transaction: the
+ * submit, the claim (which is also the start, and returns the job's events), the final write
+ * and the progress; only a write with more events than one statement carries
+ * (EVENTS_PER_INSERT) is a transaction of several. Each connection compresses what it
+ * writes with lz4 (session_setup). docs/performance.md has what this saved.
  * Durability is the server's: with its default
  * synchronous_commit=on a COMMIT returns once the WAL is flushed, so 202 still means stored.
  * A lost connection (server restart, network) fails the call in progress with the server's
@@ -129,6 +135,15 @@ static void ignore_notice(void *user, const char *message)
     (void)message;
 }
 
+/* The session's settings, after each connect: values are compressed with lz4 (the results
+ * are most of the bytes written; pglz, the server's default, cost the server more CPU than
+ * all of a small job's statements together: docs/performance.md). A server built without
+ * lz4 refuses the setting and keeps pglz: nothing else depends on it. */
+static void session_setup(PGconn *conn)
+{
+    PQclear(PQexec(conn, "SET default_toast_compression = lz4"));
+}
+
 /* A usable connection: after a lost one, reconnects. */
 static bool connected(struct pg_store *s, struct myo_error *err)
 {
@@ -139,6 +154,7 @@ static bool connected(struct pg_store *s, struct myo_error *err)
         pg_error(s, err, "cannot reconnect");
         return false;
     }
+    session_setup(s->conn);
     s->broken = false;
     return true;
 }
@@ -146,23 +162,12 @@ static bool connected(struct pg_store *s, struct myo_error *err)
 /* Statement parameters as text: at most 16, numbers formatted into buf. */
 struct params {
     const char *v[16];
-    int lens[16], fmts[16]; /* for p_bytes; 0, 0 (text) for the others */
     char buf[16][32];
     int n;
 };
 
 static void p_text(struct params *p, const char *text)
 {
-    p->v[p->n++] = text;
-}
-
-/* A text of len bytes that need not end with a NUL (a job's result is a slice of its final
- * event's text, jobs.c): sent in binary format, which for a text column is its bytes, so that
- * libpq takes len and does not read up to a NUL. NULL is SQL NULL. */
-static void p_bytes(struct params *p, const char *text, size_t len)
-{
-    p->lens[p->n] = (int)len;
-    p->fmts[p->n] = text != NULL;
     p->v[p->n++] = text;
 }
 
@@ -299,6 +304,122 @@ static bool insert_events(struct pg_store *s, const char *id, const struct myo_s
     return ok;
 }
 
+/* A statement with as many parameters as it needs (one job's events as the rows of a
+ * VALUES list), so that a write and its events go in one statement: one round trip and one
+ * implicit transaction instead of BEGIN, the statements and COMMIT (docs/performance.md). */
+struct stmt {
+    char *sql;
+    size_t len, cap;
+    const char **v;
+    int *lens, *fmts;
+    char (*num)[32];
+    int n, max;
+};
+
+static bool stmt_init(struct stmt *q, int max_params, size_t sql_cap)
+{
+    *q = (struct stmt){.cap = sql_cap, .max = max_params};
+    q->sql = malloc(sql_cap);
+    q->v = calloc((size_t)max_params, sizeof *q->v);
+    q->lens = calloc((size_t)max_params, sizeof *q->lens);
+    q->fmts = calloc((size_t)max_params, sizeof *q->fmts);
+    q->num = calloc((size_t)max_params, sizeof *q->num);
+    if (q->sql != NULL)
+        q->sql[0] = '\0';
+    return q->sql != NULL && q->v != NULL && q->lens != NULL && q->fmts != NULL && q->num != NULL;
+}
+
+static void stmt_free(struct stmt *q)
+{
+    free(q->sql);
+    free(q->v);
+    free(q->lens);
+    free(q->fmts);
+    free(q->num);
+}
+
+/* Appends SQL text; every caller sizes cap for what it appends (checked, never overrun). */
+static void q_sql(struct stmt *q, const char *text)
+{
+    size_t n = strlen(text);
+    if (q->len + n + 1 > q->cap)
+        return; /* not reached: the sizes are computed by the callers */
+    memcpy(q->sql + q->len, text, n + 1);
+    q->len += n;
+}
+
+/* A parameter; appends its placeholder ($k, then cast) to the SQL. bytes: a text of len bytes
+ * that need not end with a NUL (a job's result is a slice of its final event's text, jobs.c),
+ * sent in binary format, which for a text column is its bytes, so that libpq takes len and
+ * does not read up to a NUL. NULL is SQL NULL. */
+static void q_param(struct stmt *q, const char *value, size_t len, bool bytes, const char *cast)
+{
+    if (q->n == q->max)
+        return;
+    q->v[q->n] = value;
+    q->lens[q->n] = bytes ? (int)len : 0;
+    q->fmts[q->n] = bytes && value != NULL;
+    q->n++;
+    char ph[48];
+    snprintf(ph, sizeof ph, "$%d%s", q->n, cast);
+    q_sql(q, ph);
+}
+
+static void q_text(struct stmt *q, const char *text, const char *cast)
+{
+    q_param(q, text, 0, false, cast);
+}
+
+static void q_int(struct stmt *q, long long x, const char *cast)
+{
+    if (q->n == q->max)
+        return;
+    snprintf(q->num[q->n], sizeof q->num[q->n], "%lld", x);
+    q_param(q, q->num[q->n], 0, false, cast);
+}
+
+static void q_double(struct stmt *q, double x, const char *cast)
+{
+    if (q->n == q->max)
+        return;
+    snprintf(q->num[q->n], sizeof q->num[q->n], "%.17g", x);
+    q_param(q, q->num[q->n], 0, false, cast);
+}
+
+/* "(VALUES ($a::bigint,$b,$c),...) AS v (seq, type, json)": n events, n > 0; it needs 3 * n
+ * parameters and at most EVENT_ROW_SQL * n + 48 bytes of SQL. */
+#define EVENT_ROW_SQL 48
+static void q_events(struct stmt *q, const struct myo_store_event *ev, int n)
+{
+    q_sql(q, "(VALUES ");
+    for (int i = 0; i < n; i++) {
+        q_sql(q, i > 0 ? ",(" : "(");
+        q_int(q, (long long)ev[i].seq, "::bigint");
+        q_sql(q, ",");
+        q_text(q, myo_event_type_str(ev[i].type), "::text");
+        q_sql(q, ",");
+        q_text(q, ev[i].json, "::text");
+        q_sql(q, ")");
+    }
+    q_sql(q, ") AS v (seq, type, json)");
+}
+
+static PGresult *q_run(struct pg_store *s, const struct stmt *q)
+{
+    return query_with(s, q->sql, q->n, q->v, q->lens, q->fmts);
+}
+
+/* q as the first statement of a call (first_query): sent once more on a new connection when
+ * the session was gone. err is cleared first and says why when connecting failed. */
+static PGresult *q_first(struct pg_store *s, const struct stmt *q, struct myo_error *err)
+{
+    myo_error_clear(err);
+    PGresult *res = q_run(s, q);
+    if (res == NULL && s->broken && connected(s, err))
+        res = q_run(s, q);
+    return res;
+}
+
 /* ---- open ---- */
 
 static void pg_close(void *b);
@@ -394,6 +515,7 @@ enum myo_status myo_store_pg_open(const char *conninfo, void **b, const struct m
         return MYO_E_INTERNAL;
     }
     set_location(s);
+    session_setup(s->conn);
     enum myo_status st = migrate(s, err);
     if (st == MYO_OK) {
         /* the second connection, for LISTEN: the same parameters */
@@ -438,28 +560,52 @@ static enum myo_store_insert pg_insert(void *b, const struct myo_store_record *r
 {
     struct pg_store *s = b;
     enum myo_store_insert out = MYO_STORE_FAILED;
+    int n_ev = r->n_events < EVENTS_PER_INSERT ? r->n_events : EVENTS_PER_INSERT;
+    struct stmt q;
+    if (!stmt_init(&q, 8 + 3 * n_ev, 512 + (size_t)n_ev * EVENT_ROW_SQL)) {
+        stmt_free(&q);
+        myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+        return MYO_STORE_FAILED;
+    }
+    /* one statement: the job, its events and the NOTIFY (sent at the commit), all or nothing;
+     * a key already taken inserts nothing (and waits for a transaction that holds it), and
+     * then no row comes back */
+    q_sql(&q, "WITH j AS (INSERT INTO jobs (id, owner, idem_key, request, status, created_at, "
+              "time_limit_s, seq_reserved) VALUES (");
+    q_text(&q, r->id, "");
+    q_sql(&q, ",");
+    q_text(&q, r->owner, "");
+    q_sql(&q, ",");
+    q_text(&q, r->idem_key, "");
+    q_sql(&q, ",");
+    q_param(&q, r->request, r->request_len, true, "");
+    q_sql(&q, ",");
+    q_text(&q, myo_job_status_str(r->status), "");
+    q_sql(&q, ",");
+    q_double(&q, r->created_at, "");
+    q_sql(&q, ",");
+    q_double(&q, r->time_limit_s, "");
+    q_sql(&q, ",");
+    q_int(&q, (long long)r->seq_reserved, "");
+    q_sql(&q, ") ON CONFLICT (owner, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
+              "RETURNING id)");
+    if (n_ev > 0) {
+        q_sql(&q, ", e AS (INSERT INTO events (job_id, seq, type, json) "
+                  "SELECT j.id, v.seq, v.type, v.json FROM j, ");
+        q_events(&q, r->events, n_ev);
+        q_sql(&q, ")");
+    }
+    q_sql(&q, " SELECT pg_notify('" CHANNEL "', '') FROM j");
+    bool more = r->n_events > n_ev; /* more events than one statement takes: a transaction */
     pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || !begin(s, err))
+    if (!connected(s, err) || (more && !begin(s, err)))
         goto done;
-    struct params p = {.n = 0};
-    p_text(&p, r->id);
-    p_text(&p, r->owner);
-    p_text(&p, r->idem_key);
-    p_bytes(&p, r->request, r->request_len);
-    p_text(&p, myo_job_status_str(r->status));
-    p_double(&p, r->created_at);
-    p_double(&p, r->time_limit_s);
-    p_int(&p, (long long)r->seq_reserved);
-    /* a key already taken inserts nothing (and waits for a transaction that holds it) */
-    PGresult *res =
-        query_with(s,
-                   "INSERT INTO jobs (id, owner, idem_key, request, status, created_at, "
-                   "time_limit_s, seq_reserved) VALUES ($1,$2,$3,$4,$5,$6,$7,$8) "
-                   "ON CONFLICT (owner, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
-                   "RETURNING seq",
-                   p.n, p.v, p.lens, p.fmts);
+    PGresult *res = more ? q_run(s, &q) : q_first(s, &q, err);
     if (res == NULL) {
-        rollback(s, err, "cannot insert the job");
+        if (more)
+            rollback(s, err, "cannot insert the job");
+        else if (err->message[0] == '\0')
+            pg_error(s, err, "cannot insert the job");
         goto done;
     }
     bool inserted = PQntuples(res) == 1;
@@ -469,7 +615,10 @@ static enum myo_store_insert pg_insert(void *b, const struct myo_store_record *r
         res = query(s, "SELECT id, request FROM jobs WHERE owner = $1 AND idem_key = $2", 2, kv);
         if (res == NULL || PQntuples(res) != 1) {
             PQclear(res);
-            rollback(s, err, "idempotency lookup");
+            if (more)
+                rollback(s, err, "idempotency lookup");
+            else
+                pg_error(s, err, "idempotency lookup");
             goto done;
         }
         snprintf(existing, MYO_JOB_ID_LEN + 1, "%s", PQgetvalue(res, 0, 0));
@@ -478,18 +627,22 @@ static enum myo_store_insert pg_insert(void *b, const struct myo_store_record *r
                   ? MYO_STORE_SAME
                   : MYO_STORE_CONFLICT;
         PQclear(res);
-        run(s, "ROLLBACK", NULL);
+        if (more)
+            run(s, "ROLLBACK", NULL);
         goto done;
     }
-    /* the NOTIFY is sent at the commit */
-    if (!insert_events(s, r->id, r->events, r->n_events) || !run(s, "NOTIFY " CHANNEL, NULL)) {
-        rollback(s, err, "cannot insert the job's events");
-        goto done;
+    if (more) {
+        if (!insert_events(s, r->id, r->events + n_ev, r->n_events - n_ev)) {
+            rollback(s, err, "cannot insert the job's events");
+            goto done;
+        }
+        if (commit(s, err) != MYO_OK)
+            goto done;
     }
-    if (commit(s, err) == MYO_OK)
-        out = MYO_STORE_INSERTED;
+    out = MYO_STORE_INSERTED;
 done:
     pthread_mutex_unlock(&s->lock);
+    stmt_free(&q);
     return out;
 }
 
@@ -625,57 +778,100 @@ static enum myo_status pg_cancel(void *b, const char *id, struct myo_error *err)
 }
 
 /* The final write; with an owner (not NULL), only while the job is running under its lease:
- * else nothing is written and *lost is set. */
+ * else nothing is written and *lost is set. One statement (the update, and the events that
+ * fit in one: all of a small job's), or, with more events, a transaction. */
 static enum myo_status finish(struct pg_store *s, const struct myo_store_record *r,
                               const char *owner, bool *lost, struct myo_error *err)
 {
     enum myo_status rc = MYO_E_INTERNAL;
     if (lost != NULL)
         *lost = false;
+    int n_ev = r->n_events < EVENTS_PER_INSERT ? r->n_events : EVENTS_PER_INSERT;
+    struct stmt q;
+    if (!stmt_init(&q, 11 + 3 * n_ev, 768 + (size_t)n_ev * EVENT_ROW_SQL)) {
+        stmt_free(&q);
+        return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    }
+    q_sql(&q, "WITH u AS (UPDATE jobs SET status = ");
+    q_text(&q, myo_job_status_str(r->status), "");
+    q_sql(&q, ", reason = ");
+    q_text(&q, myo_job_reason_str(r->reason), "");
+    q_sql(&q, ", message = ");
+    q_text(&q, r->message != NULL ? r->message : "", "");
+    q_sql(&q, ", finished_at = ");
+    q_double(&q, r->finished_at, "::float8");
+    q_sql(&q, ", started_at = coalesce(");
+    if (r->started_at > 0)
+        q_double(&q, r->started_at, "::float8");
+    else
+        q_text(&q, NULL, "::float8");
+    q_sql(&q, ", started_at), cancel_requested = ");
+    q_text(&q, r->cancel_requested ? "true" : "false", "::boolean");
+    q_sql(&q, ", iterations = ");
+    q_int(&q, r->iterations, "::bigint");
+    q_sql(&q, ", progress = ");
+    q_param(&q, r->progress, r->progress_len, true, "::text");
+    q_sql(&q, ", result = ");
+    q_param(&q, r->result, r->result_len, true, "::text");
+    q_sql(&q, ", lease_owner = NULL, lease_until = NULL WHERE id = ");
+    q_text(&q, r->id, "");
+    q_sql(&q, " AND (");
+    q_text(&q, owner, "::text");
+    q_sql(&q, " IS NULL OR (lease_owner = ");
+    /* the same parameter again */
+    char ph[16];
+    snprintf(ph, sizeof ph, "$%d", q.n);
+    q_sql(&q, ph);
+    q_sql(&q, " AND status = 'running')) RETURNING id)");
+    if (n_ev > 0) {
+        q_sql(&q, ", e AS (INSERT INTO events (job_id, seq, type, json) "
+                  "SELECT u.id, v.seq, v.type, v.json FROM u, ");
+        q_events(&q, r->events, n_ev);
+        q_sql(&q, " ON CONFLICT DO NOTHING)");
+    }
+    q_sql(&q, " SELECT count(*) FROM u");
+    bool more = r->n_events > n_ev;
     pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || !begin(s, err))
+    if (!connected(s, err) || (more && !begin(s, err)))
         goto done;
-    struct params p = {.n = 0};
-    p_text(&p, myo_job_status_str(r->status));
-    p_text(&p, myo_job_reason_str(r->reason));
-    p_text(&p, r->message != NULL ? r->message : "");
-    p_double(&p, r->finished_at);
-    p_time(&p, r->started_at);
-    p_text(&p, r->cancel_requested ? "true" : "false");
-    p_int(&p, r->iterations);
-    p_bytes(&p, r->progress, r->progress_len);
-    p_bytes(&p, r->result, r->result_len);
-    p_text(&p, r->id);
-    p_text(&p, owner);
-    PGresult *res = query_with(s,
-                               "UPDATE jobs SET status = $1, reason = $2, message = $3, "
-                               "finished_at = $4, started_at = coalesce($5, started_at), "
-                               "cancel_requested = $6, iterations = $7, progress = $8, "
-                               "result = $9, lease_owner = NULL, lease_until = NULL "
-                               "WHERE id = $10 AND ($11::text IS NULL OR "
-                               "(lease_owner = $11 AND status = 'running'))",
-                               p.n, p.v, p.lens, p.fmts);
-    bool ok = res != NULL && strcmp(PQcmdTuples(res), "1") == 0;
-    if (res != NULL && !ok && owner != NULL) {
+    PGresult *res = more ? q_run(s, &q) : q_first(s, &q, err);
+    if (res == NULL) {
+        if (more)
+            rollback(s, err, "cannot record the final state");
+        else if (err->message[0] == '\0')
+            pg_error(s, err, "cannot record the final state");
+        goto done;
+    }
+    bool ok = strcmp(PQgetvalue(res, 0, 0), "1") == 0;
+    PQclear(res);
+    if (!ok && owner != NULL) {
         /* the lease went to another daemon (or back to the queue): its run writes the end */
-        PQclear(res);
-        run(s, "ROLLBACK", NULL);
+        if (more)
+            run(s, "ROLLBACK", NULL);
         *lost = true;
         rc = MYO_OK;
         goto done;
     }
-    PQclear(res);
     if (!ok) {
-        rollback(s, err, "cannot record the final state");
+        if (more)
+            run(s, "ROLLBACK", NULL);
+        rc = myo_error_set(err, MYO_E_INTERNAL, "",
+                           "job store %s: cannot record the final state: no job %s", s->location,
+                           r->id);
         goto done;
     }
-    if (!insert_events(s, r->id, r->events, r->n_events)) {
-        rollback(s, err, "cannot record the events");
-        goto done;
+    if (more) {
+        if (!insert_events(s, r->id, r->events + n_ev, r->n_events - n_ev)) {
+            rollback(s, err, "cannot record the events");
+            goto done;
+        }
+        rc = commit(s, err);
+    } else {
+        rc = MYO_OK;
     }
-    rc = commit(s, err);
 done:
     pthread_mutex_unlock(&s->lock);
+    stmt_free(&q);
     return rc;
 }
 
@@ -714,9 +910,9 @@ static char *dup_value(const PGresult *res, int row, int col, size_t *len)
     "coalesce(started_at, 0), coalesce(finished_at, 0), time_limit_s, cancel_requested, "          \
     "iterations, progress, result, seq_reserved"
 
-/* A record from row of a JOB_COLUMNS result and its events; NULL when out of memory, corrupt
- * or the events cannot be read. */
-static struct myo_store_record *read_record(struct pg_store *s, const PGresult *res, int row)
+/* A record, without its events, from row of a JOB_COLUMNS result; NULL when out of memory
+ * or corrupt. */
+static struct myo_store_record *read_job(const PGresult *res, int row)
 {
     struct myo_store_record *r = calloc(1, sizeof *r);
     if (r == NULL)
@@ -743,31 +939,46 @@ static struct myo_store_record *read_record(struct pg_store *s, const PGresult *
         return NULL;
     }
     r->status = (enum myo_job_status)status;
+    return r;
+}
 
-    const char *const idv[] = {r->id};
-    PGresult *es =
-        query(s, "SELECT seq, type, json FROM events WHERE job_id = $1 ORDER BY seq", 1, idv);
-    if (es == NULL) {
-        myo_store_record_free(r);
-        return NULL;
-    }
+/* The events of r from the rows of es whose columns col, col + 1, col + 2 are seq, type and
+ * json (in order; rows with a NULL seq are skipped: a job without events, left-joined). */
+static bool read_events(struct myo_store_record *r, const PGresult *es, int col)
+{
     int rows = PQntuples(es);
     struct myo_store_event *ev = rows > 0 ? calloc((size_t)rows, sizeof *ev) : NULL;
     bool ok = rows == 0 || ev != NULL;
     r->events = ev;
     for (int i = 0; ok && i < rows; i++) {
-        int type = myo_store_parse_event(PQgetvalue(es, i, 1));
+        if (PQgetisnull(es, i, col))
+            continue;
+        int type = myo_store_parse_event(PQgetvalue(es, i, col + 1));
         if (type < 0)
             continue;
         struct myo_store_event *e = &ev[r->n_events];
-        e->seq = strtoull(PQgetvalue(es, i, 0), NULL, 10);
+        e->seq = strtoull(PQgetvalue(es, i, col), NULL, 10);
         e->type = (enum myo_event_type)type;
-        e->json = dup_value(es, i, 2, &e->len);
+        e->json = dup_value(es, i, col + 2, &e->len);
         if (e->json == NULL)
             ok = false;
         else
             r->n_events++;
     }
+    return ok;
+}
+
+/* A record from row of a JOB_COLUMNS result and its events; NULL when out of memory, corrupt
+ * or the events cannot be read. */
+static struct myo_store_record *read_record(struct pg_store *s, const PGresult *res, int row)
+{
+    struct myo_store_record *r = read_job(res, row);
+    if (r == NULL)
+        return NULL;
+    const char *const idv[] = {r->id};
+    PGresult *es =
+        query(s, "SELECT seq, type, json FROM events WHERE job_id = $1 ORDER BY seq", 1, idv);
+    bool ok = es != NULL && read_events(r, es, 0);
     PQclear(es);
     if (!ok) {
         myo_store_record_free(r);
@@ -963,8 +1174,21 @@ done:
 
 /* ---- the shared queue ---- */
 
+/* The columns of a claimed job (those of JOB_COLUMNS, named), with its started_at as it was
+ * before the claim (pick.s0); then its events, one row each (left-joined: one row of NULLs
+ * when it has none). */
+#define CLAIMED                                                                                    \
+    "SELECT c.*, e.seq, e.type, e.json FROM c LEFT JOIN events e ON e.job_id = c.id "              \
+    "ORDER BY e.seq"
+#define CLAIM_RETURNING(started)                                                                   \
+    " RETURNING jobs.id, jobs.owner, jobs.idem_key, jobs.request, jobs.status, jobs.reason, "      \
+    "jobs.message, jobs.attempts, jobs.created_at, " started " AS started_at, "                    \
+    "coalesce(jobs.finished_at, 0) AS finished_at, jobs.time_limit_s, jobs.cancel_requested, "     \
+    "jobs.iterations, jobs.progress, jobs.result, jobs.seq_reserved) "
+
 static enum myo_status pg_claim(void *b, const char *owner, double lease_s, const char *id,
-                                struct myo_store_record **out, struct myo_error *err)
+                                double started_at, struct myo_store_record **out,
+                                struct myo_error *err)
 {
     struct pg_store *s = b;
     *out = NULL;
@@ -977,22 +1201,28 @@ static enum myo_status pg_claim(void *b, const char *owner, double lease_s, cons
     p_double(&p, lease_s);
     if (id != NULL)
         p_text(&p, id);
+    else
+        p_time(&p, started_at);
     myo_error_clear(err);
     /* the oldest queued row nobody else has locked: two claimers never get the same one and
-     * never wait for each other. A run counts as an attempt; a claim of one job by its id
-     * (to end it: a cancel while queued) does not. Both commit before they return. */
+     * never wait for each other. A run counts as an attempt, and is the start (started_at);
+     * a claim of one job by its id (to end it: a cancel while queued) is neither. One
+     * statement each, with the job's events: one round trip, committed before it returns. */
     PGresult *res =
         id == NULL
             ? first_query(s,
-                          "UPDATE jobs SET status = 'running', lease_owner = $1, "
-                          "lease_until = " NOW " + $2, attempts = attempts + 1 "
-                          "WHERE seq = (SELECT seq FROM jobs WHERE status = 'queued' "
-                          "ORDER BY seq FOR UPDATE SKIP LOCKED LIMIT 1) RETURNING " JOB_COLUMNS,
+                          "WITH pick AS (SELECT seq, coalesce(started_at, 0) AS s0 FROM jobs "
+                          "WHERE status = 'queued' ORDER BY seq FOR UPDATE SKIP LOCKED LIMIT 1), "
+                          "c AS (UPDATE jobs SET status = 'running', lease_owner = $1, "
+                          "lease_until = " NOW " + $2, attempts = attempts + 1, "
+                          "started_at = coalesce($3::float8, jobs.started_at) "
+                          "FROM pick WHERE jobs.seq = pick.seq" CLAIM_RETURNING("pick.s0") CLAIMED,
                           p.n, p.v, err)
             : first_query(s,
-                          "UPDATE jobs SET status = 'running', lease_owner = $1, "
-                          "lease_until = " NOW " + $2 WHERE id = $3 AND status = 'queued' "
-                          "RETURNING " JOB_COLUMNS,
+                          "WITH c AS (UPDATE jobs SET status = 'running', lease_owner = $1, "
+                          "lease_until = " NOW
+                          " + $2 WHERE id = $3 AND status = 'queued'" CLAIM_RETURNING(
+                              "coalesce(jobs.started_at, 0)") CLAIMED,
                           p.n, p.v, err);
     if (res == NULL) {
         if (err->message[0] == '\0')
@@ -1000,8 +1230,12 @@ static enum myo_status pg_claim(void *b, const char *owner, double lease_s, cons
         goto done;
     }
     rc = MYO_OK;
-    if (PQntuples(res) == 1) {
-        *out = read_record(s, res, 0);
+    if (PQntuples(res) > 0) {
+        *out = read_job(res, 0);
+        if (*out != NULL && !read_events(*out, res, 17)) {
+            myo_store_record_free(*out);
+            *out = NULL;
+        }
         if (*out == NULL)
             rc = pg_error(s, err, "cannot read a claimed job");
     }
@@ -1050,7 +1284,27 @@ static enum myo_status pg_expire(void *b, const char *owner, double lease_s, int
     enum myo_status rc = MYO_E_INTERNAL;
     PGresult *taken = NULL;
     pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || !begin(s, err))
+    if (!connected(s, err))
+        goto done;
+    /* every daemon asks every second, and almost always nothing expired: one statement says
+     * so, without the transaction of two updates */
+    myo_error_clear(err);
+    PGresult *any = first_query(s,
+                                "SELECT 1 FROM jobs WHERE status = 'running' AND "
+                                "coalesce(lease_until, 0) < " NOW " LIMIT 1",
+                                0, NULL, err);
+    if (any == NULL) {
+        if (err->message[0] == '\0')
+            pg_error(s, err, "cannot look for expired leases");
+        goto done;
+    }
+    bool none = PQntuples(any) == 0;
+    PQclear(any);
+    if (none) {
+        rc = MYO_OK;
+        goto done;
+    }
+    if (!begin(s, err))
         goto done;
     struct params p = {.n = 0};
     p_int(&p, max_attempts);
@@ -1120,37 +1374,62 @@ static enum myo_status pg_progress(void *b, const char *owner, const struct myo_
     struct pg_store *s = b;
     enum myo_status rc = MYO_E_INTERNAL;
     *lost = false;
+    int n_ev = r->n_events < EVENTS_PER_INSERT ? r->n_events : EVENTS_PER_INSERT;
+    struct stmt q;
+    if (!stmt_init(&q, 4 + 3 * n_ev, 512 + (size_t)n_ev * EVENT_ROW_SQL)) {
+        stmt_free(&q);
+        return myo_error_set(err, MYO_E_NOMEM, "", "out of memory");
+    }
+    /* one statement (as the final write: finish) when the events fit in one */
+    q_sql(&q, "WITH u AS (UPDATE jobs SET iterations = ");
+    q_int(&q, r->iterations, "::bigint");
+    q_sql(&q, ", progress = ");
+    q_param(&q, r->progress, r->progress_len, true, "::text");
+    q_sql(&q, " WHERE id = ");
+    q_text(&q, r->id, "");
+    q_sql(&q, " AND lease_owner = ");
+    q_text(&q, owner, "");
+    q_sql(&q, " AND status = 'running' RETURNING id)");
+    if (n_ev > 0) {
+        q_sql(&q, ", e AS (INSERT INTO events (job_id, seq, type, json) "
+                  "SELECT u.id, v.seq, v.type, v.json FROM u, ");
+        q_events(&q, r->events, n_ev);
+        q_sql(&q, " ON CONFLICT DO NOTHING)");
+    }
+    q_sql(&q, " SELECT count(*) FROM u");
+    bool more = r->n_events > n_ev;
     pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || !begin(s, err))
+    if (!connected(s, err) || (more && !begin(s, err)))
         goto done;
-    struct params p = {.n = 0};
-    p_int(&p, r->iterations);
-    p_bytes(&p, r->progress, r->progress_len);
-    p_text(&p, r->id);
-    p_text(&p, owner);
-    PGresult *res = query_with(s,
-                               "UPDATE jobs SET iterations = $1, progress = $2 WHERE id = $3 AND "
-                               "lease_owner = $4 AND status = 'running'",
-                               p.n, p.v, p.lens, p.fmts);
+    PGresult *res = more ? q_run(s, &q) : q_first(s, &q, err);
     if (res == NULL) {
-        rollback(s, err, "cannot record the progress");
+        if (more)
+            rollback(s, err, "cannot record the progress");
+        else if (err->message[0] == '\0')
+            pg_error(s, err, "cannot record the progress");
         goto done;
     }
-    bool held = strcmp(PQcmdTuples(res), "1") == 0;
+    bool held = strcmp(PQgetvalue(res, 0, 0), "1") == 0;
     PQclear(res);
     if (!held) {
-        run(s, "ROLLBACK", NULL);
+        if (more)
+            run(s, "ROLLBACK", NULL);
         *lost = true;
         rc = MYO_OK;
         goto done;
     }
-    if (!insert_events(s, r->id, r->events, r->n_events)) {
-        rollback(s, err, "cannot record the events");
-        goto done;
+    if (more) {
+        if (!insert_events(s, r->id, r->events + n_ev, r->n_events - n_ev)) {
+            rollback(s, err, "cannot record the events");
+            goto done;
+        }
+        rc = commit(s, err);
+    } else {
+        rc = MYO_OK;
     }
-    rc = commit(s, err);
 done:
     pthread_mutex_unlock(&s->lock);
+    stmt_free(&q);
     return rc;
 }
 

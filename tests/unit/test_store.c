@@ -138,7 +138,8 @@ static void test_store(void)
         CHECK(strstr(err.message, "another myoshared") != NULL);
         CHECK(!myo_store_shared(s));
         struct myo_store_record *none = NULL;
-        CHECK(myo_store_claim(s, "d", 10, NULL, &none, &err) == MYO_E_UNSUPPORTED && none == NULL);
+        CHECK(myo_store_claim(s, "d", 10, NULL, 0, &none, &err) == MYO_E_UNSUPPORTED &&
+              none == NULL);
     } else {
         CHECK(myo_store_open(&cfg, &s2, &err) == MYO_OK && s2 != NULL);
         CHECK(myo_store_shared(s) && myo_store_shared(s2));
@@ -267,6 +268,44 @@ static void test_store(void)
     static int leave_as_is;
     CHECK(myo_store_rewrite_requests(s, later_canonical, &leave_as_is, &n, &err) == MYO_OK &&
           n == 0);
+
+    /* more events than one statement carries (PostgreSQL writes a job and its events in one
+     * statement when they fit: store_pg.c), at the insert and at the end: all of them kept */
+    enum { MANY = 600 };
+    static struct myo_store_event many[MANY];
+    static char texts[MANY][24];
+    for (int i = 0; i < MANY; i++) {
+        int len = snprintf(texts[i], sizeof texts[i], "{\"seq\":%d}", i + 1);
+        many[i] = (struct myo_store_event){(uint64_t)i + 1,
+                                           i == 0          ? MYO_EVENT_QUEUED
+                                           : i == MANY - 1 ? MYO_EVENT_RESULT
+                                                           : MYO_EVENT_ITERATION,
+                                           texts[i], (size_t)len};
+    }
+    r = queued(id_of(7), "{\"a\":7}", NULL, 140);
+    r.events = many;
+    r.n_events = 300;
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    struct myo_store_record end = {.status = MYO_JOB_SUCCEEDED,
+                                   .message = "",
+                                   .started_at = 141,
+                                   .finished_at = 142,
+                                   .events = many,
+                                   .n_events = MANY};
+    snprintf(end.id, sizeof end.id, "%s", id_of(7));
+    CHECK(myo_store_finish(s, &end, &err) == MYO_OK);
+    CHECK(myo_store_get(s, id_of(7), &got, &err) == MYO_OK && got != NULL);
+    if (got != NULL) {
+        CHECK(got->status == MYO_JOB_SUCCEEDED && got->started_at == 141);
+        CHECK(got->n_events == MANY);
+        int in_order = 0;
+        for (int i = 0; i < got->n_events && i < MANY; i++)
+            in_order +=
+                got->events[i].seq == (uint64_t)i + 1 && strcmp(got->events[i].json, texts[i]) == 0;
+        CHECK(in_order == MANY);
+        CHECK(got->events[MANY - 1].type == MYO_EVENT_RESULT);
+        myo_store_record_free(got);
+    }
     myo_store_close(s);
 
     /* an unknown schema version is refused, with both versions in words */
@@ -469,7 +508,7 @@ static void *claim_all(void *arg)
     struct myo_error err;
     for (;;) {
         struct myo_store_record *r = NULL;
-        if (myo_store_claim(c->s, c->me, 30, NULL, &r, &err) != MYO_OK) {
+        if (myo_store_claim(c->s, c->me, 30, NULL, 0, &r, &err) != MYO_OK) {
             c->errors++;
             break;
         }
@@ -571,16 +610,26 @@ static void test_pg_claims(void)
     struct myo_store_record r = queued(cid(50), "{\"c\":2}", NULL, 400);
     CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
     struct myo_store_record *got = NULL;
-    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, &got, &err) == MYO_OK && got != NULL);
+    /* the claim is the start: started_at stored; the record says it had none before, and
+     * comes with its events */
+    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, 400.5, &got, &err) == MYO_OK && got != NULL);
     CHECK(got != NULL && strcmp(got->id, cid(50)) == 0 && got->attempts == 1);
+    CHECK(got != NULL && got->started_at == 0 && got->status == MYO_JOB_RUNNING);
+    CHECK(got != NULL && got->n_events == 1 && got->events[0].seq == 1 &&
+          got->events[0].type == MYO_EVENT_QUEUED);
+    myo_store_record_free(got);
+    CHECK(myo_store_get(s2, cid(50), &got, &err) == MYO_OK && got != NULL);
+    CHECK(got != NULL && got->started_at == 400.5 && got->status == MYO_JOB_RUNNING);
     myo_store_record_free(got);
     usleep(20000);
     long requeued = 0;
     taken_over = 0;
     CHECK(myo_store_expire(s2, "daemon-b", 30, 3, on_taken, NULL, &requeued, &err) == MYO_OK);
     CHECK(requeued == 1 && taken_over == 0);
-    CHECK(myo_store_claim(s2, "daemon-b", 30, NULL, &got, &err) == MYO_OK && got != NULL);
+    /* a job that ran before says so (started_at), for its new start to be written in full */
+    CHECK(myo_store_claim(s2, "daemon-b", 30, NULL, 401, &got, &err) == MYO_OK && got != NULL);
     CHECK(got != NULL && strcmp(got->id, cid(50)) == 0 && got->attempts == 2);
+    CHECK(got != NULL && got->started_at == 400.5);
     myo_store_record_free(got);
     static struct myo_store_event fin[2];
     fin[0] = (struct myo_store_event){1026, MYO_EVENT_STARTED, "{\"seq\":1026}", 12};
@@ -604,13 +653,13 @@ static void test_pg_claims(void)
     /* past max_attempts a lease that ran out is not queued again: handed to be ended */
     r = queued(cid(51), "{\"c\":3}", NULL, 402);
     CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
-    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, &got, &err) == MYO_OK && got != NULL);
+    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, 0, &got, &err) == MYO_OK && got != NULL);
     myo_store_record_free(got);
     usleep(20000);
     CHECK(myo_store_expire(s2, "daemon-b", 30, 1, on_taken, NULL, &requeued, &err) == MYO_OK);
     CHECK(requeued == 0 && taken_over == 1 && strcmp(taken_id, cid(51)) == 0);
     /* ... and leased to the one that ends it: a claim of it by id finds nothing queued */
-    CHECK(myo_store_claim(s1, "daemon-a", 30, cid(51), &got, &err) == MYO_OK && got == NULL);
+    CHECK(myo_store_claim(s1, "daemon-a", 30, cid(51), 0, &got, &err) == MYO_OK && got == NULL);
     done = queued(cid(51), "{\"c\":3}", NULL, 402);
     done.status = MYO_JOB_FAILED;
     done.reason = MYO_REASON_ATTEMPTS_EXHAUSTED;
@@ -620,7 +669,7 @@ static void test_pg_claims(void)
     /* a claim by id (to cancel a queued job) does not count an attempt */
     r = queued(cid(52), "{\"c\":4}", NULL, 404);
     CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
-    CHECK(myo_store_claim(s2, "daemon-b", 30, cid(52), &got, &err) == MYO_OK && got != NULL);
+    CHECK(myo_store_claim(s2, "daemon-b", 30, cid(52), 0, &got, &err) == MYO_OK && got != NULL);
     CHECK(got != NULL && got->attempts == 0 && got->status == MYO_JOB_RUNNING);
     myo_store_record_free(got);
     myo_store_close(s1);
