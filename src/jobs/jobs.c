@@ -45,7 +45,10 @@
  * leases (expire_round), and waits on LISTEN in between. It calls the store and takes the
  * table lock, never both at once; myo_jobs_stop() ends it (it wakes the pool, so before the
  * pool stops). The claim of a job's first start is also its start (one statement); its started
- * event reaches the store with the job's progress (publish_round) or its end.
+ * event reaches the store with the job's progress (publish_round) or its end. A run's end is
+ * written before it is shown (end_locked, flush_saves): until the store has it the job reads
+ * as running here too, and a run whose lease went elsewhere first shows no end at all, so a
+ * job has one final event on every daemon.
  */
 #include "jobs.h"
 
@@ -137,6 +140,14 @@ struct myo_job {
     double refreshed;       /* monotonic s of the snapshot's last read */
     bool lease_lost;        /* running here, but its lease went elsewhere: stop, write nothing */
     uint64_t published_seq; /* its events up to this are in the store (publish, claim) */
+    /* shared store: the end of this run, shown only once the store has it (myo_jobs_finish):
+     * its final event (numbered, timed), result and state, while it waits on to_save */
+    struct myo_blob *end_event, *end_result;
+    enum myo_job_status end_status;
+    enum myo_job_reason end_reason;
+    char end_message[256];
+    uint64_t end_seq;
+    double end_at, end_mono;
     long published_iterations;
     size_t cached_bytes; /* its result and events, counted in done_bytes while finished */
     struct myo_job *unsaved_next;
@@ -291,6 +302,8 @@ static void job_free(struct myo_job *job)
     myo_blob_unref(job->request);
     myo_blob_unref(job->progress);
     myo_blob_unref(job->result);
+    myo_blob_unref(job->end_event);
+    myo_blob_unref(job->end_result);
     free(job->owner);
     pthread_cond_destroy(&job->cond);
     free(job);
@@ -381,6 +394,8 @@ static void thin_log(struct myo_job *job)
 
 /* Appends an event whose JSON is text (taken: freed here). Returns false when out of memory
  * (the event is lost; the job state is still updated by the caller). */
+static bool append_blob(struct myo_job *job, enum myo_event_type type, long iteration,
+                        struct myo_blob *b, uint64_t seq);
 static bool append(struct myo_job *job, enum myo_event_type type, long iteration, char *text,
                    size_t len, uint64_t seq)
 {
@@ -388,6 +403,13 @@ static bool append(struct myo_job *job, enum myo_event_type type, long iteration
     free(text);
     if (b == NULL)
         return false;
+    return append_blob(job, type, iteration, b, seq);
+}
+
+/* Appends an event made before (b: its reference is taken). */
+static bool append_blob(struct myo_job *job, enum myo_event_type type, long iteration,
+                        struct myo_blob *b, uint64_t seq)
+{
     if (job->n_log == job->cap_log) {
         int cap = job->cap_log == 0 ? 16 : job->cap_log * 2;
         struct slot *s = realloc(job->log, (size_t)cap * sizeof *s);
@@ -477,35 +499,40 @@ static void result_from_final(struct myo_job *job)
     job->result = myo_blob_slice(ev, off, ev->len - 1 - off);
 }
 
-/* The final event: its status, the error when failed, the result when there is one. */
-static void append_final(struct myo_job *job, double t)
+static enum myo_event_type final_type(enum myo_job_status status)
 {
-    enum myo_event_type type = job->status == MYO_JOB_SUCCEEDED ? MYO_EVENT_RESULT
-                               : job->status == MYO_JOB_FAILED  ? MYO_EVENT_FAILED
-                                                                : MYO_EVENT_CANCELLED;
+    return status == MYO_JOB_SUCCEEDED ? MYO_EVENT_RESULT
+           : status == MYO_JOB_FAILED  ? MYO_EVENT_FAILED
+                                       : MYO_EVENT_CANCELLED;
+}
+
+/* The text of a job's final event (numbered seq, at time t): its status, the error when
+ * failed, the result when there is one. NULL when out of memory. */
+static char *final_text(const char *id, enum myo_job_status status, enum myo_job_reason reason,
+                        const char *message, size_t message_cap, const struct myo_blob *result,
+                        double t, uint64_t seq, size_t *len_out)
+{
+    enum myo_event_type type = final_type(status);
     char ts[32];
     myo_log_format_time(t, ts, sizeof ts);
-    uint64_t seq = job->next_seq++;
     char *msg = NULL;
-    if (job->status == MYO_JOB_FAILED) {
-        msg = myo_codec_encode_string(job->message, sizeof job->message);
+    if (status == MYO_JOB_FAILED) {
+        msg = myo_codec_encode_string(message, message_cap);
         if (msg == NULL)
-            return;
+            return NULL;
     }
     size_t hlen = 0;
     char *head = format(
         &hlen, "{\"seq\":%llu,\"type\":\"%s\",\"job\":\"%s\",\"ts\":\"%s\",\"status\":\"%s\"",
-        (unsigned long long)seq, myo_event_type_str(type), job->id, ts,
-        myo_job_status_str(job->status));
+        (unsigned long long)seq, myo_event_type_str(type), id, ts, myo_job_status_str(status));
     size_t elen = 0;
     char *err = msg == NULL ? NULL
                             : format(&elen, ",\"error\":{\"reason\":\"%s\",\"message\":%s}",
-                                     myo_job_reason_str(job->reason), msg);
+                                     myo_job_reason_str(reason), msg);
     free(msg);
-    size_t rlen = job->result != NULL ? job->result->len : 0;
+    size_t rlen = result != NULL ? result->len : 0;
     size_t len = hlen + elen + (rlen > 0 ? rlen + 10 : 0) + 1;
-    char *text =
-        head != NULL && (job->status != MYO_JOB_FAILED || err != NULL) ? malloc(len + 1) : NULL;
+    char *text = head != NULL && (status != MYO_JOB_FAILED || err != NULL) ? malloc(len + 1) : NULL;
     if (text != NULL) {
         size_t off = 0;
         memcpy(text + off, head, hlen);
@@ -517,16 +544,26 @@ static void append_final(struct myo_job *job, double t)
         if (rlen > 0) {
             memcpy(text + off, ",\"result\":", 10);
             off += 10;
-            memcpy(text + off, job->result->text, rlen);
+            memcpy(text + off, result->text, rlen);
             off += rlen;
         }
         text[off++] = '}';
         text[off] = '\0';
-        len = off;
+        *len_out = off;
     }
     free(head);
     free(err);
-    if (!append(job, type, -1, text, len, seq))
+    return text;
+}
+
+/* The final event: its status, the error when failed, the result when there is one. */
+static void append_final(struct myo_job *job, double t)
+{
+    uint64_t seq = job->next_seq++;
+    size_t len = 0;
+    char *text = final_text(job->id, job->status, job->reason, job->message, sizeof job->message,
+                            job->result, t, seq, &len);
+    if (text == NULL || !append(job, final_type(job->status), -1, text, len, seq))
         myo_log(MYO_LOG_ERROR, "out of memory: a final event was lost");
     share_result(job);
 }
@@ -557,12 +594,26 @@ enum saved { SAVE_FAILED = 0, SAVE_OK, SAVE_LOST };
  * write is refused when the job's lease went to another daemon (SAVE_LOST): that run ends it. */
 static enum saved save_final(struct myo_jobs *jobs, struct myo_job *job)
 {
-    struct myo_store_event *ev = calloc((size_t)(job->n_log > 0 ? job->n_log : 1), sizeof *ev);
+    /* the end of a run not shown yet (end_locked): no other thread changes the job but for
+     * these two flags (the lease thread, a cancel) */
+    bool ending = job->end_event != NULL, cancel = false;
+    if (ending) {
+        pthread_mutex_lock(&jobs->lock);
+        bool lost = job->lease_lost; /* another run of it began here since: write nothing */
+        cancel = job->cancel_requested;
+        pthread_mutex_unlock(&jobs->lock);
+        if (lost)
+            return SAVE_LOST;
+    }
+    struct myo_store_event *ev = calloc((size_t)job->n_log + 1, sizeof *ev);
     if (ev == NULL)
         return SAVE_FAILED;
     for (int i = 0; i < job->n_log; i++)
         ev[i] = (struct myo_store_event){job->log[i].seq, job->log[i].type, job->log[i].json->text,
                                          job->log[i].json->len};
+    if (ending)
+        ev[job->n_log] = (struct myo_store_event){job->end_seq, final_type(job->end_status),
+                                                  job->end_event->text, job->end_event->len};
     struct myo_store_record r = {
         .owner = job->owner,
         .status = job->status,
@@ -581,6 +632,17 @@ static enum saved save_final(struct myo_jobs *jobs, struct myo_job *job)
         .events = ev,
         .n_events = job->n_log,
     };
+    if (ending) {
+        /* the result is in the final event (result_from_final reads it back) */
+        r.status = job->end_status;
+        r.reason = job->end_reason;
+        r.message = job->end_message;
+        r.finished_at = job->end_at;
+        r.cancel_requested = cancel;
+        r.result = NULL;
+        r.result_len = 0;
+        r.n_events = job->n_log + 1;
+    }
     memcpy(r.id, job->id, sizeof r.id);
     struct myo_error err;
     myo_error_clear(&err);
@@ -611,6 +673,9 @@ static enum saved save_final(struct myo_jobs *jobs, struct myo_job *job)
 static void forget_locked(struct myo_jobs *jobs, struct myo_job *job);
 
 static void evict_locked(struct myo_jobs *jobs);
+static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status st,
+                          enum myo_job_reason reason, const char *message);
+static void drop_locked(struct myo_jobs *jobs, struct myo_job *job);
 
 /* Writes every job on the to_save list (and, when retry, those that failed before); the
  * ones the store refuses go (back) to save_failed. */
@@ -638,8 +703,22 @@ static void flush_saves(struct myo_jobs *jobs, bool retry)
         if (ok != SAVE_FAILED) {
             job->unsaved = false;
             jobs->st.unsaved--;
-            if (ok == SAVE_LOST)
+            if (job->end_event != NULL) {
+                /* a shared store's run: shown now that the store has it, or never */
+                if (ok == SAVE_OK && job->status == MYO_JOB_RUNNING) {
+                    myo_blob_unref(job->result);
+                    job->result = job->end_result;
+                    job->end_result = NULL;
+                    finish_locked(jobs, job, job->end_status, job->end_reason, job->end_message);
+                } else if (job->in_table) {
+                    drop_locked(jobs, job); /* the store's record tells: another run's end */
+                }
+                myo_blob_unref(job->end_event);
+                myo_blob_unref(job->end_result);
+                job->end_event = job->end_result = NULL;
+            } else if (ok == SAVE_LOST) {
                 forget_locked(jobs, job); /* the store's record is the truth: read it there */
+            }
             unref_locked(job);
             evict_locked(jobs); /* it may be evicted now: it is in the store */
         } else {
@@ -1102,14 +1181,16 @@ static void unlink_queue(struct myo_jobs *jobs, struct myo_job *job)
 static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status st,
                           enum myo_job_reason reason, const char *message)
 {
-    double now = myo_log_wall_s();
+    /* an end the store has already (a shared store's run: end_event, written first) */
+    bool saved = job->end_event != NULL;
+    double now = saved ? job->end_at : myo_log_wall_s();
     jobs->st.by_status[job->status]--;
     jobs->st.by_status[st]++;
     jobs->st.finished_total[st]++;
     if (st == MYO_JOB_FAILED)
         jobs->st.failed_by_reason[reason]++;
     if (job->status == MYO_JOB_RUNNING) {
-        double d = myo_log_mono_s() - job->started_mono;
+        double d = (saved ? job->end_mono : myo_log_mono_s()) - job->started_mono;
         if (d < 0)
             d = 0;
         jobs->st.solve_count++;
@@ -1129,9 +1210,16 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
     job->finished_at = now;
     myo_blob_unref(job->request);
     job->request = NULL;
-    append_final(job, now);
+    if (saved) {
+        if (!append_blob(job, final_type(st), -1, job->end_event, job->end_seq))
+            myo_log(MYO_LOG_ERROR, "out of memory: a final event was lost");
+        job->end_event = NULL;
+        share_result(job);
+    } else {
+        append_final(job, now);
+    }
     pthread_cond_broadcast(&job->cond);
-    if (jobs->cfg.store != NULL) {
+    if (jobs->cfg.store != NULL && !saved) {
         /* written by the caller once the lock is released (flush_saves) */
         job->unsaved = true;
         job->refs++;
@@ -1564,6 +1652,40 @@ void myo_jobs_progress(struct myo_jobs *jobs, struct myo_job *job, const char *j
     pthread_mutex_unlock(&jobs->lock);
 }
 
+/* The end of a run in a shared store (lock held): its final event is made now but shown only
+ * once the store has it, as the other daemons see it (flush_saves); until then the job reads
+ * as running here. A run whose lease went to another daemon meanwhile (a pause, a partition
+ * longer than the lease) is refused by the store and shows no end at all: the other run's is
+ * the job's one final event. False when out of memory (then it ends as without a store). */
+static bool end_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status status,
+                       enum myo_job_reason reason, const char *message, struct myo_blob *result)
+{
+    double now = myo_log_wall_s();
+    char msg[sizeof job->end_message];
+    snprintf(msg, sizeof msg, "%s", message != NULL ? message : "");
+    size_t len = 0;
+    char *text = final_text(job->id, status, status == MYO_JOB_FAILED ? reason : MYO_REASON_NONE,
+                            msg, sizeof msg, result, now, job->next_seq, &len);
+    struct myo_blob *ev = text != NULL ? myo_blob_new(text, len) : NULL;
+    free(text);
+    if (ev == NULL)
+        return false;
+    job->end_event = ev;
+    job->end_result = result;
+    job->end_status = status;
+    job->end_reason = status == MYO_JOB_FAILED ? reason : MYO_REASON_NONE;
+    memcpy(job->end_message, msg, sizeof msg);
+    job->end_seq = job->next_seq++;
+    job->end_at = now;
+    job->end_mono = myo_log_mono_s();
+    job->unsaved = true;
+    job->refs++;
+    job->unsaved_next = jobs->to_save;
+    jobs->to_save = job;
+    jobs->st.unsaved++;
+    return true;
+}
+
 void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status status,
                      enum myo_job_reason reason, const char *message, const char *result,
                      size_t result_len)
@@ -1574,6 +1696,9 @@ void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_st
         /* another daemon runs it now: no final event here, the store's record tells */
         if (job->in_table)
             drop_locked(jobs, job);
+    } else if (job->status == MYO_JOB_RUNNING && jobs->shared && job->end_event == NULL &&
+               end_locked(jobs, job, status, reason, message, r)) {
+        r = NULL; /* the job's now, shown once written (flush_saves) */
     } else if (job->status == MYO_JOB_RUNNING) {
         myo_blob_unref(job->result);
         job->result = r;
@@ -1747,10 +1872,16 @@ static void forget_unsaved(struct myo_jobs *jobs)
         struct myo_job *job = list;
         list = job->unsaved_next;
         struct myo_log_line l;
+        /* a shared store's run whose end was never written: its lease runs out, and another
+         * daemon runs it again */
         myo_log_begin(&l, MYO_LOG_ERROR,
-                      "job store: a finished job could not be saved and is lost");
+                      job->end_event != NULL
+                          ? "job store: the end of a run could not be written: the job runs "
+                            "again on another daemon once its lease runs out"
+                          : "job store: a finished job could not be saved and is lost");
         myo_log_str(&l, "job", job->id);
-        myo_log_str(&l, "status", myo_job_status_str(job->status));
+        myo_log_str(&l, "status",
+                    myo_job_status_str(job->end_event != NULL ? job->end_status : job->status));
         myo_log_end(&l);
         job->unsaved = false;
         jobs->st.unsaved--;

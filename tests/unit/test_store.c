@@ -788,6 +788,72 @@ static void test_table_shared(void)
     }
     myo_jobs_unref(a, ja);
 
+    /* c's lease runs out while its run goes on (a paused process, a partition longer than the
+     * lease): b runs the job again; c's end comes after that, and the store refuses it. c must
+     * not show that end either: the job has one final event, b's, on every daemon */
+    struct myo_store *sc = NULL;
+    struct myo_store_record *got5 = NULL;
+    struct myo_jobs *c = NULL;
+    CHECK(myo_store_open(&scfg, &sc, &err) == MYO_OK);
+    struct myo_jobs_config ccfg = cfg;
+    ccfg.store = sc;
+    ccfg.lease_s = 0.001; /* renewed every second, for a millisecond: out of date at once */
+    CHECK(sc != NULL && myo_jobs_new(&ccfg, &c) == MYO_OK);
+    if (c != NULL) {
+        CHECK(myo_jobs_submit(b, "{\"s\":5}", 7, 5, "", NULL, &jb) == MYO_SUBMIT_OK);
+        char id5[MYO_JOB_ID_LEN + 1];
+        snprintf(id5, sizeof id5, "%s", jb != NULL ? myo_job_id(jb) : "");
+        myo_jobs_unref(b, jb);
+        struct myo_job *tc = myo_jobs_take(c, &req, &limit, &serial);
+        CHECK(tc != NULL && strcmp(myo_job_id(tc), id5) == 0);
+        myo_blob_unref(req);
+        usleep(20000);
+        CHECK(myo_jobs_recover(b, &q, &rq, &f, &err) == MYO_OK && rq == 1); /* expired */
+        t = myo_jobs_take(b, &req, &limit, &serial);
+        CHECK(t != NULL && strcmp(myo_job_id(t), id5) == 0);
+        if (t != NULL)
+            myo_blob_unref(req);
+        if (tc != NULL && t != NULL) {
+            myo_jobs_finish(c, tc, MYO_JOB_SUCCEEDED, MYO_REASON_NONE, NULL, "{\"r\":50}", 8);
+            myo_jobs_save(c);
+            uint64_t after = 0;
+            struct myo_event ev;
+            int finals = 0, rc;
+            while ((rc = myo_jobs_next_event(c, tc, after, 0.6, &ev)) == 1) {
+                finals += ev.final;
+                after = ev.seq;
+                myo_blob_unref(ev.json);
+            }
+            CHECK(rc == 0 && finals == 0); /* c shows no end of its run ... */
+            myo_jobs_view(c, tc, &v);
+            CHECK(v.status == MYO_JOB_RUNNING && v.result == NULL); /* ... it runs on b */
+            myo_job_view_deinit(&v);
+            myo_jobs_finish(b, t, MYO_JOB_SUCCEEDED, MYO_REASON_NONE, NULL, "{\"r\":51}", 8);
+            myo_jobs_save(b);
+            /* ... and then b's end, once */
+            while ((rc = myo_jobs_next_event(c, tc, after, 5, &ev)) == 1) {
+                finals += ev.final;
+                if (ev.final)
+                    CHECK(strstr(ev.json->text, "{\"r\":51}") != NULL);
+                after = ev.seq;
+                myo_blob_unref(ev.json);
+            }
+            CHECK(rc == -1 && finals == 1);
+            CHECK(myo_store_get(sb, id5, &got5, &err) == MYO_OK && got5 != NULL);
+            if (got5 != NULL) {
+                int stored = 0;
+                for (int i = 0; i < got5->n_events; i++)
+                    stored += got5->events[i].type >= MYO_EVENT_RESULT;
+                CHECK(got5->status == MYO_JOB_SUCCEEDED && got5->attempts == 2 && stored == 1);
+                myo_store_record_free(got5);
+            }
+        }
+        myo_jobs_unref(c, tc);
+        myo_jobs_unref(b, t);
+        myo_jobs_free(c);
+    }
+    myo_store_close(sc);
+
     /* a dies while it runs a job: b takes it over once the lease runs out */
     CHECK(myo_jobs_submit(b, "{\"s\":4}", 7, 5, "", NULL, &jb) == MYO_SUBMIT_OK);
     char id4[MYO_JOB_ID_LEN + 1];
