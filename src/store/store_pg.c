@@ -1031,20 +1031,29 @@ static enum myo_status pg_get(void *b, const char *id, const char *owner,
         goto done;
     const char *const idv[] = {id, owner};
     myo_error_clear(err);
-    /* with an owner, another owner's job is not even read: it costs what a missing one does */
-    PGresult *res =
-        owner != NULL
-            ? first_query(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id = $1 AND owner = $2", 2,
-                          idv, err)
-            : first_query(s, "SELECT " JOB_COLUMNS " FROM jobs WHERE id = $1", 1, idv, err);
+    /* with an owner, another owner's job is not even read: it costs what a missing one does.
+     * One statement (one round trip, one snapshot): the job's row, then its events, as rows
+     * of JOB_COLUMNS and seq, type, json (each row NULL in the other part) */
+    PGresult *res = first_query(
+        s,
+        "SELECT " JOB_COLUMNS ", NULL AS eseq, NULL AS etype, NULL AS ejson, 0 AS part FROM jobs "
+        "WHERE id = $1 AND ($2::text IS NULL OR owner = $2) UNION ALL SELECT NULL, NULL, NULL, "
+        "NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, "
+        "seq, type, json, 1 FROM events WHERE job_id = $1 AND EXISTS (SELECT 1 FROM jobs "
+        "WHERE id = $1 AND ($2::text IS NULL OR owner = $2)) ORDER BY part, eseq",
+        2, idv, err);
     if (res == NULL) {
         if (err->message[0] == '\0')
             pg_error(s, err, "cannot read a job");
         goto done;
     }
     rc = MYO_OK;
-    if (PQntuples(res) == 1) {
-        *out = read_record(s, res, 0);
+    if (PQntuples(res) > 0) {
+        *out = read_job(res, 0);
+        if (*out != NULL && !read_events(*out, res, 17)) {
+            myo_store_record_free(*out);
+            *out = NULL;
+        }
         if (*out == NULL)
             rc = pg_error(s, err, "cannot read a job");
     }

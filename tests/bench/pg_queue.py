@@ -24,7 +24,8 @@ JSON, the store's client; not the workers), of the workers (the solves), of the 
 server (its backends and background processes) and of this client; and statements_per_job,
 counted by the server (pg_stat_statements, which the script loads into the
 throwaway server with a restart; statements are round trips, one each). MYO_BENCH_ONLY=pg runs
-the three PostgreSQL throughput lines only.
+the three PostgreSQL throughput lines only; MYO_BENCH_VERBOSE=1 prints (to stderr) the
+statements per job by kind and the sizes of the stored events after each of them.
 """
 import calendar
 import http.client
