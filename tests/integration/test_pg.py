@@ -288,20 +288,26 @@ def group_shared(c, exe, cli, root, s):
         def started(d):
             return [l["job"] for l in d.log_lines() if l.get("msg") == "job started"]
 
-        def finished(d):
-            return [l["job"] for l in d.log_lines() if l.get("msg") == "job finished"]
+        def busy(d):
+            """(jobs of ids started and not finished, jobs finished): one read of the log"""
+            lines = d.log_lines()
+            s = [l["job"] for l in lines if l.get("msg") == "job started"]
+            f = [l["job"] for l in lines if l.get("msg") == "job finished"]
+            return [j for j in s if j in ids and j not in f], f
 
         deadline = time.monotonic() + 300 * SLOW
-        victim = None
         while time.monotonic() < deadline:
-            busy_b = [j for j in started(b) if j in ids and j not in finished(b)]
-            busy_a = [j for j in started(a) if j in ids and j not in finished(a)]
-            if len(finished(b)) >= 3 and busy_a and busy_b:
-                victim = busy_b[-1]
+            busy_b, finished_b = busy(b)
+            if len(finished_b) >= 3 and busy(a)[0] and busy_b:
                 break
             time.sleep(0.01)
         b.signal(signal.SIGKILL)
         c.eq(b.wait_exit(10), -signal.SIGKILL, "b is dead")
+        # what b ran when it died, from its whole log: a job it logs as finished has not
+        # necessarily reached the store (the write comes after the line), one it does not has
+        # not (it may have finished since the look above, before the kill)
+        victims = busy(b)[0]
+        victim = victims[-1] if victims else None
         c.ok(victim is not None, "b was running a job when it died")
         docs = {}
         for j in ids:
@@ -324,9 +330,13 @@ def group_shared(c, exe, cli, root, s):
         lines = [l for l in a.log_lines() if l.get("msg", "").startswith("leases expired")]
         c.ok(lines and sum(l["requeued"] for l in lines) >= 1,
              f"a put b's job back in the queue when its lease ran out: {lines}")
+        # b's running job ran twice; so may one whose end b logged but had not written yet
+        again = [j for j in ids if docs[j] and docs[j]["attempts"] == 2]
+        c.ok(victim in again and len(again) <= 2 and all(j in started(b) for j in again),
+             f"b's jobs alone ran again, its running one among them: {len(again)}")
         runs = started(a) + started(b)
-        c.eq(len([j for j in runs if j in ids]), N + 1,
-             "each job started once, but b's running one twice")
+        c.eq(len([j for j in runs if j in ids]), N + len(again),
+             "each job started once, but those twice")
         rows, finals = store_rows()
         c.eq(rows, N + 2, "one row per accepted job in the store")
         c.ok(all(n == 1 for n in finals.values()) and len(finals) == N + 2,
