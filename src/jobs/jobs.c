@@ -44,7 +44,11 @@
  * final event, the job reads from the store again), queues again or ends the jobs of expired
  * leases (expire_round), and waits on LISTEN in between. It calls the store and takes the
  * table lock, never both at once; myo_jobs_stop() ends it (it wakes the pool, so before the
- * pool stops).
+ * pool stops). The claim of a job's first start is also its start (one statement); its started
+ * event reaches the store with the job's progress (publish_round) or its end. A run's end is
+ * written before it is shown (end_locked, flush_saves): until the store has it the job reads
+ * as running here too, and a run whose lease went elsewhere first shows no end at all, so a
+ * job has one final event on every daemon.
  * Sweeps (issue #19): a job whose request is a sweep's plan is taken like any job (started,
  * its start stored, claimed under a lease when shared) but handed to the sweeps' runner
  * (sweeps.c, myo_jobs_set_sweeps) instead of the pool, which then takes the next one; the
@@ -140,7 +144,15 @@ struct myo_job {
     bool snapshot;
     double refreshed;       /* monotonic s of the snapshot's last read */
     bool lease_lost;        /* running here, but its lease went elsewhere: stop, write nothing */
-    uint64_t published_seq; /* its iteration events up to this are in the store (publish) */
+    uint64_t published_seq; /* its events up to this are in the store (publish, claim) */
+    /* shared store: the end of this run, shown only once the store has it (myo_jobs_finish):
+     * its final event (numbered, timed), result and state, while it waits on to_save */
+    struct myo_blob *end_event, *end_result;
+    enum myo_job_status end_status;
+    enum myo_job_reason end_reason;
+    char end_message[256];
+    uint64_t end_seq;
+    double end_at, end_mono;
     long published_iterations;
     size_t cached_bytes; /* its result and events, counted in done_bytes while finished */
     struct myo_job *unsaved_next;
@@ -298,6 +310,8 @@ static void job_free(struct myo_job *job)
     myo_blob_unref(job->request);
     myo_blob_unref(job->progress);
     myo_blob_unref(job->result);
+    myo_blob_unref(job->end_event);
+    myo_blob_unref(job->end_result);
     free(job->owner);
     pthread_cond_destroy(&job->cond);
     free(job);
@@ -388,6 +402,8 @@ static void thin_log(struct myo_job *job)
 
 /* Appends an event whose JSON is text (taken: freed here). Returns false when out of memory
  * (the event is lost; the job state is still updated by the caller). */
+static bool append_blob(struct myo_job *job, enum myo_event_type type, long iteration,
+                        struct myo_blob *b, uint64_t seq);
 static bool append(struct myo_job *job, enum myo_event_type type, long iteration, char *text,
                    size_t len, uint64_t seq)
 {
@@ -395,6 +411,13 @@ static bool append(struct myo_job *job, enum myo_event_type type, long iteration
     free(text);
     if (b == NULL)
         return false;
+    return append_blob(job, type, iteration, b, seq);
+}
+
+/* Appends an event made before (b: its reference is taken). */
+static bool append_blob(struct myo_job *job, enum myo_event_type type, long iteration,
+                        struct myo_blob *b, uint64_t seq)
+{
     if (job->n_log == job->cap_log) {
         int cap = job->cap_log == 0 ? 16 : job->cap_log * 2;
         struct slot *s = realloc(job->log, (size_t)cap * sizeof *s);
@@ -484,35 +507,40 @@ static void result_from_final(struct myo_job *job)
     job->result = myo_blob_slice(ev, off, ev->len - 1 - off);
 }
 
-/* The final event: its status, the error when failed, the result when there is one. */
-static void append_final(struct myo_job *job, double t)
+static enum myo_event_type final_type(enum myo_job_status status)
 {
-    enum myo_event_type type = job->status == MYO_JOB_SUCCEEDED ? MYO_EVENT_RESULT
-                               : job->status == MYO_JOB_FAILED  ? MYO_EVENT_FAILED
-                                                                : MYO_EVENT_CANCELLED;
+    return status == MYO_JOB_SUCCEEDED ? MYO_EVENT_RESULT
+           : status == MYO_JOB_FAILED  ? MYO_EVENT_FAILED
+                                       : MYO_EVENT_CANCELLED;
+}
+
+/* The text of a job's final event (numbered seq, at time t): its status, the error when
+ * failed, the result when there is one. NULL when out of memory. */
+static char *final_text(const char *id, enum myo_job_status status, enum myo_job_reason reason,
+                        const char *message, size_t message_cap, const struct myo_blob *result,
+                        double t, uint64_t seq, size_t *len_out)
+{
+    enum myo_event_type type = final_type(status);
     char ts[32];
     myo_log_format_time(t, ts, sizeof ts);
-    uint64_t seq = job->next_seq++;
     char *msg = NULL;
-    if (job->status == MYO_JOB_FAILED) {
-        msg = myo_codec_encode_string(job->message, sizeof job->message);
+    if (status == MYO_JOB_FAILED) {
+        msg = myo_codec_encode_string(message, message_cap);
         if (msg == NULL)
-            return;
+            return NULL;
     }
     size_t hlen = 0;
     char *head = format(
         &hlen, "{\"seq\":%llu,\"type\":\"%s\",\"job\":\"%s\",\"ts\":\"%s\",\"status\":\"%s\"",
-        (unsigned long long)seq, myo_event_type_str(type), job->id, ts,
-        myo_job_status_str(job->status));
+        (unsigned long long)seq, myo_event_type_str(type), id, ts, myo_job_status_str(status));
     size_t elen = 0;
     char *err = msg == NULL ? NULL
                             : format(&elen, ",\"error\":{\"reason\":\"%s\",\"message\":%s}",
-                                     myo_job_reason_str(job->reason), msg);
+                                     myo_job_reason_str(reason), msg);
     free(msg);
-    size_t rlen = job->result != NULL ? job->result->len : 0;
+    size_t rlen = result != NULL ? result->len : 0;
     size_t len = hlen + elen + (rlen > 0 ? rlen + 10 : 0) + 1;
-    char *text =
-        head != NULL && (job->status != MYO_JOB_FAILED || err != NULL) ? malloc(len + 1) : NULL;
+    char *text = head != NULL && (status != MYO_JOB_FAILED || err != NULL) ? malloc(len + 1) : NULL;
     if (text != NULL) {
         size_t off = 0;
         memcpy(text + off, head, hlen);
@@ -524,16 +552,26 @@ static void append_final(struct myo_job *job, double t)
         if (rlen > 0) {
             memcpy(text + off, ",\"result\":", 10);
             off += 10;
-            memcpy(text + off, job->result->text, rlen);
+            memcpy(text + off, result->text, rlen);
             off += rlen;
         }
         text[off++] = '}';
         text[off] = '\0';
-        len = off;
+        *len_out = off;
     }
     free(head);
     free(err);
-    if (!append(job, type, -1, text, len, seq))
+    return text;
+}
+
+/* The final event: its status, the error when failed, the result when there is one. */
+static void append_final(struct myo_job *job, double t)
+{
+    uint64_t seq = job->next_seq++;
+    size_t len = 0;
+    char *text = final_text(job->id, job->status, job->reason, job->message, sizeof job->message,
+                            job->result, t, seq, &len);
+    if (text == NULL || !append(job, final_type(job->status), -1, text, len, seq))
         myo_log(MYO_LOG_ERROR, "out of memory: a final event was lost");
     share_result(job);
 }
@@ -564,12 +602,26 @@ enum saved { SAVE_FAILED = 0, SAVE_OK, SAVE_LOST };
  * write is refused when the job's lease went to another daemon (SAVE_LOST): that run ends it. */
 static enum saved save_final(struct myo_jobs *jobs, struct myo_job *job)
 {
-    struct myo_store_event *ev = calloc((size_t)(job->n_log > 0 ? job->n_log : 1), sizeof *ev);
+    /* the end of a run not shown yet (end_locked): no other thread changes the job but for
+     * these two flags (the lease thread, a cancel) */
+    bool ending = job->end_event != NULL, cancel = false;
+    if (ending) {
+        pthread_mutex_lock(&jobs->lock);
+        bool lost = job->lease_lost; /* another run of it began here since: write nothing */
+        cancel = job->cancel_requested;
+        pthread_mutex_unlock(&jobs->lock);
+        if (lost)
+            return SAVE_LOST;
+    }
+    struct myo_store_event *ev = calloc((size_t)job->n_log + 1, sizeof *ev);
     if (ev == NULL)
         return SAVE_FAILED;
     for (int i = 0; i < job->n_log; i++)
         ev[i] = (struct myo_store_event){job->log[i].seq, job->log[i].type, job->log[i].json->text,
                                          job->log[i].json->len};
+    if (ending)
+        ev[job->n_log] = (struct myo_store_event){job->end_seq, final_type(job->end_status),
+                                                  job->end_event->text, job->end_event->len};
     struct myo_store_record r = {
         .owner = job->owner,
         .status = job->status,
@@ -588,6 +640,17 @@ static enum saved save_final(struct myo_jobs *jobs, struct myo_job *job)
         .events = ev,
         .n_events = job->n_log,
     };
+    if (ending) {
+        /* the result is in the final event (result_from_final reads it back) */
+        r.status = job->end_status;
+        r.reason = job->end_reason;
+        r.message = job->end_message;
+        r.finished_at = job->end_at;
+        r.cancel_requested = cancel;
+        r.result = NULL;
+        r.result_len = 0;
+        r.n_events = job->n_log + 1;
+    }
     memcpy(r.id, job->id, sizeof r.id);
     struct myo_error err;
     myo_error_clear(&err);
@@ -618,6 +681,9 @@ static enum saved save_final(struct myo_jobs *jobs, struct myo_job *job)
 static void forget_locked(struct myo_jobs *jobs, struct myo_job *job);
 
 static void evict_locked(struct myo_jobs *jobs);
+static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status st,
+                          enum myo_job_reason reason, const char *message);
+static void drop_locked(struct myo_jobs *jobs, struct myo_job *job);
 
 /* Writes every job on the to_save list (and, when retry, those that failed before); the
  * ones the store refuses go (back) to save_failed. */
@@ -645,8 +711,22 @@ static void flush_saves(struct myo_jobs *jobs, bool retry)
         if (ok != SAVE_FAILED) {
             job->unsaved = false;
             jobs->st.unsaved--;
-            if (ok == SAVE_LOST)
+            if (job->end_event != NULL) {
+                /* a shared store's run: shown now that the store has it, or never */
+                if (ok == SAVE_OK && job->status == MYO_JOB_RUNNING) {
+                    myo_blob_unref(job->result);
+                    job->result = job->end_result;
+                    job->end_result = NULL;
+                    finish_locked(jobs, job, job->end_status, job->end_reason, job->end_message);
+                } else if (job->in_table) {
+                    drop_locked(jobs, job); /* the store's record tells: another run's end */
+                }
+                myo_blob_unref(job->end_event);
+                myo_blob_unref(job->end_result);
+                job->end_event = job->end_result = NULL;
+            } else if (ok == SAVE_LOST) {
                 forget_locked(jobs, job); /* the store's record is the truth: read it there */
+            }
             unref_locked(job);
             evict_locked(jobs); /* it may be evicted now: it is in the store */
         } else {
@@ -1109,7 +1189,9 @@ static void unlink_queue(struct myo_jobs *jobs, struct myo_job *job)
 static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status st,
                           enum myo_job_reason reason, const char *message)
 {
-    double now = myo_log_wall_s();
+    /* an end the store has already (a shared store's run: end_event, written first) */
+    bool saved = job->end_event != NULL;
+    double now = saved ? job->end_at : myo_log_wall_s();
     jobs->st.by_status[job->status]--;
     jobs->st.by_status[st]++;
     jobs->st.finished_total[st]++;
@@ -1119,7 +1201,7 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
      * mean that Retry-After is estimated from */
     bool sweep = job->request != NULL && myo_sweep_plan_is(job->request->text, job->request->len);
     if (job->status == MYO_JOB_RUNNING && !sweep) {
-        double d = myo_log_mono_s() - job->started_mono;
+        double d = (saved ? job->end_mono : myo_log_mono_s()) - job->started_mono;
         if (d < 0)
             d = 0;
         jobs->st.solve_count++;
@@ -1139,9 +1221,16 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
     job->finished_at = now;
     myo_blob_unref(job->request);
     job->request = NULL;
-    append_final(job, now);
+    if (saved) {
+        if (!append_blob(job, final_type(st), -1, job->end_event, job->end_seq))
+            myo_log(MYO_LOG_ERROR, "out of memory: a final event was lost");
+        job->end_event = NULL;
+        share_result(job);
+    } else {
+        append_final(job, now);
+    }
     pthread_cond_broadcast(&job->cond);
-    if (jobs->cfg.store != NULL) {
+    if (jobs->cfg.store != NULL && !saved) {
         /* written by the caller once the lock is released (flush_saves) */
         job->unsaved = true;
         job->refs++;
@@ -1425,9 +1514,16 @@ static void lease_error(struct myo_jobs *jobs, const char *msg, const char *id,
                         const struct myo_error *err);
 
 /* A job claimed from the shared store (the oldest queued, or id), into the table as running;
- * NULL when none was claimed. Lock not held. */
-static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
+ * NULL when none was claimed. Lock not held. A claim of the oldest is also its start, at
+ * started_at: *started_written says whether the store knows all of it then (a first start,
+ * whose started event goes to the store with its progress or its end: publish_round,
+ * save_final), else myo_jobs_take writes the start (a job that ran before: its events are
+ * numbered above a new reservation, which must be in the store before a client sees one). */
+static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id, double started_at,
+                                    bool *started_written)
 {
+    if (started_written != NULL)
+        *started_written = false;
     pthread_mutex_lock(&jobs->lock);
     bool ask =
         !jobs->draining && (id != NULL || jobs->claim_hint || myo_log_mono_s() >= jobs->next_claim);
@@ -1437,8 +1533,8 @@ static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
     struct myo_store_record *r = NULL;
     struct myo_error err;
     myo_error_clear(&err);
-    enum myo_status st =
-        myo_store_claim(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, id, &r, &err);
+    enum myo_status st = myo_store_claim(jobs->cfg.store, jobs->daemon_id, jobs->cfg.lease_s, id,
+                                         id == NULL ? started_at : 0, &r, &err);
     if (st != MYO_OK)
         lease_error(jobs, "job store: cannot claim a job", id, &err);
     struct myo_job *job = r != NULL ? job_from_record(r) : NULL;
@@ -1460,8 +1556,13 @@ static struct myo_job *claim_shared(struct myo_jobs *jobs, const char *id)
          * reservation (job_from_record numbers a job that ran before above it) */
         if (never_started && job->n_log > 0)
             job->next_seq = job->log[job->n_log - 1].seq + 1;
-        if (job->next_seq > job->seq_reserved)
+        bool reserve = job->next_seq > job->seq_reserved;
+        if (reserve)
             job->seq_reserved = job->next_seq - 1 + MYO_STORE_SEQ_BLOCK;
+        if (started_written != NULL)
+            *started_written = never_started && !reserve;
+        /* the events read with it are in the store: publish_round sends only newer ones */
+        job->published_seq = job->n_log > 0 ? job->log[job->n_log - 1].seq : 0;
         replace_locked(jobs, job->id);
         link_hash(jobs, job);
         job->refs = 1; /* the table's */
@@ -1539,7 +1640,9 @@ void myo_jobs_append_event(struct myo_jobs *jobs, struct myo_job *job, enum myo_
 static struct myo_job *take_one(struct myo_jobs *jobs, struct myo_blob **request,
                                 double *time_limit_s, uint64_t *serial)
 {
-    struct myo_job *claimed = jobs->shared ? claim_shared(jobs, NULL) : NULL;
+    double now = myo_log_wall_s();
+    bool started_written = false;
+    struct myo_job *claimed = jobs->shared ? claim_shared(jobs, NULL, now, &started_written) : NULL;
     if (jobs->shared && claimed == NULL)
         return NULL;
     pthread_mutex_lock(&jobs->lock);
@@ -1551,7 +1654,7 @@ static struct myo_job *take_one(struct myo_jobs *jobs, struct myo_blob **request
             jobs->st.by_status[MYO_JOB_RUNNING]++;
         }
         job->status = MYO_JOB_RUNNING;
-        job->started_at = myo_log_wall_s();
+        job->started_at = jobs->shared ? now : myo_log_wall_s(); /* shared: the claim's */
         job->started_mono = myo_log_mono_s();
         if (!jobs->shared)
             job->attempts++; /* else the claim counted it in the store */
@@ -1562,7 +1665,7 @@ static struct myo_job *take_one(struct myo_jobs *jobs, struct myo_blob **request
         append_simple(job, MYO_EVENT_STARTED, job->started_at);
     }
     pthread_mutex_unlock(&jobs->lock);
-    if (job != NULL && jobs->cfg.store != NULL) {
+    if (job != NULL && jobs->cfg.store != NULL && !started_written) {
         /* only the pool's thread appends to a running job's log: the started event is the
          * last one, and stays put while it is written */
         const struct slot *sl = &job->log[job->n_log - 1];
@@ -1613,6 +1716,40 @@ void myo_jobs_progress(struct myo_jobs *jobs, struct myo_job *job, const char *j
     pthread_mutex_unlock(&jobs->lock);
 }
 
+/* The end of a run in a shared store (lock held): its final event is made now but shown only
+ * once the store has it, as the other daemons see it (flush_saves); until then the job reads
+ * as running here. A run whose lease went to another daemon meanwhile (a pause, a partition
+ * longer than the lease) is refused by the store and shows no end at all: the other run's is
+ * the job's one final event. False when out of memory (then it ends as without a store). */
+static bool end_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status status,
+                       enum myo_job_reason reason, const char *message, struct myo_blob *result)
+{
+    double now = myo_log_wall_s();
+    char msg[sizeof job->end_message];
+    snprintf(msg, sizeof msg, "%s", message != NULL ? message : "");
+    size_t len = 0;
+    char *text = final_text(job->id, status, status == MYO_JOB_FAILED ? reason : MYO_REASON_NONE,
+                            msg, sizeof msg, result, now, job->next_seq, &len);
+    struct myo_blob *ev = text != NULL ? myo_blob_new(text, len) : NULL;
+    free(text);
+    if (ev == NULL)
+        return false;
+    job->end_event = ev;
+    job->end_result = result;
+    job->end_status = status;
+    job->end_reason = status == MYO_JOB_FAILED ? reason : MYO_REASON_NONE;
+    memcpy(job->end_message, msg, sizeof msg);
+    job->end_seq = job->next_seq++;
+    job->end_at = now;
+    job->end_mono = myo_log_mono_s();
+    job->unsaved = true;
+    job->refs++;
+    job->unsaved_next = jobs->to_save;
+    jobs->to_save = job;
+    jobs->st.unsaved++;
+    return true;
+}
+
 void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_status status,
                      enum myo_job_reason reason, const char *message, const char *result,
                      size_t result_len)
@@ -1623,6 +1760,9 @@ void myo_jobs_finish(struct myo_jobs *jobs, struct myo_job *job, enum myo_job_st
         /* another daemon runs it now: no final event here, the store's record tells */
         if (job->in_table)
             drop_locked(jobs, job);
+    } else if (job->status == MYO_JOB_RUNNING && jobs->shared && job->end_event == NULL &&
+               end_locked(jobs, job, status, reason, message, r)) {
+        r = NULL; /* the job's now, shown once written (flush_saves) */
     } else if (job->status == MYO_JOB_RUNNING) {
         myo_blob_unref(job->result);
         job->result = r;
@@ -1796,10 +1936,16 @@ static void forget_unsaved(struct myo_jobs *jobs)
         struct myo_job *job = list;
         list = job->unsaved_next;
         struct myo_log_line l;
+        /* a shared store's run whose end was never written: its lease runs out, and another
+         * daemon runs it again */
         myo_log_begin(&l, MYO_LOG_ERROR,
-                      "job store: a finished job could not be saved and is lost");
+                      job->end_event != NULL
+                          ? "job store: the end of a run could not be written: the job runs "
+                            "again on another daemon once its lease runs out"
+                          : "job store: a finished job could not be saved and is lost");
         myo_log_str(&l, "job", job->id);
-        myo_log_str(&l, "status", myo_job_status_str(job->status));
+        myo_log_str(&l, "status",
+                    myo_job_status_str(job->end_event != NULL ? job->end_status : job->status));
         myo_log_end(&l);
         job->unsaved = false;
         jobs->st.unsaved--;
@@ -1999,7 +2145,7 @@ static void replace_locked(struct myo_jobs *jobs, const char *id)
 static enum myo_cancel cancel_shared(struct myo_jobs *jobs, struct myo_job *snap)
 {
     /* queued: claimed by its id, to be ended here (one final write, under this lease) */
-    struct myo_job *job = claim_shared(jobs, snap->id);
+    struct myo_job *job = claim_shared(jobs, snap->id, 0, NULL);
     if (job != NULL) {
         pthread_mutex_lock(&jobs->lock);
         jobs->st.by_status[job->status]--;
@@ -2196,7 +2342,8 @@ static void publish_round(struct myo_jobs *jobs)
         for (int b = 0; b < HASH_BUCKETS && job == NULL; b++)
             for (struct myo_job *j = jobs->buckets[b]; j != NULL && job == NULL; j = j->hash_next)
                 if (j->status == MYO_JOB_RUNNING && !j->lease_lost &&
-                    j->iterations != j->published_iterations)
+                    (j->iterations != j->published_iterations ||
+                     (j->n_log > 0 && j->log[j->n_log - 1].seq > j->published_seq)))
                     job = j;
         struct myo_store_event *ev = NULL;
         struct myo_blob **refs = NULL;
@@ -2214,7 +2361,7 @@ static void publish_round(struct myo_jobs *jobs)
             last = job->published_seq;
             for (int i = 0; ev != NULL && refs != NULL && i < job->n_log; i++) {
                 const struct slot *sl = &job->log[i];
-                if (sl->type != MYO_EVENT_ITERATION || sl->seq <= job->published_seq)
+                if (sl->seq <= job->published_seq)
                     continue;
                 refs[n] = myo_blob_ref(sl->json);
                 ev[n++] =
@@ -2240,7 +2387,8 @@ static void publish_round(struct myo_jobs *jobs)
         if (st != MYO_OK)
             lease_error(jobs, "job store: cannot record the progress of a job", job->id, &err);
         pthread_mutex_lock(&jobs->lock);
-        if (st == MYO_OK && !lost && last > job->published_seq)
+        /* lost: nothing more to publish (its end is not written either) */
+        if (st == MYO_OK && last > job->published_seq)
             job->published_seq = last;
         unref_locked(job);
         pthread_mutex_unlock(&jobs->lock);
@@ -2249,8 +2397,8 @@ static void publish_round(struct myo_jobs *jobs)
         free(refs);
         free(ev);
         myo_blob_unref(progress);
-        if (st != MYO_OK)
-            return; /* the store is away: the next round tries again */
+        if (st != MYO_OK || ev == NULL || refs == NULL)
+            return; /* the store is away (or out of memory): the next round tries again */
     }
 }
 

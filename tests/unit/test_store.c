@@ -138,7 +138,8 @@ static void test_store(void)
         CHECK(strstr(err.message, "another myoshared") != NULL);
         CHECK(!myo_store_shared(s));
         struct myo_store_record *none = NULL;
-        CHECK(myo_store_claim(s, "d", 10, NULL, &none, &err) == MYO_E_UNSUPPORTED && none == NULL);
+        CHECK(myo_store_claim(s, "d", 10, NULL, 0, &none, &err) == MYO_E_UNSUPPORTED &&
+              none == NULL);
     } else {
         CHECK(myo_store_open(&cfg, &s2, &err) == MYO_OK && s2 != NULL);
         CHECK(myo_store_shared(s) && myo_store_shared(s2));
@@ -267,6 +268,44 @@ static void test_store(void)
     static int leave_as_is;
     CHECK(myo_store_rewrite_requests(s, later_canonical, &leave_as_is, &n, &err) == MYO_OK &&
           n == 0);
+
+    /* more events than one statement carries (PostgreSQL writes a job and its events in one
+     * statement when they fit: store_pg.c), at the insert and at the end: all of them kept */
+    enum { MANY = 600 };
+    static struct myo_store_event many[MANY];
+    static char texts[MANY][24];
+    for (int i = 0; i < MANY; i++) {
+        int len = snprintf(texts[i], sizeof texts[i], "{\"seq\":%d}", i + 1);
+        many[i] = (struct myo_store_event){(uint64_t)i + 1,
+                                           i == 0          ? MYO_EVENT_QUEUED
+                                           : i == MANY - 1 ? MYO_EVENT_RESULT
+                                                           : MYO_EVENT_ITERATION,
+                                           texts[i], (size_t)len};
+    }
+    r = queued(id_of(7), "{\"a\":7}", NULL, 140);
+    r.events = many;
+    r.n_events = 300;
+    CHECK(myo_store_insert(s, &r, existing, &err) == MYO_STORE_INSERTED);
+    struct myo_store_record end = {.status = MYO_JOB_SUCCEEDED,
+                                   .message = "",
+                                   .started_at = 141,
+                                   .finished_at = 142,
+                                   .events = many,
+                                   .n_events = MANY};
+    snprintf(end.id, sizeof end.id, "%s", id_of(7));
+    CHECK(myo_store_finish(s, &end, &err) == MYO_OK);
+    CHECK(myo_store_get(s, id_of(7), &got, &err) == MYO_OK && got != NULL);
+    if (got != NULL) {
+        CHECK(got->status == MYO_JOB_SUCCEEDED && got->started_at == 141);
+        CHECK(got->n_events == MANY);
+        int in_order = 0;
+        for (int i = 0; i < got->n_events && i < MANY; i++)
+            in_order +=
+                got->events[i].seq == (uint64_t)i + 1 && strcmp(got->events[i].json, texts[i]) == 0;
+        CHECK(in_order == MANY);
+        CHECK(got->events[MANY - 1].type == MYO_EVENT_RESULT);
+        myo_store_record_free(got);
+    }
     myo_store_close(s);
 
     /* an unknown schema version is refused, with both versions in words */
@@ -469,7 +508,7 @@ static void *claim_all(void *arg)
     struct myo_error err;
     for (;;) {
         struct myo_store_record *r = NULL;
-        if (myo_store_claim(c->s, c->me, 30, NULL, &r, &err) != MYO_OK) {
+        if (myo_store_claim(c->s, c->me, 30, NULL, 0, &r, &err) != MYO_OK) {
             c->errors++;
             break;
         }
@@ -571,16 +610,26 @@ static void test_pg_claims(void)
     struct myo_store_record r = queued(cid(50), "{\"c\":2}", NULL, 400);
     CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
     struct myo_store_record *got = NULL;
-    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, &got, &err) == MYO_OK && got != NULL);
+    /* the claim is the start: started_at stored; the record says it had none before, and
+     * comes with its events */
+    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, 400.5, &got, &err) == MYO_OK && got != NULL);
     CHECK(got != NULL && strcmp(got->id, cid(50)) == 0 && got->attempts == 1);
+    CHECK(got != NULL && got->started_at == 0 && got->status == MYO_JOB_RUNNING);
+    CHECK(got != NULL && got->n_events == 1 && got->events[0].seq == 1 &&
+          got->events[0].type == MYO_EVENT_QUEUED);
+    myo_store_record_free(got);
+    CHECK(myo_store_get(s2, cid(50), &got, &err) == MYO_OK && got != NULL);
+    CHECK(got != NULL && got->started_at == 400.5 && got->status == MYO_JOB_RUNNING);
     myo_store_record_free(got);
     usleep(20000);
     long requeued = 0;
     taken_over = 0;
     CHECK(myo_store_expire(s2, "daemon-b", 30, 3, on_taken, NULL, &requeued, &err) == MYO_OK);
     CHECK(requeued == 1 && taken_over == 0);
-    CHECK(myo_store_claim(s2, "daemon-b", 30, NULL, &got, &err) == MYO_OK && got != NULL);
+    /* a job that ran before says so (started_at), for its new start to be written in full */
+    CHECK(myo_store_claim(s2, "daemon-b", 30, NULL, 401, &got, &err) == MYO_OK && got != NULL);
     CHECK(got != NULL && strcmp(got->id, cid(50)) == 0 && got->attempts == 2);
+    CHECK(got != NULL && got->started_at == 400.5);
     myo_store_record_free(got);
     static struct myo_store_event fin[2];
     fin[0] = (struct myo_store_event){1026, MYO_EVENT_STARTED, "{\"seq\":1026}", 12};
@@ -604,13 +653,13 @@ static void test_pg_claims(void)
     /* past max_attempts a lease that ran out is not queued again: handed to be ended */
     r = queued(cid(51), "{\"c\":3}", NULL, 402);
     CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
-    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, &got, &err) == MYO_OK && got != NULL);
+    CHECK(myo_store_claim(s1, "daemon-a", 0.001, NULL, 0, &got, &err) == MYO_OK && got != NULL);
     myo_store_record_free(got);
     usleep(20000);
     CHECK(myo_store_expire(s2, "daemon-b", 30, 1, on_taken, NULL, &requeued, &err) == MYO_OK);
     CHECK(requeued == 0 && taken_over == 1 && strcmp(taken_id, cid(51)) == 0);
     /* ... and leased to the one that ends it: a claim of it by id finds nothing queued */
-    CHECK(myo_store_claim(s1, "daemon-a", 30, cid(51), &got, &err) == MYO_OK && got == NULL);
+    CHECK(myo_store_claim(s1, "daemon-a", 30, cid(51), 0, &got, &err) == MYO_OK && got == NULL);
     done = queued(cid(51), "{\"c\":3}", NULL, 402);
     done.status = MYO_JOB_FAILED;
     done.reason = MYO_REASON_ATTEMPTS_EXHAUSTED;
@@ -620,7 +669,7 @@ static void test_pg_claims(void)
     /* a claim by id (to cancel a queued job) does not count an attempt */
     r = queued(cid(52), "{\"c\":4}", NULL, 404);
     CHECK(myo_store_insert(s1, &r, existing, &err) == MYO_STORE_INSERTED);
-    CHECK(myo_store_claim(s2, "daemon-b", 30, cid(52), &got, &err) == MYO_OK && got != NULL);
+    CHECK(myo_store_claim(s2, "daemon-b", 30, cid(52), 0, &got, &err) == MYO_OK && got != NULL);
     CHECK(got != NULL && got->attempts == 0 && got->status == MYO_JOB_RUNNING);
     myo_store_record_free(got);
     myo_store_close(s1);
@@ -738,6 +787,72 @@ static void test_table_shared(void)
         myo_jobs_unref(b, jb);
     }
     myo_jobs_unref(a, ja);
+
+    /* c's lease runs out while its run goes on (a paused process, a partition longer than the
+     * lease): b runs the job again; c's end comes after that, and the store refuses it. c must
+     * not show that end either: the job has one final event, b's, on every daemon */
+    struct myo_store *sc = NULL;
+    struct myo_store_record *got5 = NULL;
+    struct myo_jobs *c = NULL;
+    CHECK(myo_store_open(&scfg, &sc, &err) == MYO_OK);
+    struct myo_jobs_config ccfg = cfg;
+    ccfg.store = sc;
+    ccfg.lease_s = 0.001; /* renewed every second, for a millisecond: out of date at once */
+    CHECK(sc != NULL && myo_jobs_new(&ccfg, &c) == MYO_OK);
+    if (c != NULL) {
+        CHECK(myo_jobs_submit(b, "{\"s\":5}", 7, 5, "", NULL, &jb) == MYO_SUBMIT_OK);
+        char id5[MYO_JOB_ID_LEN + 1];
+        snprintf(id5, sizeof id5, "%s", jb != NULL ? myo_job_id(jb) : "");
+        myo_jobs_unref(b, jb);
+        struct myo_job *tc = myo_jobs_take(c, &req, &limit, &serial);
+        CHECK(tc != NULL && strcmp(myo_job_id(tc), id5) == 0);
+        myo_blob_unref(req);
+        usleep(20000);
+        CHECK(myo_jobs_recover(b, &q, &rq, &f, &err) == MYO_OK && rq == 1); /* expired */
+        t = myo_jobs_take(b, &req, &limit, &serial);
+        CHECK(t != NULL && strcmp(myo_job_id(t), id5) == 0);
+        if (t != NULL)
+            myo_blob_unref(req);
+        if (tc != NULL && t != NULL) {
+            myo_jobs_finish(c, tc, MYO_JOB_SUCCEEDED, MYO_REASON_NONE, NULL, "{\"r\":50}", 8);
+            myo_jobs_save(c);
+            uint64_t after = 0;
+            struct myo_event ev;
+            int finals = 0, rc;
+            while ((rc = myo_jobs_next_event(c, tc, after, 0.6, &ev)) == 1) {
+                finals += ev.final;
+                after = ev.seq;
+                myo_blob_unref(ev.json);
+            }
+            CHECK(rc == 0 && finals == 0); /* c shows no end of its run ... */
+            myo_jobs_view(c, tc, &v);
+            CHECK(v.status == MYO_JOB_RUNNING && v.result == NULL); /* ... it runs on b */
+            myo_job_view_deinit(&v);
+            myo_jobs_finish(b, t, MYO_JOB_SUCCEEDED, MYO_REASON_NONE, NULL, "{\"r\":51}", 8);
+            myo_jobs_save(b);
+            /* ... and then b's end, once */
+            while ((rc = myo_jobs_next_event(c, tc, after, 5, &ev)) == 1) {
+                finals += ev.final;
+                if (ev.final)
+                    CHECK(strstr(ev.json->text, "{\"r\":51}") != NULL);
+                after = ev.seq;
+                myo_blob_unref(ev.json);
+            }
+            CHECK(rc == -1 && finals == 1);
+            CHECK(myo_store_get(sb, id5, &got5, &err) == MYO_OK && got5 != NULL);
+            if (got5 != NULL) {
+                int stored = 0;
+                for (int i = 0; i < got5->n_events; i++)
+                    stored += got5->events[i].type >= MYO_EVENT_RESULT;
+                CHECK(got5->status == MYO_JOB_SUCCEEDED && got5->attempts == 2 && stored == 1);
+                myo_store_record_free(got5);
+            }
+        }
+        myo_jobs_unref(c, tc);
+        myo_jobs_unref(b, t);
+        myo_jobs_free(c);
+    }
+    myo_store_close(sc);
 
     /* a dies while it runs a job: b takes it over once the lease runs out */
     CHECK(myo_jobs_submit(b, "{\"s\":4}", 7, 5, "", NULL, &jb) == MYO_SUBMIT_OK);
