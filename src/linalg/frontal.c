@@ -338,6 +338,7 @@ struct front {
     bool overflow;
     int pivots;
     size_t entries;
+    double ops;
     int negative, two_by_two;
 };
 
@@ -453,6 +454,7 @@ static void reserve(struct front *fr, int type, int rows, int p, int q, int **in
     if (type == 2)
         fr->pivoted[fr->npivoted++] = fr->var[q];
     fr->entries += (size_t)type * (size_t)rows;
+    fr->ops += (double)type * 0.5 * (double)rows * (double)(rows + 1);
 }
 
 /* The rows where g (or g or h) is nonzero, but p and q, in increasing order (about half the
@@ -749,6 +751,7 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     info->negative_eigenvalues = fr.negative;
     info->two_by_two = fr.two_by_two;
     info->factor_size = fr.entries;
+    info->ops = fr.ops;
     if (fr.overflow) {
         needs(n, nz, cap, 0, 0, info);
         info->need_doubles += fr.a_end;

@@ -42,6 +42,7 @@ struct myo_frontal_info {
     int delayed;         /* steps after which a fully summed variable had to wait */
     int two_by_two;      /* 2x2 pivots */
     size_t factor_size;  /* entries of L */
+    double ops;          /* multiply-adds of the Schur updates over the pivots' nonzero rows */
     size_t need_ints;    /* the length of the int array a factorization needs */
     size_t need_doubles; /* the length of the double array a factorization needs */
 };

@@ -14,10 +14,12 @@
  * mu / distance^2 at mu MU, and a diagonal on the constraint rows that is there but zero
  * (Ipopt's -delta_c). Then the analysis, and the fastest of reps factorizations in the
  * analysis's order (keep restored every time) and of reps in the order the previous one took
- * (frontal.h, as in a solve), and of the solves. The numbers in docs/performance.md ("The
- * frontal factorization") come from here.
+ * (frontal.h, as in a solve), and of the solves, with the Schur updates' multiply-adds
+ * (myo_frontal_info.ops: how the work grows with the muscles, whatever the machine) and the
+ * last solve's relative residual. The numbers in docs/performance.md ("The frontal
+ * factorization", and issue 22's "cost of one iteration") come from here.
  *
- *   bench_frontal [reps]     (default 30)
+ *   bench_frontal [reps [CASE]]     (default 30; CASE: only the cases whose name contains it)
  */
 #include <math.h>
 #include <stdio.h>
@@ -31,7 +33,7 @@
 #include "transcribe/collocation.h"
 #include "transcribe/static_opt.h"
 
-enum { MAX_MUSCLES = 10 };
+enum { MAX_MUSCLES = 30 };
 static const double MU = 1e-3, MULTIPLIER = 0.01;
 
 struct kkt {
@@ -161,9 +163,13 @@ static int build(const struct myo_problem *p, struct kkt *k)
     return 0;
 }
 
+static const char *only; /* run only the cases whose name contains it */
+
 static void run(const char *name, const struct myo_problem *p, int reps)
 {
     struct kkt k;
+    if (only != NULL && strstr(name, only) == NULL)
+        return;
     if (build(p, &k) != 0) {
         printf("| %s | could not build the transcription |\n", name);
         return;
@@ -217,15 +223,30 @@ static void run(const char *name, const struct myo_problem *p, int reps)
             t = now() - t0;
             solve_s = t < solve_s ? t : solve_s;
         }
+    /* the relative residual of the last solve, |A x - b|_inf / |b|_inf */
+    double resid = 0.0, bmax = 0.0;
+    if (info.status == MYO_FRONTAL_OK) {
+        double *ax = calloc((size_t)n, sizeof(double));
+        for (int e = 0; e < nz; e++) {
+            int i = k.irn[e] - 1, j = k.icn[e] - 1;
+            ax[i] += k.val[e] * rhs[j];
+            if (i != j)
+                ax[j] += k.val[e] * rhs[i];
+        }
+        for (int i = 0; i < n; i++) {
+            resid = fmax(resid, fabs(ax[i] - sin(1.0 + i)));
+            bmax = fmax(bmax, fabs(sin(1.0 + i)));
+        }
+        free(ax);
+    }
     if (info.status != MYO_FRONTAL_OK)
         printf("| %s | status %d |\n", name, (int)info.status);
     else
-        printf(
-            "| %s | %d | %d | %d | %d / %d | %d / %d | %zu | %d (%d rows) | %.2f | %.3f | %.3f | "
-            "%.3f |\n",
-            name, n, nz, planned.max_front, first.max_front, info.max_front, first.delayed,
-            info.delayed, info.factor_size, info.negative_eigenvalues, k.rows, 1e3 * analyse_s,
-            1e3 * factor_s[0], 1e3 * factor_s[1], 1e3 * solve_s);
+        printf("| %s | %d | %d | %d | %d / %d | %d / %d | %zu | %.3g | %d (%d rows) | %.2f | %.3f "
+               "| %.3f | %.3f | %.1e |\n",
+               name, n, nz, planned.max_front, first.max_front, info.max_front, first.delayed,
+               info.delayed, info.factor_size, info.ops, info.negative_eigenvalues, k.rows,
+               1e3 * analyse_s, 1e3 * factor_s[0], 1e3 * factor_s[1], 1e3 * solve_s, resid / bmax);
     free(keep0);
     free(rhs);
     free(a);
@@ -250,14 +271,16 @@ int main(int argc, char **argv)
     int reps = argc > 1 ? atoi(argv[1]) : 30;
     if (reps < 1)
         reps = 1;
+    only = argc > 2 ? argv[2] : NULL;
     printf("frontal factorization of the collocation's KKT matrix at the starting point; the "
            "fastest of %d, in ms: in the analysis's order, and each in the order the previous "
            "factorization took (as in a solve)\n\n",
            reps);
     printf("| case | unknowns | entries | front planned | front: analysis's order / learned | "
-           "waits | L entries | negative | analyse | factor: analysis's order | factor: learned "
-           "| solve |\n");
-    printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+           "waits | L entries | multiply-adds | negative | analyse | factor: analysis's order | "
+           "factor: learned "
+           "| solve | residual |\n");
+    printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     struct myo_problem p;
     paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0, 300);
     run("paper fatigue 20 s, 300 intervals", &p, reps);
@@ -265,13 +288,17 @@ int main(int argc, char **argv)
     run("paper activation 20 s, 300 intervals", &p, reps);
     paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0, 3000);
     run("paper fatigue 20 s, 3000 intervals", &p, reps > 10 ? reps / 3 : reps);
-    /* ten muscles: the three flexors copied (more capacity for the same load) */
+    /* 10, 20, 30 muscles: the three flexors copied (more capacity for the same load) */
     paper(&p, MYO_OBJECTIVE_FATIGUE, 20.0, 200);
     for (int i = 3; i < MAX_MUSCLES; i++) {
         p.muscles[i] = p.muscles[i % 3];
         snprintf(p.muscles[i].name, sizeof p.muscles[i].name, "copy%d", i);
     }
-    p.n_muscles = MAX_MUSCLES;
+    p.n_muscles = 10;
     run("10 muscles fatigue 20 s, 200 intervals", &p, reps);
+    p.n_muscles = 20;
+    run("20 muscles fatigue 20 s, 200 intervals", &p, reps > 10 ? reps / 3 : reps);
+    p.n_muscles = 30;
+    run("30 muscles fatigue 20 s, 200 intervals", &p, reps > 10 ? reps / 3 : reps);
     return 0;
 }

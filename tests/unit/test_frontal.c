@@ -498,8 +498,40 @@ static void test_dense_row(void)
     }
 }
 
+/* info.ops counts the Schur updates' multiply-adds over the pivots' nonzero rows: a pivot with
+ * r of them updates r (r + 1) / 2 entries of the lower triangle. A tridiagonal matrix has one
+ * below every pivot but the last (n - 1 in all, whatever the order along the chain); a dense
+ * one, in any order, n - 1 - j below the j-th: sum_j (n - 1 - j)(n - j) / 2 = (n^3 - n) / 6. */
+static void test_ops(void)
+{
+    struct triplets t = {0};
+    t.n = 200;
+    for (int i = 0; i < t.n; i++) {
+        push(&t, i, i, 4.0);
+        if (i + 1 < t.n)
+            push(&t, i + 1, i, 1.0);
+    }
+    struct run r = factor_and_solve(&t, 0.1, 1.0);
+    CHECK(r.info.status == MYO_FRONTAL_OK && r.info.two_by_two == 0);
+    CHECK(r.info.ops == (double)(t.n - 1));
+    release(&t);
+    memset(&t, 0, sizeof t);
+    t.n = 30;
+    unsigned seed = 41u;
+    for (int i = 0; i < t.n; i++) {
+        push(&t, i, i, 40.0 + rnd(&seed)); /* diagonally dominant: 1x1 pivots, none waits */
+        for (int j = 0; j < i; j++)
+            push(&t, i, j, 0.5 + 0.25 * rnd(&seed));
+    }
+    r = factor_and_solve(&t, 0.1, 1.0);
+    CHECK(r.info.status == MYO_FRONTAL_OK && r.info.two_by_two == 0);
+    CHECK(r.info.ops == (double)(t.n * t.n * t.n - t.n) / 6.0);
+    release(&t);
+}
+
 int main(void)
 {
+    test_ops();
     test_kkt_chains();
     test_random_band();
     test_room();
