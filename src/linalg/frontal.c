@@ -5,14 +5,15 @@
  *                must wait; the analysis's, then the pivot order of the last factorization
  *   keep[n..2n)  its inverse, the position of every variable
  *   keep[2n]     the capacity of the dense front (grown when delayed pivots overflow it)
+ *   keep[2n+1]   0, or the least degree of a hub when the order is the hub order (hub_order())
  *   iw[0..4)     FACTOR_MAGIC, the number of pivots, the end of the int records, of the doubles
  *   iw[4..)      one record per pivot: type (1 or 2), rows, p, q (2x2 only), the rows' variables,
  *                then the record's start in iw and in a (so that the solve can walk back)
  *   a[0..)       per pivot: 1/d and L's column, or the inverse 2x2 block and L's two columns
  * During the factorization the input values are first sorted by the step that assembles them
- * into the top of a (below them the dense front, column-major, its lower triangle only, and
- * two gathered columns) and their row indices into the top of iw, with the front's
- * bookkeeping.
+ * into the top of a (below them the dense front, column-major, its lower triangle only, two
+ * gathered columns, and the hub order's child front) and their row indices into the top of
+ * iw, with the fronts' bookkeeping.
  */
 #include "frontal.h"
 
@@ -20,13 +21,13 @@
 #include <stdbool.h>
 #include <string.h>
 
-enum { FACTOR_MAGIC = 0x6d796f46, HEADER = 4 };
+enum { FACTOR_MAGIC = 0x6d796f46, HEADER = 4, SPARSE_RATIO = 8 };
 
 size_t myo_frontal_analyse_work(int n, int nz)
 {
     /* adjacency pointers and lists; degree, queue, mark, first touch, distance, priority,
-     * status and a second order, per vertex */
-    return (size_t)n + 1 + 2 * (size_t)nz + 8 * (size_t)n;
+     * status and a second order, per vertex; the hub order's keys and counts */
+    return (size_t)n + 1 + 2 * (size_t)nz + 8 * (size_t)n + 2 * ((size_t)n + 1);
 }
 
 static int front_capacity(int max_front)
@@ -40,12 +41,14 @@ static int front_capacity(int max_front)
  * the pivot order, and per slot its variable, the candidates and a scratch row list */
 static size_t fixed_doubles(int nz, int cap)
 {
-    return (size_t)nz + (size_t)cap * (size_t)cap + 2 * (size_t)cap;
+    /* the main front and a muscle's (the hub order's child front) */
+    return (size_t)nz + 2 * (size_t)cap * (size_t)cap + 2 * (size_t)cap;
 }
 
 static size_t fixed_ints(int n, int nz, int cap)
 {
-    return (size_t)nz + 3 * (size_t)n + 1 + 3 * (size_t)cap;
+    /* and for the child front its slots, variables and candidates, and the components */
+    return (size_t)nz + 6 * (size_t)n + 1 + 5 * (size_t)cap;
 }
 
 /* the sizes a factorization needs with front capacity cap and the given factor estimate */
@@ -185,6 +188,170 @@ static double profile(int n, const int *ptr, const int *adj, const int *pos, int
     return work;
 }
 
+/* The hub order. A collocation with many muscles couples the muscles' chains only through a
+ * few rows per node, the moment rows (the hubs: vertices of high degree, each touching every
+ * muscle at one node). An order along the chain (above) must carry the Schur complement on
+ * every muscle's states from node to node, dense through the hubs eliminated behind it: a
+ * front of about 3 per muscle and every pivot's column as wide, so a node costs ~ muscles^3.
+ * Instead, the chain is cut into windows of WINDOW_HUBS hubs; in each, every muscle's part
+ * is eliminated on its own (its columns hold that muscle's few states and the window's hubs,
+ * not the other muscles'), then the window's hubs, then the states where the window meets
+ * the previous one (its boundary, dense since the previous window's hubs went). The dense
+ * work is done once per window instead of once per node: at 30 muscles, 200 intervals, 3.1e7
+ * multiply-adds against 1.3e8 (bench_frontal; WINDOW_HUBS 16 / 24 / 32 / 48 / 80 gave 4.0 /
+ * 3.4 / 3.1 / 3.5 / 5.6e7). The factorization eliminates each muscle's part in a front of its
+ * own (the child front, myo_frontal_factor()): in the main front, which holds every muscle's
+ * boundary states, each of its pivots would pay for gathering and searching a column of the
+ * whole front (measured at 30 muscles: 25 against 21 ms per factorization, and in the solves
+ * 1.3-1.8 times MUMPS's time per iteration against 0.8). The time coordinate is the position in the
+ * chain order; a muscle's part is a connected component of the graph without the hubs. The order is
+ * valid whatever the cut (every order is); the cut only sets the work. Returns false (order
+ * unchanged) when there are too few hubs or they do not split the graph. */
+enum { WINDOW_HUBS = 32 };
+static const double HUB_PIVOT_TOLERANCE = 1e-4;
+
+static bool hub_order(int n, const int *ptr, const int *adj, const int *deg, int *keep,
+                      int *hub_deg_out, int *win, int *comp, int *queue, int *key, int *list,
+                      int *count, int *count2)
+{
+    /* hubs: the vertices of at least hub_deg neighbours, from 4 times the mean degree down
+     * to 1.5 times it (and at least 16), the first that splits the graph: its largest part
+     * without them less than half of it. (A moment row of a node with fixed states, node 0
+     * held, has fewer neighbours than the others, and joins all muscles if left in.) The
+     * dense rows (ordered last already) stay where they are. */
+    double mean = 0.0;
+    for (int v = 0; v < n; v++)
+        mean += deg[v];
+    mean /= n > 0 ? n : 1;
+    double dense_deg = 10.0 * sqrt((double)n);
+    static const double factors[] = {4.0, 3.0, 2.5, 2.0, 1.5};
+    int hubs = 0, sparse = n, hub_deg = 0;
+    bool split = false;
+    for (size_t f = 0; f < sizeof factors / sizeof factors[0] && !split; f++) {
+        hub_deg = (int)ceil(factors[f] * mean);
+        if (hub_deg < 16)
+            hub_deg = 16;
+        hubs = 0;
+        sparse = n;
+        for (int j = 0; j < n; j++) {
+            int v = keep[j];
+            bool dense = deg[v] >= 16 && deg[v] > dense_deg;
+            if (dense) {
+                if (j < sparse)
+                    sparse = j; /* the dense rows are the tail of keep */
+                win[v] = -2;
+            } else if (deg[v] >= hub_deg) {
+                win[v] = -1; /* a hub */
+                hubs++;
+            } else {
+                win[v] = 0;
+            }
+        }
+        if (hubs < 2 * WINDOW_HUBS)
+            continue;
+        /* components of the graph without hubs (and dense rows): one per muscle, plus the
+         * slacks of the hubs' rows, each alone */
+        int ncomp = 0;
+        for (int v = 0; v < n; v++)
+            comp[v] = -1;
+        for (int s = 0; s < n; s++) {
+            if (win[s] < 0 || comp[s] >= 0)
+                continue;
+            int head = 0, tail = 0;
+            queue[tail++] = s;
+            comp[s] = ncomp;
+            while (head < tail) {
+                int v = queue[head++];
+                for (int k = ptr[v]; k < ptr[v + 1]; k++) {
+                    int w = adj[k];
+                    if (win[w] >= 0 && comp[w] < 0) {
+                        comp[w] = ncomp;
+                        queue[tail++] = w;
+                    }
+                }
+            }
+            ncomp++;
+        }
+        for (int c = 0; c < ncomp; c++)
+            count[c] = 0;
+        int largest = 0, nonhub = 0;
+        for (int v = 0; v < n; v++)
+            if (comp[v] >= 0) {
+                nonhub++;
+                if (++count[comp[v]] > largest)
+                    largest = count[comp[v]];
+            }
+        split = 2 * largest < nonhub;
+    }
+    *hub_deg_out = hub_deg;
+    if (!split)
+        return false;
+    /* windows along the chain order: a vertex belongs to the window of the hubs before it */
+    int seen = 0, nwin = (hubs + WINDOW_HUBS - 1) / WINDOW_HUBS;
+    for (int j = 0; j < sparse; j++) {
+        int v = keep[j];
+        int w = seen / WINDOW_HUBS;
+        if (w >= nwin)
+            w = nwin - 1;
+        if (win[v] == -1) {
+            seen++;
+            key[v] = 3 * w + 1;
+        } else {
+            win[v] = w;
+        }
+    }
+    int ncomp = 0;
+    for (int v = 0; v < n; v++)
+        if (comp[v] + 1 > ncomp)
+            ncomp = comp[v] + 1;
+    /* the key of a non-hub: 3 w for the interior of window w, 3 w + 2 for its boundary (a
+     * neighbour in an earlier window) */
+    for (int v = 0; v < n; v++) {
+        if (win[v] < 0)
+            continue;
+        bool boundary = false;
+        for (int k = ptr[v]; k < ptr[v + 1] && !boundary; k++) {
+            int w = adj[k];
+            boundary = win[w] >= 0 && win[w] < win[v];
+        }
+        key[v] = 3 * win[v] + (boundary ? 2 : 0);
+    }
+    /* by component (hubs and boundaries all in one), keeping the chain order: a counting sort
+     * into list, then by key, stably, back into keep */
+    for (int c = 0; c <= ncomp; c++)
+        count[c] = 0;
+    for (int j = 0; j < sparse; j++) {
+        int v = keep[j];
+        int c = key[v] % 3 == 0 ? comp[v] + 1 : 0;
+        count[c]++;
+    }
+    for (int c = 0, at = 0; c <= ncomp; c++) {
+        int k = count[c];
+        count[c] = at;
+        at += k;
+    }
+    for (int j = 0; j < sparse; j++) {
+        int v = keep[j];
+        int c = key[v] % 3 == 0 ? comp[v] + 1 : 0;
+        list[count[c]++] = v;
+    }
+    int nkeys = 3 * nwin;
+    for (int k = 0; k <= nkeys; k++)
+        count2[k] = 0;
+    for (int j = 0; j < sparse; j++)
+        count2[key[list[j]]]++;
+    for (int k = 0, at = 0; k <= nkeys; k++) {
+        int c = count2[k];
+        count2[k] = at;
+        at += c;
+    }
+    for (int j = 0; j < sparse; j++) {
+        int v = list[j];
+        keep[count2[key[v]]++] = v;
+    }
+    return true;
+}
+
 void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *keep, int *work,
                          struct myo_frontal_info *info)
 {
@@ -305,6 +472,16 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
         max_front = max2;
         entries = entries2;
     }
+    int *count = order2 + n, *count2 = count + n + 1, hub_deg;
+    bool hubs = hub_order(n, ptr, adj, deg, keep, &hub_deg, dist, prio, queue, status, order2,
+                          count, count2);
+    if (hubs) {
+        for (int j = 0; j < n; j++)
+            pos[keep[j]] = j;
+        profile(n, ptr, adj, pos, first, queue, &max_front, &entries);
+    }
+    if (n >= 2)
+        keep[2 * (size_t)n + 1] = hubs ? hub_deg : 0; /* the factorization finds them again */
     int cap = front_capacity(max_front);
     keep[2 * (size_t)n] = cap;
     info->max_front = max_front;
@@ -411,11 +588,24 @@ static double column_max(const struct front *fr, double *g, int p, int skip)
     g[p] = 0.0;
     if (skip >= 0)
         g[skip] = 0.0;
-    double m = 0.0;
-    for (int i = 0; i < fr->size; i++) {
-        double v = fabs(g[i]);
-        m = v > m ? v : m;
+    /* four running maxima: one would wait for the last at every row (the max is exact, so
+     * the order does not change it) */
+    double m0 = 0.0, m1 = 0.0, m2 = 0.0, m3 = 0.0;
+    int size = fr->size, i = 0;
+    for (; i + 4 <= size; i += 4) {
+        double v0 = fabs(g[i]), v1 = fabs(g[i + 1]), v2 = fabs(g[i + 2]), v3 = fabs(g[i + 3]);
+        m0 = v0 > m0 ? v0 : m0;
+        m1 = v1 > m1 ? v1 : m1;
+        m2 = v2 > m2 ? v2 : m2;
+        m3 = v3 > m3 ? v3 : m3;
     }
+    for (; i < size; i++) {
+        double v = fabs(g[i]);
+        m0 = v > m0 ? v : m0;
+    }
+    m0 = m1 > m0 ? m1 : m0;
+    m2 = m3 > m2 ? m3 : m2;
+    double m = m2 > m0 ? m2 : m0;
     g[p] = keep_p;
     if (skip >= 0)
         g[skip] = keep_skip;
@@ -469,6 +659,17 @@ static int nonzero_rows(const struct front *fr, const double *g, const double *h
     return count;
 }
 
+/* Whether a pivot's Schur update goes down its nonzero rows only, through their list, rather
+ * than densely down the rest of every nonzero column (which vectorizes, and pays while the
+ * column is more than a few percent nonzero, as on a chain order's fronts). The hub order's
+ * fronts hold the states of every muscle, but a muscle's pivots have nonzeros in its own
+ * rows and the window's hubs only. Both give the same factor: the rows left out have a zero
+ * multiplier. */
+static inline bool sparse_update(int nr, int size)
+{
+    return SPARSE_RATIO * nr < size;
+}
+
 /* eliminates slot p, whose column is gathered in fr->g */
 static void eliminate_1x1(struct front *fr, int p)
 {
@@ -493,12 +694,22 @@ static void eliminate_1x1(struct front *fr, int p)
      * (g is 0 outside z, so those rows do not change, and row p is dropped): contiguous, so
      * it vectorizes, which pays more than skipping the zero rows */
     int size = fr->size;
-    for (int c = 0; c < nr; c++) {
-        int k = z[c];
-        double *fk = &fr->f[(size_t)k * cap];
-        double s = g[k] * dinv;
-        for (int i = k; i < size; i++)
-            fk[i] -= s * g[i];
+    if (sparse_update(nr, size)) {
+        for (int c = 0; c < nr; c++) {
+            int k = z[c];
+            double *fk = &fr->f[(size_t)k * cap];
+            double s = g[k] * dinv;
+            for (int r = c; r < nr; r++)
+                fk[z[r]] -= s * g[z[r]];
+        }
+    } else {
+        for (int c = 0; c < nr; c++) {
+            int k = z[c];
+            double *fk = &fr->f[(size_t)k * cap];
+            double s = g[k] * dinv;
+            for (int i = k; i < size; i++)
+                fk[i] -= s * g[i];
+        }
     }
     drop_slot(fr, p);
 }
@@ -535,13 +746,18 @@ static void eliminate_2x2(struct front *fr, int p, int q)
     }
     /* F[i][k] -= l_ip F[p][k] + l_iq F[q][k], l_i = (F_ip, F_iq) P^-1, for i >= k */
     int size = fr->size;
+    bool sparse = sparse_update(nr, size);
     for (int cc = 0; cc < nr; cc++) {
         int k = z[cc];
         double xp = gp[k], xq = gq[k];
         double sp = xp * e11 + xq * e12, sq = xp * e12 + xq * e22;
         double *fk = &fr->f[(size_t)k * cap];
-        for (int i = k; i < size; i++) /* densely, as in eliminate_1x1 */
-            fk[i] -= sp * gp[i] + sq * gq[i];
+        if (sparse)
+            for (int r = cc; r < nr; r++)
+                fk[z[r]] -= sp * gp[z[r]] + sq * gq[z[r]];
+        else
+            for (int i = k; i < size; i++) /* densely, as in eliminate_1x1 */
+                fk[i] -= sp * gp[i] + sq * gq[i];
     }
     /* drop the higher slot first so that the lower one keeps its place */
     if (p > q) {
@@ -639,6 +855,100 @@ static bool eliminate(struct front *fr, double u, bool last)
     }
 }
 
+/* The hub order's parts: comp[v] the component of v in the graph without the hubs and dense
+ * rows (as hub_order() finds them: hub_deg neighbours or more), -1 for those; by union-find
+ * over the entries, deg as scratch. Leaves cslot at -1. */
+static void components(int n, int nz, const int *irn, const int *icn, int hub_deg, int *deg,
+                       int *comp, int *cslot)
+{
+    for (int v = 0; v < n; v++)
+        deg[v] = 0;
+    for (int k = 0; k < nz; k++) {
+        int i = irn[k] - 1, j = icn[k] - 1;
+        if (i != j) {
+            deg[i]++;
+            deg[j]++;
+        }
+    }
+    double dense_deg = 10.0 * sqrt((double)n);
+    for (int v = 0; v < n; v++) {
+        bool dense = deg[v] >= 16 && deg[v] > dense_deg;
+        comp[v] = dense || deg[v] >= hub_deg ? -1 : v;
+        cslot[v] = -1;
+    }
+    /* comp is the union-find forest: a root is its own parent, the smaller index of two */
+    for (int k = 0; k < nz; k++) {
+        int i = irn[k] - 1, j = icn[k] - 1;
+        if (i == j || comp[i] < 0 || comp[j] < 0)
+            continue;
+        while (comp[i] != i) {
+            comp[i] = comp[comp[i]]; /* path halving */
+            i = comp[i];
+        }
+        while (comp[j] != j) {
+            comp[j] = comp[comp[j]];
+            j = comp[j];
+        }
+        if (i != j)
+            comp[i > j ? i : j] = i > j ? j : i;
+    }
+    for (int v = 0; v < n; v++)
+        if (comp[v] >= 0) {
+            int r = v;
+            while (comp[r] != r)
+                r = comp[r];
+            comp[v] = r;
+        }
+}
+
+/* the factor being written passes from one front to the other */
+static void hand_over(struct front *to, const struct front *from)
+{
+    to->iw_end = from->iw_end;
+    to->a_end = from->a_end;
+    to->overflow = from->overflow;
+    to->pivots = from->pivots;
+    to->entries = from->entries;
+    to->ops = from->ops;
+    to->negative = from->negative;
+    to->two_by_two = from->two_by_two;
+    to->npivoted = from->npivoted;
+}
+
+/* Adds what is left of the child front ch into the main front fr (the multifrontal method's
+ * extend-add): the child's variables are in no other front, the others (hubs, a window's
+ * boundary) have their main slots; a fully summed variable that had to wait stays a
+ * candidate. Empties ch. Returns false when fr has no room (nothing is changed then but
+ * the factor's bookkeeping, and the factorization starts again with a bigger front). */
+static bool close_child(struct front *fr, struct front *ch)
+{
+    hand_over(fr, ch);
+    int grown = 0, size = ch->size;
+    for (int s = 0; s < size; s++)
+        grown += fr->slot[ch->var[s]] < 0;
+    if (fr->size + grown > fr->cap)
+        return false;
+    int *map = fr->rows; /* scratch */
+    for (int s = 0; s < size; s++) {
+        int v = ch->var[s];
+        map[s] = fr->slot[v] < 0 ? add_slot(fr, v) : fr->slot[v];
+    }
+    size_t cap = (size_t)ch->cap;
+    for (int b = 0; b < size; b++) {
+        const double *col = &ch->f[(size_t)b * cap];
+        for (int r = b; r < size; r++)
+            if (col[r] != 0.0)
+                *at(fr, map[r], map[b]) += col[r];
+    }
+    for (int c = 0; c < ch->ns; c++)
+        fr->cand[fr->ns++] = map[ch->cand[c]];
+    for (int s = 0; s < size; s++)
+        ch->slot[ch->var[s]] = -1;
+    ch->size = 0;
+    ch->ns = 0;
+    return true;
+}
+
 void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a, size_t la,
                         int *iw, size_t liw, int *keep, double pivot_tolerance,
                         struct myo_frontal_info *info)
@@ -649,6 +959,11 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     double u = pivot_tolerance > 0.5 ? 0.5 : pivot_tolerance;
     if (!(u >= 0.0))
         u = 0.0;
+    /* the hub order eliminates a muscle's part of a window before the hubs that tie it to
+     * the others: with MA27's 1e-8 it took pivots whose growth left residuals of 1e-3 and a
+     * wrong inertia (on bench_frontal's 10-30 muscle matrices; 1e-4: 1e-9 and exact) */
+    if (n >= 2 && keep[2 * (size_t)n + 1] > 0 && u < HUB_PIVOT_TOLERANCE)
+        u = HUB_PIVOT_TOLERANCE;
 
     size_t fixed_a = fixed_doubles(nz, cap), fixed_i = fixed_ints(n, nz, cap);
     if (la < fixed_a + (size_t)nz || liw < fixed_i + HEADER) {
@@ -657,14 +972,20 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
         return;
     }
     double *sorted = a + la - nz, *fbuf = sorted - (size_t)cap * (size_t)cap;
-    double *gbuf = fbuf - 2 * (size_t)cap; /* two gathered columns */
-    int *start = iw + liw - fixed_i;       /* n + 1 */
-    int *rows = start + n + 1;             /* nz */
-    int *slot = rows + nz;                 /* n */
-    int *var = slot + n;                   /* cap */
-    int *cand = var + cap;                 /* cap */
-    int *nzrows = cand + cap;              /* cap */
-    int *pivoted = nzrows + cap;           /* n */
+    double *gbuf = fbuf - 2 * (size_t)cap;           /* two gathered columns */
+    double *cbuf = gbuf - (size_t)cap * (size_t)cap; /* the child front */
+    int *start = iw + liw - fixed_i;                 /* n + 1 */
+    int *rows = start + n + 1;                       /* nz */
+    int *slot = rows + nz;                           /* n */
+    int *var = slot + n;                             /* cap */
+    int *cand = var + cap;                           /* cap */
+    int *nzrows = cand + cap;                        /* cap */
+    int *pivoted = nzrows + cap;                     /* n */
+    int *cslot = pivoted + n;                        /* n */
+    int *cvar = cslot + n;                           /* cap */
+    int *ccand = cvar + cap;                         /* cap */
+    int *comp = ccand + cap;                         /* n */
+    int *cdeg = comp + n;                            /* n */
 
     /* sort the entries by the step that assembles them, min(pos i, pos j) */
     for (int j = 0; j <= n; j++)
@@ -708,44 +1029,80 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
                        .iw_end = HEADER,
                        .iw_cap = liw - fixed_i,
                        .a_end = 0,
-                       .a_cap = (size_t)(gbuf - a)};
+                       .a_cap = (size_t)(cbuf - a)};
+    struct front ch = fr;
+    ch.f = cbuf;
+    ch.var = cvar;
+    ch.cand = ccand;
+    ch.slot = cslot;
+    int hub_deg = n >= 2 ? keep[2 * (size_t)n + 1] : 0, child_comp = -1;
+    bool hubs = hub_deg > 0, in_child = false;
+    if (hubs)
+        components(n, nz, irn, icn, hub_deg, cdeg, comp, cslot);
     int max_front = 0;
-    bool singular = false;
+    bool singular = false, no_room = false;
     for (int j = 0; j < n && !singular; j++) {
         int v = order[j];
-        int sv = slot[v];
+        /* the hub order (hub_order()): a variable that no assembly has brought into the
+         * main front yet starts a child front (a muscle's part of a window), which takes the
+         * variables after it while they are in it and not in the main front; then its rest
+         * is added into the main front */
+        if (in_child && (slot[v] >= 0 || comp[v] != child_comp)) {
+            in_child = false;
+            if (!close_child(&fr, &ch)) {
+                no_room = true;
+                break;
+            }
+        }
+        if (hubs && !in_child && slot[v] < 0 && comp[v] >= 0 && j < n - 1) {
+            in_child = true;
+            child_comp = comp[v];
+            hand_over(&ch, &fr);
+        }
+        struct front *cur = in_child ? &ch : &fr;
+        int sv = cur->slot[v];
         /* room for v and its new neighbours */
-        int need = fr.size + 1 + (start[j + 1] - start[j]);
+        int need = cur->size + 1 + (start[j + 1] - start[j]);
         if (need > cap) {
             int grown = 0;
             for (int k = start[j]; k < start[j + 1]; k++)
-                grown += slot[rows[k]] < 0 && rows[k] != v;
-            need = fr.size + (sv < 0) + grown;
+                grown += cur->slot[rows[k]] < 0 && rows[k] != v;
+            need = cur->size + (sv < 0) + grown;
         }
         if (need > cap) {
-            int bigger = cap * 2 > MYO_FRONTAL_MAX_FRONT ? MYO_FRONTAL_MAX_FRONT : cap * 2;
-            if (bigger <= cap) {
-                info->status = MYO_FRONTAL_FRONT_TOO_BIG;
-                return;
-            }
-            keep[2 * (size_t)n] = bigger;
-            needs(n, nz, bigger, fr.entries * 2 + (size_t)nz, (size_t)n, info);
-            info->status = MYO_FRONTAL_NEED_DOUBLES;
-            return;
+            no_room = true;
+            break;
         }
         if (sv < 0)
-            sv = add_slot(&fr, v);
+            sv = add_slot(cur, v);
         for (int k = start[j]; k < start[j + 1]; k++) {
             int w = rows[k];
-            int sw = slot[w] < 0 ? add_slot(&fr, w) : slot[w];
-            *at(&fr, sw, sv) += sorted[k];
+            int sw = cur->slot[w] < 0 ? add_slot(cur, w) : cur->slot[w];
+            *at(cur, sw, sv) += sorted[k];
         }
-        fr.cand[fr.ns++] = sv;
-        if (fr.size > max_front)
-            max_front = fr.size;
-        singular = !eliminate(&fr, u, j == n - 1);
-        if (fr.ns > 0)
+        cur->cand[cur->ns++] = sv;
+        if (cur->size > max_front)
+            max_front = cur->size;
+        singular = !eliminate(cur, u, !in_child && j == n - 1);
+        if (cur->ns > 0)
             info->delayed++; /* a step after which a fully summed variable waits */
+    }
+    if (!no_room && in_child)
+        no_room = !close_child(&fr, &ch);
+    if (!no_room && !singular && fr.size > 0)
+        singular = !eliminate(&fr, u, true);
+    if (no_room) { /* delayed pivots overflowed a front */
+        if (in_child)
+            hand_over(&fr, &ch);
+        int bigger = cap * 2 > MYO_FRONTAL_MAX_FRONT ? MYO_FRONTAL_MAX_FRONT : cap * 2;
+        if (bigger <= cap) {
+            info->status = MYO_FRONTAL_FRONT_TOO_BIG;
+            return;
+        }
+        keep[2 * (size_t)n] = bigger;
+        needs(n, nz, bigger, fr.entries * 2 + (size_t)nz, (size_t)n, info);
+        info->status = MYO_FRONTAL_NEED_DOUBLES;
+        return;
     }
     info->max_front = max_front;
     info->negative_eigenvalues = fr.negative;

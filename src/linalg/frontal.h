@@ -9,8 +9,13 @@
  * in the front until it passes. The factor is L D L^T with D block diagonal, so its inertia (the
  * number of negative eigenvalues, which Ipopt needs) is exact by Sylvester's law. With three
  * muscles the front holds 13-19 rows: the work is that of MUMPS's multifrontal method without its
- * per-front overhead, 3x less time per factorization (docs/performance.md). It does not suit
- * matrices with dense rows (the Fourier transcription) or wide nodes (from about 15 muscles):
+ * per-front overhead, 3x less time per factorization (docs/performance.md). Wide nodes (from
+ * about 16 muscles) would make a wide front that costs muscles^3 per node; there the moment
+ * rows, which alone tie the muscles' chains together, are found by their degree (hubs) and
+ * the chain is cut into windows: each muscle's part of a window is eliminated in a small
+ * front of its own, added into the main front, which then eliminates the window's hubs and
+ * boundary (frontal.c, hub_order(); a two-level multifrontal method, 4x less work at 30
+ * muscles). It does not suit matrices with many dense rows (the Fourier transcription):
  * myo_frontal_analyse() reports the front.
  *
  * The interface follows HSL MA27 (analyse, factor, solve, all state in caller-owned arrays),

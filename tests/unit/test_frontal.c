@@ -498,6 +498,71 @@ static void test_dense_row(void)
     }
 }
 
+/* Many muscles' chains coupled by one row per node (a hub, as the moment rows of the
+ * collocation): the analysis takes the hub order (frontal.c, hub_order()) and the
+ * factorization its child fronts. The Hessian blocks are positive definite and the
+ * constraints' Jacobian has full row rank, so the inertia is known without an eigenvalue
+ * count: exactly one negative eigenvalue per constraint row (the KKT matrix's inertia is the
+ * Hessian's on the null space plus one pair per row). Variables of node k, muscle i: x0, x1;
+ * a dynamics row per muscle and interval, -x0(k) + x0(k + 1) + c x1(k); the hub of node k
+ * sums every muscle's x0 and x1. */
+static void hub_chain(struct triplets *t, int muscles, int nodes, bool upper, unsigned seed)
+{
+    memset(t, 0, sizeof *t);
+    /* per node: muscles x (x0, x1, dynamics row), then the hub; no dynamics at the last */
+    int per = 3 * muscles + 1;
+    t->n = nodes * per - muscles;
+    for (int k = 0; k < nodes; k++) {
+        int base = k * per, hub = k + 1 < nodes ? base + 3 * muscles : base + 2 * muscles;
+        for (int i = 0; i < muscles; i++) {
+            int x0 = k + 1 < nodes ? base + 3 * i : base + 2 * i, x1 = x0 + 1;
+            push(t, x0, x0, 2.0 + rnd(&seed));
+            push(t, x1, x1, 2.0 + rnd(&seed));
+            upper ? push(t, x0, x1, 0.5 * rnd(&seed)) : push(t, x1, x0, 0.5 * rnd(&seed));
+            upper ? push(t, x0, hub, 0.6 + 0.3 * rnd(&seed))
+                  : push(t, hub, x0, 0.6 + 0.3 * rnd(&seed));
+            push(t, hub, x1, 0.3 * rnd(&seed));
+            if (k + 1 == nodes)
+                continue;
+            int row = x0 + 2, next = k + 2 < nodes ? (k + 1) * per + 3 * i : (k + 1) * per + 2 * i;
+            push(t, row, row, 0.0);
+            push(t, row, x0, -1.0 + 0.1 * rnd(&seed));
+            push(t, row, next, 1.0 + 0.1 * rnd(&seed));
+            upper ? push(t, x1, row, 0.3 * rnd(&seed)) : push(t, row, x1, 0.3 * rnd(&seed));
+        }
+        push(t, hub, hub, 0.0);
+    }
+}
+
+static void test_hub_order(void)
+{
+    for (int trial = 0; trial < 4; trial++) {
+        struct triplets t;
+        int muscles = 12 + 4 * (trial % 2), nodes = 70 + 17 * trial;
+        hub_chain(&t, muscles, nodes, trial % 2 == 1, 300u + (unsigned)trial);
+        int rows = (nodes - 1) * muscles + nodes;
+        int *keep = malloc(sizeof(int) * MYO_FRONTAL_KEEP(t.n));
+        int *work = malloc(sizeof(int) * myo_frontal_analyse_work(t.n, t.nz));
+        struct myo_frontal_info info;
+        myo_frontal_analyse(t.n, t.nz, t.irn, t.icn, keep, work, &info);
+        CHECK(info.status == MYO_FRONTAL_OK && is_order(keep, t.n));
+        CHECK(keep[2 * t.n + 1] > 0); /* the hub order (its hub degree), frontal.c */
+        free(keep);
+        free(work);
+        struct run r = factor_and_solve(&t, trial < 2 ? 1e-8 : 0.1, trial == 3 ? 0.01 : 1.0);
+        if (r.info.status != MYO_FRONTAL_OK || r.info.negative_eigenvalues != rows ||
+            r.again.negative_eigenvalues != rows || !(r.resid < 1e-11))
+            fprintf(stderr, "hub chain %d: status %d, %d / %d negative (want %d), residual %.2e\n",
+                    trial, (int)r.info.status, r.info.negative_eigenvalues,
+                    r.again.negative_eigenvalues, rows, r.resid);
+        CHECK(r.info.status == MYO_FRONTAL_OK);
+        CHECK(r.info.negative_eigenvalues == rows);
+        CHECK(r.again.negative_eigenvalues == rows);
+        CHECK(r.resid < 1e-11);
+        release(&t);
+    }
+}
+
 /* info.ops counts the Schur updates' multiply-adds over the pivots' nonzero rows: a pivot with
  * r of them updates r (r + 1) / 2 entries of the lower triangle. A tridiagonal matrix has one
  * below every pivot but the last (n - 1 in all, whatever the order along the chain); a dense
@@ -532,6 +597,7 @@ static void test_ops(void)
 int main(void)
 {
     test_ops();
+    test_hub_order();
     test_kkt_chains();
     test_random_band();
     test_room();
