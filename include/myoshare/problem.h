@@ -176,13 +176,19 @@ struct myo_output_settings {
 /** solver.linear_solver: what factorizes the optimizer's KKT systems. */
 enum myo_linear_solver {
     MYO_LINEAR_AUTO,    /**< frontal for collocation with up to MYO_FRONTAL_MUSCLES_MAX muscles,
-                             else MUMPS (measured: docs/performance.md) */
+                             or up to MYO_FRONTAL_HUB_MUSCLES_MAX on at least
+                             MYO_FRONTAL_HUB_INTERVALS_MIN intervals, else MUMPS (measured:
+                             docs/performance.md) */
     MYO_LINEAR_FRONTAL, /**< our frontal LDL^T (src/linalg/frontal.c); collocation only */
     MYO_LINEAR_MUMPS,   /**< MUMPS, Ipopt's sparse multifrontal solver */
 };
 
-/** The most muscles for which `auto` chooses the frontal factorization. */
+/** The most muscles for which `auto` chooses the frontal factorization on any grid. */
 #define MYO_FRONTAL_MUSCLES_MAX 15
+/** Beyond that, on grids of at least MYO_FRONTAL_HUB_INTERVALS_MIN intervals (where its hub
+ *  order cuts the chain into windows, src/linalg/frontal.c), up to this many. */
+#define MYO_FRONTAL_HUB_MUSCLES_MAX 40
+#define MYO_FRONTAL_HUB_INTERVALS_MIN 100
 
 struct myo_solver_settings {
     double tolerance;    /**< Ipopt tol on the scaled problem, default 1e-8 */

@@ -233,11 +233,16 @@ done:
  * fatigue iterations at 20 s, 13 / 15 / 17 muscles 1.71 -> 1.21, 1.75 -> 1.59, 2.18 -> 2.06 s,
  * activation 60 s 0.54 -> 0.37, 0.60 -> 0.43, 0.69 -> 0.57 s; but 20 muscles fatigue 2.62 ->
  * 2.90 s: wide nodes make a wide front, where MUMPS's elimination tree keeps the muscles
- * apart) */
+ * apart). From 16 muscles its hub order keeps them apart too, on grids with enough nodes to
+ * cut into windows (issue 22; CPU, fatigue 20 s, 200 intervals, fixed iterations, frontal /
+ * MUMPS: 17 muscles 0.62, 20 0.68, 30 0.81, 40 0.87, 64 1.36; activation 30 muscles 20 s and
+ * 60 s 0.70 and 0.66) */
 static bool uses_frontal(const struct myo_problem *problem)
 {
     if (problem->solver.linear_solver == MYO_LINEAR_AUTO)
-        return problem->n_muscles <= MYO_FRONTAL_MUSCLES_MAX;
+        return problem->n_muscles <= MYO_FRONTAL_MUSCLES_MAX ||
+               (problem->n_muscles <= MYO_FRONTAL_HUB_MUSCLES_MAX &&
+                problem->discretization.intervals >= MYO_FRONTAL_HUB_INTERVALS_MIN);
     return problem->solver.linear_solver == MYO_LINEAR_FRONTAL;
 }
 
