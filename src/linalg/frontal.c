@@ -207,7 +207,10 @@ static double profile(int n, const int *ptr, const int *adj, const int *pos, int
  * chain order; a muscle's part is a connected component of the graph without the hubs. The order is
  * valid whatever the cut (every order is); the cut only sets the work. Returns false (order
  * unchanged) when there are too few hubs or they do not split the graph. */
-enum { WINDOW_HUBS = 32 };
+/* at least HUB_MIN_PARTS parts of HUB_PART_SIZE vertices or more (not the hubs' slacks): with
+ * fewer muscles the order along the grid is as cheap (10 muscles from rest, where node 0 has
+ * no moment row and the hubs split the graph: 369 iterations in 4.35 s against 380 in 3.92 s) */
+enum { WINDOW_HUBS = 32, HUB_MIN_PARTS = 16, HUB_PART_SIZE = 8 };
 static const double HUB_PIVOT_TOLERANCE = 1e-4;
 
 static bool hub_order(int n, const int *ptr, const int *adj, const int *deg, int *keep,
@@ -216,7 +219,8 @@ static bool hub_order(int n, const int *ptr, const int *adj, const int *deg, int
 {
     /* hubs: the vertices of at least hub_deg neighbours, from 4 times the mean degree down
      * to 1.5 times it (and at least 16), the first that splits the graph: its largest part
-     * without them less than half of it. (A moment row of a node with fixed states, node 0
+     * without them less than half of it, in at least HUB_MIN_PARTS parts. (A moment row of a
+     * node with fixed states, node 0
      * held, has fewer neighbours than the others, and joins all muscles if left in.) The
      * dense rows (ordered last already) stay where they are. */
     double mean = 0.0;
@@ -274,14 +278,15 @@ static bool hub_order(int n, const int *ptr, const int *adj, const int *deg, int
         }
         for (int c = 0; c < ncomp; c++)
             count[c] = 0;
-        int largest = 0, nonhub = 0;
+        int largest = 0, nonhub = 0, parts = 0;
         for (int v = 0; v < n; v++)
             if (comp[v] >= 0) {
                 nonhub++;
                 if (++count[comp[v]] > largest)
                     largest = count[comp[v]];
+                parts += count[comp[v]] == HUB_PART_SIZE;
             }
-        split = 2 * largest < nonhub;
+        split = 2 * largest < nonhub && parts >= HUB_MIN_PARTS;
     }
     *hub_deg_out = hub_deg;
     if (!split)

@@ -536,9 +536,20 @@ static void hub_chain(struct triplets *t, int muscles, int nodes, bool upper, un
 
 static void test_hub_order(void)
 {
+    /* with fewer than 16 muscles the order along the grid stays (as cheap there) */
+    struct triplets few;
+    hub_chain(&few, 12, 90, false, 17u);
+    int *keep12 = malloc(sizeof(int) * MYO_FRONTAL_KEEP(few.n));
+    int *work12 = malloc(sizeof(int) * myo_frontal_analyse_work(few.n, few.nz));
+    struct myo_frontal_info info12;
+    myo_frontal_analyse(few.n, few.nz, few.irn, few.icn, keep12, work12, &info12);
+    CHECK(info12.status == MYO_FRONTAL_OK && keep12[2 * few.n + 1] == 0);
+    free(keep12);
+    free(work12);
+    release(&few);
     for (int trial = 0; trial < 4; trial++) {
         struct triplets t;
-        int muscles = 12 + 4 * (trial % 2), nodes = 70 + 17 * trial;
+        int muscles = 16 + 4 * (trial % 2), nodes = 70 + 17 * trial;
         hub_chain(&t, muscles, nodes, trial % 2 == 1, 300u + (unsigned)trial);
         int rows = (nodes - 1) * muscles + nodes;
         int *keep = malloc(sizeof(int) * MYO_FRONTAL_KEEP(t.n));
