@@ -186,7 +186,8 @@ enum myo_linear_solver {
 /** The most muscles for which `auto` chooses the frontal factorization on any grid. */
 #define MYO_FRONTAL_MUSCLES_MAX 15
 /** Beyond that, on grids of at least MYO_FRONTAL_HUB_INTERVALS_MIN intervals (where its hub
- *  order cuts the chain into windows, src/linalg/frontal.c), up to this many. */
+ *  order cuts the chain into windows, src/linalg/frontal.c), up to this many (not for the
+ *  objective endurance). */
 #define MYO_FRONTAL_HUB_MUSCLES_MAX 40
 #define MYO_FRONTAL_HUB_INTERVALS_MIN 100
 

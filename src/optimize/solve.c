@@ -236,13 +236,15 @@ done:
  * apart). From 16 muscles its hub order keeps them apart too, on grids with enough nodes to
  * cut into windows (issue 22; CPU, fatigue 20 s, 200 intervals, fixed iterations, frontal /
  * MUMPS: 17 muscles 0.62, 20 0.68, 30 0.81, 40 0.87, 64 1.36; activation 30 muscles 20 s and
- * 60 s 0.70 and 0.66) */
+ * 60 s 0.70 and 0.66); not for endurance, whose free final time was measured slower there
+ * (20 muscles, 300 intervals: 8 iterations in 2.24 s against MUMPS's 5 in 0.73 s) */
 static bool uses_frontal(const struct myo_problem *problem)
 {
     if (problem->solver.linear_solver == MYO_LINEAR_AUTO)
         return problem->n_muscles <= MYO_FRONTAL_MUSCLES_MAX ||
                (problem->n_muscles <= MYO_FRONTAL_HUB_MUSCLES_MAX &&
-                problem->discretization.intervals >= MYO_FRONTAL_HUB_INTERVALS_MIN);
+                problem->discretization.intervals >= MYO_FRONTAL_HUB_INTERVALS_MIN &&
+                problem->objective.kind != MYO_OBJECTIVE_ENDURANCE);
     return problem->solver.linear_solver == MYO_LINEAR_FRONTAL;
 }
 
