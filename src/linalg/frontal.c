@@ -6,6 +6,7 @@
  *   keep[n..2n)  its inverse, the position of every variable
  *   keep[2n]     the capacity of the dense front (grown when delayed pivots overflow it)
  *   keep[2n+1]   0, or the least degree of a hub when the order is the hub order (hub_order())
+ *   keep[2n+2]   the hub order: the narrowest front of a factorization whose order was adopted
  *   iw[0..4)     FACTOR_MAGIC, the number of pivots, the end of the int records, of the doubles
  *   iw[4..)      one record per pivot: type (1 or 2), rows, p, q (2x2 only), the rows' variables,
  *                then the record's start in iw and in a (so that the solve can walk back)
@@ -210,7 +211,7 @@ static double profile(int n, const int *ptr, const int *adj, const int *pos, int
 /* at least HUB_MIN_PARTS parts of HUB_PART_SIZE vertices or more (not the hubs' slacks): with
  * fewer muscles the order along the grid is as cheap (10 muscles from rest, where node 0 has
  * no moment row and the hubs split the graph: 369 iterations in 4.35 s against 380 in 3.92 s) */
-enum { WINDOW_HUBS = 32, HUB_MIN_PARTS = 16, HUB_PART_SIZE = 8 };
+enum { WINDOW_HUBS = 32, HUB_MIN_PARTS = 16, HUB_PART_SIZE = 8, HUB_FRONT_SLACK = 4 };
 static const double HUB_PIVOT_TOLERANCE = 1e-4;
 
 static bool hub_order(int n, const int *ptr, const int *adj, const int *deg, int *keep,
@@ -487,6 +488,8 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
     }
     if (n >= 2)
         keep[2 * (size_t)n + 1] = hubs ? hub_deg : 0; /* the factorization finds them again */
+    if (n >= 3)
+        keep[2 * (size_t)n + 2] = 0; /* no order adopted yet (myo_frontal_factor()) */
     int cap = front_capacity(max_front);
     keep[2 * (size_t)n] = cap;
     info->max_front = max_front;
@@ -1129,6 +1132,17 @@ void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a
     /* the next factorization follows the order the pivots were taken in: no variable waits
      * whose wait was structural, and the front is no wider (at every step it holds a subset
      * of this one's); measured in docs/performance.md */
+    if (!singular && fr.npivoted == n && hubs) {
+        /* in the hub order not when its front grew: each factorization's waits moved some
+         * variables later, and over a solve the order drifted away from the windows (30
+         * muscles, fatigue 20 s, 675 iterations: the front 244 -> 381, the work 3.9 -> 5.9e7);
+         * keep[2n+2] holds the narrowest front of an adopted order */
+        int *best = &keep[2 * (size_t)n + 2];
+        if (*best > 0 && max_front > *best + HUB_FRONT_SLACK)
+            return;
+        if (*best == 0 || max_front < *best)
+            *best = max_front;
+    }
     if (!singular && fr.npivoted == n)
         for (int j = 0; j < n; j++) {
             keep[j] = pivoted[j];
