@@ -137,19 +137,36 @@ double myo_phase_weight_n(const struct myo_problem *problem, int j)
 
 /* ---- presets ---------------------------------------------------------------------------- */
 
-#define MUSCLE(nm, f0, r)                                                                          \
+#define MUSCLE(nm, f0, r, c1, c2, c3)                                                              \
     {                                                                                              \
-        .name = nm, .f0max_n = f0, .moment_arm_m = r, .fibre_length = 1.0, .fibre_velocity = 0.0,  \
-        .max_excitation = 1.0, .fatigue = {TABLE1_KF, TABLE1_KR, TABLE1_LD, TABLE1_LR},            \
+        .name = nm, .f0max_n = f0, .moment_arm_m = r,                                              \
+        .arm = {.n_coef = 4,                                                                       \
+                .coef_m = {r, c1, c2, c3},                                                         \
+                .origin = 90.0,                                                                    \
+                .range_lo = 0.0,                                                                   \
+                .range_hi = PIGEON_RANGE_HI_DEG},                                                  \
+        .fibre_length = 1.0, .fibre_velocity = 0.0, .max_excitation = 1.0,                         \
+        .fatigue = {TABLE1_KF, TABLE1_KR, TABLE1_LD, TABLE1_LR},                                   \
         .recruitment = {MYO_RECRUIT_NORMAL, 0.5, 0.5},                                             \
     }
 
-/* Garner & Pandy 2003 peak isometric forces; moment arms at 90 deg of flexion, Pigeon et al.
- * 1996. The paper's own "modified" values are not published (SPEC §1). */
+/* Garner & Pandy 2003 peak isometric forces; moment arms as functions of the elbow angle,
+ * Pigeon, Yahia & Feldman 1996 (docs/model.md, "Moment arms and posture"). Pigeon's cubics in
+ * the flexion angle theta [deg], R = a0 + a1 theta + a2 theta^2 + a3 theta^3 [mm], re-expanded
+ * about 90 deg: R = c0 + c1 x + c2 x^2 + c3 x^3, x = theta - 90, with c1 = a1 + 180 a2 +
+ * 24300 a3, c2 = a2 + 270 a3, c3 = a3, and c0 the paper's Table 1 arm (SPEC §1), which is
+ * Pigeon's R(90) rounded to 0.1 mm (48.28, 30.33, 68.67 mm; tests/unit/test_problem.c): at
+ * 90 deg the arm is exactly Table 1's, so the paper's scenario is unchanged to the last bit.
+ * The angle range is ours (the elbow's flexion range; the biceps' cubic turns negative at
+ * 168 deg). The paper's own "modified" values are not published (SPEC §1). */
+#define PIGEON_RANGE_HI_DEG 150.0
 static const struct myo_muscle elbow_flexors[] = {
-    MUSCLE("BIC", 849.29, 0.0483), /* biceps brachii */
-    MUSCLE("BRA", 583.76, 0.0303), /* brachialis */
-    MUSCLE("BRD", 101.56, 0.0687), /* brachioradialis */
+    /* biceps brachii: a = 14.660, 0.45322, 1.8047e-3, -2.9883e-5 */
+    MUSCLE("BIC", 849.29, 0.0483, 5.19091e-5, -6.26371e-6, -2.9883e-8),
+    /* brachialis: a = 5.5492, 0.23080, 2.3425e-3, -2.0530e-5 */
+    MUSCLE("BRA", 583.76, 0.0303, 1.53571e-4, -3.2006e-6, -2.0530e-8),
+    /* brachioradialis: a = 19.490, 0.16681, 10.084e-3, -6.5171e-5 */
+    MUSCLE("BRD", 101.56, 0.0687, 3.982747e-4, -7.51217e-6, -6.5171e-8),
 };
 
 static const struct myo_preset presets[] = {
@@ -157,8 +174,10 @@ static const struct myo_preset presets[] = {
         .name = "elbow-flexors",
         .description = "The paper's elbow flexors: biceps brachii (BIC), brachialis (BRA) and "
                        "brachioradialis (BRD) holding the forearm and a 10 kg load at 90 deg",
-        .source = "peak forces Garner & Pandy 2003; moment arms at 90 deg Pigeon et al. 1996; "
-                  "limb and rates: paper Table 1 (95 kg male + 10 kg load)",
+        .source =
+            "peak forces Garner & Pandy 2003; moment arms against the elbow angle Pigeon et al. "
+            "1996 (Table 1's at 90 deg); "
+            "limb and rates: paper Table 1 (95 kg male + 10 kg load)",
         .n_muscles = (int)(sizeof elbow_flexors / sizeof elbow_flexors[0]),
         .muscles = elbow_flexors,
         .load = {TABLE1_WEIGHT_N, TABLE1_COM_DISTANCE_M, TABLE1_INERTIA_KGM2,

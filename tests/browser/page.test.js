@@ -360,6 +360,18 @@ async function groupPage(browser) {
         /* what a newcomer gets without typing anything: the paper's fatigue scenario */
         const paper = JSON.parse(fs.readFileSync(path.join(root, 'api/examples/paper-fatigue.json'), 'utf8'));
         const first = await pageRequest(page);
+        /* the preset's arms are functions of the angle (Pigeon et al. 1996), the example's
+         * Table 1's constants: at the load's 90 deg they are the same numbers */
+        const armAt = (a, deg) => {
+            if (a === null || typeof a !== 'object')
+                return a;
+            const x = (a.angle_unit === 'rad' ? deg * Math.PI / 180 : deg) - (a.origin || 0);
+            return a.coefficients_m.reduceRight((r, c) => c + x * r, 0);
+        };
+        ok(first.muscles.every((m) => typeof m.moment_arm_m === 'object'),
+            'the preset\'s moment arms reach the request as functions of the angle');
+        for (const m of first.muscles)
+            m.moment_arm_m = armAt(m.moment_arm_m, first.load.elbow_angle_deg);
         eq([first.muscles.map((m) => [m.name, m.f0max_n, m.moment_arm_m, m.fatigue, m.recruitment]),
             first.load, first.objective, first.horizon_s, first.initial_state.kind,
             first.discretization.method, first.discretization.intervals || 300],

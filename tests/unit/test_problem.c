@@ -11,6 +11,8 @@ static void valid(struct myo_problem *p)
 {
     myo_problem_default(p);
     myo_preset_apply(myo_preset_find("elbow-flexors"), p);
+    for (int i = 0; i < p->n_muscles; i++)
+        p->muscles[i].arm.n_coef = 0; /* Table 1's constant arms: the rules of moment_arm_m */
     p->horizon_s = 20.0;
 }
 
@@ -155,8 +157,38 @@ static void test_presets(void)
         strcpy(d.name, e->muscles[i].name);
         d.f0max_n = e->muscles[i].f0max_n;
         d.moment_arm_m = e->muscles[i].moment_arm_m;
+        d.arm = e->muscles[i].arm;
         CHECK(memcmp(&d, &e->muscles[i], sizeof d) == 0); /* everything else is Table 1 */
     }
+    /* The arms against the angle: Pigeon et al. 1996's cubics, R = a0 + a1 t + a2 t^2 + a3 t^3
+     * [mm, t in deg], re-expanded about 90 deg with Table 1's arm as the constant term. Their
+     * value at 90 deg is Table 1's arm to the 0.1 mm it is given in (the check that the
+     * coefficients are the ones Table 1 was read from), the preset's is Table 1's exactly, and
+     * at every other angle the preset is Pigeon's cubic shifted by that rounding. */
+    static const double pigeon[3][4] = {
+        {14.660, 0.45322, 1.8047e-3, -2.9883e-5}, /* BIC */
+        {5.5492, 0.23080, 2.3425e-3, -2.0530e-5}, /* BRA */
+        {19.490, 0.16681, 10.084e-3, -6.5171e-5}, /* BRD */
+    };
+    for (int i = 0; i < 3; i++) {
+        const struct myo_muscle *m = &e->muscles[i];
+        const double *a = pigeon[i];
+#define PIGEON_M(t) (1e-3 * (a[0] + (t) * (a[1] + (t) * (a[2] + (t)*a[3]))))
+        double table1 = m->moment_arm_m, shift = table1 - PIGEON_M(90.0);
+        CHECK(fabs(shift) < 0.05e-3);
+        CHECK(m->arm.n_coef == 4 && !m->arm.radians && m->arm.origin == 90.0);
+        CHECK(m->arm.range_lo == 0.0 && m->arm.range_hi == 150.0);
+        CHECK(myo_muscle_moment_arm_m(m, 90.0) == table1);
+        for (double t = 0.0; t <= 150.0; t += 7.5) {
+            CHECK_CLOSE(myo_muscle_moment_arm_m(m, t), PIGEON_M(t) + shift, 1e-12, 0.0);
+            CHECK(myo_muscle_moment_arm_m(m, t) > 0.005); /* a flexor over the whole range */
+        }
+#undef PIGEON_M
+    }
+    /* the biceps' arm peaks past 90 deg (near 94) and is about 30 % of it at full extension */
+    CHECK(myo_muscle_moment_arm_m(&e->muscles[0], 94.0) >
+          myo_muscle_moment_arm_m(&e->muscles[0], 90.0));
+    CHECK(myo_muscle_moment_arm_m(&e->muscles[0], 0.0) < 0.35 * 0.0483);
     CHECK(e->load.weight_n == 118.78 && e->load.com_distance_m == 0.279);
     CHECK(e->load.inertia_kgm2 == 1.052 && e->load.elbow_angle_deg == 90.0);
 

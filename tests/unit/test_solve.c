@@ -855,14 +855,16 @@ static bool same_result(const struct myo_result *a, const struct myo_result *b)
 /* Moment arms as functions of the elbow angle (docs/model.md, "Moment arms and posture"):
  * evaluated once per request, so a polynomial centred on 90 deg whose constant is Table 1's
  * arm gives the paper scenario to the last bit, and at another angle the solve equals the one
- * with the constant arms R(theta) given directly. The elbow-flexors preset keeps the constants. */
+ * with the constant arms R(theta) given directly. The elbow-flexors preset's own functions
+ * (Pigeon et al. 1996) give Table 1's constants at 90 deg, so the same solve there. */
 static void test_posture(void)
 {
     static const double slope[3][3] = {
         {1.1e-4, -1.2e-5, 0}, {6e-5, -4e-6, 2e-8}, {4.2e-4, -1e-6, 0}};
     const struct myo_preset *pre = myo_preset_find("elbow-flexors");
     for (int i = 0; i < pre->n_muscles; i++)
-        CHECK(pre->muscles[i].arm.n_coef == 0);
+        CHECK(pre->muscles[i].arm.n_coef == 4 &&
+              myo_muscle_moment_arm_m(&pre->muscles[i], 90.0) == pre->muscles[i].moment_arm_m);
     enum myo_objective_kind kinds[2] = {MYO_OBJECTIVE_ACTIVATION, MYO_OBJECTIVE_FATIGUE};
     /* under valgrind activation only: the arms take the same path whatever the objective */
     for (int k = 0; k < (under_valgrind() ? 1 : 2); k++) {
@@ -872,6 +874,9 @@ static void test_posture(void)
         paper(&p, kinds[k], k == 0 ? 20.0 : 5.0);
         if (k == 1)
             p.discretization.intervals = 50;
+        struct myo_problem preset = p; /* the preset's own arms, Pigeon et al.'s functions */
+        for (int i = 0; i < 3; i++)
+            p.muscles[i].arm.n_coef = 0; /* Table 1's constants */
         q = p;
         for (int i = 0; i < 3; i++) {
             struct myo_moment_arm_fn *f = &q.muscles[i].arm;
@@ -887,6 +892,10 @@ static void test_posture(void)
         CHECK(myo_solve(&p, NULL, &rp, &e) == MYO_OK);
         CHECK(myo_solve(&q, NULL, &rq, &e) == MYO_OK);
         CHECK(rp.solver.status == MYO_OUTCOME_OPTIMAL);
+        CHECK(same_result(&rp, &rq));
+        myo_result_deinit(&rq);
+        /* the preset at its 90 deg: its functions give Table 1's arms, the same solve */
+        CHECK(myo_solve(&preset, NULL, &rq, &e) == MYO_OK);
         CHECK(same_result(&rp, &rq));
         myo_result_deinit(&rp);
         myo_result_deinit(&rq);

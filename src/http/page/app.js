@@ -188,11 +188,29 @@
         ['Mf', 'Mf(0)', (i) => '/initial_state/Mf/' + i, 'given'],
     ];
 
+    /* A moment arm is a number [m] or a function of the elbow angle (the preset's are:
+     * docs/model.md, "Moment arms and posture"); the cell shows a function as its JSON, and
+     * the request carries it back as given. */
+    function armText(v) {
+        return v !== null && typeof v === 'object' ? JSON.stringify(v) : v;
+    }
+
+    function arm(text) {
+        const t = String(text).trim();
+        if (!t.startsWith('{'))
+            return num(t);
+        try {
+            return JSON.parse(t);
+        } catch (e) {
+            return t; /* the service answers 422 at the cell's pointer */
+        }
+    }
+
     function muscleRow(m) {
         const f = m.fatigue || {};
         const rc = m.recruitment || {};
         return {
-            name: m.name, f0max_n: m.f0max_n, moment_arm_m: m.moment_arm_m,
+            name: m.name, f0max_n: m.f0max_n, moment_arm_m: armText(m.moment_arm_m),
             order: rc.order || 'normal', max_excitation: m.max_excitation, a: rc.a, b: rc.b,
             kf: f.kf, kr: f.kr, ld: f.ld, lr: f.lr, fibre_length_norm: m.fibre_length_norm,
             fibre_velocity_norm: m.fibre_velocity_norm, Ma: '', Mr: '', Mf: '',
@@ -231,7 +249,10 @@
                 } else {
                     input = document.createElement('input');
                     input.type = 'text';
-                    input.inputMode = key === 'name' ? 'text' : 'decimal';
+                    input.inputMode = key === 'name' || key === 'moment_arm_m' ? 'text' : 'decimal';
+                    if (key === 'moment_arm_m')
+                        input.title = 'a number [m], or a function of the elbow angle as JSON ' +
+                            '{"coefficients_m": [...], "angle_unit", "origin", "range"}';
                     input.spellcheck = false;
                 }
                 input.id = 'm-' + i + '-' + key;
@@ -339,7 +360,7 @@
             muscles: rows.map((r) => ({
                 name: r.name.trim(),
                 f0max_n: num(r.f0max_n),
-                moment_arm_m: num(r.moment_arm_m),
+                moment_arm_m: arm(r.moment_arm_m),
                 max_excitation: num(r.max_excitation),
                 fibre_length_norm: num(r.fibre_length_norm),
                 fibre_velocity_norm: num(r.fibre_velocity_norm),
