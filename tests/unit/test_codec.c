@@ -1377,6 +1377,9 @@ static void test_export(void)
     /* skipped members of any depth cost no stack: 100000 nested arrays */
     size_t deep = 100000;
     char *d = malloc(2 * deep + 64);
+    CHECK(d != NULL);
+    if (d == NULL)
+        return;
     size_t k = (size_t)sprintf(d, "{\"x\":");
     memset(d + k, '[', deep);
     memset(d + k + deep, ']', deep);
