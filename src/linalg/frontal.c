@@ -18,17 +18,11 @@
  */
 #include "frontal.h"
 
-#include <cblas.h>
 #include <math.h>
 #include <stdbool.h>
 #include <string.h>
 
 enum { FACTOR_MAGIC = 0x6d796f46, HEADER = 4, SPARSE_RATIO = 8 };
-
-/* The blocked Schur update (struct front, flush()): the pivots' updates of the part of the
- * front that is not fully summed wait for up to BLOCK pivot columns, then go through one
- * dgemm per panel of BLOCK columns */
-enum { BLOCK = MYO_FRONTAL_BLOCK, BLOCK_MIN_FRONT = 64 };
 
 size_t myo_frontal_analyse_work(int n, int nz)
 {
@@ -48,19 +42,14 @@ static int front_capacity(int max_front)
  * the pivot order, and per slot its variable, the candidates and a scratch row list */
 static size_t fixed_doubles(int nz, int cap)
 {
-    /* the main front and a muscle's (the hub order's child front); the waiting updates'
-     * values (two per row of BLOCK columns), their dense copies and a panel of the product */
-    return (size_t)nz + 2 * (size_t)cap * (size_t)cap + 2 * (size_t)cap +
-           5 * (size_t)BLOCK * (size_t)cap;
+    /* the main front and a muscle's (the hub order's child front) */
+    return (size_t)nz + 2 * (size_t)cap * (size_t)cap + 2 * (size_t)cap;
 }
 
 static size_t fixed_ints(int n, int nz, int cap)
 {
     /* and for the child front its slots, variables and candidates, and the components */
-    /* and for the waiting updates their rows' variables, the column starts, the slots' marks
-     * and the compact rows */
-    return (size_t)nz + 6 * (size_t)n + 1 + 5 * (size_t)cap + 2 * (size_t)BLOCK * (size_t)cap +
-           (size_t)BLOCK + 1 + 2 * (size_t)cap;
+    return (size_t)nz + 6 * (size_t)n + 1 + 5 * (size_t)cap;
 }
 
 /* the sizes a factorization needs with front capacity cap and the given factor estimate */
@@ -536,19 +525,6 @@ struct front {
     size_t entries;
     double ops;
     int negative, two_by_two;
-    /* The blocked update (flush()), with block > 1: the Schur updates of entries whose rows
-     * and columns are both outside the fully summed slots wait. Waiting column j (a 1x1 pivot
-     * one, a 2x2 two) has the rows pvar[pstart[j]..pstart[j+1]) (variables: the slots move)
-     * with L's values pl and the pivot's column pw: entry (i, k) owes -sum_j pl_i pw_k (the
-     * sum is symmetric). The fully summed slots' columns are kept current (make_current()),
-     * so the pivots are chosen from the same values as one at a time. */
-    int block, npend;
-    int *pstart, *pvar;
-    int *pidx; /* pidx[j cap + s]: the place of slot s's row in waiting column j, or -1 */
-    double *pl, *pw;
-    int *mark;             /* per slot, 0 between the calls */
-    int *ulist;            /* the slots a flush updates */
-    double *lc, *wc, *tmp; /* their waiting columns, dense, and a panel of the product */
 };
 
 /* the place of entry (i, k), either triangle */
@@ -595,11 +571,6 @@ static void drop_slot(struct front *fr, int p)
             fr->cand[c] = fr->cand[--fr->ns];
             break;
         }
-    for (int j = 0; j < fr->npend; j++) {
-        int *idx = &fr->pidx[(size_t)j * (size_t)fr->cap];
-        idx[p] = idx[last];
-        idx[last] = -1;
-    }
     if (p == last)
         return;
     for (int c = 0; c < fr->ns; c++)
@@ -647,113 +618,6 @@ static double column_max(const struct front *fr, double *g, int p, int skip)
     if (skip >= 0)
         g[skip] = keep_skip;
     return m;
-}
-
-static void mark_candidates(struct front *fr, int value)
-{
-    for (int c = 0; c < fr->ns; c++)
-        fr->mark[fr->cand[c]] = value;
-}
-
-/* Does the waiting updates of the entries neither of whose slots is fully summed: F_UU -= Lc
- * Wc^T over the slots U that waiting rows reach, in panels of BLOCK columns of the lower
- * triangle, one dgemm each */
-static void flush(struct front *fr)
-{
-    if (fr->npend == 0)
-        return;
-    int *mark = fr->mark;
-    mark_candidates(fr, 1);
-    int total = fr->pstart[fr->npend];
-    for (int e = 0; e < total; e++) {
-        int s = fr->slot[fr->pvar[e]];
-        if (s >= 0 && mark[s] == 0)
-            mark[s] = 2;
-    }
-    int m = 0;
-    for (int s = 0; s < fr->size; s++)
-        if (mark[s] == 2) {
-            mark[s] = 2 + m;
-            fr->ulist[m++] = s;
-        }
-    int np = fr->npend;
-    double *lc = fr->lc, *wc = fr->wc;
-    memset(lc, 0, sizeof(double) * (size_t)m * (size_t)np);
-    memset(wc, 0, sizeof(double) * (size_t)m * (size_t)np);
-    for (int j = 0; j < np; j++)
-        for (int e = fr->pstart[j]; e < fr->pstart[j + 1]; e++) {
-            int s = fr->slot[fr->pvar[e]];
-            if (s >= 0 && mark[s] >= 2) {
-                lc[(size_t)j * (size_t)m + (size_t)(mark[s] - 2)] = fr->pl[e];
-                wc[(size_t)j * (size_t)m + (size_t)(mark[s] - 2)] = fr->pw[e];
-            }
-        }
-    size_t cap = (size_t)fr->cap;
-    for (int b0 = 0; b0 < m; b0 += BLOCK) {
-        int nb = m - b0 < BLOCK ? m - b0 : BLOCK, mm = m - b0;
-        /* tmp (mm x nb) = Lc[b0.., :] Wc[b0..b0+nb, :]^T: rows b0.. of the panel's columns */
-        cblas_dgemm(CblasColMajor, CblasNoTrans, CblasTrans, mm, nb, np, 1.0, lc + b0, m, wc + b0,
-                    m, 0.0, fr->tmp, mm);
-        for (int cb = 0; cb < nb; cb++) {
-            double *fk = &fr->f[(size_t)fr->ulist[b0 + cb] * cap];
-            const double *t = &fr->tmp[(size_t)cb * (size_t)mm];
-            for (int ra = cb; ra < mm; ra++) /* ulist ascends: row >= column */
-                fk[fr->ulist[b0 + ra]] -= t[ra];
-        }
-    }
-    for (int j = 0; j < np; j++)
-        for (int e = fr->pstart[j]; e < fr->pstart[j + 1]; e++) {
-            int s = fr->slot[fr->pvar[e]];
-            if (s >= 0)
-                fr->pidx[(size_t)j * cap + (size_t)s] = -1;
-        }
-    for (int u = 0; u < m; u++)
-        mark[fr->ulist[u]] = 0;
-    mark_candidates(fr, 0);
-    fr->npend = 0;
-}
-
-/* Brings the column of slot s, about to become fully summed, up to date: the waiting
- * updates of its entries with the slots that are not fully summed (the others are current) */
-static void make_current(struct front *fr, int s)
-{
-    size_t cap = (size_t)fr->cap;
-    double *acc = fr->tmp; /* per slot, the owed sum */
-    bool owed = false;
-    for (int j = 0; j < fr->npend; j++) {
-        int ev = fr->pidx[(size_t)j * cap + (size_t)s];
-        if (ev < 0)
-            continue;
-        if (!owed)
-            for (int i = 0; i < fr->size; i++)
-                acc[i] = 0.0;
-        owed = true;
-        double lv = fr->pl[ev];
-        for (int e = fr->pstart[j]; e < fr->pstart[j + 1]; e++) {
-            int si = fr->slot[fr->pvar[e]];
-            if (si >= 0)
-                acc[si] += lv * fr->pw[e];
-        }
-    }
-    if (!owed)
-        return;
-    mark_candidates(fr, 1); /* their entries are current */
-    double *f = fr->f;
-    for (int i = 0; i < s; i++)
-        if (fr->mark[i] == 0)
-            f[(size_t)i * cap + (size_t)s] -= acc[i];
-    for (int i = s; i < fr->size; i++)
-        if (fr->mark[i] == 0)
-            f[(size_t)s * cap + (size_t)i] -= acc[i];
-    mark_candidates(fr, 0);
-}
-
-/* a slot becomes fully summed */
-static void add_candidate(struct front *fr, int s)
-{
-    if (fr->block > 1)
-        make_current(fr, s);
-    fr->cand[fr->ns++] = s;
 }
 
 /* Reserves the record of a pivot on slot p (and q, for a 2x2) with rows rows and writes its
@@ -814,69 +678,6 @@ static inline bool sparse_update(int nr, int size)
     return SPARSE_RATIO * nr < size;
 }
 
-/* whether a pivot's update is blocked: in fronts of at least BLOCK_MIN_FRONT slots (in the
- * smaller ones, the order along the grid up to 10 muscles, a waiting update is mostly owed
- * again by the next variable assembled, make_current(), before a flush could do it) */
-static inline bool blocked(const struct front *fr)
-{
-    return fr->block > 1 && fr->size >= BLOCK_MIN_FRONT;
-}
-
-/* The Schur update of a pivot on slot p (1x1: column g, e11 = 1/d; 2x2 on p and q: columns
- * g and h, the inverse block e) with the nonzero rows fr->rows[0..nr), blocked: the entries
- * with a fully summed slot now, the others wait (flush()). Returns 0. */
-static int blocked_update(struct front *fr, const double *g, const double *h, double e11,
-                          double e12, double e22, int p, int q, int nr)
-{
-    int type = h != NULL ? 2 : 1;
-    if (fr->npend + type > fr->block)
-        flush(fr);
-    size_t cap = (size_t)fr->cap;
-    const int *z = fr->rows;
-    int *mark = fr->mark, size = fr->size;
-    mark_candidates(fr, 1);
-    for (int c = 0; c < nr; c++) {
-        int k = z[c];
-        double xp = g[k], xq = h != NULL ? h[k] : 0.0;
-        double sp = xp * e11 + xq * e12, sq = xp * e12 + xq * e22;
-        double *fk = &fr->f[(size_t)k * cap];
-        if (mark[k] == 1) { /* a fully summed column: every row */
-            if (h == NULL)
-                for (int i = k; i < size; i++)
-                    fk[i] -= sp * g[i];
-            else
-                for (int i = k; i < size; i++)
-                    fk[i] -= sp * g[i] + sq * h[i];
-        } else { /* the rows of the fully summed slots below k */
-            for (int cc = 0; cc < fr->ns; cc++) {
-                int i = fr->cand[cc];
-                if (i > k)
-                    fk[i] -= h == NULL ? sp * g[i] : sp * g[i] + sq * h[i];
-            }
-        }
-    }
-    /* the rest waits: L's columns and the pivot's on the other rows */
-    for (int t = 0; t < type; t++) {
-        int j = fr->npend++, e = fr->pstart[j];
-        for (int c = 0; c < nr; c++) {
-            int i = z[c];
-            if (mark[i] == 1)
-                continue;
-            double xp = g[i], xq = h != NULL ? h[i] : 0.0;
-            fr->pvar[e] = fr->var[i];
-            fr->pidx[(size_t)j * cap + (size_t)i] = e;
-            fr->pl[e] = t == 0 ? xp * e11 + xq * e12 : xp * e12 + xq * e22;
-            fr->pw[e] = t == 0 ? xp : xq;
-            e++;
-        }
-        fr->pstart[j + 1] = e;
-    }
-    (void)p;
-    (void)q;
-    mark_candidates(fr, 0);
-    return 0;
-}
-
 /* eliminates slot p, whose column is gathered in fr->g */
 static void eliminate_1x1(struct front *fr, int p)
 {
@@ -901,9 +702,7 @@ static void eliminate_1x1(struct front *fr, int p)
      * (g is 0 outside z, so those rows do not change, and row p is dropped): contiguous, so
      * it vectorizes, which pays more than skipping the zero rows */
     int size = fr->size;
-    if (blocked(fr)) {
-        blocked_update(fr, g, NULL, dinv, 0.0, 0.0, p, -1, nr);
-    } else if (sparse_update(nr, size)) {
+    if (sparse_update(nr, size)) {
         for (int c = 0; c < nr; c++) {
             int k = z[c];
             double *fk = &fr->f[(size_t)k * cap];
@@ -956,8 +755,6 @@ static void eliminate_2x2(struct front *fr, int p, int q)
     /* F[i][k] -= l_ip F[p][k] + l_iq F[q][k], l_i = (F_ip, F_iq) P^-1, for i >= k */
     int size = fr->size;
     bool sparse = sparse_update(nr, size);
-    if (blocked(fr))
-        nr = blocked_update(fr, gp, gq, e11, e12, e22, p, q, nr); /* 0: done */
     for (int cc = 0; cc < nr; cc++) {
         int k = z[cc];
         double xp = gp[k], xq = gq[k];
@@ -1029,7 +826,6 @@ static bool eliminate(struct front *fr, double u, bool last)
             }
         }
         if (found < 0 && last && fr->size > 0) {
-            flush(fr); /* every entry is read */
             /* nothing passes the test: the largest 1x1, or the largest 2x2 determinant */
             double best = 0.0, best_det = 0.0;
             int bq = -1, bp = -1;
@@ -1055,11 +851,8 @@ static bool eliminate(struct front *fr, double u, bool last)
             if (found < 0)
                 return false; /* the remaining block is zero */
         }
-        if (found < 0) {
-            if (last)
-                flush(fr);
+        if (found < 0)
             return true;
-        }
         if (partner >= 0) {
             eliminate_2x2(fr, found, partner);
         } else {
@@ -1156,7 +949,7 @@ static bool close_child(struct front *fr, struct front *ch)
                 *at(fr, map[r], map[b]) += col[r];
     }
     for (int c = 0; c < ch->ns; c++)
-        add_candidate(fr, map[ch->cand[c]]);
+        fr->cand[fr->ns++] = map[ch->cand[c]];
     for (int s = 0; s < size; s++)
         ch->slot[ch->var[s]] = -1;
     ch->size = 0;
@@ -1167,14 +960,6 @@ static bool close_child(struct front *fr, struct front *ch)
 void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a, size_t la,
                         int *iw, size_t liw, int *keep, double pivot_tolerance,
                         struct myo_frontal_info *info)
-{
-    myo_frontal_factor_block(n, nz, irn, icn, a, la, iw, liw, keep, pivot_tolerance,
-                             MYO_FRONTAL_BLOCK, info);
-}
-
-void myo_frontal_factor_block(int n, int nz, const int *irn, const int *icn, double *a, size_t la,
-                              int *iw, size_t liw, int *keep, double pivot_tolerance, int block,
-                              struct myo_frontal_info *info)
 {
     memset(info, 0, sizeof *info);
     const int *order = keep, *pos = keep + n;
@@ -1197,30 +982,18 @@ void myo_frontal_factor_block(int n, int nz, const int *irn, const int *icn, dou
     double *sorted = a + la - nz, *fbuf = sorted - (size_t)cap * (size_t)cap;
     double *gbuf = fbuf - 2 * (size_t)cap;           /* two gathered columns */
     double *cbuf = gbuf - (size_t)cap * (size_t)cap; /* the child front */
-    size_t bc = (size_t)BLOCK * (size_t)cap;
-    double *pbuf = cbuf - 5 * bc;    /* pl, pw, lc, wc, tmp */
-    int *start = iw + liw - fixed_i; /* n + 1 */
-    int *rows = start + n + 1;       /* nz */
-    int *slot = rows + nz;           /* n */
-    int *var = slot + n;             /* cap */
-    int *cand = var + cap;           /* cap */
-    int *nzrows = cand + cap;        /* cap */
-    int *pivoted = nzrows + cap;     /* n */
-    int *cslot = pivoted + n;        /* n */
-    int *cvar = cslot + n;           /* cap */
-    int *ccand = cvar + cap;         /* cap */
-    int *comp = ccand + cap;         /* n */
-    int *cdeg = comp + n;            /* n */
-    int *pvar = cdeg + n;            /* BLOCK cap */
-    int *pstart = pvar + bc;         /* BLOCK + 1 */
-    int *pmark = pstart + BLOCK + 1; /* cap */
-    int *ulist = pmark + cap;        /* cap */
-    int *pidx = ulist + cap;         /* BLOCK cap */
-    for (int s = 0; s < cap; s++)
-        pmark[s] = 0;
-    for (size_t e = 0; e < bc; e++)
-        pidx[e] = -1;
-    pstart[0] = 0;
+    int *start = iw + liw - fixed_i;                 /* n + 1 */
+    int *rows = start + n + 1;                       /* nz */
+    int *slot = rows + nz;                           /* n */
+    int *var = slot + n;                             /* cap */
+    int *cand = var + cap;                           /* cap */
+    int *nzrows = cand + cap;                        /* cap */
+    int *pivoted = nzrows + cap;                     /* n */
+    int *cslot = pivoted + n;                        /* n */
+    int *cvar = cslot + n;                           /* cap */
+    int *ccand = cvar + cap;                         /* cap */
+    int *comp = ccand + cap;                         /* n */
+    int *cdeg = comp + n;                            /* n */
 
     /* sort the entries by the step that assembles them, min(pos i, pos j) */
     for (int j = 0; j <= n; j++)
@@ -1264,20 +1037,8 @@ void myo_frontal_factor_block(int n, int nz, const int *irn, const int *icn, dou
                        .iw_end = HEADER,
                        .iw_cap = liw - fixed_i,
                        .a_end = 0,
-                       .a_cap = (size_t)(pbuf - a),
-                       .block = block > BLOCK ? BLOCK : block,
-                       .pstart = pstart,
-                       .pvar = pvar,
-                       .pidx = pidx,
-                       .pl = pbuf,
-                       .pw = pbuf + bc,
-                       .lc = pbuf + 2 * bc,
-                       .wc = pbuf + 3 * bc,
-                       .tmp = pbuf + 4 * bc,
-                       .mark = pmark,
-                       .ulist = ulist};
+                       .a_cap = (size_t)(cbuf - a)};
     struct front ch = fr;
-    ch.block = 0; /* a muscle's part is small */
     ch.f = cbuf;
     ch.var = cvar;
     ch.cand = ccand;
@@ -1327,7 +1088,7 @@ void myo_frontal_factor_block(int n, int nz, const int *irn, const int *icn, dou
             int sw = cur->slot[w] < 0 ? add_slot(cur, w) : cur->slot[w];
             *at(cur, sw, sv) += sorted[k];
         }
-        add_candidate(cur, sv);
+        cur->cand[cur->ns++] = sv;
         if (cur->size > max_front)
             max_front = cur->size;
         singular = !eliminate(cur, u, !in_child && j == n - 1);

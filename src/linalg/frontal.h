@@ -39,8 +39,6 @@ enum myo_frontal_status {
 
 /** The largest front the factorization accepts (its dense front is this squared). */
 #define MYO_FRONTAL_MAX_FRONT 4096
-/** The most pivots whose Schur updates wait to be done together (myo_frontal_factor_block()) */
-#define MYO_FRONTAL_BLOCK 32
 
 struct myo_frontal_info {
     enum myo_frontal_status status;
@@ -79,13 +77,6 @@ void myo_frontal_analyse(int n, int nz, const int *irn, const int *icn, int *kee
 void myo_frontal_factor(int n, int nz, const int *irn, const int *icn, double *a, size_t la,
                         int *iw, size_t liw, int *keep, double pivot_tolerance,
                         struct myo_frontal_info *info);
-
-/** myo_frontal_factor() with the dense updates of at most block pivots done together
- *  (0 or 1: one pivot at a time; myo_frontal_factor() uses MYO_FRONTAL_BLOCK, at most that).
- *  The pivots are chosen from the same values; the factor differs by rounding only. */
-void myo_frontal_factor_block(int n, int nz, const int *irn, const int *icn, double *a, size_t la,
-                              int *iw, size_t liw, int *keep, double pivot_tolerance, int block,
-                              struct myo_frontal_info *info);
 
 /** Solves A x = rhs in place with the factor in a and iw. */
 void myo_frontal_solve(int n, const double *a, const int *iw, double *rhs);

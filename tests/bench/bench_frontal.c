@@ -19,10 +19,7 @@
  * last solve's relative residual. The numbers in docs/performance.md ("The frontal
  * factorization", and issue 22's "cost of one iteration") come from here.
  *
- *   bench_frontal [reps [CASE [BLOCK]]]   (default 30; CASE: only the cases whose name contains
- *                                         it, "" all; BLOCK: the pivots whose dense updates
- *                                         are done together, myo_frontal_factor_block(),
- *                                         default MYO_FRONTAL_BLOCK, 1 one at a time)
+ *   bench_frontal [reps [CASE]]     (default 30; CASE: only the cases whose name contains it)
  */
 #include <math.h>
 #include <stdio.h>
@@ -38,7 +35,6 @@
 
 enum { MAX_MUSCLES = 30 };
 static const double MU = 1e-3, MULTIPLIER = 0.01;
-static int block = MYO_FRONTAL_BLOCK;
 
 struct kkt {
     int n, nz;
@@ -203,8 +199,7 @@ static void run(const char *name, const struct myo_problem *p, int reps)
             for (;;) { /* as Ipopt does: more room when asked */
                 memcpy(a, k.val, sizeof(double) * (size_t)nz);
                 t0 = now();
-                myo_frontal_factor_block(n, nz, k.irn, k.icn, a, la, iw, liw, keep, 1e-8, block,
-                                         &info);
+                myo_frontal_factor(n, nz, k.irn, k.icn, a, la, iw, liw, keep, 1e-8, &info);
                 t = now() - t0;
                 if (info.status != MYO_FRONTAL_NEED_DOUBLES && info.status != MYO_FRONTAL_NEED_INTS)
                     break;
@@ -276,8 +271,7 @@ int main(int argc, char **argv)
     int reps = argc > 1 ? atoi(argv[1]) : 30;
     if (reps < 1)
         reps = 1;
-    only = argc > 2 && argv[2][0] != '\0' ? argv[2] : NULL;
-    block = argc > 3 ? atoi(argv[3]) : MYO_FRONTAL_BLOCK;
+    only = argc > 2 ? argv[2] : NULL;
     printf("frontal factorization of the collocation's KKT matrix at the starting point; the "
            "fastest of %d, in ms: in the analysis's order, and each in the order the previous "
            "factorization took (as in a solve)\n\n",

@@ -574,74 +574,6 @@ static void test_hub_order(void)
     }
 }
 
-/* factorizes t with the dense updates of block pivots done together, and solves A x = b */
-static double *factor_block_solve(const struct triplets *t, int block,
-                                  struct myo_frontal_info *info)
-{
-    int n = t->n, nz = t->nz;
-    int *keep = malloc(sizeof(int) * MYO_FRONTAL_KEEP(n));
-    int *work = malloc(sizeof(int) * myo_frontal_analyse_work(n, nz));
-    myo_frontal_analyse(n, nz, t->irn, t->icn, keep, work, info);
-    free(work);
-    size_t la = info->need_doubles, liw = info->need_ints;
-    double *a = NULL, *x = malloc(sizeof(double) * (size_t)n);
-    int *iw = NULL;
-    for (int tries = 0; tries < 10; tries++) {
-        a = realloc(a, sizeof(double) * la);
-        iw = realloc(iw, sizeof(int) * liw);
-        memcpy(a, t->val, sizeof(double) * (size_t)nz);
-        myo_frontal_factor_block(n, nz, t->irn, t->icn, a, la, iw, liw, keep, 1e-8, block, info);
-        if (info->status != MYO_FRONTAL_NEED_INTS && info->status != MYO_FRONTAL_NEED_DOUBLES)
-            break;
-        la = info->need_doubles > la ? info->need_doubles : la;
-        liw = info->need_ints > liw ? info->need_ints : liw;
-    }
-    unsigned seed = 7;
-    for (int i = 0; i < n; i++)
-        x[i] = rnd(&seed);
-    if (info->status == MYO_FRONTAL_OK) {
-        myo_frontal_solve(n, a, iw, x);
-        double r = residual(t, a, iw);
-        CHECK(r < 1e-10);
-    }
-    free(a);
-    free(iw);
-    free(keep);
-    return x;
-}
-
-/* The blocked update (myo_frontal_factor_block()) on the hub order's fronts, wide enough
- * for it (BLOCK_MIN_FRONT, 64 slots, frontal.c): the same inertia, exact, the same pivots'
- * kinds, and the same solution as one pivot at a time, to rounding */
-static void test_blocked_update(void)
-{
-    for (int trial = 0; trial < 3; trial++) {
-        struct triplets t;
-        int muscles = 24 + 6 * trial, nodes = 80 + 10 * trial;
-        hub_chain(&t, muscles, nodes, trial == 1, 500u + (unsigned)trial);
-        int rows = (nodes - 1) * muscles + nodes;
-        struct myo_frontal_info one, blocked;
-        double *x1 = factor_block_solve(&t, 1, &one);
-        double *xb = factor_block_solve(&t, MYO_FRONTAL_BLOCK, &blocked);
-        CHECK(one.status == MYO_FRONTAL_OK && blocked.status == MYO_FRONTAL_OK);
-        CHECK(blocked.max_front >= 64); /* blocks were used */
-        CHECK(one.negative_eigenvalues == rows && blocked.negative_eigenvalues == rows);
-        CHECK(blocked.two_by_two == one.two_by_two);
-        CHECK(blocked.delayed == one.delayed);
-        double diff = 0.0, xmax = 0.0;
-        for (int i = 0; i < t.n; i++) {
-            diff = fmax(diff, fabs(xb[i] - x1[i]));
-            xmax = fmax(xmax, fabs(x1[i]));
-        }
-        if (!(diff <= 1e-10 * xmax))
-            fprintf(stderr, "blocked %d: solutions differ by %.2e of %.2e\n", trial, diff, xmax);
-        CHECK(diff <= 1e-10 * xmax);
-        free(x1);
-        free(xb);
-        release(&t);
-    }
-}
-
 /* info.ops counts the Schur updates' multiply-adds over the pivots' nonzero rows: a pivot with
  * r of them updates r (r + 1) / 2 entries of the lower triangle. A tridiagonal matrix has one
  * below every pivot but the last (n - 1 in all, whatever the order along the chain); a dense
@@ -677,7 +609,6 @@ int main(void)
 {
     test_ops();
     test_hub_order();
-    test_blocked_update();
     test_kkt_chains();
     test_random_band();
     test_room();
