@@ -53,6 +53,19 @@ class TimeUp(Exception):
     pass
 
 
+def arm_at(arm, angle_deg):
+    """A moment arm [m] at the elbow angle: a number, or the request's polynomial in the angle
+    (docs/model.md, "Moment arms and posture"; the elbow-flexors preset's are)."""
+    if not isinstance(arm, dict):
+        return arm
+    x = math.radians(angle_deg) if arm.get("angle_unit") == "rad" else angle_deg
+    x -= arm.get("origin", 0.0)
+    r = 0.0
+    for c in reversed(arm["coefficients_m"]):
+        r = c + x * r
+    return r
+
+
 class Model:
     """The muscles, load and scenario of one canonical request, as numpy arrays."""
 
@@ -61,7 +74,8 @@ class Model:
         self.n = len(ms)
         self.names = [m["name"] for m in ms]
         self.f0 = np.array([m["f0max_n"] for m in ms])
-        self.arm = np.array([m["moment_arm_m"] for m in ms])
+        angle = req["load"]["elbow_angle_deg"]
+        self.arm = np.array([arm_at(m["moment_arm_m"], angle) for m in ms])
         fl, fv = [], []
         for m in ms:
             l = m.get("fibre_length_norm", 1.0)
