@@ -117,6 +117,10 @@ if microhttpd_dep.found() and gnutls_dep.found()
   test_store = executable('test_store', 'unit/test_store.c', dependencies : [jobs_dep],
     include_directories : inc)
   test('store', test_store, suite : 'unit', timeout : 120)
+  # issue #19: the sweeps' runner woken by its children's starts and ends, not by polling
+  test_sweeps_runner = executable('test_sweeps_runner', 'unit/test_sweeps_runner.c',
+    dependencies : [jobs_dep], include_directories : inc)
+  test('sweeps_runner', test_sweeps_runner, suite : 'unit', timeout : 300)
   # the same suite on PostgreSQL, on a throwaway server of its own (tests/pg/pg_cluster.sh;
   # 77 without postgresql-15); `postgresql://` names the database by the PG* variables.
   # Suite integration: it needs a server, and the valgrind setup (unit suite) would wrap

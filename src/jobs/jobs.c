@@ -207,6 +207,9 @@ struct myo_jobs {
     /* the sweeps' runner (sweeps.c), set before the pool starts: takes the sweeps take finds */
     void (*sweep_fn)(void *user, struct myo_job *job, struct myo_blob *plan);
     void *sweep_user;
+    /* told of every start and end (myo_jobs_set_watch), lock held; set before the pool */
+    void (*watch_fn)(void *user);
+    void *watch_user;
 };
 
 static bool is_final(enum myo_job_status s)
@@ -1240,6 +1243,8 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
     }
     add_done_locked(jobs, job);
     evict_locked(jobs);
+    if (jobs->watch_fn != NULL)
+        jobs->watch_fn(jobs->watch_user);
 }
 
 /* Forgets the oldest finished jobs beyond the cache size (lock held); one whose final state
@@ -1585,6 +1590,14 @@ void myo_jobs_set_sweeps(struct myo_jobs *jobs,
     pthread_mutex_unlock(&jobs->lock);
 }
 
+void myo_jobs_set_watch(struct myo_jobs *jobs, void (*fn)(void *user), void *user)
+{
+    pthread_mutex_lock(&jobs->lock);
+    jobs->watch_fn = fn;
+    jobs->watch_user = user;
+    pthread_mutex_unlock(&jobs->lock);
+}
+
 struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
                               double *time_limit_s, uint64_t *serial)
 {
@@ -1663,6 +1676,8 @@ static struct myo_job *take_one(struct myo_jobs *jobs, struct myo_blob **request
         *time_limit_s = job->time_limit_s;
         *serial = ++jobs->next_serial;
         append_simple(job, MYO_EVENT_STARTED, job->started_at);
+        if (jobs->watch_fn != NULL)
+            jobs->watch_fn(jobs->watch_user);
     }
     pthread_mutex_unlock(&jobs->lock);
     if (job != NULL && jobs->cfg.store != NULL && !started_written) {

@@ -4,7 +4,11 @@
  * (myoshare/sweep.h: every variant's canonical request). It is queued, stored, owned, found,
  * cancelled and streamed as any job; only myo_jobs_take() hands it here instead of to a worker
  * (myo_jobs_set_sweeps), already running and its start stored. One thread (runner_main) owns
- * every sweep it was handed: every poll_s it looks at each sweep's children and
+ * every sweep it was handed. It looks at each sweep's children whenever a job of the table
+ * starts or ends (myo_jobs_set_watch: the runner is woken at once, so a window's next variant
+ * is queued as soon as one ends, and the sweep ends when its last variant does), and every
+ * poll_s besides (for the variant_progress events, and for the children another daemon of a
+ * shared store runs, whose ends this table does not see), and
  *   - submits the next variants as ordinary jobs of the sweep's owner, at most `window`
  *     unfinished at once, each with the idempotency key "\tsweep ID K" (a tab: a client's key
  *     is printable ASCII, so it can never take one). The key is what makes a sweep durable
@@ -69,6 +73,7 @@ struct myo_sweeps {
     pthread_cond_t cond;
     struct sweep *handed; /* taken, not yet seen by the runner (lock) */
     bool quit, stopped;   /* lock */
+    bool woken;           /* a job started or ended since the runner's last look (lock) */
     pthread_t thread;
     struct sweep *running; /* the runner's own */
 };
@@ -333,6 +338,7 @@ static void *runner_main(void *arg)
     while (!sw->quit) {
         struct sweep *got = sw->handed;
         sw->handed = NULL;
+        sw->woken = false; /* what happens from now on is seen by this look or wakes the next */
         pthread_mutex_unlock(&sw->lock);
         while (got != NULL) {
             struct sweep *s = got;
@@ -363,7 +369,7 @@ static void *runner_main(void *arg)
             }
         }
         pthread_mutex_lock(&sw->lock);
-        if (sw->quit || sw->handed != NULL)
+        if (sw->quit || sw->handed != NULL || sw->woken)
             continue;
         struct timespec until;
         clock_gettime(CLOCK_MONOTONIC, &until);
@@ -374,6 +380,17 @@ static void *runner_main(void *arg)
     }
     pthread_mutex_unlock(&sw->lock);
     return NULL;
+}
+
+/* A job of the table started or ended (myo_jobs_set_watch: the table's lock is held, and the
+ * runner's is never held while calling the table, so the order is always table then runner). */
+static void on_watch(void *user)
+{
+    struct myo_sweeps *sw = user;
+    pthread_mutex_lock(&sw->lock);
+    sw->woken = true;
+    pthread_cond_signal(&sw->cond);
+    pthread_mutex_unlock(&sw->lock);
 }
 
 static void on_taken(void *user, struct myo_job *job, struct myo_blob *plan)
@@ -431,6 +448,7 @@ enum myo_status myo_sweeps_new(struct myo_jobs *jobs, const struct myo_sweeps_co
         free(sw);
         return MYO_E_NOMEM;
     }
+    myo_jobs_set_watch(jobs, on_watch, sw);
     myo_jobs_set_sweeps(jobs, on_taken, sw);
     *out = sw;
     return MYO_OK;
@@ -466,6 +484,7 @@ void myo_sweeps_free(struct myo_sweeps *sw)
     if (sw == NULL)
         return;
     myo_sweeps_stop(sw);
+    myo_jobs_set_watch(sw->jobs, NULL, NULL); /* under the table's lock: no call is under way */
     pthread_cond_destroy(&sw->cond);
     pthread_mutex_destroy(&sw->lock);
     free(sw);
