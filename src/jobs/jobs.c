@@ -207,7 +207,7 @@ struct myo_jobs {
     /* the sweeps' runner (sweeps.c), set before the pool starts: takes the sweeps take finds */
     void (*sweep_fn)(void *user, struct myo_job *job, struct myo_blob *plan);
     void *sweep_user;
-    /* told of every start and end (myo_jobs_set_watch), lock held; set before the pool */
+    /* told of every start, end and cancel request (myo_jobs_set_watch), lock held */
     void (*watch_fn)(void *user);
     void *watch_user;
 };
@@ -1371,6 +1371,8 @@ enum myo_cancel myo_jobs_cancel(struct myo_jobs *jobs, struct myo_job *job)
     case MYO_JOB_RUNNING:
         rc = job->cancel_requested ? MYO_CANCEL_ALREADY : MYO_CANCEL_REQUESTED;
         job->cancel_requested = true;
+        if (rc == MYO_CANCEL_REQUESTED && jobs->watch_fn != NULL)
+            jobs->watch_fn(jobs->watch_user); /* a sweep's runner cancels its variants now */
         break;
     case MYO_JOB_CANCELLED:
         rc = MYO_CANCEL_ALREADY;

@@ -200,10 +200,11 @@ struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
 void myo_jobs_set_sweeps(struct myo_jobs *jobs,
                          void (*fn)(void *user, struct myo_job *job, struct myo_blob *plan),
                          void *user);
-/** fn(user) is called whenever a job of this daemon's table starts (myo_jobs_take()) or
- *  reaches its final state, with the table lock held: fn must not call the table (it may
- *  take a lock of its own that is never held while calling the table, and signal). The
- *  sweeps' runner's wake-up (sweeps.c). Set before the pool starts; NULL: none. */
+/** fn(user) is called whenever a job of this daemon's table starts (myo_jobs_take()),
+ *  reaches its final state or has its cancel requested while running, with the table lock held: fn
+ * must not call the table (it may take a lock of its own that is never held while calling the
+ * table, and signal). The sweeps' runner's wake-up (sweeps.c). Set before the pool starts; NULL:
+ * none. */
 void myo_jobs_set_watch(struct myo_jobs *jobs, void (*fn)(void *user), void *user);
 /** Appends an event of type (a sweep's MYO_EVENT_VARIANT_*) to a running job's log: json is a
  *  non-empty object whose members follow "seq", "type" and "job". Never thinned. */

@@ -5,8 +5,9 @@
  * cancelled and streamed as any job; only myo_jobs_take() hands it here instead of to a worker
  * (myo_jobs_set_sweeps), already running and its start stored. One thread (runner_main) owns
  * every sweep it was handed. It looks at each sweep's children whenever a job of the table
- * starts or ends (myo_jobs_set_watch: the runner is woken at once, so a window's next variant
- * is queued as soon as one ends, and the sweep ends when its last variant does), and every
+ * starts or ends or has its cancel requested (myo_jobs_set_watch: the runner is woken at once,
+ * so a window's next variant is queued as soon as one ends, the sweep ends when its last
+ * variant does, and a sweep's cancel reaches its variants at once), and every
  * poll_s besides (for the variant_progress events, and for the children another daemon of a
  * shared store runs, whose ends this table does not see), and
  *   - submits the next variants as ordinary jobs of the sweep's owner, at most `window`
@@ -213,6 +214,11 @@ static bool step(struct myo_sweeps *sw, struct sweep *s)
         s->cancelling = true;
         log_sweep(MYO_LOG_INFO, "sweep cancelling its variants", s);
     }
+    /* the looks first: a variant that ended frees its place in the window for the submits
+     * below, in this same look (no later wake-up may come: the runner does not poll for it) */
+    for (int k = 0; k < s->next; k++)
+        if (s->v[k].row == NULL && s->v[k].id[0] != '\0')
+            look(sw, s, k);
     while (!s->cancelling && s->next < s->plan.n && s->open < sw->cfg.window) {
         const struct myo_sweep_plan_item *it = &s->plan.items[s->next];
         char key[96];
@@ -241,9 +247,6 @@ static bool step(struct myo_sweeps *sw, struct sweep *s)
         if (r == MYO_SUBMIT_EXISTS)
             look(sw, s, s->next - 1); /* after a restart: it may have ended before */
     }
-    for (int k = 0; k < s->next; k++)
-        if (s->v[k].row == NULL && s->v[k].id[0] != '\0')
-            look(sw, s, k);
     if (s->cancelling && s->open == 0) {
         /* the variants never submitted end here */
         for (int k = s->next; k < s->plan.n; k++)
@@ -382,8 +385,9 @@ static void *runner_main(void *arg)
     return NULL;
 }
 
-/* A job of the table started or ended (myo_jobs_set_watch: the table's lock is held, and the
- * runner's is never held while calling the table, so the order is always table then runner). */
+/* A job of the table started, ended or is to be cancelled (myo_jobs_set_watch: the table's lock is
+ * held, and the runner's is never held while calling the table, so the order is always table then
+ * runner). */
 static void on_watch(void *user)
 {
     struct myo_sweeps *sw = user;

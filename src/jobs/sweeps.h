@@ -16,7 +16,8 @@ struct myo_sweeps_config {
     int window;
     /* variant_progress events of one sweep at most; beyond, only starts and ends; 0: 1000 */
     int max_progress_events;
-    /* the children are looked at whenever a job starts or ends, and this often besides (s):
+    /* the children are looked at whenever a job starts, ends or is to be cancelled, and this
+     * often besides (s):
      * their progress, and the children of a shared store run by another daemon; 0: 0.2 */
     double poll_s;
 };

@@ -8,6 +8,8 @@
  * if it reacts to the end of the last one. Without the watch this test hangs on its first wait
  * for a queued variant and fails when that wait gives up (WAIT_S: a bound against a hang, not a
  * measure of time: the runner reacts within microseconds, and polling would take 11 days).
+ * Likewise a sweep's cancel reaches its variants' jobs because the cancel request wakes the
+ * runner.
  */
 #include <errno.h>
 #include <semaphore.h>
@@ -58,17 +60,20 @@ static int count(const char *hay, const char *needle)
     return n;
 }
 
-int main(void)
-{
-    sem_init(&queued, 0, 0);
-    struct myo_jobs_config cfg = {.queue_size = 16, .max_finished = 64, .max_events = 100};
-    struct myo_jobs *jobs = NULL;
-    CHECK(myo_jobs_new(&cfg, &jobs) == MYO_OK);
-    myo_jobs_set_notify(jobs, on_notify, NULL);
-    struct myo_sweeps_config swc = {.window = 2, .max_progress_events = 10, .poll_s = 1e6};
-    struct myo_sweeps *sweeps = NULL;
-    CHECK(myo_sweeps_new(jobs, &swc, &sweeps) == MYO_OK);
+struct rig {
+    struct myo_jobs *jobs;
+    struct myo_sweeps *sweeps;
+    struct myo_job *sweep;
+};
 
+/* A table, a runner that never polls (window 2) and the sweep of sweep_doc submitted. */
+static void rig_up(struct rig *g)
+{
+    struct myo_jobs_config cfg = {.queue_size = 16, .max_finished = 64, .max_events = 100};
+    CHECK(myo_jobs_new(&cfg, &g->jobs) == MYO_OK);
+    myo_jobs_set_notify(g->jobs, on_notify, NULL);
+    struct myo_sweeps_config swc = {.window = 2, .max_progress_events = 10, .poll_s = 1e6};
+    CHECK(myo_sweeps_new(g->jobs, &swc, &g->sweeps) == MYO_OK);
     char *plan = NULL;
     size_t plan_len = 0;
     double limit = 0;
@@ -76,44 +81,52 @@ int main(void)
     CHECK(myo_sweep_plan(sweep_doc, strlen(sweep_doc), NULL, 60, &plan, &plan_len, &limit,
                          errors) == MYO_OK);
     free(errors);
-    struct myo_job *sweep = NULL;
-    CHECK(myo_jobs_submit(jobs, plan, plan_len, limit, "", NULL, &sweep) == MYO_SUBMIT_OK);
+    CHECK(myo_jobs_submit(g->jobs, plan, plan_len, limit, "", NULL, &g->sweep) == MYO_SUBMIT_OK);
     free(plan);
+}
 
-    /* the pool: every job taken is finished at once (failed: its row says so) */
-    int finished = 0, takes = 0;
-    bool hung = false;
-    while (finished < VARIANTS && !hung) {
+static void rig_down(struct rig *g)
+{
+    myo_jobs_unref(g->jobs, g->sweep);
+    myo_sweeps_free(g->sweeps);
+    myo_jobs_stop(g->jobs);
+    myo_jobs_free(g->jobs);
+    while (sem_trywait(&queued) == 0)
+        ;
+}
+
+/* The next job queued, taken (running), waiting for a notify when none is; NULL when none
+ * came within WAIT_S. */
+static struct myo_job *take(struct myo_jobs *jobs)
+{
+    for (;;) {
         struct myo_blob *request = NULL;
         double tl = 0;
         uint64_t serial = 0;
         struct myo_job *job = myo_jobs_take(jobs, &request, &tl, &serial);
-        if (job == NULL) {
-            hung = !wait_queued();
-            continue;
-        }
-        takes++;
-        CHECK(job != sweep); /* the sweep itself is the runner's */
         myo_blob_unref(request);
-        myo_jobs_finish(jobs, job, MYO_JOB_FAILED, MYO_REASON_SOLVER_ERROR, "not solved here", NULL,
-                        0);
-        myo_jobs_unref(jobs, job);
-        finished++;
+        if (job != NULL)
+            return job;
+        if (!wait_queued())
+            return NULL;
     }
-    CHECK(!hung);
-    CHECK(finished == VARIANTS);
-    CHECK(takes == VARIANTS);
+}
 
-    /* the sweep's stream to its end: the runner was woken by the last variant's end */
+/* The sweep's events to its end, one a line; NULL when it did not end within WAIT_S. */
+static char *stream(struct myo_jobs *jobs, struct myo_job *sweep)
+{
     char *log = calloc(1, 1);
     size_t log_len = 0;
     uint64_t after = 0;
     for (;;) {
         struct myo_event ev;
         int r = myo_jobs_next_event(jobs, sweep, after, WAIT_S, &ev);
-        CHECK(r != 0); /* a timeout: the sweep never ended */
+        if (r == 0) {
+            free(log);
+            return NULL;
+        }
         if (r != 1)
-            break;
+            return log;
         char *grown = realloc(log, log_len + ev.json->len + 2);
         if (grown != NULL) {
             log = grown;
@@ -125,13 +138,37 @@ int main(void)
         after = ev.seq;
         myo_blob_unref(ev.json);
     }
-    CHECK(count(log, "\"type\":\"variant_started\"") == VARIANTS);
-    CHECK(count(log, "\"type\":\"variant_finished\"") == VARIANTS);
-    CHECK(count(log, "\"type\":\"result\"") == 1);
-    free(log);
+}
 
+/* Every variant run to its end: the runner refills its window and ends the sweep when woken
+ * by the variants' ends. */
+static void test_runs_to_end(void)
+{
+    struct rig g;
+    rig_up(&g);
+    int finished = 0;
+    while (finished < VARIANTS) {
+        struct myo_job *job = take(g.jobs);
+        CHECK(job != NULL); /* NULL: the runner did not queue the next variant */
+        if (job == NULL)
+            break;
+        CHECK(job != g.sweep); /* the sweep itself is the runner's */
+        myo_jobs_finish(g.jobs, job, MYO_JOB_FAILED, MYO_REASON_SOLVER_ERROR, "not solved here",
+                        NULL, 0);
+        myo_jobs_unref(g.jobs, job);
+        finished++;
+    }
+    CHECK(finished == VARIANTS);
+    char *log = stream(g.jobs, g.sweep);
+    CHECK(log != NULL); /* NULL: the sweep never ended */
+    if (log != NULL) {
+        CHECK(count(log, "\"type\":\"variant_started\"") == VARIANTS);
+        CHECK(count(log, "\"type\":\"variant_finished\"") == VARIANTS);
+        CHECK(count(log, "\"type\":\"result\"") == 1);
+    }
+    free(log);
     struct myo_job_view v;
-    myo_jobs_view(jobs, sweep, &v);
+    myo_jobs_view(g.jobs, g.sweep, &v);
     CHECK(v.status == MYO_JOB_SUCCEEDED);
     CHECK(v.result != NULL);
     if (v.result != NULL) {
@@ -139,11 +176,56 @@ int main(void)
         CHECK(count(v.result->text, "not solved here") == VARIANTS);
     }
     myo_job_view_deinit(&v);
-    myo_jobs_unref(jobs, sweep);
+    rig_down(&g);
+}
 
-    myo_sweeps_free(sweeps);
-    myo_jobs_stop(jobs);
-    myo_jobs_free(jobs);
+/* The sweep cancelled while its first variant runs and its second is queued: woken by the
+ * cancel request, the runner cancels both (the queued one ends at once, the running one is
+ * asked to stop), queues no other, and ends the sweep cancelled once the running one ended. */
+static void test_cancel(void)
+{
+    struct rig g;
+    rig_up(&g);
+    struct myo_job *first = take(g.jobs);
+    CHECK(first != NULL);
+    if (first == NULL) {
+        rig_down(&g);
+        return;
+    }
+    CHECK(myo_jobs_cancel(g.jobs, g.sweep) == MYO_CANCEL_REQUESTED);
+    /* each cancel request notifies (the pool forwards it to the worker) */
+    while (!myo_jobs_cancel_requested(g.jobs, first))
+        if (!wait_queued())
+            break;
+    CHECK(myo_jobs_cancel_requested(g.jobs, first));
+    myo_jobs_finish(g.jobs, first, MYO_JOB_CANCELLED, MYO_REASON_NONE, "cancelled", NULL, 0);
+    myo_jobs_unref(g.jobs, first);
+    char *log = stream(g.jobs, g.sweep);
+    CHECK(log != NULL);
+    if (log != NULL) {
+        CHECK(count(log, "\"type\":\"variant_finished\"") == 2);
+        CHECK(count(log, "\"type\":\"cancelled\"") == 1);
+    }
+    free(log);
+    struct myo_blob *request = NULL;
+    double tl = 0;
+    uint64_t serial = 0;
+    CHECK(myo_jobs_take(g.jobs, &request, &tl, &serial) == NULL); /* nothing queued since */
+    struct myo_job_view v;
+    myo_jobs_view(g.jobs, g.sweep, &v);
+    CHECK(v.status == MYO_JOB_CANCELLED);
+    CHECK(v.result != NULL);
+    if (v.result != NULL)
+        CHECK(count(v.result->text, "cancelled before it was queued") == VARIANTS - 2);
+    myo_job_view_deinit(&v);
+    rig_down(&g);
+}
+
+int main(void)
+{
+    sem_init(&queued, 0, 0);
+    test_runs_to_end();
+    test_cancel();
     sem_destroy(&queued);
     CHECK_DONE();
 }
