@@ -3,8 +3,12 @@
 # one POST /v1/sweeps to myoshared with --workers 1 and --workers 2, alternated REPS times, and
 # the ratio of the times from the submission to the sweep's end (issue #19 asks at most 0.55 on
 # 2 workers). Each run has a fresh daemon and data directory on 127.0.0.1 (port 0). Prints one
-# line per run: workers, wall time, the sum of the variants' solver wall times and the load
-# average when the run started; then the medians and their ratio. The CLI's counterpart is
+# line per run: workers, wall time, the sum of the variants' solver wall times, the load
+# average when the run started, the daemon's own CPU time (its threads: HTTP, supervisor,
+# sweeps' runner, store commits) and its workers' during the sweep, and the idle time between
+# the variants (the sum over the variants of the time from a variant's job's end to the start
+# of the next job on a free worker, from the jobs' started_at and finished_at: the overhead
+# outside the solves, robust to a busy machine's noise); then the medians and their ratio. The CLI's counterpart is
 # sweep_speedup.sh.
 #
 # With --once N: one run on N workers only (for farm-bench's pairwise --vs, which times the
@@ -18,12 +22,39 @@ root=$2
 reps=${3:-3}
 once=${4:-0}
 exec /usr/bin/python3 - "$myoshared" "$root/tests/bench/sweep20.json" "$reps" "$once" <<'PY'
-import json, os, shutil, statistics, subprocess, sys, tempfile, time, urllib.request
+import datetime, json, os, shutil, statistics, subprocess, sys, tempfile, time, urllib.request
 
 exe, sweep_path = sys.argv[1], sys.argv[2]
 once = int(sys.argv[4]) if sys.argv[3] == "--once" else 0
 reps = 1 if once else int(sys.argv[3])
 body = open(sweep_path, "rb").read()
+
+
+def cpu_s(pid):
+    f = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def workers_of(pid):
+    kids = []
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        kids += open(f"/proc/{pid}/task/{tid}/children").read().split()
+    return kids
+
+
+def ts(text):
+    return datetime.datetime.fromisoformat(text.replace("Z", "+00:00")).timestamp()
+
+
+def idle_s(spans, workers):
+    """Sum of the gaps from a job's end to the next start, on as many workers as there are."""
+    free = [spans[0][0]] * workers  # when each worker became free
+    idle = 0.0
+    for start, end in sorted(spans):
+        w = min(range(workers), key=lambda i: free[i])
+        idle += max(0.0, start - free[w]) if free[w] > spans[0][0] else 0.0
+        free[w] = end
+    return idle
 
 
 def run(workers):
@@ -52,6 +83,8 @@ def run(workers):
         load = open("/proc/loadavg").read().split()[0]
         req = urllib.request.Request(base + "/v1/sweeps", data=body, method="POST",
                                      headers={"Content-Type": "application/json"})
+        kids = workers_of(proc.pid)
+        c0 = cpu_s(proc.pid), sum(cpu_s(k) for k in kids)
         t0 = time.monotonic()
         sid = json.load(urllib.request.urlopen(req))["id"]
         while True:
@@ -60,12 +93,18 @@ def run(workers):
                 break
             time.sleep(0.02)
         wall = time.monotonic() - t0
+        c1 = cpu_s(proc.pid), sum(cpu_s(k) for k in kids if os.path.exists(f"/proc/{k}"))
         rows = doc["result"]["rows"]
         assert doc["status"] == "succeeded" and len(rows) == 20 and \
             all(r["status"] == "optimal" for r in rows), doc["status"]
         solves = sum(r["wall_time_s"] for r in rows)
-        print(f"workers {workers}  wall {wall:.2f} s  sum of solves {solves:.2f} s  load {load}",
-              flush=True)
+        spans = []
+        for r in rows:
+            j = json.load(urllib.request.urlopen(f"{base}/v1/jobs/{r['job']}"))
+            spans.append((ts(j["started_at"]), ts(j["finished_at"])))
+        print(f"workers {workers}  wall {wall:.2f} s  sum of solves {solves:.2f} s  load {load}"
+              f"  cpu daemon {c1[0] - c0[0]:.2f} s workers {c1[1] - c0[1]:.2f} s"
+              f"  idle between variants {idle_s(spans, workers):.3f} s", flush=True)
         return wall
     finally:
         proc.terminate()
