@@ -74,7 +74,7 @@ struct myo_sweeps {
     pthread_cond_t cond;
     struct sweep *handed; /* taken, not yet seen by the runner (lock) */
     bool quit, stopped;   /* lock */
-    bool woken;           /* a job started or ended since the runner's last look (lock) */
+    bool woken; /* a job started, ended or is to be cancelled since the last look (lock) */
     pthread_t thread;
     struct sweep *running; /* the runner's own */
 };
