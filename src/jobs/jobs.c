@@ -207,6 +207,9 @@ struct myo_jobs {
     /* the sweeps' runner (sweeps.c), set before the pool starts: takes the sweeps take finds */
     void (*sweep_fn)(void *user, struct myo_job *job, struct myo_blob *plan);
     void *sweep_user;
+    /* told of every start, end and cancel request (myo_jobs_set_watch), lock held */
+    void (*watch_fn)(void *user);
+    void *watch_user;
 };
 
 static bool is_final(enum myo_job_status s)
@@ -1240,6 +1243,8 @@ static void finish_locked(struct myo_jobs *jobs, struct myo_job *job, enum myo_j
     }
     add_done_locked(jobs, job);
     evict_locked(jobs);
+    if (jobs->watch_fn != NULL)
+        jobs->watch_fn(jobs->watch_user);
 }
 
 /* Forgets the oldest finished jobs beyond the cache size (lock held); one whose final state
@@ -1366,6 +1371,8 @@ enum myo_cancel myo_jobs_cancel(struct myo_jobs *jobs, struct myo_job *job)
     case MYO_JOB_RUNNING:
         rc = job->cancel_requested ? MYO_CANCEL_ALREADY : MYO_CANCEL_REQUESTED;
         job->cancel_requested = true;
+        if (rc == MYO_CANCEL_REQUESTED && jobs->watch_fn != NULL)
+            jobs->watch_fn(jobs->watch_user); /* a sweep's runner cancels its variants now */
         break;
     case MYO_JOB_CANCELLED:
         rc = MYO_CANCEL_ALREADY;
@@ -1585,6 +1592,14 @@ void myo_jobs_set_sweeps(struct myo_jobs *jobs,
     pthread_mutex_unlock(&jobs->lock);
 }
 
+void myo_jobs_set_watch(struct myo_jobs *jobs, void (*fn)(void *user), void *user)
+{
+    pthread_mutex_lock(&jobs->lock);
+    jobs->watch_fn = fn;
+    jobs->watch_user = user;
+    pthread_mutex_unlock(&jobs->lock);
+}
+
 struct myo_job *myo_jobs_take(struct myo_jobs *jobs, struct myo_blob **request,
                               double *time_limit_s, uint64_t *serial)
 {
@@ -1663,6 +1678,8 @@ static struct myo_job *take_one(struct myo_jobs *jobs, struct myo_blob **request
         *time_limit_s = job->time_limit_s;
         *serial = ++jobs->next_serial;
         append_simple(job, MYO_EVENT_STARTED, job->started_at);
+        if (jobs->watch_fn != NULL)
+            jobs->watch_fn(jobs->watch_user);
     }
     pthread_mutex_unlock(&jobs->lock);
     if (job != NULL && jobs->cfg.store != NULL && !started_written) {

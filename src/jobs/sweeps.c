@@ -4,7 +4,12 @@
  * (myoshare/sweep.h: every variant's canonical request). It is queued, stored, owned, found,
  * cancelled and streamed as any job; only myo_jobs_take() hands it here instead of to a worker
  * (myo_jobs_set_sweeps), already running and its start stored. One thread (runner_main) owns
- * every sweep it was handed: every poll_s it looks at each sweep's children and
+ * every sweep it was handed. It looks at each sweep's children whenever a job of the table
+ * starts or ends or has its cancel requested (myo_jobs_set_watch: the runner is woken at once,
+ * so a window's next variant is queued as soon as one ends, the sweep ends when its last
+ * variant does, and a sweep's cancel reaches its variants at once), and every
+ * poll_s besides (for the variant_progress events, and for the children another daemon of a
+ * shared store runs, whose ends this table does not see), and
  *   - submits the next variants as ordinary jobs of the sweep's owner, at most `window`
  *     unfinished at once, each with the idempotency key "\tsweep ID K" (a tab: a client's key
  *     is printable ASCII, so it can never take one). The key is what makes a sweep durable
@@ -69,6 +74,7 @@ struct myo_sweeps {
     pthread_cond_t cond;
     struct sweep *handed; /* taken, not yet seen by the runner (lock) */
     bool quit, stopped;   /* lock */
+    bool woken; /* a job started, ended or is to be cancelled since the last look (lock) */
     pthread_t thread;
     struct sweep *running; /* the runner's own */
 };
@@ -208,6 +214,11 @@ static bool step(struct myo_sweeps *sw, struct sweep *s)
         s->cancelling = true;
         log_sweep(MYO_LOG_INFO, "sweep cancelling its variants", s);
     }
+    /* the looks first: a variant that ended frees its place in the window for the submits
+     * below, in this same look (no later wake-up may come: the runner does not poll for it) */
+    for (int k = 0; k < s->next; k++)
+        if (s->v[k].row == NULL && s->v[k].id[0] != '\0')
+            look(sw, s, k);
     while (!s->cancelling && s->next < s->plan.n && s->open < sw->cfg.window) {
         const struct myo_sweep_plan_item *it = &s->plan.items[s->next];
         char key[96];
@@ -236,9 +247,6 @@ static bool step(struct myo_sweeps *sw, struct sweep *s)
         if (r == MYO_SUBMIT_EXISTS)
             look(sw, s, s->next - 1); /* after a restart: it may have ended before */
     }
-    for (int k = 0; k < s->next; k++)
-        if (s->v[k].row == NULL && s->v[k].id[0] != '\0')
-            look(sw, s, k);
     if (s->cancelling && s->open == 0) {
         /* the variants never submitted end here */
         for (int k = s->next; k < s->plan.n; k++)
@@ -333,6 +341,7 @@ static void *runner_main(void *arg)
     while (!sw->quit) {
         struct sweep *got = sw->handed;
         sw->handed = NULL;
+        sw->woken = false; /* what happens from now on is seen by this look or wakes the next */
         pthread_mutex_unlock(&sw->lock);
         while (got != NULL) {
             struct sweep *s = got;
@@ -363,7 +372,7 @@ static void *runner_main(void *arg)
             }
         }
         pthread_mutex_lock(&sw->lock);
-        if (sw->quit || sw->handed != NULL)
+        if (sw->quit || sw->handed != NULL || sw->woken)
             continue;
         struct timespec until;
         clock_gettime(CLOCK_MONOTONIC, &until);
@@ -374,6 +383,18 @@ static void *runner_main(void *arg)
     }
     pthread_mutex_unlock(&sw->lock);
     return NULL;
+}
+
+/* A job of the table started, ended or is to be cancelled (myo_jobs_set_watch: the table's lock is
+ * held, and the runner's is never held while calling the table, so the order is always table then
+ * runner). */
+static void on_watch(void *user)
+{
+    struct myo_sweeps *sw = user;
+    pthread_mutex_lock(&sw->lock);
+    sw->woken = true;
+    pthread_cond_signal(&sw->cond);
+    pthread_mutex_unlock(&sw->lock);
 }
 
 static void on_taken(void *user, struct myo_job *job, struct myo_blob *plan)
@@ -431,6 +452,7 @@ enum myo_status myo_sweeps_new(struct myo_jobs *jobs, const struct myo_sweeps_co
         free(sw);
         return MYO_E_NOMEM;
     }
+    myo_jobs_set_watch(jobs, on_watch, sw);
     myo_jobs_set_sweeps(jobs, on_taken, sw);
     *out = sw;
     return MYO_OK;
@@ -466,6 +488,7 @@ void myo_sweeps_free(struct myo_sweeps *sw)
     if (sw == NULL)
         return;
     myo_sweeps_stop(sw);
+    myo_jobs_set_watch(sw->jobs, NULL, NULL); /* under the table's lock: no call is under way */
     pthread_cond_destroy(&sw->cond);
     pthread_mutex_destroy(&sw->lock);
     free(sw);
