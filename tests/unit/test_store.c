@@ -807,9 +807,15 @@ static void test_table_shared(void)
         struct myo_job *tc = myo_jobs_take(c, &req, &limit, &serial);
         CHECK(tc != NULL && strcmp(myo_job_id(tc), id5) == 0);
         myo_blob_unref(req);
-        usleep(20000);
-        CHECK(myo_jobs_recover(b, &q, &rq, &f, &err) == MYO_OK && rq == 1); /* expired */
-        t = myo_jobs_take(b, &req, &limit, &serial);
+        /* expired: b queues it again and takes it. Every daemon's lease thread also looks
+         * for expired leases once a second, so on a loaded machine a's or b's may have queued
+         * it before b's own look (which then finds none): what counts is that b runs it */
+        t = NULL;
+        for (int tries = 0; tries < 250 && t == NULL; tries++) {
+            usleep(20000);
+            CHECK(myo_jobs_recover(b, &q, &rq, &f, &err) == MYO_OK && rq <= 1);
+            t = myo_jobs_take(b, &req, &limit, &serial);
+        }
         CHECK(t != NULL && strcmp(myo_job_id(t), id5) == 0);
         if (t != NULL)
             myo_blob_unref(req);
