@@ -87,12 +87,15 @@ def run(workers):
         c0 = cpu_s(proc.pid), sum(cpu_s(k) for k in kids)
         t0 = time.monotonic()
         sid = json.load(urllib.request.urlopen(req))["id"]
-        while True:
-            doc = json.load(urllib.request.urlopen(f"{base}/v1/jobs/{sid}"))
-            if doc["status"] in ("succeeded", "failed", "cancelled"):
-                break
-            time.sleep(0.02)
+        # the end from the sweep's event stream (NDJSON, one line per event, the final one
+        # last): the client waits without polling, so on 2 workers it takes no core's time
+        # from them (its 20 ms polls were 3 % of the machine in perf)
+        with urllib.request.urlopen(f"{base}/v1/jobs/{sid}/events") as stream:
+            for line in stream:
+                if line.strip() and json.loads(line)["type"] in ("result", "failed", "cancelled"):
+                    break
         wall = time.monotonic() - t0
+        doc = json.load(urllib.request.urlopen(f"{base}/v1/jobs/{sid}"))
         c1 = cpu_s(proc.pid), sum(cpu_s(k) for k in kids if os.path.exists(f"/proc/{k}"))
         rows = doc["result"]["rows"]
         assert doc["status"] == "succeeded" and len(rows) == 20 and \
