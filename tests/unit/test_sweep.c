@@ -513,8 +513,8 @@ static void test_plan(void)
     /* not plans: a request, a plan cut short, an entry without its request, an empty list */
     const char *bad[] = {
         BASE, "{\"sweep\":[{\"variant\":\"{}\"",
-        "{\"sweep\":[{\"variant\":\"{}\","
-        "\"time_limit_s\":1}]}",
+        ("{\"sweep\":[{\"variant\":\"{}\","
+         "\"time_limit_s\":1}]}"),
         "{\"sweep\":[]}",
         "{\"sweep\":[{\"variant\":\"{}\",\"time_limit_s\":-1,\"request\":\"{}\"}]}"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
