@@ -420,6 +420,25 @@ static PGresult *q_first(struct pg_store *s, const struct stmt *q, struct myo_er
     return res;
 }
 
+/* A job's write, q: one statement, sent again on a new connection when the session was gone
+ * (q_first), or, when its events take more than one statement (more), the first of a
+ * transaction that the caller goes on with. NULL on failure, err set (what failed), the
+ * transaction rolled back. The lock is held. */
+static PGresult *q_write(struct pg_store *s, const struct stmt *q, bool more, const char *what,
+                         struct myo_error *err)
+{
+    if (!connected(s, err) || (more && !begin(s, err)))
+        return NULL;
+    PGresult *res = more ? q_run(s, q) : q_first(s, q, err);
+    if (res == NULL) {
+        if (more)
+            rollback(s, err, what);
+        else if (err->message[0] == '\0')
+            pg_error(s, err, what);
+    }
+    return res;
+}
+
 /* ---- open ---- */
 
 static void pg_close(void *b);
@@ -598,16 +617,9 @@ static enum myo_store_insert pg_insert(void *b, const struct myo_store_record *r
     q_sql(&q, " SELECT pg_notify('" CHANNEL "', '') FROM j");
     bool more = r->n_events > n_ev; /* more events than one statement takes: a transaction */
     pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || (more && !begin(s, err)))
+    PGresult *res = q_write(s, &q, more, "cannot insert the job", err);
+    if (res == NULL)
         goto done;
-    PGresult *res = more ? q_run(s, &q) : q_first(s, &q, err);
-    if (res == NULL) {
-        if (more)
-            rollback(s, err, "cannot insert the job");
-        else if (err->message[0] == '\0')
-            pg_error(s, err, "cannot insert the job");
-        goto done;
-    }
     bool inserted = PQntuples(res) == 1;
     PQclear(res);
     if (!inserted) {
@@ -832,16 +844,9 @@ static enum myo_status finish(struct pg_store *s, const struct myo_store_record 
     q_sql(&q, " SELECT count(*) FROM u");
     bool more = r->n_events > n_ev;
     pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || (more && !begin(s, err)))
+    PGresult *res = q_write(s, &q, more, "cannot record the final state", err);
+    if (res == NULL)
         goto done;
-    PGresult *res = more ? q_run(s, &q) : q_first(s, &q, err);
-    if (res == NULL) {
-        if (more)
-            rollback(s, err, "cannot record the final state");
-        else if (err->message[0] == '\0')
-            pg_error(s, err, "cannot record the final state");
-        goto done;
-    }
     bool ok = strcmp(PQgetvalue(res, 0, 0), "1") == 0;
     PQclear(res);
     if (!ok && owner != NULL) {
@@ -1408,16 +1413,9 @@ static enum myo_status pg_progress(void *b, const char *owner, const struct myo_
     q_sql(&q, " SELECT count(*) FROM u");
     bool more = r->n_events > n_ev;
     pthread_mutex_lock(&s->lock);
-    if (!connected(s, err) || (more && !begin(s, err)))
+    PGresult *res = q_write(s, &q, more, "cannot record the progress", err);
+    if (res == NULL)
         goto done;
-    PGresult *res = more ? q_run(s, &q) : q_first(s, &q, err);
-    if (res == NULL) {
-        if (more)
-            rollback(s, err, "cannot record the progress");
-        else if (err->message[0] == '\0')
-            pg_error(s, err, "cannot record the progress");
-        goto done;
-    }
     bool held = strcmp(PQgetvalue(res, 0, 0), "1") == 0;
     PQclear(res);
     if (!held) {
