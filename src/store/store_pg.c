@@ -404,6 +404,20 @@ static void q_events(struct stmt *q, const struct myo_store_event *ev, int n)
     q_sql(q, ") AS v (seq, type, json)");
 }
 
+/* The end of a write that updated a job's row in a CTE u (the final state, the progress): its
+ * first n events inserted for that row (none when the update matched nothing: the lease went
+ * elsewhere), then count(*) of u, 1 when the row was the caller's. */
+static void q_events_of_u(struct stmt *q, const struct myo_store_event *ev, int n)
+{
+    if (n > 0) {
+        q_sql(q, ", e AS (INSERT INTO events (job_id, seq, type, json) "
+                 "SELECT u.id, v.seq, v.type, v.json FROM u, ");
+        q_events(q, ev, n);
+        q_sql(q, " ON CONFLICT DO NOTHING)");
+    }
+    q_sql(q, " SELECT count(*) FROM u");
+}
+
 static PGresult *q_run(struct pg_store *s, const struct stmt *q)
 {
     return query_with(s, q->sql, q->n, q->v, q->lens, q->fmts);
@@ -835,13 +849,7 @@ static enum myo_status finish(struct pg_store *s, const struct myo_store_record 
     snprintf(ph, sizeof ph, "$%d", q.n);
     q_sql(&q, ph);
     q_sql(&q, " AND status = 'running')) RETURNING id)");
-    if (n_ev > 0) {
-        q_sql(&q, ", e AS (INSERT INTO events (job_id, seq, type, json) "
-                  "SELECT u.id, v.seq, v.type, v.json FROM u, ");
-        q_events(&q, r->events, n_ev);
-        q_sql(&q, " ON CONFLICT DO NOTHING)");
-    }
-    q_sql(&q, " SELECT count(*) FROM u");
+    q_events_of_u(&q, r->events, n_ev);
     bool more = r->n_events > n_ev;
     pthread_mutex_lock(&s->lock);
     PGresult *res = q_write(s, &q, more, "cannot record the final state", err);
@@ -1404,13 +1412,7 @@ static enum myo_status pg_progress(void *b, const char *owner, const struct myo_
     q_sql(&q, " AND lease_owner = ");
     q_text(&q, owner, "");
     q_sql(&q, " AND status = 'running' RETURNING id)");
-    if (n_ev > 0) {
-        q_sql(&q, ", e AS (INSERT INTO events (job_id, seq, type, json) "
-                  "SELECT u.id, v.seq, v.type, v.json FROM u, ");
-        q_events(&q, r->events, n_ev);
-        q_sql(&q, " ON CONFLICT DO NOTHING)");
-    }
-    q_sql(&q, " SELECT count(*) FROM u");
+    q_events_of_u(&q, r->events, n_ev);
     bool more = r->n_events > n_ev;
     pthread_mutex_lock(&s->lock);
     PGresult *res = q_write(s, &q, more, "cannot record the progress", err);
